@@ -1,0 +1,154 @@
+"""Analytic geometry of the scene primitives: signed distances, bounding boxes.
+
+Pure numpy, independent of PyBullet. Used to validate scenes (is the start inside a
+building?), to rasterise coarse occupancy grids, and in the tests as the ground truth that
+PyBullet's answers are checked against.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def yaw_matrix(yaw: float) -> FloatArray:
+    """(3, 3) rotation about +z by ``yaw`` rad (body → world)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def box_signed_distance(
+    points: npt.ArrayLike, center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0
+) -> FloatArray:
+    """Signed distance from points to a yawed box surface (negative inside).
+
+    Args:
+        points: (M, 3) query points, m, world frame.
+        center: (3,) box centre, m.
+        size: (3,) full edge lengths, m.
+        yaw: rotation about +z, rad.
+
+    Returns:
+        (M,) signed distance, m.
+    """
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    local = (p - np.asarray(center, dtype=np.float64)) @ yaw_matrix(yaw)  # R^T (p - c)
+    q = np.abs(local) - 0.5 * np.asarray(size, dtype=np.float64)
+    outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    inside = np.minimum(q.max(axis=1), 0.0)
+    return np.asarray(outside + inside)
+
+
+def cylinder_signed_distance(
+    points: npt.ArrayLike, center: npt.ArrayLike, radius: float, height: float
+) -> FloatArray:
+    """Signed distance from points to a vertical cylinder's surface (negative inside).
+
+    Args:
+        points: (M, 3) query points, m.
+        center: (3,) cylinder centre (half-way up), m.
+        radius: m.
+        height: full height, m.
+
+    Returns:
+        (M,) signed distance, m.
+    """
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64)) - np.asarray(center, dtype=float)
+    d = np.stack([np.hypot(p[:, 0], p[:, 1]) - radius, np.abs(p[:, 2]) - 0.5 * height], axis=1)
+    outside = np.linalg.norm(np.maximum(d, 0.0), axis=1)
+    inside = np.minimum(d.max(axis=1), 0.0)
+    return np.asarray(outside + inside)
+
+
+def box_aabb(center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0) -> FloatArray:
+    """(2, 3) axis-aligned bounds [min, max] of a yawed box, m."""
+    half = 0.5 * np.asarray(size, dtype=np.float64)
+    r = np.abs(yaw_matrix(yaw)) @ half
+    c = np.asarray(center, dtype=np.float64)
+    return np.stack([c - r, c + r])
+
+
+def cylinder_aabb(center: npt.ArrayLike, radius: float, height: float) -> FloatArray:
+    """(2, 3) axis-aligned bounds [min, max] of a vertical cylinder, m."""
+    r = np.array([radius, radius, 0.5 * height])
+    c = np.asarray(center, dtype=np.float64)
+    return np.stack([c - r, c + r])
+
+
+def read_obj_vertices_faces(path: str) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+    """Read the vertices and (triangulated) faces of a Wavefront ``.obj`` file.
+
+    Only ``v`` and ``f`` records are used; polygons are fanned into triangles; negative
+    (relative) indices are supported.
+
+    Returns:
+        ((V, 3) vertices, (F, 3) zero-based vertex indices).
+
+    Raises:
+        ValueError: the file cannot be read, a record is malformed, an index is out of range
+            or the file holds no triangle; the message names the file and line.
+    """
+    verts: list[list[float]] = []
+    faces: list[list[int]] = []
+    try:
+        with open(path, encoding="utf-8", errors="replace") as fh:
+            lines = fh.readlines()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read mesh ({exc.strerror})") from exc
+    for lineno, line in enumerate(lines, start=1):
+        parts = line.split()
+        if not parts:
+            continue
+        try:
+            if parts[0] == "v":
+                verts.append([float(x) for x in parts[1:4]])
+                if len(verts[-1]) != 3:
+                    raise ValueError("vertex needs 3 coordinates")
+            elif parts[0] == "f":
+                idx = []
+                for tok in parts[1:]:
+                    i = int(tok.split("/")[0])
+                    idx.append(i - 1 if i > 0 else len(verts) + i)
+                if len(idx) < 3:
+                    raise ValueError("face needs 3 vertices")
+                faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+        except ValueError as exc:
+            raise ValueError(f"{path}:{lineno}: malformed record: {exc}") from exc
+    if not faces:
+        raise ValueError(f"{path}: mesh has no faces")
+    v = np.asarray(verts, dtype=np.float64)
+    f = np.asarray(faces, dtype=np.int64)
+    if f.min() < 0 or f.max() >= len(v):
+        raise ValueError(f"{path}: face index out of range (mesh has {len(v)} vertices)")
+    return v, f
+
+
+def winding_number(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
+    """Generalised winding number of a closed triangle mesh at each point.
+
+    ≈ 1 inside a closed, outward-oriented mesh, ≈ 0 outside (Jacobson et al. 2013; the
+    solid angle of each triangle by Van Oosterom & Strackee 1983).
+
+    Args:
+        points: (M, 3) query points, m.
+        triangles: (F, 3, 3) triangle vertices, m.
+
+    Returns:
+        (M,) winding numbers.
+    """
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    a = triangles[None, :, 0, :] - p[:, None, :]
+    b = triangles[None, :, 1, :] - p[:, None, :]
+    c = triangles[None, :, 2, :] - p[:, None, :]
+    la, lb, lc = (np.linalg.norm(x, axis=2) for x in (a, b, c))
+    det = np.einsum("mfi,mfi->mf", a, np.cross(b, c))
+    dots = (
+        la * lb * lc
+        + np.einsum("mfi,mfi->mf", a, b) * lc
+        + np.einsum("mfi,mfi->mf", b, c) * la
+        + np.einsum("mfi,mfi->mf", c, a) * lb
+    )
+    omega = 2.0 * np.arctan2(det, dots)
+    return np.asarray(omega.sum(axis=1) / (4.0 * np.pi))

@@ -1,0 +1,1 @@
+"""Scenes: data types, file format, shipped scenes, generators and importers."""
