@@ -95,6 +95,49 @@ class DynamicObstacle:
     motion: MotionKind = "linear"
     waypoints: tuple[Vec3, ...] = ()
 
+    def state_at(
+        self, t: float, bounds_min: npt.ArrayLike, bounds_max: npt.ArrayLike
+    ) -> tuple[FloatArray, FloatArray]:
+        """Centre and velocity at time ``t``.
+
+        ``linear``: ``c0 + v t``. ``bounce``: each coordinate of the centre reflects at the map
+        bounds (a triangle wave), the velocity component flips sign there. ``waypoints``: the
+        centre runs round the closed loop ``center → waypoints[0] → … → waypoints[-1] →
+        center`` at the speed ``‖velocity‖``.
+
+        Args:
+            t: time, s.
+            bounds_min: (3,) lower map corner, m.
+            bounds_max: (3,) upper map corner, m.
+
+        Returns:
+            ((3,) centre, m; (3,) velocity, m/s).
+        """
+        c0 = np.asarray(self.shape.center, dtype=np.float64)
+        v = np.asarray(self.velocity, dtype=np.float64)
+        if self.motion == "linear":
+            return c0 + v * t, v.copy()
+        if self.motion == "bounce":
+            lo = np.asarray(bounds_min, dtype=np.float64)
+            span = np.asarray(bounds_max, dtype=np.float64) - lo
+            u = np.mod(c0 - lo + v * t, 2.0 * span)
+            back = u > span
+            pos = lo + np.where(back, 2.0 * span - u, u)
+            return pos, np.where(back, -v, v)
+        loop = np.vstack([c0[None, :], np.asarray(self.waypoints, dtype=np.float64), c0[None, :]])
+        seg = np.diff(loop, axis=0)
+        seg_len = np.linalg.norm(seg, axis=1)
+        total = float(seg_len.sum())
+        speed = float(np.linalg.norm(v))
+        if total == 0.0 or speed == 0.0:
+            return c0.copy(), np.zeros(3)
+        s = (speed * t) % total
+        k = int(np.searchsorted(np.cumsum(seg_len), s, side="right"))
+        k = min(k, len(seg_len) - 1)
+        s0 = float(np.sum(seg_len[:k]))
+        direction = seg[k] / seg_len[k] if seg_len[k] > 0 else np.zeros(3)
+        return loop[k] + direction * (s - s0), direction * speed
+
 
 @dataclass(frozen=True)
 class Formation:
