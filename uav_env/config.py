@@ -94,28 +94,70 @@ class WorldConfig:
 class DynamicsConfig:
     """Damped double integrator of every UAV (SPEC §1, paper eq. 3)."""
 
-    dt: float = param(0.05, doc="control step", symbol="Δt", unit="s", eq="eq. 3", lo=0.0,
-                      hi=1.0, lo_open=True)
-    gamma: float = param(0.5, doc="air damping coefficient (ours)", symbol="γ", unit="1/s",
-                         eq="eq. 3", lo=0.0)
-    u_max: float = param(6.0, doc="control-input norm bound", symbol="u_max", unit="m/s²",
-                         eq="Table 5", lo=0.0, lo_open=True)
-    v_max: float = param(3.5, doc="velocity norm bound", symbol="v_max", unit="m/s",
-                         eq="Table 5", lo=0.0, lo_open=True)
+    dt: float = param(
+        0.05, doc="control step", symbol="Δt", unit="s", eq="eq. 3", lo=0.0, hi=1.0, lo_open=True
+    )
+    gamma: float = param(
+        0.5, doc="air damping coefficient (ours)", symbol="γ", unit="1/s", eq="eq. 3", lo=0.0
+    )
+    u_max: float = param(
+        6.0,
+        doc="control-input norm bound",
+        symbol="u_max",
+        unit="m/s²",
+        eq="Table 5",
+        lo=0.0,
+        lo_open=True,
+    )
+    v_max: float = param(
+        3.5,
+        doc="velocity norm bound",
+        symbol="v_max",
+        unit="m/s",
+        eq="Table 5",
+        lo=0.0,
+        lo_open=True,
+    )
 
 
 @dataclass(frozen=True)
 class SafetyConfig:
     """Safety distances and sensing (SPEC §1)."""
 
-    delta_safe: float = param(0.8, doc="obstacle safety margin; closer is a collision",
-                              symbol="δ_safe", unit="m", eq="§5.1.1", lo=0.0)
-    r_s: float = param(0.3, doc="inter-UAV safety distance; closer is a collision (ours)",
-                       symbol="r_s", unit="m", eq="§2.2", lo=0.0)
-    r_u: float = param(5.0, doc="obstacle sensing radius", symbol="r_u", unit="m",
-                       eq="Table 5", lo=0.0, lo_open=True)
-    r_comm: float = param(10.0, doc="inter-UAV communication range (ours)", symbol="r_c",
-                          unit="m", eq="§2.1", lo=0.0, lo_open=True)
+    delta_safe: float = param(
+        0.8,
+        doc="obstacle safety margin; closer is a collision",
+        symbol="δ_safe",
+        unit="m",
+        eq="§5.1.1",
+        lo=0.0,
+    )
+    r_s: float = param(
+        0.3,
+        doc="inter-UAV safety distance; closer is a collision (ours)",
+        symbol="r_s",
+        unit="m",
+        eq="§2.2",
+        lo=0.0,
+    )
+    r_u: float = param(
+        5.0,
+        doc="obstacle sensing radius",
+        symbol="r_u",
+        unit="m",
+        eq="Table 5",
+        lo=0.0,
+        lo_open=True,
+    )
+    r_comm: float = param(
+        10.0,
+        doc="inter-UAV communication range (ours)",
+        symbol="r_c",
+        unit="m",
+        eq="§2.1",
+        lo=0.0,
+        lo_open=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -123,66 +165,148 @@ class PlannerConfig:
     """Common RRT*-family parameters and the DASRRT* modules (SPEC §2, paper Table 1)."""
 
     n_max: int = param(7000, doc="iterations", symbol="N_max", eq="§5.1.1", lo=0)
-    delta_max: float = param(2.0, doc="base extension step", symbol="δ_max", unit="m",
-                             eq="§5.1.1", lo=0.0, lo_open=True)
-    r_rewire: float = param(10.0, doc="near-neighbour / rewire radius", symbol="r_rewire",
-                            unit="m", eq="§5.1.1", lo=0.0, lo_open=True)
-    eps_goal: float = param(3.0, doc="goal tolerance", symbol="ε_goal", unit="m",
-                            eq="§5.1.1", lo=0.0, lo_open=True)
-    delta_safe: float = param(0.8, doc="obstacle clearance of every edge", symbol="δ_safe",
-                              unit="m", eq="§5.1.1", lo=0.0)
+    delta_max: float = param(
+        2.0, doc="base extension step", symbol="δ_max", unit="m", eq="§5.1.1", lo=0.0, lo_open=True
+    )
+    r_rewire: float = param(
+        10.0,
+        doc="near-neighbour / rewire radius",
+        symbol="r_rewire",
+        unit="m",
+        eq="§5.1.1",
+        lo=0.0,
+        lo_open=True,
+    )
+    eps_goal: float = param(
+        3.0, doc="goal tolerance", symbol="ε_goal", unit="m", eq="§5.1.1", lo=0.0, lo_open=True
+    )
+    delta_safe: float = param(
+        0.8, doc="obstacle clearance of every edge", symbol="δ_safe", unit="m", eq="§5.1.1", lo=0.0
+    )
     module_b: bool = param(True, doc="hybrid guided sampling", eq="§3.1.2")
     module_c: bool = param(True, doc="perception-based adaptive step", eq="§3.1.3")
     module_d: bool = param(True, doc="inefficient-node pruning", eq="§3.1.4")
     module_e: bool = param(True, doc="path pruning and iterative smoothing", eq="§3.1.5")
-    p_f: float = param(0.3, doc="probability of focus-sphere sampling", symbol="P_f",
-                       eq="Table 1", lo=0.0, hi=1.0)
-    p_g: float = param(0.3, doc="probability that the focus centre is the goal", symbol="P_g",
-                       eq="Table 1", lo=0.0, hi=1.0)
-    rho: float = param(1.0, doc="focus radius scale", symbol="ρ", eq="Table 1", lo=0.0,
-                       lo_open=True)
-    lam: float = param(1 / 3, doc="focus radius shape (1/3 = uniform in the ball)",
-                       symbol="λ", eq="Table 1", lo=0.0, lo_open=True)
-    beta: float = param(0.8, doc="adaptive-step sensitivity", symbol="β", unit="1/m",
-                        eq="Table 1", lo=0.0, lo_open=True)
-    delta_min: float = param(0.4, doc="adaptive-step lower limit", symbol="δ_min", unit="m",
-                             eq="Table 1", lo=0.0, lo_open=True)
-    ds_smooth: float = param(0.2, doc="smoothing resampling interval", symbol="Δs_smooth",
-                             unit="m", eq="Table 1", lo=0.0, lo_open=True)
-    lambda_s: float = param(1.0, doc="smoothness weight (ours)", symbol="λ_s", eq="§3.1.5",
-                            lo=0.0)
-    lambda_p: float = param(0.05, doc="fidelity weight (ours)", symbol="λ_p", eq="§3.1.5",
-                            lo=0.0, lo_open=True)
-    smooth_iters: int = param(20, doc="cap on smoothing re-weighting iterations (ours)",
-                              eq="§3.1.5", lo=1)
-    smooth_weight_gain: float = param(10.0, doc="factor raising w of colliding points (ours)",
-                                      eq="§3.1.5", lo=1.0, lo_open=True)
+    p_f: float = param(
+        0.3, doc="probability of focus-sphere sampling", symbol="P_f", eq="Table 1", lo=0.0, hi=1.0
+    )
+    p_g: float = param(
+        0.3,
+        doc="probability that the focus centre is the goal",
+        symbol="P_g",
+        eq="Table 1",
+        lo=0.0,
+        hi=1.0,
+    )
+    rho: float = param(
+        1.0, doc="focus radius scale", symbol="ρ", eq="Table 1", lo=0.0, lo_open=True
+    )
+    lam: float = param(
+        1 / 3,
+        doc="focus radius shape (1/3 = uniform in the ball)",
+        symbol="λ",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    beta: float = param(
+        0.8,
+        doc="adaptive-step sensitivity",
+        symbol="β",
+        unit="1/m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    delta_min: float = param(
+        0.4,
+        doc="adaptive-step lower limit",
+        symbol="δ_min",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    ds_smooth: float = param(
+        0.2,
+        doc="smoothing resampling interval",
+        symbol="Δs_smooth",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    lambda_s: float = param(1.0, doc="smoothness weight (ours)", symbol="λ_s", eq="§3.1.5", lo=0.0)
+    lambda_p: float = param(
+        0.05, doc="fidelity weight (ours)", symbol="λ_p", eq="§3.1.5", lo=0.0, lo_open=True
+    )
+    smooth_iters: int = param(
+        20, doc="cap on smoothing re-weighting iterations (ours)", eq="§3.1.5", lo=1
+    )
+    smooth_weight_gain: float = param(
+        10.0, doc="factor raising w of colliding points (ours)", eq="§3.1.5", lo=1.0, lo_open=True
+    )
 
 
 @dataclass(frozen=True)
 class LeaderConfig:
     """Virtual leader and local-target selection (SPEC §4, paper §3.3)."""
 
-    gamma1: float = param(1.2, doc="velocity damping", symbol="γ1", unit="1/s", eq="§3.3.1",
-                          lo=0.0)
-    k_att: float = param(0.8, doc="attraction to the local target", symbol="k_att",
-                         unit="1/s²", eq="§3.3.1", lo=0.0)
-    k_rep: float = param(4.0, doc="obstacle repulsion gain on the leader (ours)",
-                         symbol="k_rep", eq="§3.3.1", lo=0.0)
-    k_form0: float = param(0.6, doc="baseline formation-centre regression gain",
-                           symbol="k_form0", unit="1/s²", eq="§3.3.1", lo=0.0)
-    gamma2: float = param(5.0, doc="attenuation of k_form near the goal", symbol="γ2",
-                          unit="m", eq="§3.3.1", lo=0.0)
-    delta_goal: float = param(2.0, doc="distance to the goal below which k_form = 0",
-                              symbol="δ_goal", unit="m", eq="§3.3.1", lo=0.0)
-    ds_min: float = param(1.0, doc="shortest look-ahead step", symbol="Δs_min", unit="m",
-                          eq="§3.3.2", lo=0.0, lo_open=True)
-    ds_max: float = param(4.0, doc="longest look-ahead step", symbol="Δs_max", unit="m",
-                          eq="§3.3.2", lo=0.0, lo_open=True)
-    alpha: float = param(20.0, doc="steepness of the curvature sigmoid", symbol="α",
-                         unit="m", eq="§3.3.2", lo=0.0)
-    kappa_th: float = param(0.2, doc="curvature threshold of the sigmoid", symbol="κ_th",
-                            unit="1/m", eq="§3.3.2", lo=0.0)
+    gamma1: float = param(1.2, doc="velocity damping", symbol="γ1", unit="1/s", eq="§3.3.1", lo=0.0)
+    k_att: float = param(
+        0.8, doc="attraction to the local target", symbol="k_att", unit="1/s²", eq="§3.3.1", lo=0.0
+    )
+    k_rep: float = param(
+        4.0, doc="obstacle repulsion gain on the leader (ours)", symbol="k_rep", eq="§3.3.1", lo=0.0
+    )
+    k_form0: float = param(
+        0.6,
+        doc="baseline formation-centre regression gain",
+        symbol="k_form0",
+        unit="1/s²",
+        eq="§3.3.1",
+        lo=0.0,
+    )
+    gamma2: float = param(
+        5.0, doc="attenuation of k_form near the goal", symbol="γ2", unit="m", eq="§3.3.1", lo=0.0
+    )
+    delta_goal: float = param(
+        2.0,
+        doc="distance to the goal below which k_form = 0",
+        symbol="δ_goal",
+        unit="m",
+        eq="§3.3.1",
+        lo=0.0,
+    )
+    ds_min: float = param(
+        1.0,
+        doc="shortest look-ahead step",
+        symbol="Δs_min",
+        unit="m",
+        eq="§3.3.2",
+        lo=0.0,
+        lo_open=True,
+    )
+    ds_max: float = param(
+        4.0,
+        doc="longest look-ahead step",
+        symbol="Δs_max",
+        unit="m",
+        eq="§3.3.2",
+        lo=0.0,
+        lo_open=True,
+    )
+    alpha: float = param(
+        20.0, doc="steepness of the curvature sigmoid", symbol="α", unit="m", eq="§3.3.2", lo=0.0
+    )
+    kappa_th: float = param(
+        0.2,
+        doc="curvature threshold of the sigmoid",
+        symbol="κ_th",
+        unit="1/m",
+        eq="§3.3.2",
+        lo=0.0,
+    )
 
 
 @dataclass(frozen=True)
@@ -190,44 +314,66 @@ class ControllerConfig:
     """Improved-APF formation controller and dual-mode switching (SPEC §3–§4)."""
 
     k1c: float = param(0.02, doc="inter-UAV barrier gain", symbol="k1c", eq="§3.2.1", lo=0.0)
-    k2c: float = param(0.5, doc="inter-UAV relative-velocity damping", symbol="k2c",
-                       eq="§3.2.1", lo=0.0)
-    r_interact: float = param(3.0, doc="range of the inter-UAV barrier (ours)", unit="m",
-                              eq="§3.2.1", lo=0.0, lo_open=True)
-    barrier_cap: float = param(20.0, doc="cap on the barrier force norm", unit="m/s²",
-                               eq="§3.2.1", lo=0.0, lo_open=True)
-    k2o: float = param(2.0, doc="base obstacle repulsion gain", symbol="k2o", eq="§3.2.2",
-                       lo=0.0)
-    k3o: float = param(1.0, doc="obstacle-speed gain factor", symbol="k3o", eq="§3.2.2",
-                       lo=0.0)
-    k4o: float = param(0.3, doc="damping in the obstacle term", symbol="k4o", eq="§3.2.2",
-                       lo=0.0)
-    n: float = param(1.0, doc="goal-distance exponent of U_o", symbol="n", eq="§3.2.2",
-                     lo=0.0)
+    k2c: float = param(
+        0.5, doc="inter-UAV relative-velocity damping", symbol="k2c", eq="§3.2.1", lo=0.0
+    )
+    r_interact: float = param(
+        3.0,
+        doc="range of the inter-UAV barrier (ours)",
+        unit="m",
+        eq="§3.2.1",
+        lo=0.0,
+        lo_open=True,
+    )
+    barrier_cap: float = param(
+        20.0, doc="cap on the barrier force norm", unit="m/s²", eq="§3.2.1", lo=0.0, lo_open=True
+    )
+    k2o: float = param(2.0, doc="base obstacle repulsion gain", symbol="k2o", eq="§3.2.2", lo=0.0)
+    k3o: float = param(1.0, doc="obstacle-speed gain factor", symbol="k3o", eq="§3.2.2", lo=0.0)
+    k4o: float = param(0.3, doc="damping in the obstacle term", symbol="k4o", eq="§3.2.2", lo=0.0)
+    n: float = param(1.0, doc="goal-distance exponent of U_o", symbol="n", eq="§3.2.2", lo=0.0)
     k1f: float = param(1.0, doc="formation position gain", symbol="k1f", eq="§3.2.3", lo=0.0)
     k2f: float = param(1.5, doc="formation velocity gain", symbol="k2f", eq="§3.2.3", lo=0.0)
-    a_i0: float = param(1.0, doc="every follower's weight on the leader", symbol="a_i0",
-                        eq="§2.1", lo=0.0)
-    eta1: float = param(0.5, doc="complexity threshold for Mode 1", symbol="η1", unit="1/m",
-                        eq="§3.3.3", lo=0.0, lo_open=True)
-    eta_hyst: float = param(0.1, doc="hysteresis band on η (fraction of η1)", eq="§3.3.3",
-                            lo=0.0, hi=1.0)
-    delta_f: float = param(3.0, doc="formation-error threshold for Mode 1", symbol="δ_f",
-                           unit="m", eq="§3.3.3", lo=0.0, lo_open=True)
-    eps: float = param(0.1, doc="regulariser of η", symbol="ε", unit="m", eq="§3.3.3",
-                       lo=0.0, lo_open=True)
-    k1max: float = param(1.0, doc="largest formation weight", symbol="k1max", eq="§3.3.3",
-                         lo=0.0)
-    k1min: float = param(0.2, doc="smallest formation weight", symbol="k1min", eq="§3.3.3",
-                         lo=0.0)
+    a_i0: float = param(
+        1.0, doc="every follower's weight on the leader", symbol="a_i0", eq="§2.1", lo=0.0
+    )
+    eta1: float = param(
+        0.5,
+        doc="complexity threshold for Mode 1",
+        symbol="η1",
+        unit="1/m",
+        eq="§3.3.3",
+        lo=0.0,
+        lo_open=True,
+    )
+    eta_hyst: float = param(
+        0.1, doc="hysteresis band on η (fraction of η1)", eq="§3.3.3", lo=0.0, hi=1.0
+    )
+    delta_f: float = param(
+        3.0,
+        doc="formation-error threshold for Mode 1",
+        symbol="δ_f",
+        unit="m",
+        eq="§3.3.3",
+        lo=0.0,
+        lo_open=True,
+    )
+    eps: float = param(
+        0.1, doc="regulariser of η", symbol="ε", unit="m", eq="§3.3.3", lo=0.0, lo_open=True
+    )
+    k1max: float = param(1.0, doc="largest formation weight", symbol="k1max", eq="§3.3.3", lo=0.0)
+    k1min: float = param(0.2, doc="smallest formation weight", symbol="k1min", eq="§3.3.3", lo=0.0)
     k2_0: float = param(1.0, doc="base inter-UAV weight", symbol="k2_0", eq="§3.3.3", lo=0.0)
     k3_0: float = param(1.0, doc="base obstacle weight", symbol="k3_0", eq="§3.3.3", lo=0.0)
-    sigma: float = param(0.3, doc="sharpness of k_u3", symbol="σ", eq="§3.3.3", lo=0.0,
-                         lo_open=True)
-    k_att1: float = param(0.6, doc="Mode 2 attraction to the leader", symbol="k_att1",
-                          eq="§3.3.3", lo=0.0)
-    k_att2: float = param(0.4, doc="Mode 2 attraction to the nearest path point",
-                          symbol="k_att2", eq="§3.3.3", lo=0.0)
+    sigma: float = param(
+        0.3, doc="sharpness of k_u3", symbol="σ", eq="§3.3.3", lo=0.0, lo_open=True
+    )
+    k_att1: float = param(
+        0.6, doc="Mode 2 attraction to the leader", symbol="k_att1", eq="§3.3.3", lo=0.0
+    )
+    k_att2: float = param(
+        0.4, doc="Mode 2 attraction to the nearest path point", symbol="k_att2", eq="§3.3.3", lo=0.0
+    )
 
 
 @dataclass(frozen=True)
@@ -235,8 +381,7 @@ class RewardConfig:
     """Weights of the per-agent reward terms (:mod:`uav_env.rewards`)."""
 
     w_formation: float = param(0.1, doc="penalty per metre of formation error", lo=0.0)
-    w_progress: float = param(1.0, doc="reward per metre of leader progress along the path",
-                              lo=0.0)
+    w_progress: float = param(1.0, doc="reward per metre of leader progress along the path", lo=0.0)
     w_proximity: float = param(0.5, doc="penalty for obstacle proximity inside r_u", lo=0.0)
     w_collision: float = param(10.0, doc="penalty on collision", lo=0.0)
     w_control: float = param(0.01, doc="penalty on ‖u‖² / u_max²", lo=0.0)
@@ -252,8 +397,9 @@ class EnvConfig:
     k_obstacles: int = param(4, doc="obstacle points in each observation", lo=0)
     n_lidar: int = param(0, doc="lidar rays per UAV (0 disables)", lo=0)
     terminate_on_collision: bool = param(True, doc="a colliding UAV leaves the episode")
-    settle_error: float = param(1.0, doc="mean formation error counted as settled", unit="m",
-                                lo=0.0, lo_open=True)
+    settle_error: float = param(
+        1.0, doc="mean formation error counted as settled", unit="m", lo=0.0, lo_open=True
+    )
 
 
 @dataclass(frozen=True)
@@ -331,7 +477,7 @@ def override(obj: T, values: Mapping[str, Any], *, where: str = "") -> T:
             changes[key] = override(current, value, where=f"{where}{key}.")
         else:
             changes[key] = _check_value(type(obj), fields[key], value, where)
-    new = dataclasses.replace(obj, **changes)  # type: ignore[type-var]
+    new = dataclasses.replace(obj, **changes)
     _cross_check(new, where)
     return new
 

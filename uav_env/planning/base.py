@@ -139,9 +139,7 @@ class PlanResult:
     time_first_solution: float
     total_time: float
     tree_nodes: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
-    tree_parents: npt.NDArray[np.int64] = field(
-        default_factory=lambda: np.zeros(0, dtype=np.int64)
-    )
+    tree_parents: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     best_cost_trace: FloatArray = field(default_factory=lambda: np.zeros(0))
     raw_path: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     settings: dict[str, object] = field(default_factory=dict)

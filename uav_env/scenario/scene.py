@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal, Union
+from typing import Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -73,8 +73,8 @@ class Mesh:
     kind: Literal["mesh"] = "mesh"
 
 
-StaticShape = Union[Box, Cylinder, Mesh]
-DynamicShape = Union[Box, Cylinder]
+StaticShape = Box | Cylinder | Mesh
+DynamicShape = Box | Cylinder
 
 
 @dataclass(frozen=True)

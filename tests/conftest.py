@@ -1,0 +1,59 @@
+"""Shared fixtures: a small random scene of boxes and cylinders with its analytic distances."""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+import pytest
+
+from uav_env.geometry import box_signed_distance, cylinder_signed_distance
+from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Scene
+
+FloatArray = npt.NDArray[np.float64]
+
+
+def make_block_scene(seed: int = 0, n: int = 40) -> Scene:
+    """A 150 × 60 × 20 m scene with ``n`` random yawed boxes and cylinders, one mover."""
+    rng = np.random.default_rng(seed)
+    static: list[Box | Cylinder] = []
+    for i in range(n):
+        c = tuple(float(x) for x in rng.uniform([10, 0, 0], [140, 60, 12]))
+        if i % 2:
+            size = tuple(float(x) for x in rng.uniform(1.0, 8.0, 3))
+            static.append(Box(c, size, float(rng.uniform(0.0, np.pi))))  # type: ignore[arg-type]
+        else:
+            r, h = float(rng.uniform(0.3, 3.0)), float(rng.uniform(2.0, 20.0))
+            static.append(Cylinder(c, r, h))  # type: ignore[arg-type]
+    dynamic = (DynamicObstacle(Cylinder((82.8, 65.0, 10.0), 3.0, 20.0), (0.0, -0.325, 0.0)),)
+    return Scene(
+        name=f"blocks_{seed}",
+        bounds_min=(0.0, 0.0, 0.0),
+        bounds_max=(150.0, 60.0, 20.0),
+        start=(2.0, 30.0, 5.0),
+        goal=(145.0, 30.0, 5.0),
+        formation=Formation(((2.0, 30.0, 5.0),), ((0.0, 0.0, 0.0),)),
+        static=tuple(static),
+        dynamic=dynamic,
+    )
+
+
+def analytic_distances(scene: Scene, points: FloatArray, t: float = 0.0) -> FloatArray:
+    """(K, M) signed distance of every point to every obstacle (static, then dynamic)."""
+    rows = []
+    shapes: list[tuple[Box | Cylinder, FloatArray]] = []
+    for s in scene.static:
+        assert isinstance(s, (Box, Cylinder))
+        shapes.append((s, np.asarray(s.center, dtype=float)))
+    for d in scene.dynamic:
+        shapes.append((d.shape, d.state_at(t, scene.bounds_min, scene.bounds_max)[0]))
+    for s, c in shapes:
+        if isinstance(s, Box):
+            rows.append(box_signed_distance(points, c, s.size, s.yaw))
+        else:
+            rows.append(cylinder_signed_distance(points, c, s.radius, s.height))
+    return np.array(rows)
+
+
+@pytest.fixture(scope="session")
+def block_scene() -> Scene:
+    return make_block_scene(0)

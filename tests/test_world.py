@@ -1,0 +1,261 @@
+"""World: PyBullet answers against analytic geometry, isolation, pickling, leaks."""
+
+from __future__ import annotations
+
+import copy
+import gc
+import pickle
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from tests.conftest import analytic_distances, make_block_scene
+from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Mesh, Scene
+from uav_env.world import World
+
+# PyBullet's narrowphase answers within a millimetre of the analytic distance here.
+TOL = 2e-3
+TOL_PENETRATION = 5e-3
+
+
+def _tiny_scene(static: tuple = (), dynamic: tuple = ()) -> Scene:  # type: ignore[type-arg]
+    return Scene(
+        name="tiny",
+        bounds_min=(0.0, 0.0, 0.0),
+        bounds_max=(20.0, 20.0, 20.0),
+        start=(1.0, 1.0, 1.0),
+        goal=(19.0, 19.0, 1.0),
+        formation=Formation(((1.0, 1.0, 1.0),), ((0.0, 0.0, 0.0),)),
+        static=static,
+        dynamic=dynamic,
+    )
+
+
+@pytest.fixture()
+def world(block_scene: Scene):  # type: ignore[no-untyped-def]
+    w = World(block_scene)
+    yield w
+    w.close()
+
+
+def test_closest_distances_match_analytic(world: World, block_scene: Scene) -> None:
+    rng = np.random.default_rng(1)
+    pts = rng.uniform([0, 0, 0], [150, 60, 20], (3000, 3))
+    hits = world.closest_obstacles(pts, radius=5.0)
+    ref_all = analytic_distances(block_scene, pts)
+    ref = ref_all.min(axis=0)
+    within = ref <= 5.0 - TOL
+    beyond = ref > 5.0 + TOL
+    assert within.sum() > 500 and beyond.sum() > 500  # the sample exercises both cases
+    np.testing.assert_allclose(hits.distance[within], ref[within], atol=TOL)
+    assert np.all(np.isinf(hits.distance[beyond]))
+    assert np.all(hits.obstacle_id[beyond] == -1)
+    # the reported point lies on the reported obstacle's surface, at the reported distance
+    ok = within & (hits.distance > 0.05)
+    np.testing.assert_allclose(
+        np.linalg.norm(pts[ok] - hits.point[ok], axis=1), hits.distance[ok], atol=TOL
+    )
+    surf = analytic_distances(block_scene, hits.point[ok])
+    np.testing.assert_allclose(surf[hits.obstacle_id[ok], np.arange(ok.sum())], 0.0, atol=TOL)
+    # normals point from the obstacle to the query point
+    expect = (pts[ok] - hits.point[ok]) / hits.distance[ok, None]
+    np.testing.assert_allclose(hits.normal[ok], expect, atol=1e-2)
+
+
+def test_inside_points_have_negative_distance(world: World, block_scene: Scene) -> None:
+    centres = np.array([s.center for s in block_scene.static])
+    d = world.clearance(centres, radius=5.0)
+    assert np.all(d < 0)
+    assert np.all(world.contains(centres))
+    ref = analytic_distances(block_scene, centres).min(axis=0)
+    # penetration depths come from Bullet's EPA, a few mm off on cylinders
+    np.testing.assert_allclose(d, ref, atol=TOL_PENETRATION)
+
+
+def test_nearby_obstacles_sorted_and_per_obstacle(world: World, block_scene: Scene) -> None:
+    rng = np.random.default_rng(2)
+    pts = rng.uniform([0, 0, 0], [150, 60, 20], (400, 3))
+    hits = world.nearby_obstacles(pts, radius=8.0, k=3)
+    assert hits.distance.shape == (400, 3) and hits.point.shape == (400, 3, 3)
+    ref = analytic_distances(block_scene, pts)
+    order = np.sort(np.where(ref <= 8.0, ref, np.inf), axis=0)[:3].T
+    fin = np.isfinite(order) & (order < 8.0 - TOL)
+    np.testing.assert_allclose(hits.distance[fin], order[fin], atol=TOL)
+    finite_pairs = np.isfinite(hits.distance[:, 1:])
+    gaps = hits.distance[:, 1:][finite_pairs] - hits.distance[:, :-1][finite_pairs]
+    assert np.all(gaps >= 0)
+    ids = hits.obstacle_id
+    for row in ids:
+        real = row[row >= 0]
+        assert len(set(real.tolist())) == len(real)
+
+
+def test_dynamic_obstacle_moves_and_reports_velocity() -> None:
+    mover = DynamicObstacle(Cylinder((10.0, 2.0, 10.0), 1.0, 20.0), (0.0, 0.5, 0.0))
+    w = World(_tiny_scene(dynamic=(mover,)))
+    q = np.array([[10.0, 10.0, 10.0]])
+    assert np.isinf(w.closest_obstacles(q, 5.0).distance[0])
+    w.step(10.0)  # centre at y = 7, surface at y = 8
+    h = w.closest_obstacles(q, 5.0)
+    assert h.distance[0] == pytest.approx(2.0, abs=TOL)
+    np.testing.assert_allclose(h.velocity[0], [0.0, 0.5, 0.0])
+    assert w.time == pytest.approx(10.0)
+    w.reset()
+    assert np.isinf(w.closest_obstacles(q, 5.0).distance[0])
+    w.close()
+
+
+def test_segments_match_dense_sampling(world: World, block_scene: Scene) -> None:
+    rng = np.random.default_rng(3)
+    a = rng.uniform([0, 0, 0], [150, 60, 20], (1500, 3))
+    d = rng.normal(size=(1500, 3))
+    b = a + 2.0 * d / np.linalg.norm(d, axis=1)[:, None]
+    free = world.segments_free(a, b, margin=0.8)
+    s = np.linspace(0.0, 1.0, 401)
+    clear = np.array(
+        [
+            analytic_distances(block_scene, a[i] + s[:, None] * (b[i] - a[i])).min()
+            for i in range(len(a))
+        ]
+    )
+    decided = np.abs(clear - 0.8) > 0.02  # away from the 5 mm sampling / quantum ambiguity
+    assert (~free).sum() > 50 and free.sum() > 50
+    np.testing.assert_array_equal(free[decided], clear[decided] >= 0.8)
+    assert world.segment_free(a[0], b[0], 0.8) == free[0]
+
+
+def test_segment_through_thin_wall_and_long_segments() -> None:
+    wall = Box((10.0, 10.0, 10.0), (0.2, 20.0, 20.0))
+    w = World(_tiny_scene(static=(wall,)))
+    a = np.array([[1.0, 10.0, 10.0], [1.0, 10.0, 10.0], [9.05, 1.0, 10.0]])
+    b = np.array([[19.0, 10.0, 10.0], [8.0, 10.0, 10.0], [9.05, 19.0, 10.0]])
+    # crosses the wall; stays 1.9 m away; runs parallel 0.85 m from the face (> 0.8 m)
+    np.testing.assert_array_equal(w.segments_free(a, b, 0.8), [False, True, True])
+    np.testing.assert_array_equal(w.segments_free(a[2:], b[2:], 0.9), [False])
+    # a zero-length segment is a point check
+    assert w.segment_free([5.0, 5.0, 5.0], [5.0, 5.0, 5.0], 0.8)
+    assert not w.segment_free([9.5, 5.0, 5.0], [9.5, 5.0, 5.0], 0.8)
+    w.close()
+
+
+def test_ray_cast_hits_boxes() -> None:
+    wall = Box((10.0, 10.0, 10.0), (2.0, 20.0, 20.0))
+    w = World(_tiny_scene(static=(wall,)))
+    hits = w.ray_cast(
+        [[0.0, 10.0, 10.0], [0.0, 10.0, 10.0]], [[20.0, 10.0, 10.0], [5.0, 10.0, 10.0]]
+    )
+    np.testing.assert_allclose(hits.fraction, [9.0 / 20.0, 1.0], atol=1e-6)
+    np.testing.assert_allclose(hits.point[0], [9.0, 10.0, 10.0], atol=1e-6)
+    np.testing.assert_allclose(hits.normal[0], [-1.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_array_equal(hits.obstacle_id, [0, -1])
+    # more rays than one pybullet batch
+    many = w.ray_cast(
+        np.tile([0.0, 10.0, 10.0], (20000, 1)), np.tile([20.0, 10.0, 10.0], (20000, 1))
+    )
+    assert np.all(many.obstacle_id == 0)
+    w.close()
+
+
+def test_is_free_bounds_and_margin() -> None:
+    w = World(_tiny_scene(static=(Box((10.0, 10.0, 10.0), (2.0, 2.0, 2.0)),)))
+    pts = [[5.0, 5.0, 5.0], [11.5, 10.0, 10.0], [12.0, 10.0, 10.0], [-1.0, 5.0, 5.0]]
+    np.testing.assert_array_equal(w.is_free(pts, 0.8), [True, False, True, False])
+    w.close()
+
+
+def test_mesh_obstacle_distance_and_inside(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    obj = tmp_path / "cube.obj"
+    verts = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    obj.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
+        + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces)
+    )
+    mesh = Mesh(obj, scale=(4.0, 4.0, 4.0), position=(8.0, 8.0, 8.0))  # cube [8, 12]^3
+    w = World(_tiny_scene(static=(mesh,)))
+    d = w.clearance([[5.0, 10.0, 10.0], [10.0, 10.0, 14.5], [10.0, 10.0, 10.0]], radius=6.0)
+    np.testing.assert_allclose(d[:2], [3.0, 2.5], atol=TOL)
+    assert d[2] < 0  # the winding number marks the inside of the closed mesh
+    assert w.contains([[10.0, 10.0, 10.0]])[0]
+    assert w.clearance([[10.0, 10.0, 10.0]], radius=0.5)[0] == pytest.approx(-2.0, abs=TOL)
+    assert not w.is_free([[10.0, 10.0, 10.0]], 0.8)[0]
+    assert not w.segment_free([5.0, 10.0, 10.0], [15.0, 10.0, 10.0], 0.5)
+    assert w.segment_free([5.0, 5.0, 10.0], [15.0, 5.0, 10.0], 0.5)
+    w.close()
+
+
+def test_bad_query_input_is_rejected(world: World) -> None:
+    with pytest.raises(ValueError, match=r"points\[1\]: not finite"):
+        world.closest_obstacles([[1.0, 2.0, 3.0], [np.nan, 0.0, 0.0]], 5.0)
+    with pytest.raises(ValueError, match=r"points: expected shape \(M, 3\)"):
+        world.closest_obstacles([[1.0, 2.0]], 5.0)
+    with pytest.raises(ValueError, match="b: shape"):
+        world.segments_free([[0.0, 0.0, 0.0]], [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]], 0.8)
+    with pytest.raises(ValueError, match="margin"):
+        world.segments_free([[0.0, 0.0, 0.0]], [[1.0, 1.0, 1.0]], -1.0)
+    with pytest.raises(ValueError, match="k: must be"):
+        world.nearby_obstacles([[0.0, 0.0, 0.0]], 5.0, 0)
+    with pytest.raises(ValueError, match="time"):
+        world.set_time(float("inf"))
+
+
+def test_two_worlds_are_isolated() -> None:
+    w1 = World(_tiny_scene(static=(Box((10.0, 10.0, 10.0), (2.0, 2.0, 2.0)),)))
+    w2 = World(_tiny_scene(static=(Box((15.0, 15.0, 15.0), (2.0, 2.0, 2.0)),)))
+    q = [[10.0, 10.0, 13.0]]
+    assert w1.clearance(q, 10.0)[0] == pytest.approx(2.0, abs=TOL)
+    assert w2.clearance(q, 10.0)[0] == pytest.approx(np.sqrt(33.0), abs=TOL)
+    assert w1.client_id != w2.client_id
+    w1.close()
+    assert w2.clearance(q, 10.0)[0] == pytest.approx(np.sqrt(33.0), abs=TOL)
+    w2.close()
+
+
+def test_pickle_and_copy_round_trip(world: World) -> None:
+    pts = np.random.default_rng(4).uniform([0, 0, 0], [150, 60, 20], (200, 3))
+    world.step(30.0)
+    expect = world.clearance(pts, 5.0)
+    for clone in (pickle.loads(pickle.dumps(world)), copy.deepcopy(world)):
+        assert clone.time == world.time
+        np.testing.assert_array_equal(clone.clearance(pts, 5.0), expect)
+        assert clone.client_id != world.client_id
+        clone.close()
+    np.testing.assert_array_equal(world.clearance(pts, 5.0), expect)
+
+
+def test_close_is_idempotent_and_final(block_scene: Scene) -> None:
+    w = World(block_scene)
+    cid = w.client_id
+    w.close()
+    w.close()
+    assert not p.isConnected(physicsClientId=cid)
+    with pytest.raises(RuntimeError, match="closed"):
+        w.clearance([[1.0, 1.0, 1.0]], 100.0)
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * 4096 / 2**20
+
+
+def test_thousand_worlds_leak_neither_clients_nor_memory() -> None:
+    scene = make_block_scene(5, n=20)
+    q = [[50.0, 30.0, 5.0]]
+
+    def cycle() -> int:
+        w = World(scene)
+        w.clearance(q, 5.0)
+        cid = w.client_id
+        w.close()
+        return cid
+
+    for _ in range(50):  # warm-up: allocator pools, pybullet's statics
+        cycle()
+    gc.collect()
+    before = _rss_mb()
+    ids = [cycle() for _ in range(1000)]
+    gc.collect()
+    grown = _rss_mb() - before
+    assert not any(p.isConnected(physicsClientId=c) for c in set(ids))
+    assert grown < 20.0, f"RSS grew by {grown:.1f} MB over 1000 worlds"

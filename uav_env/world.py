@@ -1,0 +1,600 @@
+"""The collision world: one PyBullet ``DIRECT`` client holding the scene's obstacles.
+
+:class:`World` builds one static body per obstacle (never compound shapes: PyBullet's
+``getClosestPoints`` answers wrong distances on ``createCollisionShapeArray`` compounds), moves
+the dynamic obstacles kinematically, and answers geometric queries in world coordinates:
+
+* :meth:`World.closest_obstacles` / :meth:`World.nearby_obstacles` — closest obstacle points
+  to a batch of query points within a radius (the controller's sensing, the planner's
+  ``d_obs``);
+* :meth:`World.segments_free` — whether segments keep a clearance margin (the planner's edge
+  check), exact up to the capsule-length quantum;
+* :meth:`World.ray_cast` — batched ray casts (``rayTestBatch``) for lidar-like sensing;
+* :meth:`World.clearance`, :meth:`World.contains`, :meth:`World.is_free`.
+
+A numpy broadphase over the obstacles' axis-aligned bounding boxes picks the few candidate
+obstacles of each query; PyBullet then computes the exact distances. Every ``p.*`` call passes
+``physicsClientId``. The client is connected lazily and dropped on pickling, so copies made by
+vectorised RL wrappers get independent clients; :meth:`close` is idempotent.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+import pybullet as p
+
+from uav_env.config import WorldConfig
+from uav_env.geometry import (
+    box_aabb,
+    cylinder_aabb,
+    read_obj_vertices_faces,
+    winding_number,
+)
+from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+_RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
+
+
+class ObstacleHits(NamedTuple):
+    """Closest obstacle points for a batch of query points.
+
+    For :meth:`World.closest_obstacles` the leading shape is (M,); for
+    :meth:`World.nearby_obstacles` it is (M, k), sorted by distance. Missing entries
+    (nothing within the radius) have ``distance = inf``, ``point = normal = nan``,
+    ``obstacle_id = -1`` and ``velocity = 0``.
+
+    Attributes:
+        distance: signed distance from the query point to the obstacle surface, m
+            (negative inside).
+        point: (..., 3) closest point on the obstacle surface, m, world frame.
+        normal: (..., 3) unit vector from the obstacle point towards the query point.
+        obstacle_id: index of the obstacle (static obstacles first, then dynamic ones).
+        velocity: (..., 3) the obstacle's velocity, m/s.
+    """
+
+    distance: FloatArray
+    point: FloatArray
+    normal: FloatArray
+    obstacle_id: IntArray
+    velocity: FloatArray
+
+
+class RayHits(NamedTuple):
+    """Results of :meth:`World.ray_cast` for M rays.
+
+    Attributes:
+        fraction: (M,) hit position as a fraction of the ray, 1.0 when nothing is hit.
+        point: (M, 3) hit point, m (the ray's end when nothing is hit).
+        normal: (M, 3) surface normal at the hit (0 when nothing is hit).
+        obstacle_id: (M,) obstacle index, -1 when nothing is hit.
+    """
+
+    fraction: FloatArray
+    point: FloatArray
+    normal: FloatArray
+    obstacle_id: IntArray
+
+
+def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a rotation by ``yaw`` rad about +z."""
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+def _z_to_direction_quaternion(d: FloatArray) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) rotating +z onto the unit vector ``d``."""
+    # half-way vector trick: q = (z × d, 1 + z·d), normalised; antiparallel handled apart.
+    w = 1.0 + d[2]
+    if w < 1e-9:
+        return (1.0, 0.0, 0.0, 0.0)
+    x, y = -d[1], d[0]
+    n = math.sqrt(x * x + y * y + w * w)
+    return (x / n, y / n, 0.0, w / n)
+
+
+def _as_points(points: npt.ArrayLike, name: str = "points") -> FloatArray:
+    """Validate a (M, 3) batch of finite points."""
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.ndim == 1 and arr.shape == (3,):
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name}: expected shape (M, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.argwhere(~np.isfinite(arr))[0, 0])
+        raise ValueError(f"{name}[{bad}]: not finite: {arr[bad].tolist()}")
+    return arr
+
+
+class World:
+    """The scene's obstacles in a PyBullet ``DIRECT`` client, with geometric queries.
+
+    Obstacle ids run over ``scene.static`` first, then ``scene.dynamic``. Dynamic obstacles
+    move kinematically with :meth:`step` / :meth:`set_time` (see
+    :meth:`DynamicObstacle.state_at`).
+
+    Args:
+        scene: the scene to build.
+        config: world settings (probe radius, capsule-length quantum).
+
+    Example:
+        >>> world = World(scene)
+        >>> hits = world.closest_obstacles([[10.0, 30.0, 5.0]], radius=5.0)
+        >>> world.segments_free([[2, 30, 5]], [[4, 30, 5]], margin=0.8)
+        >>> world.close()
+    """
+
+    def __init__(self, scene: Scene, config: WorldConfig | None = None) -> None:
+        self.scene = scene
+        self.config = config if config is not None else WorldConfig()
+        self._time = 0.0
+        self._closed = False
+        self._client: int | None = None
+        self._bodies: list[int] = []
+        self._body_to_obstacle: dict[int, int] = {}
+        self._probe = -1
+        self._capsules: dict[int, int] = {}
+        n_static = len(scene.static)
+        self.num_static = n_static
+        self.num_obstacles = n_static + len(scene.dynamic)
+        self._lo = np.asarray(scene.bounds_min, dtype=np.float64)
+        self._hi = np.asarray(scene.bounds_max, dtype=np.float64)
+        # Static geometry that needs no client: AABBs and mesh triangles (for inside tests).
+        self._aabb = np.zeros((self.num_obstacles, 2, 3))
+        self._velocity = np.zeros((self.num_obstacles, 3))
+        self._mesh_triangles: dict[int, FloatArray] = {}
+        for i, shape in enumerate(scene.static):
+            if isinstance(shape, Mesh):
+                verts, faces = read_obj_vertices_faces(str(shape.path))
+                verts = verts * np.asarray(shape.scale) + np.asarray(shape.position)
+                self._mesh_triangles[i] = verts[faces]
+                self._aabb[i] = np.stack([verts.min(axis=0), verts.max(axis=0)])
+            else:
+                self._aabb[i] = self._shape_aabb(shape, np.asarray(shape.center, dtype=float))
+        self._update_dynamic_state()
+
+    # ---------------------------------------------------------------- lifecycle / pickling
+
+    @staticmethod
+    def _shape_aabb(shape: Box | Cylinder, center: FloatArray) -> FloatArray:
+        if isinstance(shape, Box):
+            return box_aabb(center, shape.size, shape.yaw)
+        return cylinder_aabb(center, shape.radius, shape.height)
+
+    def _connect(self) -> int:
+        """The client id, connecting and building the bodies on first use."""
+        if self._closed:
+            raise RuntimeError("World is closed; create a new World")
+        if self._client is not None:
+            return self._client
+        cid = p.connect(p.DIRECT)
+        if cid < 0:
+            raise RuntimeError("pybullet.connect(DIRECT) failed")
+        self._client = cid
+        try:
+            self._build(cid)
+        except Exception:
+            self._disconnect()
+            raise
+        return cid
+
+    def _shape_id(self, shape: Box | Cylinder | Mesh, cid: int) -> int:
+        if isinstance(shape, Box):
+            return int(
+                p.createCollisionShape(
+                    p.GEOM_BOX, halfExtents=shape.half_extents.tolist(), physicsClientId=cid
+                )
+            )
+        if isinstance(shape, Cylinder):
+            return int(
+                p.createCollisionShape(
+                    p.GEOM_CYLINDER,
+                    radius=shape.radius,
+                    height=shape.height,
+                    physicsClientId=cid,
+                )
+            )
+        return int(
+            p.createCollisionShape(
+                p.GEOM_MESH,
+                fileName=str(shape.path),
+                meshScale=list(shape.scale),
+                flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+                physicsClientId=cid,
+            )
+        )
+
+    def _build(self, cid: int) -> None:
+        self._bodies = []
+        shapes = [*self.scene.static, *(d.shape for d in self.scene.dynamic)]
+        for i, shape in enumerate(shapes):
+            sid = self._shape_id(shape, cid)
+            if isinstance(shape, Mesh):
+                pos, orn = list(shape.position), (0.0, 0.0, 0.0, 1.0)
+            else:
+                pos = list(shape.center)
+                orn = _yaw_quaternion(shape.yaw) if isinstance(shape, Box) else (0, 0, 0, 1)
+            body = int(
+                p.createMultiBody(
+                    baseMass=0.0,
+                    baseCollisionShapeIndex=sid,
+                    basePosition=pos,
+                    baseOrientation=orn,
+                    physicsClientId=cid,
+                )
+            )
+            self._bodies.append(body)
+            self._body_to_obstacle[body] = i
+        self._probe = int(
+            p.createCollisionShape(
+                p.GEOM_SPHERE, radius=self.config.probe_radius, physicsClientId=cid
+            )
+        )
+        self._capsules = {}
+        self._place_dynamic_bodies()
+
+    def _disconnect(self) -> None:
+        if self._client is not None:
+            try:
+                if p.isConnected(physicsClientId=self._client):
+                    p.disconnect(physicsClientId=self._client)
+            finally:
+                self._client = None
+                self._bodies = []
+                self._body_to_obstacle = {}
+                self._capsules = {}
+                self._probe = -1
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client. Idempotent; later queries raise RuntimeError."""
+        self._disconnect()
+        self._closed = True
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # pragma: no cover - depends on the garbage collector
+        with contextlib.suppress(Exception):
+            self._disconnect()
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state.update(_client=None, _bodies=[], _body_to_obstacle={}, _capsules={}, _probe=-1)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+
+    @property
+    def client_id(self) -> int:
+        """The PyBullet client id (connects on first use)."""
+        return self._connect()
+
+    # ------------------------------------------------------------------ dynamic obstacles
+
+    @property
+    def time(self) -> float:
+        """Current time of the dynamic obstacles, s."""
+        return self._time
+
+    def _update_dynamic_state(self) -> None:
+        for j, dyn in enumerate(self.scene.dynamic):
+            i = self.num_static + j
+            center, vel = dyn.state_at(self._time, self._lo, self._hi)
+            self._aabb[i] = self._shape_aabb(dyn.shape, center)
+            self._velocity[i] = vel
+
+    def _place_dynamic_bodies(self) -> None:
+        if self._client is None:
+            return
+        for j, dyn in enumerate(self.scene.dynamic):
+            i = self.num_static + j
+            center = 0.5 * (self._aabb[i, 0] + self._aabb[i, 1])
+            orn = _yaw_quaternion(dyn.shape.yaw) if isinstance(dyn.shape, Box) else (0, 0, 0, 1)
+            p.resetBasePositionAndOrientation(
+                self._bodies[i], center.tolist(), orn, physicsClientId=self._client
+            )
+
+    def set_time(self, t: float) -> None:
+        """Move every dynamic obstacle to its pose at time ``t`` (s)."""
+        if not math.isfinite(t):
+            raise ValueError(f"time: not finite: {t}")
+        self._time = float(t)
+        if self.scene.dynamic:
+            self._update_dynamic_state()
+            self._place_dynamic_bodies()
+
+    def reset(self, t: float = 0.0) -> None:
+        """Put the dynamic obstacles back at time ``t`` (default 0)."""
+        self.set_time(t)
+
+    def step(self, dt: float) -> None:
+        """Advance the dynamic obstacles by ``dt`` seconds."""
+        self.set_time(self._time + dt)
+
+    def obstacle_velocities(self) -> FloatArray:
+        """(K, 3) velocity of every obstacle at the current time, m/s (0 for static)."""
+        return self._velocity.copy()
+
+    def obstacle_aabbs(self) -> FloatArray:
+        """(K, 2, 3) axis-aligned bounds [min, max] of every obstacle now, m."""
+        return self._aabb.copy()
+
+    # -------------------------------------------------------------------- point queries
+
+    def _candidates(self, lo: FloatArray, hi: FloatArray) -> tuple[IntArray, IntArray]:
+        """Pairs (query index, obstacle index) whose AABBs overlap: the broadphase.
+
+        Args:
+            lo: (M, 3) lower corners of the query boxes.
+            hi: (M, 3) upper corners of the query boxes.
+        """
+        if self.num_obstacles == 0:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty
+        a = self._aabb
+        overlap = np.all(
+            (lo[:, None, :] <= a[None, :, 1, :]) & (hi[:, None, :] >= a[None, :, 0, :]), axis=2
+        )
+        qi, oi = np.nonzero(overlap)
+        return qi.astype(np.int64), oi.astype(np.int64)
+
+    def _point_distance(
+        self, cid: int, obstacle: int, q: FloatArray, radius: float
+    ) -> tuple[float, FloatArray, FloatArray] | None:
+        """Exact signed distance from ``q`` to one obstacle, if within ``radius``."""
+        r0 = self.config.probe_radius
+        res = p.getClosestPoints(
+            bodyA=self._bodies[obstacle],
+            bodyB=-1,
+            distance=max(min(radius, 1e6) - r0, 0.0),
+            collisionShapeB=self._probe,
+            collisionShapePositionB=q.tolist(),
+            physicsClientId=cid,
+        )
+        if not res:
+            return None
+        best = min(res, key=lambda r: r[8])
+        dist = best[8] + r0
+        if dist > radius:
+            return None
+        point = np.asarray(best[5], dtype=np.float64)
+        normal = -np.asarray(best[7], dtype=np.float64)
+        tris = self._mesh_triangles.get(obstacle)
+        if tris is not None and abs(winding_number(q[None, :], tris)[0]) > 0.5:  # either winding
+            dist, normal = -abs(dist), -normal
+        return dist, point, normal
+
+    def nearby_obstacles(self, points: npt.ArrayLike, radius: float, k: int) -> ObstacleHits:
+        """Up to ``k`` obstacles near each point, one closest surface point per obstacle.
+
+        Args:
+            points: (M, 3) query points, m, world frame.
+            radius: sensing radius, m; obstacles farther away are not reported.
+            k: how many obstacles per point (the nearest ones).
+
+        Returns:
+            :class:`ObstacleHits` with shapes (M, k) and (M, k, 3), sorted by distance.
+        """
+        q = _as_points(points)
+        if not radius >= 0.0:
+            raise ValueError(f"radius: must be ≥ 0, got {radius}")
+        if k < 1:
+            raise ValueError(f"k: must be ≥ 1, got {k}")
+        m = len(q)
+        dist = np.full((m, k), np.inf)
+        point = np.full((m, k, 3), np.nan)
+        normal = np.full((m, k, 3), np.nan)
+        ids = np.full((m, k), -1, dtype=np.int64)
+        vel = np.zeros((m, k, 3))
+        r_box = min(radius, 1e9)
+        qi, oi = self._candidates(q - r_box, q + r_box)
+        if len(qi) == 0:
+            return ObstacleHits(dist, point, normal, ids, vel)
+        cid = self._connect()
+        found: list[list[tuple[float, int, FloatArray, FloatArray]]] = [[] for _ in range(m)]
+        for i, o in zip(qi.tolist(), oi.tolist(), strict=True):
+            hit = self._point_distance(cid, o, q[i], radius)
+            if hit is not None:
+                found[i].append((hit[0], o, hit[1], hit[2]))
+        for i, hits in enumerate(found):
+            hits.sort(key=lambda h: h[0])
+            for j, (d, o, pt, nm) in enumerate(hits[:k]):
+                dist[i, j], ids[i, j] = d, o
+                point[i, j], normal[i, j] = pt, nm
+                vel[i, j] = self._velocity[o]
+        return ObstacleHits(dist, point, normal, ids, vel)
+
+    def closest_obstacles(self, points: npt.ArrayLike, radius: float) -> ObstacleHits:
+        """The closest obstacle point to each query point within ``radius``.
+
+        Args:
+            points: (M, 3) query points, m, world frame.
+            radius: search radius, m.
+
+        Returns:
+            :class:`ObstacleHits` with shapes (M,) and (M, 3).
+        """
+        h = self.nearby_obstacles(points, radius, 1)
+        return ObstacleHits(
+            h.distance[:, 0], h.point[:, 0], h.normal[:, 0], h.obstacle_id[:, 0], h.velocity[:, 0]
+        )
+
+    def clearance(self, points: npt.ArrayLike, radius: float = math.inf) -> FloatArray:
+        """Signed distance from each point to the nearest obstacle surface (negative inside).
+
+        Args:
+            points: (M, 3) query points, m.
+            radius: look no farther; points with nothing closer get ``radius``.
+
+        Returns:
+            (M,) clearance, m.
+        """
+        q = _as_points(points)
+        d = np.minimum(self.closest_obstacles(q, radius).distance, radius)
+        deep = (d > 0) & self._inside_meshes(q)  # inside a mesh, farther than radius from it
+        if np.any(deep):
+            cid = self._connect()
+            for i in np.nonzero(deep)[0]:
+                depths = [
+                    hit[0]
+                    for o in self._mesh_triangles
+                    if (hit := self._point_distance(cid, o, q[i], math.inf)) is not None
+                ]
+                d[i] = min(depths)
+        return d
+
+    def _inside_meshes(self, q: FloatArray) -> npt.NDArray[np.bool_]:
+        """(M,) whether each point lies inside a closed mesh obstacle (winding number)."""
+        inside = np.zeros(len(q), dtype=bool)
+        for o, tris in self._mesh_triangles.items():
+            box = np.all((q >= self._aabb[o, 0]) & (q <= self._aabb[o, 1]), axis=1)
+            if np.any(box):
+                inside[box] |= np.abs(winding_number(q[box], tris)) > 0.5
+        return inside
+
+    def contains(self, points: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+        """(M,) whether each point lies inside (or on) an obstacle."""
+        q = _as_points(points)
+        touching = self.clearance(q, radius=2.0 * self.config.probe_radius) <= 0.0
+        return touching | self._inside_meshes(q)
+
+    def is_free(self, points: npt.ArrayLike, margin: float) -> npt.NDArray[np.bool_]:
+        """(M,) whether each point is inside the map bounds with clearance ≥ ``margin``."""
+        q = _as_points(points)
+        inside = np.all((q >= self._lo) & (q <= self._hi), axis=1)
+        return inside & (self.clearance(q, radius=margin + 1e-9) >= margin)
+
+    # ------------------------------------------------------------------ segment queries
+
+    def _capsule(self, cid: int, length: float) -> tuple[int, float]:
+        """A cached capsule shape at least ``length`` long, and its actual length."""
+        quantum = self.config.segment_length_quantum
+        n = max(1, math.ceil(length / quantum - 1e-9))
+        sid = self._capsules.get(n)
+        if sid is None:
+            sid = int(
+                p.createCollisionShape(
+                    p.GEOM_CAPSULE,
+                    radius=self.config.probe_radius,
+                    height=n * quantum,
+                    physicsClientId=cid,
+                )
+            )
+            self._capsules[n] = sid
+        return sid, n * quantum
+
+    def segments_free(
+        self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float
+    ) -> npt.NDArray[np.bool_]:
+        """Whether each segment ``a[i] → b[i]`` keeps a clearance ≥ ``margin`` to obstacles.
+
+        The exact test sweeps a capsule whose length is rounded up to
+        ``config.segment_length_quantum`` (so it errs on the safe side by at most half a
+        quantum beyond each end). Only obstacles whose bounding boxes come within ``margin``
+        of the segment's box are tested. Map bounds are not checked here.
+
+        Args:
+            a: (M, 3) segment starts, m.
+            b: (M, 3) segment ends, m.
+            margin: required clearance, m (≥ 0).
+
+        Returns:
+            (M,) True where the segment is free.
+        """
+        a_ = _as_points(a, "a")
+        b_ = _as_points(b, "b")
+        if a_.shape != b_.shape:
+            raise ValueError(f"b: shape {b_.shape} differs from a: {a_.shape}")
+        if not margin >= 0.0:
+            raise ValueError(f"margin: must be ≥ 0, got {margin}")
+        free = np.ones(len(a_), dtype=bool)
+        qi, oi = self._candidates(np.minimum(a_, b_) - margin, np.maximum(a_, b_) + margin)
+        if len(qi) == 0:
+            return free
+        cid = self._connect()
+        r0 = self.config.probe_radius
+        threshold = max(margin - r0, 0.0)
+        seg = b_ - a_
+        length = np.linalg.norm(seg, axis=1)
+        current = -1
+        shape, pos, orn = -1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0)
+        for i, o in zip(qi.tolist(), oi.tolist(), strict=True):
+            if not free[i]:
+                continue
+            if i != current:
+                current = i
+                d = seg[i] / length[i] if length[i] > 0 else np.array([0.0, 0.0, 1.0])
+                shape, _ = self._capsule(cid, float(length[i]))
+                pos = (0.5 * (a_[i] + b_[i])).tolist()
+                orn = _z_to_direction_quaternion(d)
+            res = p.getClosestPoints(
+                bodyA=self._bodies[o],
+                bodyB=-1,
+                distance=threshold,
+                collisionShapeB=shape,
+                collisionShapePositionB=pos,
+                collisionShapeOrientationB=orn,
+                physicsClientId=cid,
+            )
+            if any(r[8] + r0 < margin for r in res):
+                free[i] = False
+        return free
+
+    def segment_free(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> bool:
+        """Whether the single segment ``a → b`` keeps a clearance ≥ ``margin``."""
+        return bool(self.segments_free(np.asarray(a)[None, :], np.asarray(b)[None, :], margin)[0])
+
+    # --------------------------------------------------------------------------- rays
+
+    def ray_cast(self, origins: npt.ArrayLike, ends: npt.ArrayLike) -> RayHits:
+        """Cast rays ``origins[i] → ends[i]`` against the obstacles (first hit each).
+
+        Rays that start inside an obstacle do not hit it (Bullet's convention).
+
+        Args:
+            origins: (M, 3) ray starts, m.
+            ends: (M, 3) ray ends, m.
+
+        Returns:
+            :class:`RayHits`.
+        """
+        o = _as_points(origins, "origins")
+        e = _as_points(ends, "ends")
+        if o.shape != e.shape:
+            raise ValueError(f"ends: shape {e.shape} differs from origins: {o.shape}")
+        m = len(o)
+        fraction = np.ones(m)
+        point = e.copy()
+        normal = np.zeros((m, 3))
+        ids = np.full(m, -1, dtype=np.int64)
+        if m == 0 or self.num_obstacles == 0:
+            return RayHits(fraction, point, normal, ids)
+        cid = self._connect()
+        for s in range(0, m, _RAY_BATCH):
+            res = p.rayTestBatch(
+                o[s : s + _RAY_BATCH].tolist(),
+                e[s : s + _RAY_BATCH].tolist(),
+                numThreads=1,
+                physicsClientId=cid,
+            )
+            for j, r in enumerate(res):
+                if r[0] >= 0:
+                    k = s + j
+                    ids[k] = self._body_to_obstacle.get(int(r[0]), -1)
+                    fraction[k] = r[2]
+                    point[k] = r[3]
+                    normal[k] = r[4]
+        return RayHits(fraction, point, normal, ids)
+
+
+__all__ = ["ObstacleHits", "RayHits", "World"]
