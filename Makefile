@@ -20,7 +20,8 @@ $(VENV)/.stamp-base: pyproject.toml constraints.txt | $(BIN)/python
 	$(PIP) -e .
 	touch $@
 
-test: $(VENV)/.stamp-dev
+# CI runs exactly this: lint, types, then the whole suite on 2 workers.
+test: lint type
 	$(BIN)/python -m pytest -n 2 -q
 
 test-fast: $(VENV)/.stamp-dev
