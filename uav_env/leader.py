@@ -1,0 +1,363 @@
+"""Virtual leader and local-target selection (SPEC §4, paper §3.3).
+
+:class:`GlobalPath` wraps the planner's polyline (arc length, Menger curvature per vertex,
+nearest point, point at arc length). :func:`lookahead_step` is the curvature-driven step
+``Δs``. :class:`VirtualLeader` integrates the damped leader::
+
+    v̇_0 = −γ1 v_0 + F_att + F_rep + F_form
+    F_att  = k_att (s_local − p_0)
+    F_rep  = Σ_o −∇U_o  (improved APF of :mod:`uav_env.forces`, gain k_rep)
+    F_form = k_form (c − p_0),  c = (1/N) Σ_i (p_i − d_i)                      [reconstruction]
+    k_form = k_form0 exp(−γ2 / ‖p_0 − p_goal‖) while ‖p_0 − p_goal‖ > δ_goal, else 0
+
+with ``u = F_att + F_rep + F_form`` saturated to ``u_max`` and ``v_0`` to ``v_max`` (eq. 3 with
+γ1 in place of γ). ``F_form`` vanishes on a perfect formation and pulls the leader back when
+followers lag, so the leader waits for them (the paper's "waiting stage").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.special import expit
+
+from uav_env.config import DynamicsConfig, LeaderConfig, param
+from uav_env.dynamics import step_double_integrator
+from uav_env.forces import apf_gradient_force
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LeaderExtraConfig:
+    """Leader parameters not in :class:`LeaderConfig` (to move into ``config.py``)."""
+
+    r_rep: float = param(
+        5.0,
+        doc="influence radius of the leader's obstacle repulsion",
+        symbol="r_u",
+        unit="m",
+        eq="§3.3.1",
+        lo=0.0,
+        lo_open=True,
+    )
+    k3_rep: float = param(
+        1.0,
+        doc="obstacle-speed gain factor of the leader's repulsion",
+        symbol="k3o",
+        eq="§3.2.2",
+        lo=0.0,
+    )
+    n_rep: float = param(
+        0.0,
+        doc="goal-distance exponent of the leader's repulsion (0: none)",
+        symbol="n",
+        eq="§3.2.2",
+        lo=0.0,
+    )
+    rho_min: float = param(
+        0.05, doc="obstacle distance clamp of the repulsion", unit="m", lo=0.0, lo_open=True
+    )
+    search_window: float = param(
+        10.0,
+        doc="the nearest path point is searched within ± this arc length of the previous one, "
+        "so the target cannot jump across a thin wall to a later part of the path",
+        unit="m",
+        lo=0.0,
+        lo_open=True,
+    )
+
+
+def _vec3(x: npt.ArrayLike, name: str) -> FloatArray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected a finite (3,) vector, got shape {a.shape}")
+    return a
+
+
+class GlobalPath:
+    """A polyline path with arc-length parametrisation.
+
+    Args:
+        points: (K, 3) vertices, m, world frame, K ≥ 2, no zero-length segment.
+
+    Raises:
+        ValueError: fewer than 2 points, non-finite values or a zero-length segment (index).
+    """
+
+    def __init__(self, points: npt.ArrayLike) -> None:
+        pts = np.array(points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 2:
+            raise ValueError(f"points: expected shape (K ≥ 2, 3), got {pts.shape}")
+        if not np.all(np.isfinite(pts)):
+            raise ValueError("points: contains NaN or inf")
+        seg = np.diff(pts, axis=0)
+        seg_len = np.linalg.norm(seg, axis=1)
+        zero = np.flatnonzero(seg_len <= 0.0)
+        if zero.size:
+            raise ValueError(
+                f"points: zero-length segment between vertices {zero[0]} and {zero[0] + 1}"
+            )
+        pts.setflags(write=False)
+        self._points = pts
+        self._seg = seg
+        self._seg_len = seg_len
+        self._s = np.concatenate([[0.0], np.cumsum(seg_len)])
+        self._curv = self._menger(pts)
+
+    @staticmethod
+    def _menger(pts: FloatArray) -> FloatArray:
+        """Menger curvature ``4·Area / (|a||b||c|)`` at interior vertices; 0 at both ends."""
+        k = np.zeros(len(pts))
+        if len(pts) >= 3:
+            a = pts[1:-1] - pts[:-2]
+            b = pts[2:] - pts[1:-1]
+            c = pts[2:] - pts[:-2]
+            cross = np.linalg.norm(np.cross(a, b), axis=1)  # 2·Area
+            den = np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) * np.linalg.norm(c, axis=1)
+            k[1:-1] = np.divide(2.0 * cross, den, out=np.zeros_like(den), where=den > 0.0)
+        return k
+
+    @property
+    def points(self) -> FloatArray:
+        """(K, 3) vertices, m (read-only)."""
+        return self._points
+
+    @property
+    def arc_lengths(self) -> FloatArray:
+        """(K,) arc length of each vertex from the start, m."""
+        return self._s
+
+    @property
+    def length(self) -> float:
+        """Total length, m."""
+        return float(self._s[-1])
+
+    @property
+    def curvature(self) -> FloatArray:
+        """(K,) Menger curvature per vertex, 1/m (0 at the end points)."""
+        return self._curv
+
+    def nearest(
+        self, p: npt.ArrayLike, s_range: tuple[float, float] | None = None
+    ) -> tuple[int, FloatArray, float]:
+        """Closest point of the path to ``p``.
+
+        Args:
+            p: (3,) query point, m.
+            s_range: optional ``(s_lo, s_hi)`` arc-length window to search in, m.
+
+        Returns:
+            ``(index, point, s)``: the vertex nearest to the closest point (the one whose
+            curvature applies), the (3,) closest point on the polyline, its arc length, m.
+        """
+        q = _vec3(p, "p")
+        rel = q - self._points[:-1]
+        t = np.clip(np.einsum("ij,ij->i", rel, self._seg) / self._seg_len**2, 0.0, 1.0)
+        proj = self._points[:-1] + t[:, None] * self._seg
+        dist = np.linalg.norm(proj - q, axis=1)
+        if s_range is not None:
+            lo, hi = s_range
+            seg_lo, seg_hi = self._s[:-1], self._s[1:]
+            inside = (seg_hi >= lo) & (seg_lo <= hi)
+            if np.any(inside):
+                dist = np.where(inside, dist, np.inf)
+        i = int(np.argmin(dist))
+        index = i if t[i] < 0.5 else i + 1
+        return index, proj[i].copy(), float(self._s[i] + t[i] * self._seg_len[i])
+
+    def point_at(self, s: float) -> FloatArray:
+        """(3,) point at arc length ``s`` (clipped to ``[0, length]``), m."""
+        if not math.isfinite(s):
+            raise ValueError(f"s: must be finite, got {s!r}")
+        sc = min(max(float(s), 0.0), self.length)
+        return np.array([np.interp(sc, self._s, self._points[:, k]) for k in range(3)])
+
+
+def lookahead_step(kappa: float, cfg: LeaderConfig) -> float:
+    """Curvature-driven look-ahead ``Δs`` (SPEC §4).
+
+    ``Δs = Δs_min + (Δs_max − Δs_min)(1 − 1/(1 + exp(−α(κ − κ_th))))``: sharper turn, shorter
+    step; always within ``[Δs_min, Δs_max]``.
+
+    Args:
+        kappa: path curvature at the nearest path point, 1/m, ≥ 0.
+        cfg: Δs_min, Δs_max, α, κ_th.
+
+    Returns:
+        Δs, m.
+    """
+    if not (math.isfinite(kappa) and kappa >= 0.0):
+        raise ValueError(f"kappa: must be a finite number ≥ 0, got {kappa!r}")
+    # 1/(1 + exp(−x)) = expit(x); stable for large |x|.
+    sig = float(expit(cfg.alpha * (kappa - cfg.kappa_th)))
+    return cfg.ds_min + (cfg.ds_max - cfg.ds_min) * (1.0 - sig)
+
+
+class VirtualLeader:
+    """The damped virtual leader that the formation follows (SPEC §4).
+
+    Args:
+        path: the global path.
+        goal: (3,) mission goal, m.
+        cfg: leader gains.
+        dyn: ``u_max`` and ``v_max`` (``γ`` and ``Δt`` are not used: γ1 and the step's ``dt``
+            are).
+        extra: parameters not yet in :class:`LeaderConfig`.
+    """
+
+    def __init__(
+        self,
+        path: GlobalPath,
+        goal: npt.ArrayLike,
+        cfg: LeaderConfig,
+        dyn: DynamicsConfig,
+        extra: LeaderExtraConfig | None = None,
+    ) -> None:
+        self.path = path
+        self.goal = _vec3(goal, "goal")
+        self.cfg = cfg
+        self.dyn = dyn
+        self.extra = extra if extra is not None else LeaderExtraConfig()
+        self._p = np.zeros(3)
+        self._v = np.zeros(3)
+        self._s = 0.0
+        self._index = 0
+        self._nearest = path.point_at(0.0)
+        self._target = path.point_at(0.0)
+        self._forces: dict[str, FloatArray] = {}
+        self._ready = False
+
+    # ---------------------------------------------------------------------------- state
+    def reset(self, p0: npt.ArrayLike, v0: npt.ArrayLike | None = None) -> None:
+        """Place the leader at ``p0`` (m) with velocity ``v0`` (m/s, default 0)."""
+        self._p = _vec3(p0, "p0").copy()
+        self._v = np.zeros(3) if v0 is None else _vec3(v0, "v0").copy()
+        self._index, self._nearest, self._s = self.path.nearest(self._p)
+        self._target = self._select_target()
+        self._forces = {}
+        self._ready = True
+
+    @property
+    def p(self) -> FloatArray:
+        """(3,) position, m."""
+        return self._p.copy()
+
+    @property
+    def v(self) -> FloatArray:
+        """(3,) velocity, m/s."""
+        return self._v.copy()
+
+    @property
+    def local_target(self) -> FloatArray:
+        """(3,) current local target ``s_local``, m."""
+        return self._target.copy()
+
+    @property
+    def nearest_point(self) -> FloatArray:
+        """(3,) path point nearest to the leader, m."""
+        return self._nearest.copy()
+
+    @property
+    def arc_position(self) -> float:
+        """Arc length of :attr:`nearest_point` along the path, m (progress measure)."""
+        return self._s
+
+    @property
+    def last_forces(self) -> dict[str, FloatArray]:
+        """The (3,) terms ``att``, ``rep``, ``form`` and the gain ``k_form`` of the last step."""
+        return dict(self._forces)
+
+    def k_form(self) -> float:
+        """Formation-centre gain ``k_form0 exp(−γ2/‖p_0 − goal‖)``, 0 within ``δ_goal``."""
+        d = float(np.linalg.norm(self._p - self.goal))
+        if d <= self.cfg.delta_goal or d == 0.0:
+            return 0.0
+        return self.cfg.k_form0 * math.exp(-self.cfg.gamma2 / d)
+
+    def reached_goal(self, tol: float) -> bool:
+        """Whether the leader is within ``tol`` m of the goal."""
+        return bool(np.linalg.norm(self._p - self.goal) <= tol)
+
+    # ---------------------------------------------------------------------------- step
+    def _select_target(self) -> FloatArray:
+        ds = lookahead_step(float(self.path.curvature[self._index]), self.cfg)
+        if self.path.length - self._s < ds:
+            return self.goal.copy()
+        return self.path.point_at(self._s + ds)
+
+    def step(
+        self,
+        follower_p: npt.ArrayLike,
+        offsets: npt.ArrayLike,
+        obs_points: npt.ArrayLike,
+        obs_vel: npt.ArrayLike,
+        obs_mask: npt.ArrayLike,
+        dt: float,
+    ) -> None:
+        """Advance the leader by ``dt`` s.
+
+        Args:
+            follower_p: (N, 3) positions of the (alive) followers, m; N = 0 disables F_form.
+            offsets: (N, 3) their desired offsets ``d_i`` from the leader, m, world frame.
+            obs_points: (K, 3) obstacle points sensed by the leader, m (NaN where masked).
+            obs_vel: (K, 3) their velocities, m/s.
+            obs_mask: (K,) bool, True where valid.
+            dt: step, s.
+
+        Raises:
+            RuntimeError: :meth:`reset` was not called.
+            ValueError: bad shapes or values (named).
+        """
+        if not self._ready:
+            raise RuntimeError("VirtualLeader.step: call reset() first")
+        fp = np.asarray(follower_p, dtype=np.float64)
+        d = np.asarray(offsets, dtype=np.float64)
+        fp = fp.reshape(0, 3) if fp.size == 0 else fp
+        d = d.reshape(0, 3) if d.size == 0 else d
+        if fp.ndim != 2 or fp.shape[1] != 3:
+            raise ValueError(f"follower_p: expected shape (N, 3), got {fp.shape}")
+        if d.shape != fp.shape:
+            raise ValueError(f"offsets: expected shape {fp.shape}, got {d.shape}")
+        if not (np.all(np.isfinite(fp)) and np.all(np.isfinite(d))):
+            raise ValueError("follower_p/offsets: contain NaN or inf")
+        pts = np.asarray(obs_points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f"obs_points: expected shape (K, 3), got {pts.shape}")
+
+        ex = self.extra
+        f_att = self.cfg.k_att * (self._target - self._p)
+        f_rep, _ = apf_gradient_force(
+            self._p[None, :],
+            pts[None],
+            np.asarray(obs_vel, dtype=np.float64)[None],
+            np.asarray(obs_mask)[None],
+            self.goal,
+            k2o=self.cfg.k_rep,
+            k3o=ex.k3_rep,
+            n=ex.n_rep,
+            r_u=ex.r_rep,
+            rho_min=ex.rho_min,
+        )
+        k_form = self.k_form()
+        f_form = k_form * (np.mean(fp - d, axis=0) - self._p) if fp.shape[0] > 0 else np.zeros(3)
+        u = f_att + f_rep[0] + f_form
+        self._forces = {"att": f_att, "rep": f_rep[0], "form": f_form, "k_form": np.array(k_form)}
+        self._p, self._v = step_double_integrator(
+            self._p,
+            self._v,
+            u,
+            dt=dt,
+            gamma=self.cfg.gamma1,
+            u_max=self.dyn.u_max,
+            v_max=self.dyn.v_max,
+        )
+        w = ex.search_window
+        self._index, self._nearest, self._s = self.path.nearest(self._p, (self._s - w, self._s + w))
+        self._target = self._select_target()
+
+
+__all__ = ["GlobalPath", "LeaderExtraConfig", "VirtualLeader", "lookahead_step"]

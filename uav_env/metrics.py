@@ -1,0 +1,433 @@
+"""Formation metrics of SPEC §5 (paper Tables 7–8), per step and per episode.
+
+One module for the env (per-step ``infos`` and the end-of-episode summary) and for offline use
+on recorded trajectories (:class:`Trajectory`). Dead UAVs (``alive`` False) are excluded from
+every statistic from the step they die.
+
+Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *slot* at the goal is
+``goal + d_i``, its distance to it is ``‖e_i^p + p_0 − goal‖``):
+
+* ``target_reached`` — at some step the leader is within ``goal_tolerance`` of the goal and every
+  alive UAV within ``goal_tolerance`` of its slot; ``flight_time`` is the time of the first such
+  step from ``t[0]`` (the whole duration when never reached).
+* ``collisions`` — number of collision onsets: a UAV's obstacle distance dropping below
+  ``delta_safe`` (``obstacle_collisions``) plus a pair's distance dropping below ``r_s``
+  (``uav_collisions``); a contact lasting several steps counts once.
+* ``min_uav_distance``, ``min_obstacle_distance`` — minima over time and alive UAVs (``inf``
+  when undefined).
+* ``mean_formation_error`` — mean over time and alive UAVs of ``‖e_i^p‖``.
+* modes (when given; 1 = formation mode, anything else = emergency mode): the swarm is in
+  emergency mode when any alive UAV is. ``mode_switches`` counts the swarm's mode changes,
+  ``uav_mode_switches`` the sum of every UAV's own changes. ``recovery_time`` is the mean, over
+  every swarm switch emergency → formation at step k, of ``t[j] − t[k]`` with j ≥ k the first
+  step from which ``me`` stays below ``settle_threshold`` for ``settle_steps`` steps;
+  switches never followed by such a run are counted in ``unrecovered`` and left out of the
+  mean (NaN when there is none). All four are ``None`` without modes.
+* ``trapped`` — the goal was not reached and, over the final ``trap_window`` s, the mean
+  distance of the alive UAVs to their slots decreased by less than ``trap_progress`` m.
+* ``max_oscillation`` — the largest ``‖e_i^p‖`` after the formation first settled (``me`` below
+  ``settle_threshold`` for ``settle_steps`` steps): the steady-state oscillation amplitude
+  about the desired slot. NaN when it never settles.
+* ``order_parameter`` — mean over time of ``Φ = ‖Σ v_i‖ / Σ ‖v_i‖`` (steps where every alive UAV
+  hovers are skipped; NaN if all are).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import SafetyConfig, param
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Thresholds of the episode summary (to move into ``config.py``)."""
+
+    goal_tolerance: float = param(
+        3.0,
+        doc="distance of leader and slots to the goal counted as reached",
+        symbol="ε_goal",
+        unit="m",
+        lo=0.0,
+        lo_open=True,
+    )
+    settle_threshold: float = param(
+        1.0, doc="mean formation error counted as settled", unit="m", lo=0.0, lo_open=True
+    )
+    settle_steps: int = param(20, doc="steps the error must stay settled", lo=1)
+    trap_window: float = param(
+        20.0, doc="window without progress that counts as trapped", unit="s", lo=0.0, lo_open=True
+    )
+    trap_progress: float = param(
+        1.0, doc="least progress toward the goal within the window", unit="m", lo=0.0
+    )
+
+
+def summary_kwargs(cfg: MetricsConfig, safety: SafetyConfig) -> dict[str, Any]:
+    """Keyword arguments of :func:`formation_summary` from the configuration."""
+    return {
+        "goal_tolerance": cfg.goal_tolerance,
+        "r_s": safety.r_s,
+        "delta_safe": safety.delta_safe,
+        "settle_threshold": cfg.settle_threshold,
+        "settle_steps": cfg.settle_steps,
+        "trap_window": cfg.trap_window,
+        "trap_progress": cfg.trap_progress,
+    }
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A recorded episode (T steps, N UAVs), world frame, SI units.
+
+    Attributes:
+        t: (T,) increasing times, s.
+        p: (T, N, 3) positions, m.
+        v: (T, N, 3) velocities, m/s.
+        e_p: (T, N, 3) formation position errors ``p_i − (p_0 + d_i)``, m.
+        leader_p: (T, 3) virtual-leader positions, m.
+        min_obs_dist: (T, N) distance to the nearest obstacle surface, m (``inf`` if none).
+        modes: (T, N) int controller modes (1 = formation), or None.
+        alive: (T, N) bool.
+        goal: (3,) goal, m.
+    """
+
+    t: FloatArray
+    p: FloatArray
+    v: FloatArray
+    e_p: FloatArray
+    leader_p: FloatArray
+    min_obs_dist: FloatArray
+    modes: npt.NDArray[np.int64] | None
+    alive: BoolArray
+    goal: FloatArray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=np.float64)
+        if t.ndim != 1 or t.size < 1:
+            raise ValueError(f"trajectory.t: expected shape (T ≥ 1,), got {t.shape}")
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
+            raise ValueError("trajectory.t: must be finite and strictly increasing")
+        p = np.asarray(self.p, dtype=np.float64)
+        if p.ndim != 3 or p.shape[0] != t.size or p.shape[2] != 3:
+            raise ValueError(f"trajectory.p: expected shape ({t.size}, N, 3), got {p.shape}")
+        shape = p.shape
+        conv: dict[str, Any] = {"t": t, "p": p}
+        for name, want in (
+            ("v", shape),
+            ("e_p", shape),
+            ("leader_p", (shape[0], 3)),
+            ("min_obs_dist", shape[:2]),
+            ("goal", (3,)),
+        ):
+            a = np.asarray(getattr(self, name), dtype=np.float64)
+            if a.shape != want:
+                raise ValueError(f"trajectory.{name}: expected shape {want}, got {a.shape}")
+            conv[name] = a
+        for name in ("p", "v", "e_p", "leader_p", "goal"):
+            if not np.all(np.isfinite(conv[name])):
+                raise ValueError(f"trajectory.{name}: contains NaN or inf")
+        if np.any(np.isnan(conv["min_obs_dist"])):
+            raise ValueError("trajectory.min_obs_dist: contains NaN")
+        alive = np.asarray(self.alive)
+        if alive.shape != shape[:2] or alive.dtype != np.bool_:
+            raise ValueError(
+                f"trajectory.alive: expected a {shape[:2]} bool array, got "
+                f"{alive.shape} {alive.dtype}"
+            )
+        conv["alive"] = alive
+        if self.modes is not None:
+            modes = np.asarray(self.modes)
+            if modes.shape != shape[:2] or not np.issubdtype(modes.dtype, np.integer):
+                raise ValueError(
+                    f"trajectory.modes: expected a {shape[:2]} int array, got "
+                    f"{modes.shape} {modes.dtype}"
+                )
+            conv["modes"] = modes.astype(np.int64)
+        for name, value in conv.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def num_steps(self) -> int:
+        """T."""
+        return int(self.t.size)
+
+    @property
+    def num_uavs(self) -> int:
+        """N."""
+        return int(self.p.shape[1])
+
+
+# ------------------------------------------------------------------------------ per step
+
+
+def order_parameter(v: npt.ArrayLike) -> float:
+    """``Φ = ‖Σ v_i‖ / Σ ‖v_i‖`` of (N, 3) velocities: 1 when all are parallel; NaN if all 0."""
+    va = np.asarray(v, dtype=np.float64)
+    if va.ndim != 2 or va.shape[1] != 3:
+        raise ValueError(f"v: expected shape (N, 3), got {va.shape}")
+    den = float(np.linalg.norm(va, axis=1).sum())
+    if den <= 0.0:
+        return math.nan
+    return float(np.linalg.norm(va.sum(axis=0)) / den)
+
+
+def pairwise_distances(p: npt.ArrayLike) -> FloatArray:
+    """(N, N) distances between (N, 3) positions, m; ``inf`` on the diagonal."""
+    pa = np.asarray(p, dtype=np.float64)
+    if pa.ndim != 2 or pa.shape[1] != 3:
+        raise ValueError(f"p: expected shape (N, 3), got {pa.shape}")
+    d = np.linalg.norm(pa[:, None, :] - pa[None, :, :], axis=2)
+    np.fill_diagonal(d, np.inf)
+    return np.asarray(d)
+
+
+def min_pairwise_distance(p: npt.ArrayLike) -> float:
+    """Smallest distance between two of the (N, 3) positions, m; ``inf`` when N < 2."""
+    d = pairwise_distances(p)
+    return float(d.min()) if d.size else math.inf
+
+
+def nearest_neighbour_distance(p: npt.ArrayLike, alive: npt.ArrayLike | None = None) -> FloatArray:
+    """(N,) distance of each UAV to its nearest alive other UAV, m (``inf`` if none)."""
+    d = pairwise_distances(p)
+    n = d.shape[0]
+    if alive is not None:
+        al = np.asarray(alive)
+        if al.shape != (n,) or al.dtype != np.bool_:
+            raise ValueError(f"alive: expected a ({n},) bool array, got {al.shape} {al.dtype}")
+        d = np.where(al[None, :], d, np.inf)
+    return np.asarray(d.min(axis=1)) if n else np.zeros(0)
+
+
+def step_metrics(
+    p: npt.ArrayLike,
+    e_p: npt.ArrayLike,
+    min_obs_dist: npt.ArrayLike,
+    alive: npt.ArrayLike,
+    *,
+    r_s: float,
+    delta_safe: float,
+) -> dict[str, FloatArray | BoolArray]:
+    """Per-step, per-agent metrics for ``infos``.
+
+    Args:
+        p: (N, 3) positions, m.
+        e_p: (N, 3) formation errors, m.
+        min_obs_dist: (N,) obstacle distances, m.
+        alive: (N,) bool.
+        r_s: inter-UAV safety distance, m.
+        delta_safe: obstacle safety distance, m.
+
+    Returns:
+        ``formation_error`` (N,) m, ``min_obstacle_distance`` (N,) m,
+        ``min_neighbour_distance`` (N,) m, ``collided`` (N,) bool (obstacle closer than
+        ``delta_safe`` or an alive UAV closer than ``r_s``).
+    """
+    pa = np.asarray(p, dtype=np.float64)
+    ep = np.asarray(e_p, dtype=np.float64)
+    if ep.shape != pa.shape:
+        raise ValueError(f"e_p: expected shape {pa.shape}, got {ep.shape}")
+    d_obs = np.asarray(min_obs_dist, dtype=np.float64)
+    if d_obs.shape != pa.shape[:1]:
+        raise ValueError(f"min_obs_dist: expected shape {pa.shape[:1]}, got {d_obs.shape}")
+    d_nb = nearest_neighbour_distance(pa, alive)
+    return {
+        "formation_error": np.linalg.norm(ep, axis=1),
+        "min_obstacle_distance": d_obs.copy(),
+        "min_neighbour_distance": d_nb,
+        "collided": (d_obs < delta_safe) | (d_nb < r_s),
+    }
+
+
+# ------------------------------------------------------------------------------ episode
+
+
+def _onsets(flags: BoolArray) -> int:
+    """Number of False → True transitions along axis 0 (a True first row counts)."""
+    if flags.shape[0] == 0:
+        return 0
+    first = flags[0].sum()
+    rises = (flags[1:] & ~flags[:-1]).sum()
+    return int(first + rises)
+
+
+def _settle_index(me: FloatArray, start: int, threshold: float, steps: int) -> int | None:
+    """First j ≥ start with ``me[j : j + steps] < threshold`` (all finite), else None."""
+    below = np.isfinite(me) & (me < threshold)
+    run = 0
+    for j in range(len(me) - 1, start - 1, -1):  # run length of "below" starting at j
+        run = run + 1 if below[j] else 0
+        below[j] = run >= steps
+    hits = np.flatnonzero(below[start:])
+    return int(start + hits[0]) if hits.size else None
+
+
+def formation_summary(
+    traj: Trajectory,
+    *,
+    goal_tolerance: float,
+    r_s: float,
+    delta_safe: float,
+    settle_threshold: float,
+    settle_steps: int,
+    trap_window: float,
+    trap_progress: float,
+) -> dict[str, Any]:
+    """Every formation metric of SPEC §5 for one episode (definitions in the module doc).
+
+    Args:
+        traj: the episode.
+        goal_tolerance: m. r_s: inter-UAV safety distance, m. delta_safe: obstacle safety
+            distance, m. settle_threshold: m. settle_steps: ≥ 1. trap_window: s.
+            trap_progress: m.
+
+    Returns:
+        A JSON-friendly mapping with the keys ``target_reached``, ``collisions``,
+        ``obstacle_collisions``, ``uav_collisions``, ``min_uav_distance``,
+        ``min_obstacle_distance``, ``mean_formation_error``, ``recovery_time``,
+        ``recovery_times``, ``unrecovered``, ``mode_switches``, ``uav_mode_switches``,
+        ``trapped``, ``max_oscillation``, ``order_parameter``, ``flight_time``.
+
+    Raises:
+        ValueError: a threshold out of range (named).
+    """
+    for name, value in (
+        ("goal_tolerance", goal_tolerance),
+        ("trap_window", trap_window),
+        ("settle_threshold", settle_threshold),
+    ):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+    for name, value in (("r_s", r_s), ("delta_safe", delta_safe), ("trap_progress", trap_progress)):
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name}: must be a finite number ≥ 0, got {value!r}")
+    if isinstance(settle_steps, bool) or not isinstance(settle_steps, int) or settle_steps < 1:
+        raise ValueError(f"settle_steps: must be an integer ≥ 1, got {settle_steps!r}")
+
+    t, alive = traj.t, traj.alive
+    n_steps, n = alive.shape
+    any_alive = alive.any(axis=1)
+    err = np.linalg.norm(traj.e_p, axis=2)  # (T, N)
+    with np.errstate(invalid="ignore"):
+        me = np.where(
+            any_alive,
+            np.where(alive, err, 0.0).sum(axis=1) / np.maximum(alive.sum(axis=1), 1),
+            np.nan,
+        )
+
+    # target reached / flight time
+    slot = np.linalg.norm(traj.e_p + (traj.leader_p - traj.goal)[:, None, :], axis=2)
+    leader_ok = np.linalg.norm(traj.leader_p - traj.goal, axis=1) <= goal_tolerance
+    slots_ok = np.all(~alive | (slot <= goal_tolerance), axis=1)
+    reached = leader_ok & slots_ok & any_alive
+    reached_idx = np.flatnonzero(reached)
+    target_reached = bool(reached_idx.size)
+    t_end = t[reached_idx[0]] if target_reached else t[-1]
+    flight_time = float(t_end - t[0])
+
+    # collisions and distances
+    obs_coll = alive & (traj.min_obs_dist < delta_safe)
+    dist = np.linalg.norm(traj.p[:, :, None, :] - traj.p[:, None, :, :], axis=3)  # (T, N, N)
+    both = alive[:, :, None] & alive[:, None, :]
+    iu = np.triu_indices(n, k=1)
+    pair_d = np.where(both, dist, np.inf)[:, iu[0], iu[1]]  # (T, P)
+    uav_coll = pair_d < r_s
+    obstacle_collisions = _onsets(obs_coll)
+    uav_collisions = _onsets(uav_coll)
+    min_uav = float(pair_d.min()) if pair_d.size else math.inf
+    obs_alive = np.where(alive, traj.min_obs_dist, np.inf)
+    min_obs = float(obs_alive.min()) if obs_alive.size else math.inf
+    mean_err = float(err[alive].mean()) if alive.any() else math.nan
+
+    # modes and recovery
+    mode_switches: int | None = None
+    uav_mode_switches: int | None = None
+    recovery_time: float | None = None
+    recovery_times: list[float] | None = None
+    unrecovered: int | None = None
+    if traj.modes is not None:
+        emergency = alive & (traj.modes != 1)
+        swarm = emergency.any(axis=1)
+        changes = swarm[1:] != swarm[:-1]
+        mode_switches = int(changes.sum())
+        both_alive = alive[1:] & alive[:-1]
+        uav_mode_switches = int(((traj.modes[1:] != traj.modes[:-1]) & both_alive).sum())
+        recover_at = np.flatnonzero(swarm[:-1] & ~swarm[1:]) + 1
+        recovery_times = []
+        unrecovered = 0
+        for k in recover_at:
+            j = _settle_index(me, int(k), settle_threshold, settle_steps)
+            if j is None:
+                unrecovered += 1
+            else:
+                recovery_times.append(float(t[j] - t[k]))
+        recovery_time = float(np.mean(recovery_times)) if recovery_times else math.nan
+
+    # trapped: no progress toward the slots over the final window
+    trapped = False
+    if not target_reached and t[-1] - t[0] >= trap_window:
+        with np.errstate(invalid="ignore"):
+            dgoal = np.where(
+                any_alive,
+                np.where(alive, slot, 0.0).sum(axis=1) / np.maximum(alive.sum(axis=1), 1),
+                np.nan,
+            )
+        k0 = int(np.searchsorted(t, t[-1] - trap_window, side="right") - 1)
+        if np.isfinite(dgoal[k0]) and np.isfinite(dgoal[-1]):
+            trapped = bool(dgoal[k0] - dgoal[-1] < trap_progress)
+
+    # steady-state oscillation
+    j_settle = _settle_index(me, 0, settle_threshold, settle_steps)
+    if j_settle is None:
+        max_osc = math.nan
+    else:
+        tail = np.where(alive[j_settle:], err[j_settle:], -np.inf)
+        max_osc = float(tail.max()) if np.isfinite(tail.max()) else math.nan
+
+    # order parameter
+    speeds = np.where(alive, np.linalg.norm(traj.v, axis=2), 0.0).sum(axis=1)
+    vsum = np.linalg.norm(np.where(alive[..., None], traj.v, 0.0).sum(axis=1), axis=1)
+    moving = speeds > 0.0
+    order = float(np.mean(vsum[moving] / speeds[moving])) if moving.any() else math.nan
+
+    return {
+        "target_reached": target_reached,
+        "collisions": obstacle_collisions + uav_collisions,
+        "obstacle_collisions": obstacle_collisions,
+        "uav_collisions": uav_collisions,
+        "min_uav_distance": min_uav,
+        "min_obstacle_distance": min_obs,
+        "mean_formation_error": mean_err,
+        "recovery_time": recovery_time,
+        "recovery_times": recovery_times,
+        "unrecovered": unrecovered,
+        "mode_switches": mode_switches,
+        "uav_mode_switches": uav_mode_switches,
+        "trapped": trapped,
+        "max_oscillation": max_osc,
+        "order_parameter": order,
+        "flight_time": flight_time,
+        "num_steps": int(n_steps),
+    }
+
+
+__all__ = [
+    "MetricsConfig",
+    "Trajectory",
+    "formation_summary",
+    "min_pairwise_distance",
+    "nearest_neighbour_distance",
+    "order_parameter",
+    "pairwise_distances",
+    "step_metrics",
+    "summary_kwargs",
+]

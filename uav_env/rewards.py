@@ -1,0 +1,117 @@
+"""Per-agent reward terms of ``urban_formation_v0`` (weights in :class:`RewardConfig`).
+
+Every term is an (N,) array, one value per follower; the reward is their sum. Signs: the
+progress and goal terms are ≥ 0, every other term is ≤ 0.
+
+====================  =========================================================================
+term                  value for agent i
+====================  =========================================================================
+``formation``         ``−w_formation · ‖e_i^p‖``  (m)
+``progress``          ``w_progress · Δs_leader``  (the leader's arc-length progress this step, m;
+                      shared by every agent, negative when the leader moves back)
+``proximity``         ``−w_proximity · clip((r_u − d_i)/(r_u − δ_safe), 0, 1)``, ``d_i`` the
+                      distance to the nearest obstacle surface: 0 outside ``r_u``, −w at
+                      ``δ_safe`` and closer
+``collision``         ``−w_collision`` if agent i collided this step, else 0
+``control``           ``−w_control · ‖u_i‖² / u_max²``
+``goal``              ``w_goal`` for every agent when the mission ends at the goal, else 0
+====================  =========================================================================
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import RewardConfig, SafetyConfig
+
+FloatArray = npt.NDArray[np.float64]
+
+TERMS: tuple[str, ...] = ("formation", "progress", "proximity", "collision", "control", "goal")
+
+
+def reward_terms(
+    e_p_norm: npt.ArrayLike,
+    progress: float,
+    min_obs_dist: npt.ArrayLike,
+    collided: npt.ArrayLike,
+    u: npt.ArrayLike,
+    reached_goal: bool,
+    cfg: RewardConfig,
+    safety: SafetyConfig,
+    u_max: float,
+) -> dict[str, FloatArray]:
+    """The reward terms of every agent (see the module table).
+
+    Args:
+        e_p_norm: (N,) formation error norms ‖e_i^p‖, m, ≥ 0.
+        progress: leader arc-length progress this step, m.
+        min_obs_dist: (N,) distance to the nearest obstacle surface, m (``inf`` if none
+            sensed; negative inside).
+        collided: (N,) bool, collision this step.
+        u: (N, 3) applied control accelerations, m/s².
+        reached_goal: whether the mission ended at the goal this step.
+        cfg: weights.
+        safety: ``r_u`` and ``δ_safe`` of the proximity ramp.
+        u_max: acceleration bound, m/s², > 0.
+
+    Returns:
+        Mapping of :data:`TERMS` to (N,) float64 arrays.
+
+    Raises:
+        ValueError: shapes inconsistent, NaN values, ``u_max ≤ 0`` or ``r_u ≤ δ_safe``.
+    """
+    e = np.asarray(e_p_norm, dtype=np.float64)
+    if e.ndim != 1:
+        raise ValueError(f"e_p_norm: expected shape (N,), got {e.shape}")
+    n = e.shape[0]
+    if not np.all(np.isfinite(e)) or np.any(e < 0.0):
+        raise ValueError("e_p_norm: must be finite and ≥ 0")
+    d = np.asarray(min_obs_dist, dtype=np.float64)
+    if d.shape != (n,):
+        raise ValueError(f"min_obs_dist: expected shape ({n},), got {d.shape}")
+    if np.any(np.isnan(d)):
+        raise ValueError("min_obs_dist: contains NaN")
+    c = np.asarray(collided)
+    if c.shape != (n,) or c.dtype != np.bool_:
+        raise ValueError(f"collided: expected a ({n},) bool array, got {c.shape} {c.dtype}")
+    ua = np.asarray(u, dtype=np.float64)
+    if ua.shape != (n, 3) or not np.all(np.isfinite(ua)):
+        raise ValueError(f"u: expected a finite ({n}, 3) array, got {ua.shape}")
+    if not math.isfinite(progress):
+        raise ValueError(f"progress: must be finite, got {progress!r}")
+    if not (math.isfinite(u_max) and u_max > 0.0):
+        raise ValueError(f"u_max: must be a finite number > 0, got {u_max!r}")
+    if safety.r_u <= safety.delta_safe:
+        raise ValueError(f"safety.r_u: {safety.r_u} must exceed delta_safe {safety.delta_safe}")
+
+    ramp = np.clip((safety.r_u - d) / (safety.r_u - safety.delta_safe), 0.0, 1.0)
+    return {
+        "formation": -cfg.w_formation * e,
+        "progress": np.full(n, cfg.w_progress * float(progress)),
+        "proximity": -cfg.w_proximity * ramp,
+        "collision": -cfg.w_collision * c.astype(np.float64),
+        "control": -cfg.w_control * np.einsum("ij,ij->i", ua, ua) / u_max**2,
+        "goal": np.full(n, cfg.w_goal if reached_goal else 0.0),
+    }
+
+
+def total_reward(terms: dict[str, FloatArray]) -> FloatArray:
+    """(N,) sum of the terms.
+
+    Raises:
+        ValueError: no terms, or terms of different shapes.
+    """
+    if not terms:
+        raise ValueError("terms: empty")
+    arrays = [np.asarray(t, dtype=np.float64) for t in terms.values()]
+    shape = arrays[0].shape
+    for name, a in zip(terms, arrays, strict=True):
+        if a.shape != shape:
+            raise ValueError(f"terms[{name!r}]: shape {a.shape} differs from {shape}")
+    return np.asarray(np.sum(arrays, axis=0))
+
+
+__all__ = ["TERMS", "reward_terms", "total_reward"]
