@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -743,3 +744,79 @@ def test_every_shipped_scene_loads_and_round_trips(name: str, tmp_path: Path) ->
     assert scene.name == name  # a shipped scene is called by its file name
     assert scene.source == io.DATA_DIR / f"{name}.yaml"
     assert load_scene(save_scene(scene, tmp_path / f"{name}.yaml")) == scene
+
+
+def test_the_documented_example_loads(tmp_path: Path) -> None:
+    doc = Path(__file__).resolve().parents[2] / "docs" / "scene-format.md"
+    example = re.findall(r"```yaml\n(.*?)```", doc.read_text(encoding="utf-8"), re.S)[0]
+    (tmp_path / "meshes").mkdir()
+    shutil.copy(CUBE, tmp_path / "meshes" / "block.obj")
+    scene = load_scene(write_text(tmp_path / "demo.yaml", example))
+    assert scene.name == "demo" and scene.formation.num_uavs == 5
+    assert scene.counts() == {"box": 2, "cylinder": 1, "mesh": 1, "dynamic_cylinder": 2,
+                              "dynamic_box": 1}  # fmt: skip
+    assert scene.static[1] == Box((132.0, 9.0, 9.0), (10.0, 8.0, 18.0), yaw=0.35)
+    assert scene.dynamic[2].waypoints == ((130.0, 50.0, 2.0), (130.0, 56.0, 2.0))
+
+
+def write_text(path: Path, text: str) -> Path:
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_duplicate_json_keys_are_rejected(tmp_path: Path) -> None:
+    path = write_text(
+        tmp_path / "dup.json", json.dumps(base()).replace('"yaw": 0.3', '"yaw": 0.3, "yaw": 1')
+    )
+    with pytest.raises(ValueError) as info:
+        load_scene(path)
+    assert str(info.value) == f"{path}: duplicate key 'yaw'"
+
+
+def test_cyclic_yaml_aliases_give_an_error_not_a_hang(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "cyc.yaml", base())
+    text = path.read_text().replace("start:\n- 2\n- 30\n- 5\n", "start: &s [*s, 30, 5]\n")
+    assert "&s" in text
+    with pytest.raises(ValueError) as info:
+        load_scene(write_text(path, text))
+    assert (
+        str(info.value)
+        == f"{path}: start[0]: expected a number, got a list [[[[...], 30, 5], 30, 5], 30, 5]"
+    )
+
+
+def test_less_common_shape_errors() -> None:
+    fails(
+        edited(lambda d: d["static"][0].update({1: 2})),
+        "static[0]: field names must be strings, got 1",
+    )
+    fails(
+        edited(lambda d: d["formation"].update(positions="U1")),
+        "formation.positions: expected a list of [x, y, z] vectors, got a string 'U1'",
+    )
+    fails(
+        edited(lambda d: d["static"][0].update(type=3)),
+        "static[0].type: unknown obstacle type 3; one of box, cylinder, mesh",
+    )
+    fails(
+        edited(lambda d: d.update(version=True)),
+        "version: unsupported scene format version true (this release reads version 1)",
+    )
+    fails(
+        edited(lambda d: d.update(name=" ")), "name: expected a non-empty string, got a string ' '"
+    )
+
+
+def test_get_scene_without_shipped_scenes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(io, "DATA_DIR", tmp_path)
+    with pytest.raises(ValueError, match=r"^unknown scene 'paper_urban'; shipped scenes: none$"):
+        get_scene("paper_urban")
+
+
+def test_mesh_paths_stay_absolute_across_drives(monkeypatch: pytest.MonkeyPatch) -> None:
+    def other_drive(path: str, start: str) -> str:
+        raise ValueError("path is on mount 'D:', start on mount 'C:'")
+
+    scene = scene_from_dict(base())
+    monkeypatch.setattr(io.os.path, "relpath", other_drive)
+    assert scene_to_dict(scene, base_dir=DATA)["static"][2]["path"] == CUBE.as_posix()

@@ -87,6 +87,7 @@ _MOTIONS: tuple[MotionKind, ...] = ("linear", "bounce", "waypoints")
 _MOTION_FIELDS = ("velocity", "motion", "waypoints")
 _SEQUENCES = (list, tuple, np.ndarray)  # accepted as vectors (files give lists)
 _TRIANGLE_CHUNK = 4096  # triangles per block in the mesh distance / winding computations
+_SHOW_DEPTH = 3  # nesting shown in error messages (YAML aliases can make data cyclic)
 _WINDING_INSIDE = 0.5  # generalised winding number above which a point is inside a mesh
 
 
@@ -141,6 +142,8 @@ def load_scene(path: str | os.PathLike[str], *, checks: SceneChecks | None = Non
     data = read_mapping(path)
     if path.suffix.lower() in (".yaml", ".yml"):
         _check_yaml_duplicate_keys(path)
+    else:
+        _check_json_duplicate_keys(path)
     return _build_scene(
         data,
         label=str(path),
@@ -248,8 +251,12 @@ def _check_yaml_duplicate_keys(path: Path) -> None:
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     root = yaml.compose(path.read_text(encoding="utf-8"), Loader=loader)
     stack: list[yaml.Node] = [root] if root is not None else []
+    visited: set[int] = set()  # aliases make the node graph a DAG, or even cyclic
     while stack:
         node = stack.pop()
+        if id(node) in visited:
+            continue
+        visited.add(id(node))
         if isinstance(node, yaml.MappingNode):
             seen: set[str] = set()
             for key, value in node.value:
@@ -261,6 +268,24 @@ def _check_yaml_duplicate_keys(path: Path) -> None:
                 stack.extend((key, value))
         elif isinstance(node, yaml.SequenceNode):
             stack.extend(node.value)
+
+
+def _check_json_duplicate_keys(path: Path) -> None:
+    """Reject duplicate object keys, which ``json.loads`` silently collapses.
+
+    Raises:
+        ValueError: ``"<file>: duplicate key '<key>'"``.
+    """
+
+    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in items:
+            if key in out:
+                raise ValueError(f"{path}: duplicate key {key!r}")
+            out[key] = value
+        return out
+
+    json.loads(path.read_text(encoding="utf-8"), object_pairs_hook=pairs)
 
 
 # --------------------------------------------------------------------------------------------
@@ -286,7 +311,7 @@ def _join(where: str, key: str) -> str:
     return f"{where}.{key}" if where else key
 
 
-def _show(value: Any, limit: int = 80) -> str:
+def _show(value: Any, limit: int = 80, depth: int = 0) -> str:
     """A short YAML-like rendering of a value for error messages."""
     if value is None:
         text = "null"
@@ -295,11 +320,16 @@ def _show(value: Any, limit: int = 80) -> str:
     elif isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         text = str(int(value))
     elif isinstance(value, np.ndarray):
-        text = _show(value.tolist(), limit)
+        text = _show(value.tolist(), limit, depth)
+    elif isinstance(value, (list, tuple)) and depth >= _SHOW_DEPTH:
+        text = "[...]"
     elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(_show(v, limit) for v in value) + "]"
+        text = "[" + ", ".join(_show(v, limit, depth + 1) for v in value) + "]"
+    elif isinstance(value, Mapping) and depth >= _SHOW_DEPTH:
+        text = "{...}"
     elif isinstance(value, Mapping):
-        text = "{" + ", ".join(f"{k}: {_show(v, limit)}" for k, v in value.items()) + "}"
+        items = (f"{k}: {_show(v, limit, depth + 1)}" for k, v in value.items())
+        text = "{" + ", ".join(items) + "}"
     else:
         text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
