@@ -1,0 +1,295 @@
+"""Force laws of the local controller (SPEC §3): improved APF, barrier, consensus."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from uav_env.config import ControllerConfig
+from uav_env.forces import (
+    ForceNumerics,
+    apf_gradient_force,
+    apf_potential,
+    barrier_force,
+    consensus_force,
+    obstacle_force,
+    velocity_adaptive_gain,
+)
+
+CFG = ControllerConfig()
+R_U = 5.0
+GOAL = np.array([100.0, 0.0, 0.0])
+
+
+def _one(
+    point: np.ndarray, vel: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(1, 1, 3) point, velocity and (1, 1) mask for a single UAV and obstacle point."""
+    v = np.zeros(3) if vel is None else vel
+    return point.reshape(1, 1, 3), v.reshape(1, 1, 3), np.ones((1, 1), dtype=bool)
+
+
+# ---------------------------------------------------------------------------- obstacle (APF)
+
+
+def test_velocity_adaptive_gain_by_hand() -> None:
+    np.testing.assert_allclose(velocity_adaptive_gain(0.0, 2.0, 1.0), 2.0 * (1 + math.exp(-1)))
+    np.testing.assert_allclose(
+        velocity_adaptive_gain(1.0, 2.0, 0.5), 2.0 * (1 + 0.5 * math.exp(-0.5))
+    )
+
+
+def test_repulsion_by_hand_without_goal_factor() -> None:
+    cfg = dataclasses.replace(CFG, n=0.0)
+    p = np.zeros((1, 3))
+    pts, vel, mask = _one(np.array([2.0, 0.0, 0.0]))
+    f = obstacle_force(p, np.zeros((1, 3)), pts, vel, mask, GOAL, cfg, R_U)
+    k1o = cfg.k2o * (1 + cfg.k3o * math.exp(-1.0))
+    # k1o (1/ρ − 1/r_u) / ρ² along p − p_o = −x
+    np.testing.assert_allclose(f, [[-k1o * (0.5 - 0.2) / 4.0, 0.0, 0.0]])
+
+
+def test_repulsion_points_along_p_minus_p_o() -> None:
+    cfg = dataclasses.replace(CFG, n=0.0)
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-10, 10, size=(50, 3))
+    direction = rng.normal(size=(50, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    rho = rng.uniform(0.2, 4.9, size=(50, 1))
+    pts = (p + rho * direction)[:, None, :]
+    f = obstacle_force(
+        p, np.zeros((50, 3)), pts, np.zeros_like(pts), np.ones((50, 1), bool), GOAL, cfg, R_U
+    )
+    away = p - pts[:, 0]
+    np.testing.assert_allclose(np.cross(f, away), 0.0, atol=1e-9)
+    assert np.all(np.einsum("ij,ij->i", f, away) > 0.0)
+
+
+def test_zero_beyond_r_u_and_for_masked_points() -> None:
+    p, v = np.zeros((1, 3)), np.array([[1.0, 2.0, 0.0]])
+    pts, vel, mask = _one(np.array([R_U + 1e-6, 0.0, 0.0]))
+    np.testing.assert_array_equal(obstacle_force(p, v, pts, vel, mask, GOAL, CFG, R_U), 0.0)
+    pts, vel, _ = _one(np.array([1.0, 0.0, 0.0]))
+    masked = np.zeros((1, 1), dtype=bool)
+    np.testing.assert_array_equal(obstacle_force(p, v, pts, vel, masked, GOAL, CFG, R_U), 0.0)
+    # masked entries may be NaN (World pads with NaN)
+    nan_pts = np.full((1, 1, 3), np.nan)
+    np.testing.assert_array_equal(
+        obstacle_force(p, v, nan_pts, nan_pts, masked, GOAL, CFG, R_U), 0.0
+    )
+
+
+def test_potential_and_force_continuous_at_r_u() -> None:
+    p = np.zeros((1, 3))
+    eps = 1e-7
+    inside = np.array([[R_U - eps, 0.0, 0.0]])
+    u_in = apf_potential(p, inside, np.zeros((1, 3)), GOAL, k2o=2.0, k3o=1.0, n=1.0, r_u=R_U)
+    assert 0.0 <= u_in[0] < 1e-10
+    pts, vel, mask = _one(inside[0])
+    f = obstacle_force(p, np.zeros((1, 3)), pts, vel, mask, GOAL, CFG, R_U)
+    assert np.linalg.norm(f) < 1e-4
+    # and grows smoothly from there
+    near = np.linalg.norm(
+        obstacle_force(p, np.zeros((1, 3)), *_one(np.array([R_U - 0.1, 0, 0])), GOAL, CFG, R_U)
+    )
+    nearer = np.linalg.norm(
+        obstacle_force(p, np.zeros((1, 3)), *_one(np.array([R_U - 0.5, 0, 0])), GOAL, CFG, R_U)
+    )
+    assert 0.0 < near < nearer
+
+
+def test_gain_grows_with_obstacle_speed() -> None:
+    p = np.zeros((1, 3))
+    norms = []
+    for speed in (0.0, 0.5, 2.0, 10.0):
+        pts, vel, mask = _one(np.array([0.0, 2.0, 0.0]), np.array([speed, 0.0, 0.0]))
+        norms.append(
+            np.linalg.norm(obstacle_force(p, np.zeros((1, 3)), pts, vel, mask, GOAL, CFG, R_U))
+        )
+    assert all(a < b for a, b in itertools.pairwise(norms))
+    # k1o → k2o (1 + k3o) as ‖v_o‖ → ∞, so the ratio to a static obstacle stays below that limit
+    assert norms[-1] / norms[0] < (1 + CFG.k3o) / (1 + CFG.k3o * math.exp(-1))
+
+
+@pytest.mark.parametrize("n", [1.0, 2.0])
+def test_force_vanishes_at_the_goal(n: float) -> None:
+    cfg = dataclasses.replace(CFG, n=n)
+    goal = np.array([1.0, 1.0, 1.0])
+    pts, vel, mask = _one(np.array([2.0, 1.0, 1.0]))
+    f = obstacle_force(goal[None], np.zeros((1, 3)), pts, vel, mask, goal, cfg, R_U)
+    np.testing.assert_array_equal(f, 0.0)
+
+
+def test_attractive_part_tends_to_zero_near_goal_for_n_above_one() -> None:
+    cfg = dataclasses.replace(CFG, n=2.0)
+    goal = np.zeros(3)
+    norms = []
+    for r in (1e-1, 1e-2, 1e-3):
+        p = np.array([[0.0, r, 0.0]])
+        pts, vel, mask = _one(np.array([2.0, r, 0.0]))
+        norms.append(
+            np.linalg.norm(obstacle_force(p, np.zeros((1, 3)), pts, vel, mask, goal, cfg, R_U))
+        )
+    assert norms[0] > norms[1] > norms[2] and norms[2] < 1e-3
+
+
+def test_attractive_part_pulls_toward_goal() -> None:
+    # obstacle straight "below" in y; goal ahead in x: the x-component is pure attraction.
+    cfg = dataclasses.replace(CFG, n=1.0)
+    p = np.zeros((1, 3))
+    pts, vel, mask = _one(np.array([0.0, -2.0, 0.0]))
+    f = obstacle_force(p, np.zeros((1, 3)), pts, vel, mask, GOAL, cfg, R_U)
+    k1o = cfg.k2o * (1 + cfg.k3o * math.exp(-1.0))
+    np.testing.assert_allclose(f[0, 0], 0.5 * k1o * (0.5 - 0.2) ** 2)  # ½ n k1o gap² ρ_g^0
+    np.testing.assert_allclose(f[0, 1], k1o * (0.5 - 0.2) / 4.0 * 100.0)  # × ρ_g^n
+    assert f[0, 0] > 0.0 and f[0, 1] > 0.0
+
+
+@pytest.mark.parametrize("n", [0.0, 1.0, 2.0, 0.5])
+def test_force_is_minus_gradient_of_potential(n: float) -> None:
+    rng = np.random.default_rng(int(10 * n))
+    m, k = 20, 3
+    p = rng.uniform(-3, 3, size=(m, 3))
+    pts = p[:, None, :] + rng.uniform(-3.0, 3.0, size=(m, k, 3))
+    vel = rng.normal(size=(m, k, 3))
+    goal = np.array([4.0, -1.0, 2.0])
+    kw = {"k2o": 1.3, "k3o": 0.7, "n": n, "r_u": R_U}
+    force, _ = apf_gradient_force(p, pts, vel, np.ones((m, k), bool), goal, **kw)
+
+    def total_u(q: np.ndarray) -> np.ndarray:
+        return np.sum(
+            [apf_potential(q, pts[:, j], vel[:, j], goal, **kw) for j in range(k)], axis=0
+        )
+
+    h = 1e-6
+    grad = np.zeros((m, 3))
+    for axis in range(3):
+        e = np.zeros(3)
+        e[axis] = h
+        grad[:, axis] = (total_u(p + e) - total_u(p - e)) / (2 * h)
+    np.testing.assert_allclose(force, -grad, rtol=1e-5, atol=1e-6)
+
+
+def test_damping_once_per_sensed_point() -> None:
+    p = np.zeros((1, 3))
+    v = np.array([[1.0, -2.0, 0.5]])
+    pts = np.array([[[3.0, 0.0, 0.0], [0.0, 4.0, 0.0], [9.0, 0.0, 0.0]]])  # third beyond r_u
+    vel = np.zeros_like(pts)
+    mask = np.ones((1, 3), bool)
+    f = obstacle_force(p, v, pts, vel, mask, GOAL, CFG, R_U)
+    grad, count = apf_gradient_force(
+        p, pts, vel, mask, GOAL, k2o=CFG.k2o, k3o=CFG.k3o, n=CFG.n, r_u=R_U
+    )
+    assert count.tolist() == [2]
+    np.testing.assert_allclose(f - grad, -CFG.k4o * 2 * v)
+
+
+def test_force_finite_on_the_obstacle_point() -> None:
+    p = np.ones((1, 3))
+    pts, vel, mask = _one(np.ones(3))
+    f = obstacle_force(
+        p, np.zeros((1, 3)), pts, vel, mask, GOAL, CFG, R_U, ForceNumerics(rho_min=0.05)
+    )
+    assert np.all(np.isfinite(f))
+
+
+def test_obstacle_force_rejects_bad_input() -> None:
+    p, v = np.zeros((2, 3)), np.zeros((2, 3))
+    pts, mask = np.zeros((2, 1, 3)), np.ones((2, 1), bool)
+    with pytest.raises(ValueError, match="obs_points"):
+        obstacle_force(p, v, np.zeros((1, 1, 3)), pts, mask, GOAL, CFG, R_U)
+    with pytest.raises(ValueError, match="obs_vel"):
+        obstacle_force(p, v, pts, np.zeros((2, 2, 3)), mask, GOAL, CFG, R_U)
+    with pytest.raises(ValueError, match="obs_mask: expected a bool"):
+        obstacle_force(p, v, pts, pts, np.ones((2, 1)), GOAL, CFG, R_U)
+    with pytest.raises(ValueError, match="obs_mask: expected shape"):
+        obstacle_force(p, v, pts, pts, np.ones((2, 2), bool), GOAL, CFG, R_U)
+    with pytest.raises(ValueError, match="goal"):
+        obstacle_force(p, v, pts, pts, mask, np.zeros(2), CFG, R_U)
+    with pytest.raises(ValueError, match="r_u"):
+        obstacle_force(p, v, pts, pts, mask, GOAL, CFG, 0.0)
+    with pytest.raises(ValueError, match="v: expected shape"):
+        obstacle_force(p, np.zeros((3, 3)), pts, pts, mask, GOAL, CFG, R_U)
+
+
+# ---------------------------------------------------------------------------- barrier
+
+
+def test_barrier_pair_by_hand() -> None:
+    p = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    f = barrier_force(p, np.zeros((2, 3)), CFG, r_s=0.3)
+    mag = CFG.k1c / 0.7**3
+    np.testing.assert_allclose(f, [[-mag, 0, 0], [mag, 0, 0]])
+
+
+def test_barrier_grows_toward_r_s_and_is_capped() -> None:
+    r_s = 0.3
+    mags = []
+    for d in (2.0, 1.0, 0.5, 0.45, r_s + 1e-4, r_s, 0.1, 0.0):
+        p = np.array([[0.0, 0.0, 0.0], [0.0, d, 0.0]])
+        mags.append(np.linalg.norm(barrier_force(p, np.zeros((2, 3)), CFG, r_s)[0]))
+    assert all(np.isfinite(mags))
+    assert mags[0] < mags[1] < mags[2] < mags[3] < mags[4]
+    np.testing.assert_allclose(mags[4:7], CFG.barrier_cap)  # k1c/(1e-4)³ ≫ cap; d ≤ r_s: cap
+    assert mags[7] == 0.0  # coincident: no direction, no spring force
+
+
+def test_barrier_newton_third_law_and_zero_sum() -> None:
+    rng = np.random.default_rng(7)
+    p = rng.uniform(0, 3, size=(8, 3))
+    v = rng.normal(size=(8, 3))
+    f = barrier_force(p, v, CFG, 0.3)
+    np.testing.assert_allclose(f.sum(axis=0), 0.0, atol=1e-9)
+    pair = p[:2]
+    spring = barrier_force(pair, np.zeros((2, 3)), CFG, 0.3)
+    np.testing.assert_allclose(spring[0], -spring[1])
+
+
+def test_barrier_damping_and_range() -> None:
+    p = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [10.0, 0.0, 0.0]])
+    v = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [5.0, 5.0, 5.0]])
+    f = barrier_force(p, v, CFG, 0.3)
+    spring = CFG.k1c / 1.7**3
+    np.testing.assert_allclose(f[0], [-spring, 0, 0] - CFG.k2c * (v[0] - v[1]))
+    np.testing.assert_array_equal(f[2], 0.0)  # beyond r_interact of everyone
+
+
+def test_barrier_rejects_bad_input() -> None:
+    with pytest.raises(ValueError, match="r_s"):
+        barrier_force(np.zeros((2, 3)), np.zeros((2, 3)), CFG, CFG.r_interact)
+    with pytest.raises(ValueError, match="v: expected 2 rows"):
+        barrier_force(np.zeros((2, 3)), np.zeros((3, 3)), CFG, 0.3)
+
+
+# ---------------------------------------------------------------------------- consensus
+
+
+def test_consensus_three_uavs_by_hand() -> None:
+    a = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], dtype=float)
+    e_p = np.array([[1.0, 0, 0], [0, 0, 0], [-1.0, 0, 0]])
+    e_v = np.array([[0, 1.0, 0], [0, 0, 0], [0, 0, 0]])
+    cfg = dataclasses.replace(CFG, k1f=1.0, k2f=1.5, a_i0=1.0)
+    f = consensus_force(e_p, e_v, a, cfg)
+    # (L + I) = [[2,−1,0],[−1,3,−1],[0,−1,2]]: x: −[2, 0, −2]; y: −1.5·[2, −1, 0]
+    np.testing.assert_allclose(f, np.array([[-2, -3, 0], [0, 1.5, 0], [2, 0, 0]]))
+
+
+def test_consensus_ignores_diagonal_and_uses_a_i0() -> None:
+    e_p = np.array([[1.0, 2.0, 3.0]])
+    cfg = dataclasses.replace(CFG, k1f=2.0, k2f=0.0, a_i0=0.5)
+    f = consensus_force(e_p, np.zeros((1, 3)), np.array([[7.0]]), cfg)
+    np.testing.assert_allclose(f, -2.0 * 0.5 * e_p)
+
+
+def test_consensus_rejects_bad_adjacency() -> None:
+    z = np.zeros((2, 3))
+    with pytest.raises(ValueError, match="adjacency: expected shape"):
+        consensus_force(z, z, np.zeros((3, 3)), CFG)
+    with pytest.raises(ValueError, match="adjacency: weights"):
+        consensus_force(z, z, -np.ones((2, 2)), CFG)
+    with pytest.raises(ValueError, match="e_v"):
+        consensus_force(z, np.zeros((3, 3)), np.zeros((2, 2)), CFG)

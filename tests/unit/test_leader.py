@@ -1,0 +1,261 @@
+"""Global path, curvature-driven look-ahead and the virtual leader (SPEC §4)."""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from uav_env.config import DynamicsConfig, LeaderConfig
+from uav_env.formation import formation_offsets
+from uav_env.leader import GlobalPath, LeaderExtraConfig, VirtualLeader, lookahead_step
+
+L_PATH = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0]])
+NO_OBS = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool))
+DT = 0.05
+
+
+# ---------------------------------------------------------------------------- GlobalPath
+
+
+def test_l_path_length_and_curvature() -> None:
+    path = GlobalPath(L_PATH)
+    assert path.length == 20.0
+    np.testing.assert_allclose(path.arc_lengths, [0.0, 10.0, 20.0])
+    # Menger at the corner: 4·50 / (10 · 10 · 10√2) = √2 / 10
+    np.testing.assert_allclose(path.curvature, [0.0, math.sqrt(2) / 10, 0.0])
+
+
+def test_menger_curvature_of_a_sampled_circle() -> None:
+    theta = np.linspace(0.0, np.pi, 40)
+    r = 7.0
+    path = GlobalPath(np.stack([r * np.cos(theta), r * np.sin(theta), np.zeros(40)], axis=1))
+    np.testing.assert_allclose(path.curvature[1:-1], 1.0 / r)
+
+
+def test_l_path_nearest() -> None:
+    path = GlobalPath(L_PATH)
+    i, q, s = path.nearest(np.array([3.0, 1.0, 0.0]))
+    assert (i, s) == (0, 3.0)
+    np.testing.assert_allclose(q, [3.0, 0.0, 0.0])
+    i, q, s = path.nearest(np.array([12.0, 5.0, 1.0]))
+    assert s == 15.0 and i in (1, 2)
+    np.testing.assert_allclose(q, [10.0, 5.0, 0.0])
+    i, q, s = path.nearest(np.array([11.0, -1.0, 0.0]))  # outside the corner
+    assert (i, s) == (1, 10.0)
+    np.testing.assert_allclose(q, [10.0, 0.0, 0.0])
+    _, q, s = path.nearest(np.array([-5.0, 0.0, 0.0]))  # before the start
+    assert s == 0.0
+
+
+def test_nearest_within_an_arc_window() -> None:
+    # a U: the point (5, 1) is nearest to the first leg, but the window forces the last one
+    path = GlobalPath([[0, 0, 0], [10, 0, 0], [10, 2, 0], [0, 2, 0]])
+    _, q, s = path.nearest(np.array([5.0, 0.9, 0.0]))
+    np.testing.assert_allclose(q, [5, 0, 0])
+    _, q, s = path.nearest(np.array([5.0, 0.9, 0.0]), (15.0, 22.0))
+    np.testing.assert_allclose(q, [5, 2, 0])
+    assert s == 17.0
+
+
+def test_point_at_interpolates_and_clips() -> None:
+    path = GlobalPath(L_PATH)
+    np.testing.assert_allclose(path.point_at(15.0), [10, 5, 0])
+    np.testing.assert_allclose(path.point_at(2.5), [2.5, 0, 0])
+    np.testing.assert_allclose(path.point_at(-1.0), L_PATH[0])
+    np.testing.assert_allclose(path.point_at(99.0), L_PATH[-1])
+    with pytest.raises(ValueError, match="s: must be finite"):
+        path.point_at(float("nan"))
+
+
+@pytest.mark.parametrize(
+    ("points", "match"),
+    [
+        ([[0, 0, 0]], "K ≥ 2"),
+        ([[0, 0], [1, 1]], "K ≥ 2"),
+        ([[0, 0, 0], [np.nan, 0, 0]], "NaN"),
+        ([[0, 0, 0], [1, 0, 0], [1, 0, 0]], "zero-length segment between vertices 1 and 2"),
+    ],
+)
+def test_global_path_rejects_bad_points(points: list[list[float]], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        GlobalPath(points)
+
+
+def test_nearest_rejects_bad_query() -> None:
+    with pytest.raises(ValueError, match="p: expected a finite"):
+        GlobalPath(L_PATH).nearest(np.zeros(2))
+
+
+# ---------------------------------------------------------------------------- look-ahead
+
+
+def test_lookahead_step_sigmoid() -> None:
+    cfg = LeaderConfig()
+    lo, hi = cfg.ds_min, cfg.ds_max
+    mid = lookahead_step(cfg.kappa_th, cfg)
+    np.testing.assert_allclose(mid, lo + 0.5 * (hi - lo))
+    straight = lookahead_step(0.0, cfg)
+    np.testing.assert_allclose(straight, lo + (hi - lo) * (1 - 1 / (1 + math.exp(cfg.alpha * 0.2))))
+    np.testing.assert_allclose(lookahead_step(1e6, cfg), lo)
+    ks = np.linspace(0.0, 2.0, 50)
+    steps = [lookahead_step(float(k), cfg) for k in ks]
+    assert all(a >= b for a, b in itertools.pairwise(steps))  # sharper → shorter
+    assert all(lo <= s <= hi for s in steps)
+
+
+def test_lookahead_step_rejects_bad_curvature() -> None:
+    with pytest.raises(ValueError, match="kappa"):
+        lookahead_step(-0.1, LeaderConfig())
+
+
+# ---------------------------------------------------------------------------- VirtualLeader
+
+
+def _leader(
+    points: np.ndarray,
+    goal: np.ndarray,
+    cfg: LeaderConfig | None = None,
+    dyn: DynamicsConfig | None = None,
+) -> VirtualLeader:
+    leader = VirtualLeader(GlobalPath(points), goal, cfg or LeaderConfig(), dyn or DynamicsConfig())
+    leader.reset(points[0])
+    return leader
+
+
+def test_leader_flies_straight_to_the_goal_and_stops() -> None:
+    goal = np.array([50.0, 0.0, 5.0])
+    dyn = DynamicsConfig()
+    leader = _leader(np.array([[0.0, 0.0, 5.0], goal]), goal, dyn=dyn)
+    d = formation_offsets(5)
+    xs, speeds, accels = [], [], []
+    for _ in range(1600):  # 80 s
+        v_before = leader.v
+        leader.step(leader.p + d, d, *NO_OBS, DT)  # followers in perfect formation
+        xs.append(leader.p[0])
+        speeds.append(np.linalg.norm(leader.v))
+        accels.append(np.linalg.norm(leader.v - (1 - LeaderConfig().gamma1 * DT) * v_before) / DT)
+        np.testing.assert_allclose(leader.p[1:], [0.0, 5.0], atol=1e-12)
+    assert max(speeds) <= dyn.v_max + 1e-12
+    assert max(accels) <= dyn.u_max + 1e-9
+    assert leader.reached_goal(0.1) and speeds[-1] < 0.05
+    assert max(xs) < goal[0] + 1.0  # no big overshoot
+    assert np.all(np.diff(xs[:400]) > 0.0)  # heads for the goal from the start
+
+
+def test_leader_local_target_and_nearest_point() -> None:
+    cfg = LeaderConfig()
+    goal = np.array([50.0, 0.0, 0.0])
+    leader = _leader(np.array([[0.0, 0.0, 0.0], goal]), goal, cfg)
+    np.testing.assert_allclose(leader.local_target, [lookahead_step(0.0, cfg), 0, 0])
+    np.testing.assert_allclose(leader.nearest_point, 0.0)
+    leader.reset(np.array([49.5, 1.0, 0.0]))  # less than Δs left: the target is the goal
+    np.testing.assert_allclose(leader.local_target, goal)
+    np.testing.assert_allclose(leader.nearest_point, [49.5, 0, 0])
+    assert leader.arc_position == 49.5
+
+
+def test_leader_waits_for_lagging_followers() -> None:
+    goal = np.array([100.0, 0.0, 0.0])
+    path = np.array([[0.0, 0.0, 0.0], goal])
+    d = formation_offsets(3)
+    free = _leader(path, goal)
+    waiting = _leader(path, goal)
+    stuck = d + np.zeros(3)  # followers stay at their start slots
+    for _ in range(1200):  # 60 s
+        free.step(free.p + d, d, *NO_OBS, DT)
+        waiting.step(stuck, d, *NO_OBS, DT)
+    assert free.p[0] > 90.0
+    # k_att·Δs ≈ k_form·x balances a few metres ahead of the stuck formation
+    assert 0.5 < waiting.p[0] < 10.0
+    assert np.linalg.norm(waiting.v) < 0.01
+    f = waiting.last_forces
+    np.testing.assert_allclose(f["att"] + f["form"], 0.0, atol=0.02)
+
+
+def test_k_form_decays_near_the_goal() -> None:
+    cfg = LeaderConfig()
+    goal = np.array([20.0, 0.0, 0.0])
+    leader = _leader(np.array([[0.0, 0.0, 0.0], goal]), goal, cfg)
+    leader.reset(np.array([10.0, 0.0, 0.0]))
+    np.testing.assert_allclose(leader.k_form(), cfg.k_form0 * math.exp(-cfg.gamma2 / 10.0))
+    leader.reset(goal - [cfg.delta_goal * 0.9, 0, 0])
+    assert leader.k_form() == 0.0
+
+
+def test_leader_is_pushed_away_from_an_obstacle() -> None:
+    goal = np.array([30.0, 0.0, 0.0])
+    leader = _leader(np.array([[0.0, 0.0, 0.0], goal]), goal)
+    pts = np.array([[5.0, -1.0, 0.0]])  # just right of the path, ahead
+    ys = []
+    while leader.p[0] < pts[0, 0]:  # until abreast of the obstacle
+        leader.step(
+            np.zeros((0, 3)), np.zeros((0, 3)), pts, np.zeros((1, 3)), np.ones(1, dtype=bool), DT
+        )
+        ys.append(leader.p[1])
+    assert max(ys) > 0.1 and min(ys) >= 0.0  # deflected to the left, never toward it
+
+
+def test_leader_follows_an_l_path_around_the_corner() -> None:
+    goal = L_PATH[-1]
+    leader = _leader(L_PATH, goal)
+    d = formation_offsets(1)
+    for _ in range(1200):
+        leader.step(leader.p + d, d, *NO_OBS, DT)
+        _, q, _ = leader.path.nearest(leader.p)
+        assert np.linalg.norm(leader.p - q) < 2.0  # cuts the corner a little, no more
+    assert leader.reached_goal(0.2)
+
+
+@pytest.mark.parametrize(("window", "jumps"), [(3.0, False), (100.0, True)])
+def test_search_window_stops_the_target_jumping_across_a_u(window: float, jumps: bool) -> None:
+    # The legs of the U are 1 m apart. An obstacle pushes the leader toward the return leg;
+    # searched globally the nearest path point jumps to that leg (≈ 25 m of arc further on)
+    # and the leader short-cuts back; the arc window keeps it on the outbound leg.
+    u_path = np.array([[0, 0, 0], [20, 0, 0], [20, 1, 0], [0, 1, 0]], dtype=float)
+    leader = VirtualLeader(
+        GlobalPath(u_path),
+        u_path[-1],
+        LeaderConfig(),
+        DynamicsConfig(),
+        LeaderExtraConfig(search_window=window),
+    )
+    leader.reset(u_path[0])
+    pts = np.array([[8.0, -0.3, 0.0]])
+    arcs = []
+    for _ in range(200):
+        leader.step(
+            np.zeros((0, 3)), np.zeros((0, 3)), pts, np.zeros((1, 3)), np.ones(1, dtype=bool), DT
+        )
+        arcs.append(leader.arc_position)
+    assert (np.diff(arcs).max() > 10.0) == jumps
+    assert (leader.p[0] > 15.0) == (not jumps)
+
+
+def test_leader_errors() -> None:
+    goal = np.array([10.0, 0.0, 0.0])
+    leader = VirtualLeader(
+        GlobalPath(np.stack([np.zeros(3), goal])), goal, LeaderConfig(), DynamicsConfig()
+    )
+    with pytest.raises(RuntimeError, match="reset"):
+        leader.step(np.zeros((1, 3)), np.zeros((1, 3)), *NO_OBS, DT)
+    leader.reset(np.zeros(3))
+    with pytest.raises(ValueError, match="offsets"):
+        leader.step(np.zeros((2, 3)), np.zeros((1, 3)), *NO_OBS, DT)
+    with pytest.raises(ValueError, match="follower_p"):
+        leader.step(np.zeros((2, 2)), np.zeros((2, 2)), *NO_OBS, DT)
+    with pytest.raises(ValueError, match="obs_points"):
+        leader.step(
+            np.zeros((1, 3)), np.zeros((1, 3)), np.zeros(3), np.zeros(3), np.zeros(1, bool), DT
+        )
+    with pytest.raises(ValueError, match="dt"):
+        leader.step(np.zeros((1, 3)), np.zeros((1, 3)), *NO_OBS, 0.0)
+    with pytest.raises(ValueError, match="p0"):
+        leader.reset(np.zeros(2))
+    with pytest.raises(ValueError, match="goal"):
+        VirtualLeader(leader.path, np.zeros(4), LeaderConfig(), DynamicsConfig())
+    cfg = dataclasses.replace(LeaderConfig(), k_att=0.0)
+    assert cfg.k_att == 0.0

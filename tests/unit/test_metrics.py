@@ -1,0 +1,207 @@
+"""Formation metrics (SPEC §5) on synthetic trajectories."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uav_env.config import SafetyConfig
+from uav_env.metrics import (
+    MetricsConfig,
+    Trajectory,
+    formation_summary,
+    min_pairwise_distance,
+    nearest_neighbour_distance,
+    order_parameter,
+    step_metrics,
+    summary_kwargs,
+)
+
+DT = 0.1
+GOAL = np.array([20.0, 0.0, 0.0])
+D = np.array([[0.0, 0.0, 0.0], [-2.0, 2.0, 0.0], [-2.0, -2.0, 0.0]])
+KW: dict[str, Any] = {
+    "goal_tolerance": 0.5,
+    "r_s": 0.3,
+    "delta_safe": 0.8,
+    "settle_threshold": 0.5,
+    "settle_steps": 3,
+    "trap_window": 2.0,
+    "trap_progress": 0.5,
+}
+
+
+def _straight(steps: int = 201, speed: float = 1.0, **change: Any) -> Trajectory:
+    """Leader flying +x from 0 at ``speed``; three UAVs in perfect V formation."""
+    t = DT * np.arange(steps)
+    x = np.minimum(speed * t, GOAL[0])
+    leader = np.stack([x, np.zeros(steps), np.zeros(steps)], axis=1)
+    p = leader[:, None, :] + D
+    v = np.zeros_like(p)
+    v[:, :, 0] = np.where(speed * t < GOAL[0], speed, 0.0)[:, None]
+    fields: dict[str, Any] = {
+        "t": t,
+        "p": p,
+        "v": v,
+        "e_p": np.zeros_like(p),
+        "leader_p": leader,
+        "min_obs_dist": np.full((steps, 3), 4.0),
+        "modes": None,
+        "alive": np.ones((steps, 3), dtype=bool),
+        "goal": GOAL,
+    }
+    fields.update(change)
+    return Trajectory(**fields)
+
+
+def test_order_parameter_and_distances_by_hand() -> None:
+    assert order_parameter(np.array([[1.0, 0, 0], [2.0, 0, 0], [0.5, 0, 0]])) == 1.0
+    assert order_parameter(np.array([[1.0, 0, 0], [-1.0, 0, 0]])) == 0.0
+    np.testing.assert_allclose(
+        order_parameter(np.array([[1.0, 0, 0], [0, 1.0, 0]])), math.sqrt(2) / 2
+    )
+    assert math.isnan(order_parameter(np.zeros((3, 3))))
+    assert min_pairwise_distance(D) == pytest.approx(math.sqrt(8))
+    assert min_pairwise_distance(D[:1]) == math.inf
+    np.testing.assert_allclose(nearest_neighbour_distance(D), [math.sqrt(8)] * 2 + [math.sqrt(8)])
+    # UAV 0 dead: UAVs 1 and 2 (4 m apart) only see each other
+    np.testing.assert_allclose(
+        nearest_neighbour_distance(D, np.array([False, True, True])), [math.sqrt(8), 4.0, 4.0]
+    )
+
+
+def test_step_metrics() -> None:
+    p = np.array([[0.0, 0, 0], [0.2, 0, 0], [5.0, 0, 0]])
+    m = step_metrics(
+        p,
+        np.array([[3.0, 4.0, 0]] * 3),
+        np.array([1.0, 0.5, 2.0]),
+        np.ones(3, bool),
+        r_s=0.3,
+        delta_safe=0.8,
+    )
+    np.testing.assert_allclose(m["formation_error"], 5.0)
+    np.testing.assert_allclose(m["min_neighbour_distance"], [0.2, 0.2, 4.8])
+    assert m["collided"].tolist() == [True, True, False]
+
+
+def test_perfect_flight_summary() -> None:
+    s = formation_summary(_straight(), **KW)
+    assert s["target_reached"] and not s["trapped"]
+    assert s["collisions"] == 0
+    assert s["flight_time"] == pytest.approx(19.5)  # leader within 0.5 m of x = 20 at t = 19.5
+    assert s["min_uav_distance"] == pytest.approx(math.sqrt(8))
+    assert s["min_obstacle_distance"] == 4.0
+    assert s["mean_formation_error"] == 0.0
+    assert s["order_parameter"] == pytest.approx(1.0)  # parallel while moving; hover skipped
+    assert s["max_oscillation"] == 0.0
+    assert s["mode_switches"] is None and s["recovery_time"] is None
+
+
+def test_formation_error_mean_and_oscillation() -> None:
+    steps = 50
+    e = np.zeros((steps, 3, 3))
+    e[:10, :, 1] = 3.0  # 3 m off for the first 10 steps, then 0.2 m ripple on UAV 2
+    e[10:, 2, 0] = 0.2
+    s = formation_summary(_straight(steps, e_p=e), **KW)
+    expected = (10 * 3 * 3.0 + 40 * 0.2) / (steps * 3)
+    assert s["mean_formation_error"] == pytest.approx(expected)
+    assert s["max_oscillation"] == pytest.approx(0.2)  # after settling at step 10
+
+
+def test_recovery_time_after_mode_switch() -> None:
+    steps = 60
+    modes = np.ones((steps, 3), dtype=np.int64)
+    modes[10:20, 1] = 2  # UAV 1 in emergency mode; back to formation mode at step 20
+    e = np.zeros((steps, 3, 3))
+    e[10:27, 1, 0] = 3.0  # its error stays large until step 27 (mean 1 m > 0.5 m)
+    s = formation_summary(_straight(steps, modes=modes, e_p=e), **KW)
+    assert s["mode_switches"] == 2 and s["uav_mode_switches"] == 2
+    assert s["recovery_times"] == [pytest.approx(0.7)] and s["unrecovered"] == 0
+    assert s["recovery_time"] == pytest.approx(0.7)
+
+
+def test_unrecovered_switch_is_reported_not_averaged() -> None:
+    steps = 30
+    modes = np.ones((steps, 3), dtype=np.int64)
+    modes[5:10] = 2
+    e = np.zeros((steps, 3, 3))
+    e[5:, :, 0] = 2.0  # never settles again
+    s = formation_summary(_straight(steps, modes=modes, e_p=e), **KW)
+    assert s["unrecovered"] == 1 and s["recovery_times"] == []
+    assert math.isnan(s["recovery_time"])
+    assert math.isnan(s["max_oscillation"]) is False  # settled during the first 5 steps
+    assert s["max_oscillation"] == pytest.approx(2.0)
+
+
+def test_trapped_detection() -> None:
+    steps = 100
+    stuck = _straight(steps)  # leader at 1 m/s for 10 s ...
+    leader = stuck.leader_p.copy()
+    leader[50:] = leader[50]  # ... but it stops at 4.9 m and stays there (5 s > window)
+    p = leader[:, None, :] + D
+    v = np.where(np.arange(steps)[:, None, None] < 50, stuck.v, 0.0)
+    trapped = _straight(steps, leader_p=leader, p=p, v=v)
+    s = formation_summary(trapped, **KW)
+    assert s["trapped"] and not s["target_reached"]
+    assert s["flight_time"] == pytest.approx(9.9)
+    assert not formation_summary(_straight(steps), **KW)["trapped"]  # moving, not arrived
+    # a stop shorter than the window is not a trap
+    assert not formation_summary(trapped, **{**KW, "trap_window": 6.0})["trapped"]
+
+
+def test_collision_onsets_and_dead_uavs() -> None:
+    steps = 40
+    obs = np.full((steps, 3), 4.0)
+    obs[5:8, 0] = 0.5  # one contact of three steps
+    obs[20, 0] = 0.1  # a second contact
+    obs[30:, 2] = -1.0  # UAV 2 is dead from step 30: ignored
+    alive = np.ones((steps, 3), bool)
+    alive[30:, 2] = False
+    p = _straight(steps).p.copy()
+    p[12:14, 1] = p[12:14, 2] + [0.0, 0.1, 0.0]  # UAVs 1 and 2 touch for two steps
+    s = formation_summary(_straight(steps, min_obs_dist=obs, alive=alive, p=p), **KW)
+    assert s["obstacle_collisions"] == 2 and s["uav_collisions"] == 1 and s["collisions"] == 3
+    assert s["min_obstacle_distance"] == pytest.approx(0.1)
+    assert s["min_uav_distance"] == pytest.approx(0.1)
+
+
+def test_summary_kwargs_from_configs() -> None:
+    kw = summary_kwargs(MetricsConfig(), SafetyConfig())
+    assert kw["r_s"] == SafetyConfig().r_s and kw["delta_safe"] == 0.8
+    s = formation_summary(_straight(), **kw)
+    assert s["target_reached"]
+
+
+def test_trajectory_validation() -> None:
+    good = _straight(5)
+    with pytest.raises(ValueError, match=r"trajectory\.t: must be finite and strictly increasing"):
+        _straight(5, t=np.zeros(5))
+    with pytest.raises(ValueError, match=r"trajectory.v: expected shape \(5, 3, 3\)"):
+        _straight(5, v=np.zeros((5, 2, 3)))
+    with pytest.raises(ValueError, match=r"trajectory\.alive"):
+        _straight(5, alive=np.ones((5, 3)))
+    with pytest.raises(ValueError, match=r"trajectory\.modes"):
+        _straight(5, modes=np.ones((5, 3), dtype=float))
+    with pytest.raises(ValueError, match=r"trajectory\.e_p: contains NaN"):
+        _straight(5, e_p=np.full((5, 3, 3), np.nan))
+    with pytest.raises(ValueError, match=r"trajectory\.min_obs_dist: contains NaN"):
+        _straight(5, min_obs_dist=np.full((5, 3), np.nan))
+    assert good.num_steps == 5 and good.num_uavs == 3
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"goal_tolerance": 0.0}, "goal_tolerance"),
+        ({"r_s": -1.0}, "r_s"),
+        ({"settle_steps": 0}, "settle_steps"),
+        ({"trap_window": float("nan")}, "trap_window"),
+    ],
+)
+def test_summary_rejects_bad_thresholds(change: dict[str, Any], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        formation_summary(_straight(5), **{**KW, **change})

@@ -1,0 +1,254 @@
+"""Observation layout, encoding and sensing (SPEC §1; issue 4)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uav_env.config import DynamicsConfig, SafetyConfig
+from uav_env.perception import (
+    NAMES,
+    ObservationLayout,
+    ObservationScale,
+    encode_observations,
+    lidar_directions,
+    nearest_neighbours,
+)
+
+SCALE = ObservationScale()
+
+
+def _inputs(n: int, k: int = 2, seed: int = 0, spread: float = 3.0) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-spread, spread, size=(n, 3))
+    pts = p[:, None, :] + rng.uniform(-4, 4, size=(n, k, 3))
+    return {
+        "p": p,
+        "v": rng.uniform(-1, 1, size=(n, 3)),
+        "e_p": rng.uniform(-1, 1, size=(n, 3)),
+        "e_v": rng.uniform(-1, 1, size=(n, 3)),
+        "leader_p": np.array([1.0, 2.0, 3.0]),
+        "leader_v": np.array([0.5, 0.0, 0.0]),
+        "local_target": np.array([4.0, 2.0, 3.0]),
+        "path_point": np.array([1.0, 2.5, 3.0]),
+        "neighbour_range": 10.0,
+        "obs_points": pts,
+        "obs_vel": np.zeros((n, k, 3)),
+        "obs_mask": np.ones((n, k), dtype=bool),
+        "alive": np.ones(n, dtype=bool),
+        "lidar": None,
+        "scale": SCALE,
+    }
+
+
+def test_layout_size_and_slices() -> None:
+    layout = ObservationLayout(k_neighbours=4, k_obstacles=3, n_lidar=5)
+    assert layout.size == 7 * 3 + 4 * 10 + 3 * 7 + 5
+    assert list(layout.slices) == list(NAMES)
+    assert layout.slices["velocity"] == slice(0, 3)
+    assert layout.slices["neighbours"] == slice(21, 61)
+    assert layout.slices["lidar"] == slice(layout.size - 5, layout.size)
+    assert layout.low.dtype == np.float32 and layout.high.dtype == np.float32
+    assert np.all(np.isfinite(layout.low)) and np.all(layout.low < layout.high)
+
+
+@pytest.mark.parametrize("n", [1, 3, 5, 9])
+def test_observation_size_is_the_same_for_every_n(n: int) -> None:
+    layout = ObservationLayout(4, 2, 0)
+    obs = encode_observations(layout, **_inputs(n))
+    assert obs.shape == (n, layout.size) and obs.dtype == np.float32
+    space = gymnasium.spaces.Box(layout.low, layout.high, dtype=np.float32)
+    assert all(space.contains(o) for o in obs)
+
+
+def test_decode_round_trip() -> None:
+    layout = ObservationLayout(3, 2, 4)
+    flat = np.arange(2 * layout.size, dtype=np.float32).reshape(2, layout.size)
+    parts = layout.decode(flat)
+    rebuilt = np.concatenate([parts[n].reshape(2, -1) for n in NAMES], axis=1)
+    np.testing.assert_array_equal(rebuilt, flat)
+    assert parts["neighbours"].shape == (2, 3, 10)
+    assert parts["obstacles"].shape == (2, 2, 7)
+    np.testing.assert_array_equal(parts["neighbour_mask"], parts["neighbours"][..., 9])
+    np.testing.assert_array_equal(parts["obstacle_vel"], parts["obstacles"][..., 3:6])
+    single = layout.decode(flat[0])
+    np.testing.assert_array_equal(single["lidar"], flat[0, -4:])
+    with pytest.raises(ValueError, match=r"obs: expected shape \(\.\.\., "):
+        layout.decode(np.zeros(layout.size + 1))
+
+
+def test_encoded_values_by_hand() -> None:
+    layout = ObservationLayout(1, 1, 0)
+    inp = _inputs(2, k=1)
+    inp["p"] = np.array([[0.0, 0.0, 0.0], [3.0, 4.0, 0.0]])
+    inp["v"] = np.array([[0.7, 0.0, 0.0], [0.0, 0.7, 0.0]])
+    inp["e_p"] = np.array([[1.0, 0.0, 0.0], [0.0, -2.0, 0.0]])
+    inp["obs_points"] = np.array([[[0.0, 0.0, 2.0]], [[30.0, 0.0, 0.0]]])  # 2nd beyond r_u
+    inp["obs_vel"] = np.array([[[0.35, 0.0, 0.0]], [[1.0, 0.0, 0.0]]])
+    d = layout.decode(encode_observations(layout, **inp))
+    np.testing.assert_allclose(d["velocity"][0], [0.2, 0, 0], rtol=1e-6)
+    np.testing.assert_allclose(d["e_p"][1], [0, -0.2, 0], rtol=1e-6)
+    np.testing.assert_allclose(d["leader_rel_pos"][0], [0.1, 0.2, 0.3], rtol=1e-6)
+    np.testing.assert_allclose(d["leader_rel_vel"][0], [-0.2 / 7, 0, 0], rtol=1e-5)
+    np.testing.assert_allclose(d["local_target_rel"][1], [0.1, -0.2, 0.3], rtol=1e-6)
+    np.testing.assert_allclose(d["path_point_rel"][0], [0.1, 0.25, 0.3], rtol=1e-6)
+    # UAV 0 sees UAV 1 at (3, 4, 0), 5 m < 10 m
+    np.testing.assert_allclose(
+        d["neighbours"][0, 0], [0.3, 0.4, 0, -0.1, 0.1, 0, 0, -0.2, 0, 1], rtol=1e-6, atol=1e-7
+    )
+    np.testing.assert_allclose(d["obstacles"][0, 0], [0, 0, 0.4, 0.1, 0, 0, 1], rtol=1e-6)
+    np.testing.assert_array_equal(d["obstacles"][1, 0], 0.0)  # beyond r_u: not perceived
+
+
+def test_neighbours_exclude_far_and_dead_uavs_and_pad() -> None:
+    p = np.array([[0, 0, 0], [1, 0, 0], [3, 0, 0], [20, 0, 0], [2, 0, 0]], dtype=float)
+    alive = np.array([True, True, True, True, False])
+    idx, valid = nearest_neighbours(p, alive, 5, 10.0)
+    assert idx[0, :2].tolist() == [1, 2] and valid[0].tolist() == [True, True, False, False, False]
+    assert not valid[3].any()  # 17 m from everyone
+    layout = ObservationLayout(5, 0, 0)
+    inp = _inputs(5, k=0)
+    inp.update(
+        p=p,
+        alive=alive,
+        obs_points=np.zeros((5, 0, 3)),
+        obs_vel=np.zeros((5, 0, 3)),
+        obs_mask=np.zeros((5, 0), bool),
+    )
+    nb = layout.decode(encode_observations(layout, **inp))["neighbours"]
+    np.testing.assert_array_equal(nb[0, :, 9], [1, 1, 0, 0, 0])
+    np.testing.assert_array_equal(nb[0, 2:], 0.0)  # padded slots are all zero
+    np.testing.assert_allclose(nb[0, 0, 0], 0.1)  # nearest first
+    np.testing.assert_array_equal(nb[3], 0.0)
+
+
+def test_obstacles_sorted_masked_and_truncated() -> None:
+    layout = ObservationLayout(0, 2, 0)
+    inp = _inputs(1, k=4)
+    inp["p"] = np.zeros((1, 3))
+    inp["obs_points"] = np.array([[[4.0, 0, 0], [np.nan] * 3, [1.0, 0, 0], [2.0, 0, 0]]])
+    inp["obs_mask"] = np.array([[True, False, True, True]])
+    inp["obs_vel"] = np.array([[[1.0, 0, 0], [np.nan] * 3, [2.0, 0, 0], [3.0, 0, 0]]])
+    ob = layout.decode(encode_observations(layout, **inp))["obstacles"][0]
+    np.testing.assert_allclose(ob[:, 0], [0.2, 0.4], rtol=1e-6)  # the two nearest
+    np.testing.assert_allclose(ob[:, 3], [2.0 / 3.5, 3.0 / 3.5], rtol=1e-6)
+    np.testing.assert_array_equal(ob[:, 6], [1, 1])
+    inp["obs_mask"] = np.zeros((1, 4), bool)
+    nothing = layout.decode(encode_observations(layout, **inp))["obstacles"]
+    np.testing.assert_array_equal(nothing, 0.0)  # nothing perceived
+
+
+finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    n=st.integers(1, 6),
+    k=st.integers(0, 5),
+    seed=st.integers(0, 2**31 - 1),
+    big=finite,
+    mask_p=st.floats(0.0, 1.0),
+)
+def test_observations_always_within_bounds(
+    n: int, k: int, seed: int, big: float, mask_p: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    layout = ObservationLayout(3, 3, 4)
+
+    def arr(*shape: int) -> np.ndarray:
+        scale = rng.choice([1.0, 100.0, abs(big) + 1.0])
+        return rng.normal(size=shape) * scale
+
+    obs_points = arr(n, k, 3)
+    obs_mask = rng.uniform(size=(n, k)) < mask_p
+    obs_points[~obs_mask] = np.nan
+    obs = encode_observations(
+        layout,
+        arr(n, 3),
+        arr(n, 3),
+        arr(n, 3),
+        arr(n, 3),
+        arr(3),
+        arr(3),
+        arr(n, 3),
+        arr(3),
+        float(rng.uniform(0.5, 50.0)),
+        obs_points,
+        arr(n, k, 3),
+        obs_mask,
+        rng.uniform(size=n) < 0.8,
+        rng.uniform(-2.0, 3.0, size=(n, 4)),
+        SCALE,
+    )
+    assert obs.dtype == np.float32 and obs.shape == (n, layout.size)
+    assert np.all(np.isfinite(obs))
+    assert np.all(obs >= layout.low) and np.all(obs <= layout.high)
+
+
+def test_scale_from_configs() -> None:
+    s = ObservationScale.from_configs(DynamicsConfig(v_max=2.0), SafetyConfig(r_u=6.0))
+    assert (s.velocity, s.sensing_radius, s.obstacle_speed) == (2.0, 6.0, 2.0)
+
+
+def test_lidar_directions() -> None:
+    d = lidar_directions(200)
+    assert d.shape == (200, 3)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    np.testing.assert_allclose(d.mean(axis=0), 0.0, atol=0.02)  # evenly spread
+    assert lidar_directions(0).shape == (0, 3)
+    with pytest.raises(ValueError, match="n: expected an integer"):
+        lidar_directions(-1)
+
+
+def test_lidar_values_copied_and_clipped() -> None:
+    layout = ObservationLayout(0, 0, 3)
+    inp = _inputs(2, k=0)
+    inp.update(
+        obs_points=np.zeros((2, 0, 3)),
+        obs_vel=np.zeros((2, 0, 3)),
+        obs_mask=np.zeros((2, 0), bool),
+        lidar=np.array([[0.5, 1.5, -1.0], [0, 1, 0.25]]),
+    )
+    li = layout.decode(encode_observations(layout, **inp))["lidar"]
+    np.testing.assert_allclose(li, [[0.5, 1.0, 0.0], [0.0, 1.0, 0.25]])
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"v": np.zeros((2, 3))}, "v: expected shape"),
+        ({"leader_p": np.zeros(2)}, "leader_p"),
+        ({"e_p": np.full((3, 3), np.nan)}, "e_p: contains NaN"),
+        ({"alive": np.ones(3)}, "alive"),
+        ({"obs_points": np.zeros((3, 2, 2))}, "obs_points"),
+        ({"obs_vel": np.zeros((3, 1, 3))}, "obs_vel"),
+        ({"obs_mask": np.ones((3, 2))}, "obs_mask"),
+        ({"neighbour_range": 0.0}, "neighbour_range"),
+        ({"lidar": np.zeros((3, 2))}, "lidar: given but"),
+    ],
+)
+def test_encode_rejects_bad_input(change: dict[str, Any], match: str) -> None:
+    inp = _inputs(3)
+    inp.update(change)
+    with pytest.raises(ValueError, match=match):
+        encode_observations(ObservationLayout(2, 2, 0), **inp)
+
+
+def test_encode_requires_lidar_when_layout_has_rays() -> None:
+    with pytest.raises(ValueError, match="lidar: layout has n_lidar=2"):
+        encode_observations(ObservationLayout(2, 2, 2), **_inputs(3))
+    inp = _inputs(3)
+    inp["lidar"] = np.zeros((3, 3))
+    with pytest.raises(ValueError, match=r"lidar: expected shape \(3, 2\)"):
+        encode_observations(ObservationLayout(2, 2, 2), **inp)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True])
+def test_layout_rejects_bad_counts(bad: Any) -> None:
+    with pytest.raises(ValueError, match="k_neighbours"):
+        ObservationLayout(bad, 2, 0)
