@@ -1,0 +1,647 @@
+"""Behaviour of UAVFormationEnv: dynamics wiring, episode end, infos, bad input, determinism."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import pickle
+from typing import Any
+
+import numpy as np
+import pytest
+from envkit import SMALL_PATH, SMALL_SCENE, make_small_env
+
+from uav_env import urban_formation_v0
+from uav_env.env import EpisodeConfig, UAVFormationEnv
+from uav_env.formation import formation_offsets
+from uav_env.scenario.scene import Box
+
+ZERO = np.zeros(3, dtype=np.float32)
+
+
+def zeros(env: UAVFormationEnv) -> dict[str, np.ndarray]:
+    return {a: ZERO for a in env.agents}
+
+
+# A box whose face is 0.5 m from uav_2's start (2, 8, 5): closer than δ_safe = 0.8 m.
+CRASH_SCENE = dataclasses.replace(
+    SMALL_SCENE,
+    name="crash_test",
+    static=(*SMALL_SCENE.static, Box(center=(2.0, 6.5, 5.0), size=(2.0, 2.0, 10.0))),
+)
+
+
+# --------------------------------------------------------------------------------------------
+# reset, spaces, observations
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n", [1, 3, 5, 9])
+def test_observation_size_is_independent_of_n(n: int) -> None:
+    env = make_small_env(num_uavs=n)
+    try:
+        obs, infos = env.reset(seed=0)
+        assert env.agents == [f"uav_{i}" for i in range(n)]
+        assert set(obs) == set(infos) == set(env.agents)
+        size = env.layout.size
+        assert size == 7 * 3 + 4 * 10 + 4 * 7  # fixed part, 4 neighbours, 4 obstacles
+        for a in env.agents:
+            assert obs[a].shape == (size,) and obs[a].dtype == np.float32
+            assert env.observation_space(a).contains(obs[a])
+            assert env.observation_space(a) is env.observation_space(a)
+            assert env.action_space(a) is env.action_space(a)
+    finally:
+        env.close()
+
+
+def test_reset_infos_are_hand_computed(small_env: UAVFormationEnv) -> None:
+    _, infos = small_env.reset(seed=0)
+    # scene formation: U1 (4,10,5), U2 (2,12,5), U3 (2,8,5); nearest obstacles > r_u = 5 m away
+    for a in small_env.agents:
+        assert infos[a]["formation_error"] == pytest.approx(0.0, abs=1e-12)
+        assert infos[a]["min_obstacle_distance"] == pytest.approx(5.0)
+        assert infos[a]["min_neighbour_distance"] == pytest.approx(math.sqrt(8.0))
+        assert infos[a]["collision"] is False
+
+
+def test_generated_formation_when_scene_n_differs() -> None:
+    env = make_small_env(num_uavs=5)
+    try:
+        env.reset(seed=0)
+        expected = np.asarray(SMALL_SCENE.formation.positions[0]) + formation_offsets(5, "v")
+        np.testing.assert_allclose(env.positions, expected)
+        np.testing.assert_allclose(env.offsets, formation_offsets(5, "v"))
+    finally:
+        env.close()
+
+
+def test_formation_shape_argument_overrides_scene() -> None:
+    env = make_small_env(num_uavs=3, formation="line", spacing=3.0)
+    try:
+        env.reset(seed=0)
+        np.testing.assert_allclose(env.offsets, formation_offsets(3, "line", 3.0))
+    finally:
+        env.close()
+
+
+def test_state_matches_positions(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    small_env.step({a: np.array([1, 0, 0], np.float32) for a in small_env.agents})
+    s = small_env.state()
+    n = 3
+    assert s.shape == (7 * n + 9,) and s.dtype == np.float32
+    assert small_env.state_space.contains(s)
+    np.testing.assert_allclose(s[: 3 * n], small_env.positions.ravel(), rtol=1e-6)
+    np.testing.assert_allclose(s[3 * n : 6 * n], small_env.velocities.ravel(), rtol=1e-6)
+    np.testing.assert_array_equal(s[6 * n : 7 * n], 1.0)
+    np.testing.assert_allclose(s[7 * n : 7 * n + 3], small_env.leader.p, rtol=1e-6)
+
+
+# --------------------------------------------------------------------------------------------
+# dynamics wiring
+# --------------------------------------------------------------------------------------------
+
+
+def test_action_scaling_hand_computed(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    p0 = small_env.positions
+    actions = {
+        "uav_0": np.array([1.0, 0.0, 0.0], np.float32),
+        "uav_1": np.array([1.0, 1.0, 0.0], np.float32),
+        "uav_2": np.array([0.0, 0.0, 0.0], np.float32),
+    }
+    small_env.step(actions)
+    dt, u_max = 0.05, 6.0
+    # from rest: v = u dt, p = p0 + v dt; uav_1's (6, 6, 0) is saturated to norm 6
+    v0 = np.array([u_max * dt, 0, 0])
+    v1 = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0) * u_max * dt
+    np.testing.assert_allclose(small_env.velocities[0], v0, atol=1e-12)
+    np.testing.assert_allclose(small_env.velocities[1], v1, atol=1e-12)
+    np.testing.assert_allclose(small_env.velocities[2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(small_env.positions[0], p0[0] + v0 * dt, atol=1e-12)
+    np.testing.assert_allclose(small_env.positions[1], p0[1] + v1 * dt, atol=1e-12)
+
+
+def test_out_of_range_actions_are_clipped() -> None:
+    a, b = make_small_env(), make_small_env()
+    try:
+        a.reset(seed=0)
+        b.reset(seed=0)
+        a.step({ag: np.array([5.0, -3.0, 0.5], np.float32) for ag in a.agents})
+        b.step({ag: np.array([1.0, -1.0, 0.5], np.float32) for ag in b.agents})
+        np.testing.assert_array_equal(a.positions, b.positions)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_dt_argument_changes_step() -> None:
+    env = make_small_env(dt=0.1)
+    try:
+        env.reset(seed=0)
+        env.step({ag: np.array([1.0, 0, 0], np.float32) for ag in env.agents})
+        np.testing.assert_allclose(env.velocities[0], [0.6, 0, 0], atol=1e-12)
+        assert env.mission.world.time == pytest.approx(0.1)
+    finally:
+        env.close()
+
+
+def test_leader_moves_along_path(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    x0 = small_env.leader.p[0]
+    for _ in range(20):
+        small_env.step(zeros(small_env))
+    assert small_env.leader.p[0] > x0  # the path runs along +x
+    # followers did not move: their error is the leader's displacement
+    _, _, _, _, infos = small_env.step(zeros(small_env))
+    disp = np.linalg.norm(small_env.leader.p - np.asarray(SMALL_SCENE.formation.positions[0]))
+    assert infos["uav_0"]["formation_error"] == pytest.approx(disp, rel=1e-9)
+
+
+# --------------------------------------------------------------------------------------------
+# episode end
+# --------------------------------------------------------------------------------------------
+
+
+def test_truncation_at_max_cycles() -> None:
+    env = make_small_env(max_cycles=7)
+    try:
+        env.reset(seed=0)
+        for k in range(7):
+            _obs, _rew, term, trunc, infos = env.step(zeros(env))
+            if k < 6:
+                assert not any(trunc.values()) and env.agents
+        assert all(trunc.values()) and not any(term.values())
+        assert all(infos[a]["TimeLimit.truncated"] for a in infos)
+        assert env.agents == []
+        summary = infos["uav_0"]["episode"]
+        assert summary is env.episode_summary
+        assert summary["target_reached"] is False
+        assert summary["collisions"] == 0
+        with pytest.raises(RuntimeError, match="ended"):
+            env.step({})
+    finally:
+        env.close()
+
+
+def test_success_ends_episode_for_all() -> None:
+    # leader starts within the goal tolerance; zero actions keep the formation error small
+    path = np.array([[4.0, 10.0, 5.0], [6.0, 10.0, 5.0]])
+    scene = dataclasses.replace(SMALL_SCENE, goal=(6.0, 10.0, 5.0))
+    env = UAVFormationEnv(
+        scene, 3, path=path, max_cycles=100, episode=EpisodeConfig(settle_steps=5)
+    )
+    try:
+        env.reset(seed=0)
+        for k in range(5):
+            _obs, rew, term, trunc, infos = env.step(zeros(env))
+            if k < 4:
+                assert not any(term.values())
+        assert all(term.values()) and not any(trunc.values())
+        assert env.agents == []
+        # the goal bonus (w_goal = 10) is in the last reward
+        assert all(r > 5.0 for r in rew.values())
+        assert infos["uav_1"]["episode"]["target_reached"] is True
+        assert "TimeLimit.truncated" not in infos["uav_1"]
+    finally:
+        env.close()
+
+
+def test_collision_terminates_agent_and_later_actions_are_ignored() -> None:
+    env = UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, max_cycles=20)
+    try:
+        _, infos = env.reset(seed=0)
+        assert infos["uav_2"]["collision"] is True  # reported, not terminated, at reset
+        _, rew, term, trunc, infos = env.step(zeros(env))
+        assert term == {"uav_0": False, "uav_1": False, "uav_2": True}
+        assert not any(trunc.values())
+        assert infos["uav_2"]["collision"] is True
+        assert infos["uav_2"]["min_obstacle_distance"] == pytest.approx(0.5, abs=1e-3)
+        assert rew["uav_2"] < rew["uav_0"] - 5.0  # collision penalty w_collision = 10
+        assert env.agents == ["uav_0", "uav_1"]
+        frozen = env.positions[2]
+        # an action (even NaN) for the finished agent is ignored
+        actions = {**zeros(env), "uav_2": np.array([np.nan, 1, 1])}
+        obs, rew, term, _trunc, infos = env.step(actions)
+        assert set(obs) == {"uav_0", "uav_1"}
+        np.testing.assert_array_equal(env.positions[2], frozen)
+        assert env.alive.tolist() == [True, True, False]
+        assert env.state()[6 * 3 + 2] == 0.0
+    finally:
+        env.close()
+
+
+def test_collision_penalised_but_continues_when_configured() -> None:
+    from uav_env.config import Config, override
+
+    cfg = override(Config(), {"env": {"terminate_on_collision": False}})
+    env = UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, max_cycles=20, config=cfg)
+    try:
+        env.reset(seed=0)
+        _, rew, term, _, infos = env.step(zeros(env))
+        assert not any(term.values())
+        assert infos["uav_2"]["collision"] is True
+        assert rew["uav_2"] < rew["uav_0"] - 5.0
+        assert env.agents == ["uav_0", "uav_1", "uav_2"]
+    finally:
+        env.close()
+
+
+def test_inter_uav_collision_terminates_both() -> None:
+    from uav_env.config import Config, override
+
+    cfg = override(Config(), {"safety": {"r_s": 3.0}})  # start spacing 2.83 m < r_s
+    env = UAVFormationEnv(SMALL_SCENE, 3, path=SMALL_PATH, max_cycles=20, config=cfg)
+    try:
+        env.reset(seed=0)
+        _, _, term, _, _infos = env.step(zeros(env))
+        assert all(term.values())  # every UAV is within 2.83 m of another
+        assert env.agents == []
+        assert env.episode_summary is not None
+    finally:
+        env.close()
+
+
+# --------------------------------------------------------------------------------------------
+# bad input
+# --------------------------------------------------------------------------------------------
+
+
+def test_step_before_reset_raises(small_env: UAVFormationEnv) -> None:
+    with pytest.raises(RuntimeError, match="before reset"):
+        small_env.step({})
+    with pytest.raises(RuntimeError, match="before reset"):
+        small_env.state()
+    with pytest.raises(RuntimeError, match="before reset"):
+        small_env.trajectory()
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [
+        (np.array([np.nan, 0, 0], np.float32), "uav_1.*not finite"),
+        (np.array([0, np.inf, 0]), "uav_1.*not finite"),
+        (np.zeros(2, np.float32), r"uav_1.*shape \(3,\)"),
+        (np.zeros((1, 3), np.float32), r"uav_1.*shape \(3,\)"),
+        (np.array(["a", "b", "c"]), "uav_1.*dtype"),
+        (np.array([1 + 1j, 0, 0]), "uav_1.*dtype"),
+        (np.array([True, False, True]), "uav_1.*dtype"),
+        ([0.0, None, 0.0], "uav_1.*dtype"),
+    ],
+)
+def test_bad_action_raises_and_changes_nothing(
+    small_env: UAVFormationEnv, bad: Any, match: str
+) -> None:
+    small_env.reset(seed=0)
+    small_env.step(zeros(small_env))
+    before = (small_env.state().copy(), small_env.mission.world.time, len(small_env.trajectory().t))
+    actions = {**zeros(small_env), "uav_1": bad}
+    with pytest.raises(ValueError, match=match):
+        small_env.step(actions)
+    np.testing.assert_array_equal(small_env.state(), before[0])
+    assert small_env.mission.world.time == before[1]
+    assert len(small_env.trajectory().t) == before[2]
+    # and the env still steps exactly like an untouched twin
+    twin = make_small_env()
+    try:
+        twin.reset(seed=0)
+        twin.step(zeros(twin))
+        o1, *_ = small_env.step(zeros(small_env))
+        o2, *_ = twin.step(zeros(twin))
+        for a in o1:
+            np.testing.assert_array_equal(o1[a], o2[a])
+    finally:
+        twin.close()
+
+
+def test_unknown_agent_raises_key_error(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    with pytest.raises(KeyError, match="uav_7"):
+        small_env.step({**zeros(small_env), "uav_7": ZERO})
+
+
+def test_missing_action_raises(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"missing.*uav_2"):
+        small_env.step({"uav_0": ZERO, "uav_1": ZERO})
+
+
+def test_actions_not_a_dict_raises(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    with pytest.raises(ValueError, match="dict"):
+        small_env.step([ZERO, ZERO, ZERO])  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "match"),
+    [
+        ({"num_uavs": 0}, ValueError, "num_uavs"),
+        ({"num_uavs": 2.5}, ValueError, "num_uavs"),
+        ({"num_uavs": True}, ValueError, "num_uavs"),
+        ({"render_mode": "ansi"}, ValueError, "render_mode"),
+        ({"max_cycles": 0}, ValueError, "max_cycles"),
+        ({"formation": "circle"}, ValueError, "formation"),
+        ({"dt": -0.1}, ValueError, "dt"),
+        ({"path": np.zeros((1, 3))}, ValueError, "path"),
+        ({"path": np.array([[0, 0, 0], [np.nan, 0, 0]])}, ValueError, "path: waypoint 1"),
+        ({"scenario": 42}, ValueError, "scenario"),
+        ({"scenario": "no_such_scene_xyz"}, ValueError, "no_such_scene_xyz"),
+        ({"scenario": "random_city", "path": SMALL_PATH}, ValueError, "random_city"),
+        ({"speed": 3}, TypeError, "speed"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs: dict[str, Any], exc: type, match: str) -> None:
+    with pytest.raises(exc, match=match):
+        make_small_env(**kwargs)
+
+
+def test_module_factories_reject_unknown_keywords() -> None:
+    with pytest.raises(TypeError, match="colour"):
+        urban_formation_v0.parallel_env(colour="red")
+    with pytest.raises(TypeError, match="colour"):
+        urban_formation_v0.env(colour="red")
+
+
+def test_render_without_mode_warns(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render_mode=None"):
+        assert small_env.render() is None
+
+
+# --------------------------------------------------------------------------------------------
+# observations, determinism, copies
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("n", [3, 5, 9])
+def test_observations_stay_in_space_for_whole_episode(n: int) -> None:
+    env = make_small_env(num_uavs=n, max_cycles=60)
+    try:
+        obs, _ = env.reset(seed=n)
+        rng = np.random.default_rng(n)
+        steps = 0
+        while env.agents:
+            for a, o in obs.items():
+                assert env.observation_space(a).contains(o), (a, steps)
+            assert env.state_space.contains(env.state())
+            obs, *_ = env.step({a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.agents})
+            steps += 1
+        assert steps == 60
+    finally:
+        env.close()
+
+
+def test_observations_do_not_share_buffers(small_env: UAVFormationEnv) -> None:
+    obs0, _ = small_env.reset(seed=0)
+    kept = {a: o.copy() for a, o in obs0.items()}
+    obs1, *_ = small_env.step({a: np.array([1, 0, 0], np.float32) for a in small_env.agents})
+    for a in obs0:
+        np.testing.assert_array_equal(obs0[a], kept[a])
+        assert not np.shares_memory(obs0[a], obs1[a])
+    obs1["uav_0"][:] = 0.5  # a caller scribbling on its observation changes nothing else
+    assert not np.all(obs1["uav_1"] == 0.5)
+
+
+def _rollout(seed: int, steps: int = 30) -> list[Any]:
+    env = make_small_env(num_uavs=5, max_cycles=steps, episode=EpisodeConfig(init_noise=0.3))
+    try:
+        obs, _ = env.reset(seed=seed)
+        for a in env.possible_agents:
+            env.action_space(a).seed(seed)
+        out: list[Any] = [obs]
+        while env.agents:
+            out.append(env.step({a: env.action_space(a).sample() for a in env.agents}))
+        out.append(env.trajectory())
+        return out
+    finally:
+        env.close()
+
+
+def test_same_seed_same_trajectory_different_seed_differs() -> None:
+    from gymnasium.utils.env_checker import data_equivalence
+
+    a, b, c = _rollout(3), _rollout(3), _rollout(4)
+    assert len(a) == 32
+    for x, y in zip(a[:-1], b[:-1], strict=True):
+        assert data_equivalence(x, y)
+    np.testing.assert_array_equal(a[-1].p, b[-1].p)
+    assert not np.array_equal(a[-1].p, c[-1].p)
+
+
+def test_reset_without_seed_continues_generator() -> None:
+    env = make_small_env(episode=EpisodeConfig(init_noise=0.5))
+    try:
+        env.reset(seed=1)
+        p1 = env.positions
+        env.reset()
+        p2 = env.positions
+        env.reset(seed=1)
+        np.testing.assert_array_equal(env.positions, p1)
+        assert not np.array_equal(p1, p2)
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("clone", [pickle.loads, copy.deepcopy])
+def test_pickled_and_copied_envs_are_independent(clone: Any) -> None:
+    env = make_small_env()
+    try:
+        env.reset(seed=0)
+        env.step(zeros(env))
+        twin = clone(pickle.dumps(env)) if clone is pickle.loads else clone(env)
+        acts = {a: np.array([0.5, -0.2, 0.1], np.float32) for a in env.agents}
+        o1, *_ = env.step(acts)
+        env.close()  # closing the original must not break the copy (own PyBullet client)
+        o2, *_ = twin.step(acts)
+        for a in o1:
+            np.testing.assert_array_equal(o1[a], o2[a])
+        twin.close()
+    finally:
+        env.close()
+
+
+def test_trajectory_records_every_step(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    for _ in range(5):
+        small_env.step(zeros(small_env))
+    tr = small_env.trajectory()
+    assert tr.p.shape == (6, 3, 3) and tr.alive.shape == (6, 3)
+    np.testing.assert_allclose(np.diff(tr.t), 0.05)
+    np.testing.assert_array_equal(tr.p[-1], small_env.positions)
+
+
+# --------------------------------------------------------------------------------------------
+# mission layer: planning, caching, random-city pool
+# --------------------------------------------------------------------------------------------
+
+
+def _fresh_caches() -> None:
+    from uav_env import mission
+
+    mission.path_cache().clear()
+    mission._DISK_CACHES.clear()
+
+
+def test_global_path_is_planned_once_per_scene_and_seed() -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+    planner = StraightLinePlanner()
+    envs = [UAVFormationEnv(SMALL_SCENE, 3, planner=planner) for _ in range(2)]
+    for env in envs:
+        env.reset(seed=0)
+        env.reset(seed=1)
+    assert planner.calls == 1
+    np.testing.assert_allclose(envs[0].mission.path[0], SMALL_SCENE.start)
+    np.testing.assert_allclose(envs[0].mission.path[-1], SMALL_SCENE.goal)
+    other = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=MissionConfig(plan_seed=5))
+    other.reset(seed=0)
+    assert planner.calls == 2  # another planner seed is another plan
+    for env in (*envs, other):
+        env.close()
+
+
+def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+    planner = StraightLinePlanner()
+    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=MissionConfig(plan_seed=-1))
+    env.reset(seed=0)
+    env.reset(seed=0)
+    assert planner.calls == 1
+    env.reset(seed=1)
+    assert planner.calls == 2
+    env.close()
+
+
+def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+    planner = StraightLinePlanner()
+    mcfg = MissionConfig(cache_dir=str(tmp_path))
+    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=mcfg)
+    env.reset(seed=0)
+    files = list(tmp_path.glob("*.npy"))
+    assert len(files) == 1
+    _fresh_caches()  # as in a new process
+    env2 = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=mcfg)
+    env2.reset(seed=0)
+    assert planner.calls == 1
+    np.testing.assert_array_equal(env2.mission.path, np.load(files[0]))
+    env.close()
+    env2.close()
+
+
+def test_planning_failure_names_scene_and_planner() -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+    planner = StraightLinePlanner(solved=False)
+    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=MissionConfig(plan_attempts=3))
+    with pytest.raises(RuntimeError, match=r"small_test.*straight_line_test.*0\.\.2"):
+        env.reset(seed=0)
+    assert planner.calls == 3
+    env.close()
+
+
+def test_scene_key_ignores_source_and_sees_content(tmp_path: Any) -> None:
+    from uav_env.mission import scene_key
+
+    same = dataclasses.replace(SMALL_SCENE, source=tmp_path / "x.yaml")
+    moved = dataclasses.replace(SMALL_SCENE, goal=(35.0, 10.0, 5.0))
+    assert scene_key(same) == scene_key(SMALL_SCENE)
+    assert scene_key(moved) != scene_key(SMALL_SCENE)
+
+
+def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env import mission
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+    built: list[int] = []
+
+    def fake_city(seed: int) -> Any:
+        built.append(seed)
+        return dataclasses.replace(SMALL_SCENE, name=f"city_{seed}", goal=(20.0 + seed, 10, 5))
+
+    monkeypatch.setattr(mission, "random_city_scene", fake_city)
+    planner = StraightLinePlanner()
+    env = UAVFormationEnv(
+        "random_city", 3, planner=planner, mission=MissionConfig(pool_size=3, pool_seed=10)
+    )
+    goals = set()
+    for k in range(30):
+        env.reset(seed=k)
+        goals.add(env.mission.scene.goal)
+    assert sorted(built) == [10, 11, 12]  # every pooled city was generated once
+    assert planner.calls == 3
+    assert goals == {(30.0, 10, 5), (31.0, 10, 5), (32.0, 10, 5)}
+    env.close()
+
+
+def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.MonkeyPatch) -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env import mission
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+    built: list[int] = []
+
+    def fake_city(seed: int) -> Any:
+        built.append(seed)
+        return dataclasses.replace(SMALL_SCENE, name=f"city_{seed}")
+
+    monkeypatch.setattr(mission, "random_city_scene", fake_city)
+    env = UAVFormationEnv(
+        "random_city", 3, planner=StraightLinePlanner(), mission=MissionConfig(pool_size=0)
+    )
+    for k in range(4):
+        env.reset(seed=k)
+    assert len(set(built)) == 4
+    env.close()
+
+
+def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.MonkeyPatch) -> None:
+    from envkit import StraightLinePlanner
+
+    from uav_env import mission
+    from uav_env.mission import MissionConfig
+
+    _fresh_caches()
+
+    class PickyPlanner(StraightLinePlanner):
+        def _solve(self, problem: Any, budget: Any, rng: Any) -> Any:
+            result = super()._solve(problem, budget, rng)
+            if problem.goal[0] == 31.0:  # city 1 cannot be planned
+                result.solved = False
+            return result
+
+    monkeypatch.setattr(
+        mission,
+        "random_city_scene",
+        lambda seed: dataclasses.replace(SMALL_SCENE, name=f"c{seed}", goal=(30.0 + seed, 10, 5)),
+    )
+    env = UAVFormationEnv(
+        "random_city", 3, planner=PickyPlanner(),
+        mission=MissionConfig(pool_size=2, plan_attempts=1),
+    )  # fmt: skip
+    goals = set()
+    for k in range(20):
+        env.reset(seed=k)
+        goals.add(env.mission.scene.goal[0])
+    assert goals == {30.0, 32.0}  # city 1 was replaced by the next spare seed, 2
+    env.close()

@@ -1,0 +1,438 @@
+"""Mission layer of ``urban_formation_v0``: which scene, and the global path through it.
+
+At every reset the environment asks a :class:`MissionSource` for a :class:`Mission` — a scene,
+its collision :class:`~uav_env.world.World` and the global path from the scene's start to its
+goal. Planning is the expensive part, so paths are cached per (scene, planner, planner
+settings, budget, seed): in memory for the whole process (every environment instance shares
+it) and, when ``MissionConfig.cache_dir`` is set, on disk as ``.npy`` files.
+
+Two sources exist:
+
+* :class:`FixedSceneSource` — one scene (a shipped name, a file or a :class:`Scene`); the path
+  is planned once (or injected with ``path=``) and reused by every reset.
+* :class:`RandomCitySource` — procedurally generated cities
+  (:func:`uav_env.scenario.random_city.random_city`). With ``pool_size > 0`` a pool of cities
+  is generated and planned lazily, once per city, and each reset picks one at random; with
+  ``pool_size == 0`` every reset generates (and plans) a brand-new city.
+
+The planner is configurable by name (any entry of :data:`uav_env.planning.PLANNERS`) or by
+passing a :class:`~uav_env.planning.Planner` instance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import PlannerConfig, param
+from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
+
+if TYPE_CHECKING:
+    from uav_env.scenario.scene import Scene
+    from uav_env.world import World
+
+FloatArray = npt.NDArray[np.float64]
+
+RANDOM_CITY = "random_city"
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """How the environment obtains its global path (paper §3.1) and, for random cities, scenes.
+
+    The planner's own parameters are :class:`uav_env.config.PlannerConfig`; these fields say
+    which planner runs, with what budget and seed, and where results are cached.
+    """
+
+    planner: str = param("dasrrt_star", doc="registered planner name (uav_env.planning)")
+    plan_iterations: int = param(
+        7000, doc="iteration budget of one plan (N_max)", symbol="N_max", eq="§5.1.1", lo=0
+    )
+    plan_seconds: float = param(
+        0.0, doc="wall-time budget of one plan; 0 = no cap", unit="s", lo=0.0
+    )
+    plan_seed: int = param(
+        0, doc="seed of the planner's generator; -1 draws one from the reset generator", lo=-1
+    )
+    plan_attempts: int = param(
+        3, doc="plans tried (seeds plan_seed, plan_seed+1, ...) before a scene is given up", lo=1
+    )
+    cache_dir: str = param("", doc="directory of the on-disk path cache; empty disables it")
+    pool_size: int = param(
+        8, doc="random_city: cities in the pool; 0 generates a new city every reset", lo=0
+    )
+    pool_seed: int = param(0, doc="random_city: generator seed of the first pooled city", lo=0)
+
+    def budget(self) -> Budget:
+        """The :class:`~uav_env.planning.Budget` of one plan."""
+        return Budget(
+            iterations=self.plan_iterations,
+            seconds=self.plan_seconds if self.plan_seconds > 0 else None,
+        )
+
+
+@dataclass(frozen=True)
+class Mission:
+    """What one episode flies.
+
+    Attributes:
+        scene: the scene.
+        world: its collision world (owned by the source; reset by the environment).
+        path: (K, 3) global path from ``scene.start`` to ``scene.goal``, m, world frame.
+        key: identifier of the (scene, planner, seed) the path was planned for.
+    """
+
+    scene: Scene
+    world: World
+    path: FloatArray
+    key: str
+
+
+# --------------------------------------------------------------------------------------------
+# Path cache
+# --------------------------------------------------------------------------------------------
+
+
+def scene_key(scene: Scene) -> str:
+    """A stable hex digest of the scene's content (its ``source`` file is ignored)."""
+    text = repr(dataclasses.replace(scene, source=None))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
+
+
+def plan_key(scene: Scene, planner: str, config: PlannerConfig, budget: Budget, seed: int) -> str:
+    """Cache key of one plan: scene content, planner name and settings, budget, seed."""
+    text = f"{scene_key(scene)}|{planner}|{config!r}|{budget!r}|{seed}"
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
+
+
+class PathCache:
+    """Global paths by :func:`plan_key`, in memory and optionally on disk.
+
+    Args:
+        directory: where ``<key>.npy`` files are kept; ``None`` keeps paths in memory only.
+    """
+
+    def __init__(self, directory: str | Path | None = None) -> None:
+        self._memory: dict[str, FloatArray] = {}
+        self.directory = Path(directory) if directory else None
+
+    def __len__(self) -> int:
+        return len(self._memory)
+
+    def get(self, key: str) -> FloatArray | None:
+        """The cached (K, 3) path, or ``None``. Returns a copy the caller may modify."""
+        path = self._memory.get(key)
+        if path is None and self.directory is not None:
+            file = self.directory / f"{key}.npy"
+            if file.is_file():
+                loaded = np.load(file, allow_pickle=False)
+                if loaded.ndim == 2 and loaded.shape[1] == 3 and np.all(np.isfinite(loaded)):
+                    path = np.asarray(loaded, dtype=np.float64)
+                    self._memory[key] = path
+        return None if path is None else path.copy()
+
+    def put(self, key: str, path: FloatArray) -> None:
+        """Store a (K, 3) path (in memory, and on disk when a directory is set)."""
+        arr = np.array(path, dtype=np.float64)
+        self._memory[key] = arr
+        if self.directory is not None:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            tmp = self.directory / f"{key}.tmp.npy"
+            np.save(tmp, arr, allow_pickle=False)
+            tmp.replace(self.directory / f"{key}.npy")
+
+    def clear(self) -> None:
+        """Forget the in-memory entries (files on disk are kept)."""
+        self._memory.clear()
+
+
+_MEMORY_CACHE = PathCache()
+_DISK_CACHES: dict[str, PathCache] = {}
+
+
+def path_cache(directory: str = "") -> PathCache:
+    """The process-wide cache for ``directory`` (``""``: memory only)."""
+    if not directory:
+        return _MEMORY_CACHE
+    cache = _DISK_CACHES.get(directory)
+    if cache is None:
+        cache = _DISK_CACHES[directory] = PathCache(directory)
+    return cache
+
+
+def validate_path(path: npt.ArrayLike, scene: Scene, *, what: str = "path") -> FloatArray:
+    """Check an injected global path and return it as a float64 (K, 3) array.
+
+    Raises:
+        ValueError: not (K, 3) with K ≥ 2, or not finite; the message names ``what``.
+    """
+    arr = np.array(path, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 2:
+        raise ValueError(f"{what}: expected shape (K, 3) with K ≥ 2, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = int(np.flatnonzero(~np.all(np.isfinite(arr), axis=1))[0])
+        raise ValueError(f"{what}: waypoint {bad} is not finite: {arr[bad].tolist()}")
+    return arr
+
+
+def plan_global_path(
+    world: World,
+    *,
+    planner: str | Planner,
+    planner_config: PlannerConfig,
+    budget: Budget,
+    seed: int,
+    attempts: int = 1,
+    cache: PathCache | None = None,
+) -> tuple[FloatArray, str]:
+    """The global path of ``world.scene``'s mission, from the cache or freshly planned.
+
+    Tries the seeds ``seed, seed + 1, …`` (``attempts`` of them) until one solves.
+
+    Args:
+        world: the scene's collision world.
+        planner: a registered planner name, or a planner instance (keyed by its ``name``).
+        planner_config: the planner's parameters (ε_goal and δ_safe set the problem too).
+        budget: iterations / seconds of one plan.
+        seed: seed of the first attempt's ``numpy.random.Generator``.
+        attempts: number of seeds tried.
+        cache: where results are kept (default: the process-wide memory cache).
+
+    Returns:
+        ((K, 3) path from start to goal, its cache key).
+
+    Raises:
+        RuntimeError: no attempt found a path (names the scene, planner and seeds).
+        ValueError: the scene's start or goal is invalid (from the planning problem).
+    """
+    cache = cache if cache is not None else _MEMORY_CACHE
+    name = planner if isinstance(planner, str) else planner.name
+    scene = world.scene
+    for attempt in range(attempts):
+        key = plan_key(scene, name, planner_config, budget, seed + attempt)
+        hit = cache.get(key)
+        if hit is not None:
+            return hit, key
+    solver = make_planner(planner, planner_config) if isinstance(planner, str) else planner
+    problem = PlanningProblem.from_world(
+        world, goal_tolerance=planner_config.eps_goal, margin=planner_config.delta_safe
+    )
+    for attempt in range(attempts):
+        s = seed + attempt
+        result = solver.solve(problem, budget, np.random.default_rng(s))
+        if result.solved and len(result.path) >= 2:
+            path = validate_path(result.path, scene, what=f"planner {name!r} result")
+            key = plan_key(scene, name, planner_config, budget, s)
+            cache.put(key, path)
+            return path.copy(), key
+    raise RuntimeError(
+        f"scene {scene.name!r}: planner {name!r} found no path with seeds "
+        f"{seed}..{seed + attempts - 1} and budget {budget}"
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# Sources
+# --------------------------------------------------------------------------------------------
+
+
+class MissionSource(Protocol):
+    """Gives the mission of each episode."""
+
+    def sample(self, rng: np.random.Generator) -> Mission:
+        """The next episode's mission (may draw from ``rng``)."""
+        ...
+
+    def close(self) -> None:
+        """Release the worlds (idempotent)."""
+        ...
+
+
+def _make_world(scene: Scene) -> World:
+    from uav_env.world import World
+
+    return World(scene)
+
+
+class FixedSceneSource:
+    """One scene for every episode.
+
+    Args:
+        scene: the scene.
+        config: planner choice, budget, seed and cache.
+        planner_config: the planner's parameters.
+        path: an explicit (K, 3) global path; skips planning.
+        planner: a planner instance overriding ``config.planner``.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        config: MissionConfig,
+        planner_config: PlannerConfig,
+        *,
+        path: npt.ArrayLike | None = None,
+        planner: Planner | None = None,
+    ) -> None:
+        self.scene = scene
+        self.config = config
+        self.planner_config = planner_config
+        self._planner: str | Planner = planner if planner is not None else config.planner
+        self.world = _make_world(scene)
+        self._paths: dict[int, tuple[FloatArray, str]] = {}
+        self._injected: FloatArray | None = None
+        if path is not None:
+            self._injected = validate_path(path, scene, what="path")
+
+    def sample(self, rng: np.random.Generator) -> Mission:
+        """The scene with its (cached) path; draws a planner seed only if ``plan_seed == -1``."""
+        if self._injected is not None:
+            return Mission(self.scene, self.world, self._injected, "injected")
+        seed = self.config.plan_seed
+        if seed < 0:
+            seed = int(rng.integers(0, 2**31 - 1))
+        entry = self._paths.get(seed)
+        if entry is None:
+            entry = plan_global_path(
+                self.world,
+                planner=self._planner,
+                planner_config=self.planner_config,
+                budget=self.config.budget(),
+                seed=seed,
+                attempts=self.config.plan_attempts,
+                cache=path_cache(self.config.cache_dir),
+            )
+            self._paths[seed] = entry
+        return Mission(self.scene, self.world, entry[0], entry[1])
+
+    def close(self) -> None:
+        """Disconnect the world's PyBullet client (idempotent)."""
+        self.world.close()
+
+
+_CITY_SCENES: dict[int, Scene] = {}
+
+
+def random_city_scene(seed: int) -> Scene:
+    """The random city of ``seed`` (memoised for the process)."""
+    scene = _CITY_SCENES.get(seed)
+    if scene is None:
+        module = importlib.import_module("uav_env.scenario.random_city")
+        scene = _CITY_SCENES[seed] = module.random_city(seed)
+    return scene
+
+
+class RandomCitySource:
+    """Procedurally generated cities, pooled so that resets stay cheap.
+
+    With ``config.pool_size = P > 0`` the cities of seeds ``pool_seed … pool_seed + P − 1`` are
+    generated and planned on first use and kept (scene, world, path); each reset draws one
+    uniformly from the pool with the reset generator. A city whose planning fails is replaced
+    by the next unused seed. With ``P = 0`` every reset generates a new city from a seed drawn
+    from the reset generator.
+
+    Args:
+        config: pool size / seed, planner choice, budget and cache.
+        planner_config: the planner's parameters.
+        planner: a planner instance overriding ``config.planner``.
+    """
+
+    def __init__(
+        self,
+        config: MissionConfig,
+        planner_config: PlannerConfig,
+        *,
+        planner: Planner | None = None,
+    ) -> None:
+        self.config = config
+        self.planner_config = planner_config
+        self._planner: str | Planner = planner if planner is not None else config.planner
+        self._pool: dict[int, Mission] = {}
+        self._next_spare = config.pool_seed + config.pool_size
+        self._fresh: Mission | None = None
+
+    def _build(self, city_seed: int) -> Mission:
+        scene = random_city_scene(city_seed)
+        world = _make_world(scene)
+        try:
+            plan_seed = self.config.plan_seed if self.config.plan_seed >= 0 else city_seed
+            path, key = plan_global_path(
+                world,
+                planner=self._planner,
+                planner_config=self.planner_config,
+                budget=self.config.budget(),
+                seed=plan_seed,
+                attempts=self.config.plan_attempts,
+                cache=path_cache(self.config.cache_dir),
+            )
+        except (RuntimeError, ValueError):
+            world.close()
+            raise
+        return Mission(scene, world, path, key)
+
+    def _pool_entry(self, slot: int) -> Mission:
+        mission = self._pool.get(slot)
+        if mission is not None:
+            return mission
+        seed = self.config.pool_seed + slot
+        last_error: Exception | None = None
+        for _ in range(max(self.config.pool_size, 1) * 2 + 1):
+            try:
+                mission = self._build(seed)
+            except (RuntimeError, ValueError) as exc:
+                last_error = exc
+                seed = self._next_spare
+                self._next_spare += 1
+                continue
+            self._pool[slot] = mission
+            return mission
+        raise RuntimeError(
+            f"random_city: no plannable city found for pool slot {slot} (last: {last_error})"
+        )
+
+    def sample(self, rng: np.random.Generator) -> Mission:
+        """A pooled city (uniform over the pool) or, with ``pool_size == 0``, a new one."""
+        if self.config.pool_size > 0:
+            return self._pool_entry(int(rng.integers(self.config.pool_size)))
+        if self._fresh is not None:
+            self._fresh.world.close()
+            self._fresh = None
+        last_error: Exception | None = None
+        for _ in range(2 * self.config.plan_attempts + 1):
+            try:
+                self._fresh = self._build(int(rng.integers(0, 2**31 - 1)))
+                return self._fresh
+            except (RuntimeError, ValueError) as exc:
+                last_error = exc
+        raise RuntimeError(f"random_city: no plannable city found ({last_error})")
+
+    def close(self) -> None:
+        """Disconnect every pooled world (idempotent)."""
+        for mission in self._pool.values():
+            mission.world.close()
+        if self._fresh is not None:
+            self._fresh.world.close()
+
+
+__all__ = [
+    "RANDOM_CITY",
+    "FixedSceneSource",
+    "Mission",
+    "MissionConfig",
+    "MissionSource",
+    "PathCache",
+    "RandomCitySource",
+    "path_cache",
+    "plan_global_path",
+    "plan_key",
+    "random_city_scene",
+    "scene_key",
+    "validate_path",
+]

@@ -1,0 +1,203 @@
+"""Episode recording: frames to GIF/MP4 (imageio) and trajectories to NPZ/CSV for plots.
+
+* :class:`VideoRecorder` collects ``env.render()`` frames (``render_mode="rgb_array"``) and
+  writes them with imageio: ``.gif`` always works (Pillow), ``.mp4`` needs the optional
+  ``imageio-ffmpeg`` package.
+* :func:`save_trajectory_npz` / :func:`load_trajectory_npz` store a
+  :class:`uav_env.metrics.Trajectory` losslessly; :func:`save_trajectory_csv` writes one row
+  per (time step, UAV) for spreadsheets and plotting tools.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import importlib.util
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.metrics import Trajectory
+
+ImageArray = npt.NDArray[np.uint8]
+
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+class _Renderable(Protocol):
+    render_mode: str | None
+
+    def render(self) -> Any: ...
+
+
+def write_video(frames: list[ImageArray], path: str | Path, fps: float = 20.0) -> Path:
+    """Write (H, W, 3) uint8 frames to ``path`` (``.gif`` or ``.mp4``).
+
+    Raises:
+        ValueError: no frames, frames of different shapes or dtype, or an unknown suffix.
+        RuntimeError: ``.mp4`` without the ``imageio-ffmpeg`` backend (install it, or use
+            ``.gif``).
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise ValueError(f"{path}: unknown video suffix {suffix!r} (use .gif or .mp4)")
+    if not frames:
+        raise ValueError(f"{path}: no frames to write")
+    shape = frames[0].shape
+    for i, f in enumerate(frames):
+        if f.shape != shape or f.dtype != np.uint8 or f.ndim != 3 or f.shape[2] != 3:
+            raise ValueError(
+                f"{path}: frame {i} is {f.shape} {f.dtype}, expected {shape} uint8 (H, W, 3)"
+            )
+    if not (fps > 0 and np.isfinite(fps)):
+        raise ValueError(f"fps: must be > 0, got {fps}")
+    import imageio.v3 as iio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if suffix == ".gif":
+        iio.imwrite(path, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+        return path
+    if importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise RuntimeError(
+            f"{path}: writing .mp4 needs the 'imageio-ffmpeg' package; "
+            "pip install imageio-ffmpeg, or write a .gif"
+        )
+    iio.imwrite(path, np.stack(frames), extension=".mp4", fps=fps)
+    return path
+
+
+class VideoRecorder:
+    """Collects the frames of an ``rgb_array`` environment and writes them as a video.
+
+    Example:
+        >>> rec = VideoRecorder(env, "runs/episode.gif")
+        >>> obs, infos = env.reset(seed=0); rec.capture()
+        >>> while env.agents:
+        ...     env.step(policy(obs)); rec.capture()
+        >>> rec.close()
+
+    Args:
+        env: an environment with ``render_mode == "rgb_array"``.
+        path: output file (``.gif`` or ``.mp4``).
+        fps: frames per second of the video (default: the env's ``render_fps`` or 20).
+        every: keep one frame in ``every`` captured.
+
+    Raises:
+        ValueError: the env does not render ``rgb_array``, bad suffix or ``every < 1``.
+    """
+
+    def __init__(
+        self, env: _Renderable, path: str | Path, fps: float | None = None, every: int = 1
+    ) -> None:
+        if getattr(env, "render_mode", None) != "rgb_array":
+            raise ValueError("VideoRecorder: the environment needs render_mode='rgb_array'")
+        self.path = Path(path)
+        if self.path.suffix.lower() not in VIDEO_SUFFIXES:
+            raise ValueError(f"{self.path}: unknown video suffix (use .gif or .mp4)")
+        if every < 1:
+            raise ValueError(f"every: must be ≥ 1, got {every}")
+        meta = getattr(env, "metadata", {}) or {}
+        self.fps = float(fps if fps is not None else meta.get("render_fps", 20)) / every
+        self.every = every
+        self.env = env
+        self.frames: list[ImageArray] = []
+        self._count = 0
+        self._closed = False
+
+    def capture(self) -> None:
+        """Render the current state and keep the frame (one in ``every``)."""
+        if self._closed:
+            raise RuntimeError(f"{self.path}: recorder already closed")
+        if self._count % self.every == 0:
+            frame = self.env.render()
+            if not isinstance(frame, np.ndarray):
+                raise RuntimeError("VideoRecorder: render() returned no image")
+            self.frames.append(frame)
+        self._count += 1
+
+    def close(self) -> Path | None:
+        """Write the video (if any frame was captured) and return its path; idempotent."""
+        if self._closed:
+            return self.path if self.frames else None
+        self._closed = True
+        if not self.frames:
+            return None
+        return write_video(self.frames, self.path, self.fps)
+
+
+_TRAJ_ARRAYS = ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive", "goal")
+
+
+def save_trajectory_npz(traj: Trajectory, path: str | Path) -> Path:
+    """Write every array of ``traj`` to a compressed ``.npz`` file (``modes`` if present)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {name: np.asarray(getattr(traj, name)) for name in _TRAJ_ARRAYS}
+    if traj.modes is not None:
+        data["modes"] = np.asarray(traj.modes)
+    np.savez_compressed(path, **data)  # type: ignore[arg-type]
+    return path
+
+
+def load_trajectory_npz(path: str | Path) -> Trajectory:
+    """Read a trajectory written by :func:`save_trajectory_npz`.
+
+    Raises:
+        ValueError: the file lacks an array (names it) or cannot be read.
+    """
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in _TRAJ_ARRAYS if k not in z.files]
+            if missing:
+                raise ValueError(f"{path}: not a trajectory file, missing {missing}")
+            fields = {k: np.array(z[k]) for k in _TRAJ_ARRAYS}
+            modes = np.array(z["modes"]) if "modes" in z.files else None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read ({exc})") from exc
+    known = {f.name for f in dataclasses.fields(Trajectory)}
+    kwargs: dict[str, Any] = {k: v for k, v in fields.items() if k in known}
+    if "modes" in known:
+        kwargs["modes"] = modes
+    return Trajectory(**kwargs)
+
+
+CSV_COLUMNS = (
+    "step", "t", "uav", "alive", "x", "y", "z", "vx", "vy", "vz", "ex", "ey", "ez",
+    "formation_error", "min_obstacle_distance", "leader_x", "leader_y", "leader_z",
+)  # fmt: skip
+
+
+def save_trajectory_csv(traj: Trajectory, path: str | Path) -> Path:
+    """Write one row per (time step, UAV) with the columns :data:`CSV_COLUMNS`."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    p, v, e = np.asarray(traj.p), np.asarray(traj.v), np.asarray(traj.e_p)
+    steps, n = p.shape[:2]
+    err = np.linalg.norm(e, axis=2)
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(CSV_COLUMNS)
+        for k in range(steps):
+            lp = traj.leader_p[k]
+            for i in range(n):
+                w.writerow([
+                    k, f"{traj.t[k]:.6g}", i, int(bool(traj.alive[k, i])),
+                    *(f"{x:.6g}" for x in p[k, i]), *(f"{x:.6g}" for x in v[k, i]),
+                    *(f"{x:.6g}" for x in e[k, i]), f"{err[k, i]:.6g}",
+                    f"{traj.min_obs_dist[k, i]:.6g}", *(f"{x:.6g}" for x in lp),
+                ])  # fmt: skip
+    return path
+
+
+__all__ = [
+    "CSV_COLUMNS",
+    "VideoRecorder",
+    "load_trajectory_npz",
+    "save_trajectory_csv",
+    "save_trajectory_npz",
+    "write_video",
+]
