@@ -507,6 +507,7 @@ def read_mapping(path: str | Path) -> dict[str, Any]:
     suffix = path.suffix.lower()
     try:
         if suffix in (".yaml", ".yml"):
+            # a safe loader only: the C one when PyYAML has it, else the pure-Python one
             data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
         elif suffix == ".json":
             data = json.loads(text)
