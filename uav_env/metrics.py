@@ -260,14 +260,19 @@ def _onsets(flags: BoolArray) -> int:
     return int(first + rises)
 
 
-def _settle_index(me: FloatArray, start: int, threshold: float, steps: int) -> int | None:
-    """First j ≥ start with ``me[j : j + steps] < threshold`` (all finite), else None."""
-    below = np.isfinite(me) & (me < threshold)
-    run = 0
-    for j in range(len(me) - 1, start - 1, -1):  # run length of "below" starting at j
-        run = run + 1 if below[j] else 0
-        below[j] = run >= steps
-    hits = np.flatnonzero(below[start:])
+def _settled_runs(me: FloatArray, threshold: float, steps: int) -> BoolArray:
+    """(T,) whether ``me[j : j + steps]`` are all finite and below ``threshold``."""
+    below = (np.isfinite(me) & (me < threshold)).astype(np.int64)
+    cs = np.concatenate([[0], np.cumsum(below)])
+    ok = np.zeros(me.shape[0], dtype=bool)
+    if me.shape[0] >= steps:
+        ok[: me.shape[0] - steps + 1] = (cs[steps:] - cs[:-steps]) == steps
+    return ok
+
+
+def _first_from(flags: BoolArray, start: int) -> int | None:
+    """First index j ≥ ``start`` with ``flags[j]``, else None."""
+    hits = np.flatnonzero(flags[start:])
     return int(start + hits[0]) if hits.size else None
 
 
@@ -324,6 +329,8 @@ def formation_summary(
             np.nan,
         )
 
+    settled = _settled_runs(me, settle_threshold, settle_steps)
+
     # target reached / flight time
     slot = np.linalg.norm(traj.e_p + (traj.leader_p - traj.goal)[:, None, :], axis=2)
     leader_ok = np.linalg.norm(traj.leader_p - traj.goal, axis=1) <= goal_tolerance
@@ -365,7 +372,7 @@ def formation_summary(
         recovery_times = []
         unrecovered = 0
         for k in recover_at:
-            j = _settle_index(me, int(k), settle_threshold, settle_steps)
+            j = _first_from(settled, int(k))
             if j is None:
                 unrecovered += 1
             else:
@@ -386,7 +393,7 @@ def formation_summary(
             trapped = bool(dgoal[k0] - dgoal[-1] < trap_progress)
 
     # steady-state oscillation
-    j_settle = _settle_index(me, 0, settle_threshold, settle_steps)
+    j_settle = _first_from(settled, 0)
     if j_settle is None:
         max_osc = math.nan
     else:

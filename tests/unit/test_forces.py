@@ -8,6 +8,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_env.config import ControllerConfig
 from uav_env.forces import (
@@ -256,6 +258,23 @@ def test_barrier_damping_and_range() -> None:
     spring = CFG.k1c / 1.7**3
     np.testing.assert_allclose(f[0], [-spring, 0, 0] - CFG.k2c * (v[0] - v[1]))
     np.testing.assert_array_equal(f[2], 0.0)  # beyond r_interact of everyone
+
+
+@settings(max_examples=50, deadline=None)
+@given(n=st.integers(1, 8), seed=st.integers(0, 2**31 - 1), spread=st.floats(0.0, 1e4))
+def test_forces_finite_and_barrier_zero_sum_on_random_input(
+    n: int, seed: int, spread: float
+) -> None:
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-1, 1, size=(n, 3)) * spread
+    v = rng.normal(size=(n, 3)) * 3
+    k = int(rng.integers(0, 4))
+    pts = p[:, None, :] + rng.normal(size=(n, k, 3)) * rng.choice([0.0, 1.0, 10.0])
+    mask = rng.uniform(size=(n, k)) < 0.7
+    f_o = obstacle_force(p, v, pts, rng.normal(size=(n, k, 3)), mask, GOAL, CFG, R_U)
+    f_b = barrier_force(p, v, CFG, 0.3)
+    assert np.all(np.isfinite(f_o)) and np.all(np.isfinite(f_b))
+    np.testing.assert_allclose(f_b.sum(axis=0), 0.0, atol=1e-9 * (1 + np.abs(f_b).max()))
 
 
 def test_barrier_rejects_bad_input() -> None:

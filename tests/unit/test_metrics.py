@@ -117,7 +117,8 @@ def test_recovery_time_after_mode_switch() -> None:
     modes = np.ones((steps, 3), dtype=np.int64)
     modes[10:20, 1] = 2  # UAV 1 in emergency mode; back to formation mode at step 20
     e = np.zeros((steps, 3, 3))
-    e[10:27, 1, 0] = 3.0  # its error stays large until step 27 (mean 1 m > 0.5 m)
+    e[10:27, 1, 0] = 3.0  # its error stays large until step 27 (mean 1 m > 0.5 m) ...
+    e[22:24, 1, 0] = 0.0  # ... but for a 2-step blip, shorter than settle_steps = 3
     s = formation_summary(_straight(steps, modes=modes, e_p=e), **KW)
     assert s["mode_switches"] == 2 and s["uav_mode_switches"] == 2
     assert s["recovery_times"] == [pytest.approx(0.7)] and s["unrecovered"] == 0
@@ -205,3 +206,20 @@ def test_trajectory_validation() -> None:
 def test_summary_rejects_bad_thresholds(change: dict[str, Any], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         formation_summary(_straight(5), **{**KW, **change})
+
+
+def test_single_uav_and_single_step() -> None:
+    one = _straight(
+        30,
+        p=_straight(30).p[:, :1],
+        v=_straight(30).v[:, :1],
+        e_p=np.zeros((30, 1, 3)),
+        min_obs_dist=np.full((30, 1), 4.0),
+        alive=np.ones((30, 1), bool),
+    )
+    s = formation_summary(one, **KW)
+    assert s["min_uav_distance"] == math.inf and s["uav_collisions"] == 0
+    assert s["order_parameter"] == pytest.approx(1.0)
+    s = formation_summary(_straight(1, v=np.zeros((1, 3, 3))), **KW)
+    assert s["flight_time"] == 0.0 and not s["target_reached"] and not s["trapped"]
+    assert math.isnan(s["order_parameter"])  # nobody moves

@@ -190,6 +190,16 @@ def test_observations_always_within_bounds(
     assert np.all(obs >= layout.low) and np.all(obs <= layout.high)
 
 
+def test_layout_pickles_and_compares() -> None:
+    import pickle
+
+    layout = ObservationLayout(2, 3, 1)
+    clone = pickle.loads(pickle.dumps(layout))
+    assert clone == layout and clone.size == layout.size and clone.slices == layout.slices
+    assert hash(clone) == hash(layout)
+    assert ObservationLayout(2, 3, 0) != layout
+
+
 def test_scale_from_configs() -> None:
     s = ObservationScale.from_configs(DynamicsConfig(v_max=2.0), SafetyConfig(r_u=6.0))
     assert (s.velocity, s.sensing_radius, s.obstacle_speed) == (2.0, 6.0, 2.0)
