@@ -1,0 +1,332 @@
+"""Experiment runner, tables, statistics and pictures."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+import pytest
+from scipy import stats
+
+from uav_env.config import PlannerConfig, load_config
+from uav_env.planning import PLANNERS
+from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
+from uav_env.planning.experiments import (
+    ABLATION_GROUPS,
+    CSV_COLUMNS,
+    METRICS,
+    RunRecord,
+    ablation_config,
+    read_runs_csv,
+    run_ablation_experiment,
+    run_planner_experiment,
+    summarize,
+    table2_markdown,
+    table3_markdown,
+    welch_p_value,
+)
+from uav_env.planning.plots import (
+    plot_ablation_bars,
+    plot_paths_3d,
+    plot_paths_top,
+    plot_tree_growth,
+)
+from uav_env.scenario.scene import Box, Formation, Scene
+from uav_env.world import World
+
+matplotlib.use("Agg")
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SMALL = PlannerConfig(n_max=150, eps_goal=1.0, delta_safe=0.5)
+
+SCENE = Scene(
+    name="tiny",
+    bounds_min=(0.0, 0.0, 0.0),
+    bounds_max=(30.0, 12.0, 6.0),
+    start=(2.0, 6.0, 3.0),
+    goal=(28.0, 6.0, 3.0),
+    formation=Formation(positions=((2.0, 6.0, 3.0),), offsets=((0.0, 0.0, 0.0),)),
+    static=(Box(center=(15.0, 4.5, 3.0), size=(1.0, 9.0, 6.0)),),
+)
+OPEN = dataclasses.replace(SCENE, name="open", static=())
+
+
+class StraightLine(Planner):
+    """Reports the straight segment start → goal as solved, whatever is in the way."""
+
+    name = "straight"
+
+    def __init__(self, config: PlannerConfig, **options: Any) -> None:
+        self.config = config
+
+    def _solve(
+        self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
+    ) -> PlanResult:
+        mid = 0.5 * (problem.start + problem.goal) + rng.normal(0.0, 0.01, 3)
+        path = np.stack([problem.start, mid, problem.goal])
+        return PlanResult(self.name, True, path, 26.0, 1, 3, 0.001, 0.002)
+
+
+class Exploding(Planner):
+    name = "exploding"
+
+    def __init__(self, config: PlannerConfig, **options: Any) -> None:
+        pass
+
+    def _solve(
+        self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
+    ) -> PlanResult:
+        raise ArithmeticError("boom")
+
+
+@pytest.fixture
+def registry(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    monkeypatch.setitem(PLANNERS, "straight", (__name__, "StraightLine"))
+    monkeypatch.setitem(PLANNERS, "exploding", (__name__, "Exploding"))
+    yield
+
+
+def _record(label: str, seed: int, length: float, solved: bool = True) -> RunRecord:
+    nan = math.nan
+    return RunRecord(
+        label,
+        label,
+        seed,
+        solved,
+        solved,
+        length if solved else nan,
+        10,
+        3,
+        5,
+        1.0,
+        0.5,
+        0.1,
+        30.0,
+        0.05,
+        20.0,
+    )
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def test_summary_matches_hand_computed_ci() -> None:
+    s = summarize([1.0, 2.0, 3.0, 4.0, 5.0])
+    t975_4 = 2.7764451051977987  # Student t quantile, 4 degrees of freedom
+    half = t975_4 * math.sqrt(2.5) / math.sqrt(5)  # = 1.96324...
+    assert (s.n, s.mean, s.std) == (5, 3.0, pytest.approx(math.sqrt(2.5)))
+    assert s.ci_low == pytest.approx(3.0 - half) and s.ci_high == pytest.approx(3.0 + half)
+    assert half == pytest.approx(1.963243, abs=1e-6)
+    lo, hi = stats.t.interval(0.95, 4, loc=3.0, scale=stats.sem([1, 2, 3, 4, 5]))
+    assert (s.ci_low, s.ci_high) == (pytest.approx(lo), pytest.approx(hi))
+
+
+def test_summary_ignores_unsolved_and_small_samples() -> None:
+    s = summarize([2.0, math.nan, 4.0, math.inf])
+    assert s.n == 2 and s.mean == 3.0
+    one = summarize([7.0])
+    assert one.n == 1 and one.mean == 7.0 and math.isnan(one.std) and math.isnan(one.ci_low)
+    assert summarize([]).n == 0 and math.isnan(summarize([]).mean)
+    with pytest.raises(ValueError, match="confidence"):
+        summarize([1.0, 2.0], confidence=1.0)
+
+
+def test_welch_against_scipy_and_hand() -> None:
+    a, b = [1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 4.0, 6.0, 8.0, 10.0]
+    p = welch_p_value(a, b)
+    assert p == pytest.approx(stats.ttest_ind(a, b, equal_var=False).pvalue)
+    # by hand: se² = 2.5/5 + 10/5 = 2.5, t = −3/√2.5, ν = 2.5² / (0.5²/4 + 2²/4)
+    t = -3.0 / math.sqrt(2.5)
+    nu = 2.5**2 / (0.5**2 / 4 + 2.0**2 / 4)
+    assert p == pytest.approx(2 * stats.t.sf(abs(t), nu))
+    assert math.isnan(welch_p_value([1.0], b))
+    assert welch_p_value([1.0, 1.0], [1.0, 1.0]) == 1.0
+    assert welch_p_value([1.0, 1.0], [2.0, 2.0]) == 0.0
+
+
+def test_tables_layout() -> None:
+    recs = [_record("dasrrt_star", s, 160.0 + s) for s in range(3)]
+    recs += [_record("rrt_star", s, 170.0 + 2 * s) for s in range(3)] + [
+        _record("rrt_star", 3, 0.0, solved=False)
+    ]
+    t2 = table2_markdown(recs)
+    lines = t2.strip().splitlines()
+    assert lines[2] == "| metric | dasrrt_star | rrt_star |"
+    assert "| solved runs | 3/3 | 3/4 |" in t2
+    assert "| path length (m) | 161.00 ± 1.000 [" in t2
+    assert len(lines) == 4 + 1 + len(METRICS)
+    t3 = table3_markdown(recs)
+    p = stats.ttest_ind([160, 161, 162], [170, 172, 174], equal_var=False).pvalue
+    row = next(ln for ln in t3.splitlines() if ln.startswith("| rrt_star |"))
+    assert row.split("|")[2].strip() == (f"{p:.3g}" if p >= 1e-3 else f"{p:.2e}")
+    with pytest.raises(ValueError, match="reference planner 'dasrrt_star': no runs"):
+        table3_markdown([_record("rrt_star", 0, 170.0)])
+
+
+def test_csv_round_trip_and_bad_header(tmp_path: Path) -> None:
+    from uav_env.planning.experiments import write_runs_csv
+
+    recs = [_record("a", 0, 10.0), _record("a", 1, 0.0, solved=False)]
+    f = write_runs_csv(recs, tmp_path / "runs.csv")
+    back = read_runs_csv(f)
+    assert back[0] == recs[0]
+    assert back[1].solved is False and math.isnan(back[1].length)
+    (tmp_path / "bad.csv").write_text("planner,seed\nx,1\n")
+    with pytest.raises(ValueError, match=r"bad\.csv: unexpected columns"):
+        read_runs_csv(tmp_path / "bad.csv")
+
+
+def test_ablation_groups_match_paper_table4() -> None:
+    assert list(ABLATION_GROUPS) == [
+        "A", "A+B", "A+C", "A+D", "A+E", "A+B+C", "A+B+D", "A+B+E", "A+C+D", "A+C+E",
+        "A+D+E", "A+B+C+D+E",
+    ]  # fmt: skip
+    for group in ABLATION_GROUPS:
+        cfg = ablation_config(group, SMALL)
+        for letter in "BCDE":
+            assert getattr(cfg, f"module_{letter.lower()}") == (letter in group.split("+"))
+        assert cfg.n_max == SMALL.n_max
+    with pytest.raises(ValueError, match=r"ablation group 'A\+F': unknown"):
+        ablation_config("A+F")
+
+
+# ------------------------------------------------------------------------------ runner
+
+
+def test_runner_writes_csv_tables_config_and_pictures(tmp_path: Path, registry: None) -> None:
+    calls: list[tuple[int, int]] = []
+    out = tmp_path / "exp"
+    recs = run_planner_experiment(
+        SCENE,
+        ["bit_star", "straight"],
+        seeds=2,
+        config=SMALL,
+        processes=1,
+        progress=lambda d, t: calls.append((d, t)),
+        out_dir=out,
+        reference="bit_star",
+    )
+    assert calls == [(1, 4), (2, 4), (3, 4), (4, 4)]
+    assert [(r.label, r.seed) for r in recs] == [
+        ("bit_star", 0), ("bit_star", 1), ("straight", 0), ("straight", 1)
+    ]  # fmt: skip
+    bit = [r for r in recs if r.label == "bit_star"]
+    assert all(r.solved and r.collision_free for r in bit)
+    assert all(r.length > 26.0 and r.iterations == SMALL.n_max for r in bit)
+    # the straight line crosses the wall: reported solved, counted as a failed run
+    straight = [r for r in recs if r.label == "straight"]
+    assert all(not r.solved and not r.collision_free and math.isnan(r.length) for r in straight)
+    with (out / "runs.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == CSV_COLUMNS
+    assert {"planner", "seed", "solved", "collision_free", "length", "nodes", "time",
+            "time_first", "mean_curvature", "max_turn_deg", "mean_curvature_resampled",
+            "max_turn_deg_resampled"} <= set(CSV_COLUMNS)  # fmt: skip
+    assert len(rows) == 4 and rows[2]["solved"] == "False"
+    t2 = (out / "table2.md").read_text()
+    assert "| metric | bit_star | straight |" in t2 and "| solved runs | 2/2 | 0/2 |" in t2
+    t3 = (out / "table3.md").read_text()
+    assert "| straight | – |" in t3  # no solved runs to compare against
+    assert load_config(out / "config.yaml").planner == SMALL
+    for name in ("paths_top.png", "paths_3d.png"):
+        assert (out / name).read_bytes()[:8] == PNG_MAGIC
+
+
+def test_runner_same_seeds_same_results(registry: None) -> None:
+    a = run_planner_experiment(OPEN, ["bit_star"], seeds=2, config=SMALL, processes=0)
+    b = run_planner_experiment(OPEN, ["bit_star"], seeds=2, config=SMALL, processes=0)
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x.path, y.path)
+    assert not np.array_equal(a[0].path, a[1].path)
+
+
+def test_ablation_writes_table4(tmp_path: Path, registry: None) -> None:
+    out = tmp_path / "abl"
+    recs = run_ablation_experiment(
+        OPEN, seeds=2, config=SMALL, processes=1, groups=["A", "A+B+C+D+E"],
+        planner="straight", out_dir=out,
+    )  # fmt: skip
+    assert [r.label for r in recs] == ["A", "A", "A+B+C+D+E", "A+B+C+D+E"]
+    assert all(r.solved for r in recs)  # open space: the straight line is free
+    t4 = (out / "table4.md").read_text().splitlines()
+    assert t4[2].startswith("| group | modules | solved | path length (m) |")
+    assert t4[4].startswith("| 1 | A | 2/2 | 26.00 ± ")
+    assert t4[5].startswith("| 2 | A+B+C+D+E | 2/2 |")
+    assert (out / "ablation.png").read_bytes()[:8] == PNG_MAGIC
+    assert (out / "runs.csv").is_file() and (out / "config.yaml").is_file()
+
+
+def test_runner_errors(registry: None) -> None:
+    with pytest.raises(ValueError, match="planner 'nope': unknown"):
+        run_planner_experiment(SCENE, ["nope"], seeds=1, config=SMALL)
+    with pytest.raises(ValueError, match="repeated"):
+        run_planner_experiment(SCENE, ["bit_star", "bit_star"], seeds=1, config=SMALL)
+    with pytest.raises(ValueError, match="at least one"):
+        run_planner_experiment(SCENE, [], seeds=1, config=SMALL)
+    with pytest.raises(ValueError, match="seeds"):
+        run_planner_experiment(SCENE, ["bit_star"], seeds=0, config=SMALL)
+    with pytest.raises(ValueError, match="processes"):
+        run_planner_experiment(SCENE, ["bit_star"], seeds=1, config=SMALL, processes=-1)
+    with pytest.raises(ValueError, match="unknown scene 'no_such_scene'"):
+        run_planner_experiment("no_such_scene", ["bit_star"], seeds=1, config=SMALL)
+    with pytest.raises(ValueError, match="ablation group 'Z': unknown"):
+        run_ablation_experiment(SCENE, seeds=1, config=SMALL, groups=["Z"])
+    with pytest.raises(RuntimeError, match="run 'exploding' seed 0: ArithmeticError: boom"):
+        run_planner_experiment(SCENE, ["exploding"], seeds=1, config=SMALL, processes=1)
+
+
+@pytest.mark.slow
+def test_worker_processes_and_ompl_seeding() -> None:
+    pytest.importorskip("ompl")
+    planners = ["bit_star", "ompl_rrt_star"]
+    cfg = dataclasses.replace(SMALL, n_max=2000)
+    a = run_planner_experiment(SCENE, planners, seeds=2, config=cfg, processes=2)
+    b = run_planner_experiment(SCENE, planners, seeds=2, config=cfg, processes=2)
+    assert [(r.label, r.seed) for r in a] == [(p, s) for p in planners for s in range(2)]
+    for x, y in zip(a, b, strict=True):
+        assert x.solved == y.solved
+        np.testing.assert_array_equal(x.path, y.path)  # fresh process per OMPL run
+    ompl = [r for r in a if r.planner == "ompl_rrt_star"]
+    assert ompl[0].solved and not np.array_equal(ompl[0].path, ompl[1].path)
+
+
+# ------------------------------------------------------------------------------ pictures
+
+
+@pytest.fixture(scope="module")
+def bit_result() -> Iterator[PlanResult]:
+    with World(SCENE) as w:
+        prob = PlanningProblem.from_world(w, goal_tolerance=1.0, margin=0.5)
+        from uav_env.planning import make_planner
+
+        yield make_planner("bit_star").solve(prob, Budget(300), np.random.default_rng(0))
+
+
+def test_plots_write_png(tmp_path: Path, bit_result: PlanResult) -> None:
+    paths = {"bit_star": bit_result.path, "line": np.array([[2, 6, 3], [28, 6, 3.0]])}
+    for fn, name in ((plot_paths_top, "top.png"), (plot_paths_3d, "sub/3d.png")):
+        f = fn(SCENE, paths, tmp_path / name)
+        assert f.read_bytes()[:8] == PNG_MAGIC
+    f = plot_tree_growth(SCENE, bit_result, tmp_path / "tree.png")
+    assert f.read_bytes()[:8] == PNG_MAGIC
+    recs = [_record(g, s, 20.0 + s + i) for i, g in enumerate(["A", "A+B"]) for s in range(3)]
+    f = plot_ablation_bars(recs, tmp_path / "bars.png")
+    assert f.read_bytes()[:8] == PNG_MAGIC
+
+
+def test_plot_errors(tmp_path: Path, bit_result: PlanResult) -> None:
+    with pytest.raises(ValueError, match=r"paths\['bad'\]: expected shape"):
+        plot_paths_top(SCENE, {"bad": np.zeros((3, 2))}, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="metric 'speed': unknown"):
+        plot_ablation_bars([], tmp_path / "x.png", metrics=["speed"])
+    broken = dataclasses.replace(
+        bit_result, tree_snapshots={5: (np.zeros((3, 3)), np.zeros(2, dtype=np.int64))}
+    )
+    with pytest.raises(ValueError, match=r"tree_snapshots\[5\]: 3 nodes but 2 parents"):
+        plot_tree_growth(SCENE, broken, tmp_path / "x.png")
