@@ -158,6 +158,24 @@ def test_leader_local_target_and_nearest_point() -> None:
     assert leader.arc_position == 49.5
 
 
+def test_local_target_is_closer_on_a_sharp_turn() -> None:
+    # 10 m straight, then a quarter circle of radius 1 m (κ = 1 ≫ κ_th), then straight again
+    cfg = LeaderConfig()
+    theta = np.linspace(-np.pi / 2, 0.0, 16)[1:]
+    arc = np.stack([10.0 + np.cos(theta), 1.0 + np.sin(theta), np.zeros(15)], axis=1)
+    tail = np.stack([np.full(10, 11.0), np.linspace(2.0, 11.0, 10), np.zeros(10)], axis=1)
+    pts = np.vstack([[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]], arc[:-1], tail])
+    leader = VirtualLeader(GlobalPath(pts), pts[-1], cfg, DynamicsConfig())
+    leader.reset(np.array([2.0, 0.0, 0.0]))  # straight part: long step
+    np.testing.assert_allclose(leader.local_target, [2.0 + lookahead_step(0.0, cfg), 0, 0])
+    leader.reset(arc[7])  # on the turn: about Δs_min ahead
+    s_target = leader.path.nearest(leader.local_target)[2]
+    kappa = leader.path.curvature[leader.path.nearest(arc[7])[0]]
+    assert kappa == pytest.approx(1.0, rel=0.01)
+    assert s_target - leader.arc_position == pytest.approx(lookahead_step(float(kappa), cfg))
+    assert s_target - leader.arc_position < cfg.ds_min + 0.01
+
+
 def test_leader_waits_for_lagging_followers() -> None:
     goal = np.array([100.0, 0.0, 0.0])
     path = np.array([[0.0, 0.0, 0.0], goal])
