@@ -1,0 +1,283 @@
+"""RRT* core: tree storage, the algorithm's invariants, budgets, determinism and safety."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.planning.conftest import analytic_path_clearance, wall_scene
+from uav_env.config import PlannerConfig
+from uav_env.planning import make_planner
+from uav_env.planning.base import Budget, PlanningProblem, PlanResult
+from uav_env.planning.metrics import path_length
+from uav_env.planning.rrt_star import RRTStar
+from uav_env.planning.tree import Tree
+from uav_env.world import World
+
+ITERS = 1500
+
+
+# ------------------------------------------------------------------------------------ tree
+
+
+def _random_tree(n: int, seed: int = 0) -> tuple[Tree, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, 10, (n, 3))
+    tree = Tree(pts[0], capacity=4)
+    for i in range(1, n):
+        p = int(rng.integers(0, i))
+        tree.add(pts[i], p, float(tree.cost[p]) + float(np.linalg.norm(pts[i] - pts[p])))
+    return tree, pts
+
+
+def test_tree_grows_past_its_capacity_and_keeps_everything() -> None:
+    tree, pts = _random_tree(100)
+    assert tree.n == 100 and tree.capacity >= 100 and tree.num_live == 100
+    np.testing.assert_array_equal(tree.positions, pts)
+    assert tree.parent[0] == -1
+    assert sum(len(c) for c in tree.children[:100]) == 99
+
+
+def test_tree_nearest_and_near_match_brute_force() -> None:
+    tree, pts = _random_tree(300, seed=1)
+    rng = np.random.default_rng(2)
+    for q in rng.uniform(0, 10, (20, 3)):
+        d = np.linalg.norm(pts - q, axis=1)
+        assert tree.nearest(q) == int(np.argmin(d))
+        idx, dist = tree.near(q, 2.5)
+        np.testing.assert_array_equal(idx, np.flatnonzero(d <= 2.5))
+        np.testing.assert_allclose(dist, d[d <= 2.5])
+
+
+def test_tree_reparent_pushes_the_cost_change_down_the_subtree() -> None:
+    tree = Tree(np.zeros(3))
+    a = tree.add(np.array([1.0, 0, 0]), 0, 1.0)
+    b = tree.add(np.array([2.0, 0, 0]), a, 5.0)  # deliberately expensive
+    c = tree.add(np.array([3.0, 0, 0]), b, 6.0)
+    d = tree.add(np.array([3.0, 1, 0]), c, 7.0)
+    tree.reparent(b, 0, 2.0)
+    np.testing.assert_allclose(tree.cost[[b, c, d]], [2.0, 3.0, 4.0])
+    assert tree.parent[b] == 0 and b in tree.children[0] and b not in tree.children[a]
+    np.testing.assert_array_equal(np.sort(tree.subtree(b)), [b, c, d])
+    np.testing.assert_array_equal(tree.path_to_root(d), [0, b, c, d])
+
+
+def test_tree_retired_nodes_leave_the_searches_but_not_the_tree() -> None:
+    tree, pts = _random_tree(50, seed=3)
+    mask = np.zeros(50, dtype=bool)
+    mask[10:30] = True
+    mask[0] = False
+    assert tree.retire(mask) == 20
+    assert tree.retire(mask) == 0  # already retired
+    assert tree.num_live == 30 and tree.n == 50
+    for q in np.random.default_rng(4).uniform(0, 10, (10, 3)):
+        assert not mask[tree.nearest(q)]
+        idx, _ = tree.near(q, 100.0)
+        np.testing.assert_array_equal(idx, np.flatnonzero(~mask))
+    # the drawable view: live nodes only, each attached to its nearest live ancestor
+    nodes, parents = tree.live_view()
+    live = np.flatnonzero(~mask)
+    np.testing.assert_array_equal(nodes, pts[live])
+    assert parents[0] == -1 and np.all(parents[1:] >= 0) and np.all(parents[1:] < len(live))
+    for k, i in enumerate(live[1:], start=1):
+        anc = int(tree.parent[i])
+        while mask[anc]:
+            anc = int(tree.parent[anc])
+        assert live[parents[k]] == anc
+
+
+def test_tree_rejects_bad_input() -> None:
+    with pytest.raises(ValueError, match="root"):
+        Tree(np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(ValueError, match="root"):
+        Tree(np.zeros(2))
+    with pytest.raises(ValueError, match="capacity"):
+        Tree(np.zeros(3), capacity=0)
+
+
+# ----------------------------------------------------------------------------------- RRT*
+
+
+@pytest.fixture(scope="module")
+def result(wall_problem: PlanningProblem) -> PlanResult:
+    return RRTStar(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=ITERS), np.random.default_rng(0)
+    )
+
+
+def test_registry_builds_rrt_star() -> None:
+    planner = make_planner("rrt_star")
+    assert type(planner) is RRTStar and planner.name == "rrt_star"
+
+
+def test_rrt_star_finds_a_collision_free_path_that_ends_at_the_goal(
+    wall_problem: PlanningProblem, result: PlanResult
+) -> None:
+    assert result.solved
+    np.testing.assert_array_equal(result.path[0], wall_problem.start)
+    np.testing.assert_array_equal(result.path[-1], wall_problem.goal)
+    assert result.cost == pytest.approx(path_length(result.path))
+    # independent check against the analytic box distances
+    assert analytic_path_clearance(wall_scene(), result.path) >= wall_problem.margin - 1e-2
+    # the straight line is blocked: the path must go through the gap in the wall
+    assert result.cost > np.linalg.norm(wall_problem.goal - wall_problem.start)
+    crossing = np.flatnonzero(np.diff(np.sign(result.path[:, 0] - 20.0)))
+    y = result.path[crossing[0] : crossing[0] + 2, 1]
+    assert np.all((y > 12.0) & (y < 16.0))
+    # the last tree node is within ε_goal of the goal
+    assert np.linalg.norm(result.path[-2] - wall_problem.goal) <= wall_problem.goal_tolerance
+
+
+def test_rrt_star_result_bookkeeping(wall_problem: PlanningProblem, result: PlanResult) -> None:
+    assert result.iterations == ITERS
+    assert result.best_cost_trace.shape == (ITERS,)
+    finite = result.best_cost_trace[np.isfinite(result.best_cost_trace)]
+    assert finite.size and np.all(np.diff(finite) <= 1e-12)  # the best cost never rises
+    assert result.best_cost_trace[-1] == pytest.approx(path_length(result.raw_path))
+    assert 0.0 < result.time_first_solution <= result.total_time
+    assert result.num_nodes == len(result.tree_nodes) == len(result.tree_parents)
+    assert result.num_nodes <= ITERS + 1
+    assert result.tree_parents[0] == -1 and np.all(result.tree_parents[1:] >= 0)
+    assert set(result.tree_snapshots) == {500, 1000, 1500}
+    sizes = [len(result.tree_snapshots[k][0]) for k in (500, 1000, 1500)]
+    assert sizes[0] <= sizes[1] <= sizes[2] == result.num_nodes
+    assert result.settings["planner"] == "rrt_star"
+    assert result.settings["r_rewire"] == 10.0 and result.settings["margin"] == 0.8
+    np.testing.assert_array_equal(result.raw_path, result.path)  # no post-processing
+
+
+def test_rrt_star_costs_are_consistent_with_the_tree(wall_problem: PlanningProblem) -> None:
+    planner = RRTStar(PlannerConfig())
+    planner.solve(wall_problem, Budget(iterations=800), np.random.default_rng(3))
+    tree = planner.tree
+    pos = tree.positions
+    par = tree.parent[1 : tree.n]
+    edge = np.linalg.norm(pos[1:] - pos[par], axis=1)
+    np.testing.assert_allclose(tree.cost[1 : tree.n], tree.cost[par] + edge, atol=1e-9)
+    assert np.all(edge <= planner.config.r_rewire + 1e-9)  # parents come from the near set
+    assert np.all(wall_problem.world.segments_free(pos[par], pos[1:], wall_problem.margin))
+
+
+def test_rrt_star_is_deterministic_per_seed(wall_problem: PlanningProblem) -> None:
+    def run(seed: int) -> PlanResult:
+        return make_planner("rrt_star").solve(
+            wall_problem, Budget(iterations=600), np.random.default_rng(seed)
+        )
+
+    a, b, c = run(11), run(11), run(12)
+    np.testing.assert_array_equal(a.path, b.path)
+    np.testing.assert_array_equal(a.best_cost_trace, b.best_cost_trace)
+    np.testing.assert_array_equal(a.tree_nodes, b.tree_nodes)
+    assert not np.array_equal(a.tree_nodes, c.tree_nodes)
+
+
+def test_rrt_star_more_iterations_do_not_worsen_the_path(wall_problem: PlanningProblem) -> None:
+    res = RRTStar(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=3000), np.random.default_rng(5)
+    )
+    t = res.best_cost_trace
+    assert np.isfinite(t[1499]) and t[-1] <= t[1499]
+
+
+def test_unreachable_goal_gives_an_unsolved_result(enclosed_problem: PlanningProblem) -> None:
+    res = RRTStar(PlannerConfig()).solve(
+        enclosed_problem, Budget(iterations=400), np.random.default_rng(0)
+    )
+    assert not res.solved
+    assert res.path.shape == (0, 3) and res.raw_path.shape == (0, 3)
+    assert res.cost == math.inf and math.isnan(res.time_first_solution)
+    assert res.iterations == 400 and np.all(np.isinf(res.best_cost_trace))
+
+
+def test_zero_iterations_is_an_unsolved_result(wall_problem: PlanningProblem) -> None:
+    res = RRTStar(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=0), np.random.default_rng(0)
+    )
+    assert not res.solved and res.iterations == 0 and res.num_nodes == 1
+    assert res.best_cost_trace.shape == (0,) and res.tree_snapshots == {}
+
+
+def test_time_budget_stops_the_search(wall_problem: PlanningProblem) -> None:
+    res = RRTStar(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=None, seconds=0.3), np.random.default_rng(0)
+    )
+    assert res.iterations > 0 and res.total_time >= 0.3
+    assert res.best_cost_trace.shape == (res.iterations,)
+    assert res.tree_snapshots == {}  # no iteration budget to take fractions of
+    res0 = RRTStar(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=None, seconds=0.0), np.random.default_rng(0)
+    )
+    assert res0.iterations == 0 and not res0.solved
+
+
+def test_start_within_the_goal_tolerance_is_solved_without_iterations(
+    wall_world: World,
+) -> None:
+    prob = PlanningProblem(
+        world=wall_world,
+        bounds_min=np.zeros(3),
+        bounds_max=np.array([40.0, 20.0, 10.0]),
+        start=np.array([2.0, 10.0, 3.0]),
+        goal=np.array([4.0, 10.0, 3.0]),
+    )
+    res = RRTStar(PlannerConfig()).solve(prob, Budget(iterations=0), np.random.default_rng(0))
+    assert res.solved and res.cost == pytest.approx(2.0)
+    np.testing.assert_array_equal(res.path, [[2.0, 10.0, 3.0], [4.0, 10.0, 3.0]])
+
+
+def test_nan_start_is_a_value_error(wall_world: World) -> None:
+    prob = PlanningProblem(
+        world=wall_world,
+        bounds_min=np.zeros(3),
+        bounds_max=np.array([40.0, 20.0, 10.0]),
+        start=np.array([np.nan, 10.0, 3.0]),
+        goal=np.array([38.0, 10.0, 3.0]),
+    )
+    with pytest.raises(ValueError, match=r"problem\.start"):
+        RRTStar(PlannerConfig()).solve(prob, Budget(iterations=10), np.random.default_rng(0))
+
+
+def test_goal_inside_an_obstacle_is_a_value_error(wall_world: World) -> None:
+    prob = PlanningProblem(
+        world=wall_world,
+        bounds_min=np.zeros(3),
+        bounds_max=np.array([40.0, 20.0, 10.0]),
+        start=np.array([2.0, 10.0, 3.0]),
+        goal=np.array([20.0, 5.0, 3.0]),  # inside the wall
+    )
+    with pytest.raises(ValueError, match=r"problem\.goal.*collision"):
+        RRTStar(PlannerConfig()).solve(prob, Budget(iterations=10), np.random.default_rng(0))
+
+
+class _BadPostProcess(RRTStar):
+    """Post-processing that returns the straight line through the wall."""
+
+    def post_process(self, path: np.ndarray) -> np.ndarray:
+        return np.stack([self.start, self.goal])
+
+
+class _BadTreePath(RRTStar):
+    """A tree path that (wrongly) runs straight through the wall."""
+
+    def extract_path(self) -> np.ndarray:
+        return np.stack([self.start, 0.5 * (self.start + self.goal), self.goal])
+
+
+def test_a_colliding_post_processed_path_falls_back_to_the_tree_path(
+    wall_problem: PlanningProblem,
+) -> None:
+    res = _BadPostProcess(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=ITERS), np.random.default_rng(0)
+    )
+    assert res.solved
+    np.testing.assert_array_equal(res.path, res.raw_path)
+    assert analytic_path_clearance(wall_scene(), res.path) >= wall_problem.margin - 1e-2
+
+
+def test_a_colliding_path_is_never_returned(wall_problem: PlanningProblem) -> None:
+    res = _BadTreePath(PlannerConfig()).solve(
+        wall_problem, Budget(iterations=10), np.random.default_rng(0)
+    )
+    assert not res.solved and res.path.shape == (0, 3) and res.cost == math.inf

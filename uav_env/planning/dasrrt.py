@@ -1,0 +1,189 @@
+"""DASRRT* (paper §3.1, SPEC §2): RRT* plus four switchable modules.
+
+* **B — hybrid guided sampling** (:func:`uav_env.planning.sampling.sample_hybrid_guided`):
+  with probability ``P_f`` a focus-sphere sample around the goal (prob. ``P_g``) or the
+  start–goal midpoint, radius ``ρ ‖q_goal − q_start‖ ι^λ``; otherwise uniform.
+* **C — perception-based adaptive step** (:func:`adaptive_step`):
+  ``δ = max(δ_max (1 − exp(−β d_obs)), δ_min)`` with ``d_obs`` the clearance of the nearest
+  tree node (queried once per node and cached).
+* **D — inefficient-node pruning**: once a path of cost ``c_best`` exists, a new node with
+  ``Φ(q) = ‖q − q_start‖ + ‖q − q_goal‖ > c_best`` is discarded, and each time ``c_best``
+  drops every node with ``Φ > c_best`` is retired from nearest / near searches.
+  ``num_nodes`` reports the live (efficient) nodes.
+* **E — path optimisation**: maximum-leap pruning, then iterative banded smoothing
+  (:mod:`uav_env.planning.smoothing`); the smoothed path is used only if it is collision-free,
+  else the pruned path.
+
+Every module is switched by ``PlannerConfig.module_b`` … ``module_e``, so the 12 ablation
+groups of paper Table 4 run from configuration; with all four off this is plain RRT*
+(module A).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import PlannerConfig
+from uav_env.planning.rrt_star import RRTStar
+from uav_env.planning.sampling import sample_box, sample_hybrid_guided
+from uav_env.planning.smoothing import SmoothingParams, prune_path, smooth_path
+
+FloatArray = npt.NDArray[np.float64]
+
+#: clearance queries look no farther than ``CLEARANCE_HORIZON / β``: beyond it the adaptive
+#: step is within exp(−5) ≈ 0.7 % of δ_max, so the exact distance does not matter.
+CLEARANCE_HORIZON = 5.0
+#: slack on Φ > c_best so the nodes of the best path itself (Φ ≤ c_best exactly) are never
+#: lost to rounding, m.
+PHI_EPS = 1e-9
+
+
+def adaptive_step(
+    d_obs: npt.ArrayLike, delta_max: float, beta: float, delta_min: float
+) -> FloatArray:
+    """Module C step ``δ = max(δ_max (1 − exp(−β d_obs)), δ_min)``.
+
+    Args:
+        d_obs: clearance of the node(s) to the nearest obstacle, m (scalar or array).
+        delta_max: upper step δ_max, m.
+        beta: sensitivity β, 1/m.
+        delta_min: lower step δ_min, m.
+
+    Returns:
+        Step(s), m, same shape as ``d_obs``.
+    """
+    d = np.asarray(d_obs, dtype=np.float64)
+    return np.asarray(np.maximum(delta_max * (1.0 - np.exp(-beta * d)), delta_min))
+
+
+def ellipse_heuristic(points: FloatArray, start: FloatArray, goal: FloatArray) -> FloatArray:
+    """Module D ``Φ(q) = ‖q − q_start‖ + ‖q − q_goal‖`` for (M, 3) points → (M,), m."""
+    p = np.atleast_2d(points)
+    return np.asarray(np.linalg.norm(p - start, axis=1) + np.linalg.norm(p - goal, axis=1))
+
+
+class DASRRTStar(RRTStar):
+    """DASRRT*: RRT* with modules B–E switched by the config (all on by default).
+
+    Args:
+        config: common parameters, module switches and DASRRT* parameters.
+        snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget.
+        smoothing: module E re-weighting parameters (defaults when ``None``).
+    """
+
+    name = "dasrrt_star"
+
+    def __init__(
+        self,
+        config: PlannerConfig | None = None,
+        *,
+        snapshots: bool = True,
+        smoothing: SmoothingParams | None = None,
+    ) -> None:
+        super().__init__(config, snapshots=snapshots)
+        self.smoothing = smoothing if smoothing is not None else SmoothingParams()
+
+    def settings(self) -> dict[str, object]:
+        """Config fields plus the smoothing parameters."""
+        out = super().settings()
+        out["smoothing_spread"] = self.smoothing.spread
+        return out
+
+    # ------------------------------------------------------------------------ module B
+
+    def sample(self) -> FloatArray:
+        """Hybrid guided sample (module B) or uniform in the box."""
+        cfg = self.config
+        if not cfg.module_b:
+            return sample_box(self.rng, self.lo, self.hi)
+        return sample_hybrid_guided(
+            self.rng,
+            self.start,
+            self.goal,
+            self.lo,
+            self.hi,
+            p_f=cfg.p_f,
+            p_g=cfg.p_g,
+            rho=cfg.rho,
+            lam=cfg.lam,
+        )
+
+    # ------------------------------------------------------------------------ module C
+
+    def node_clearance(self, i: int) -> float:
+        """Clearance of node ``i`` to the nearest obstacle, m (cached; capped at the horizon)."""
+        tree = self.tree
+        c = float(tree.clearance[i])
+        if not math.isnan(c):
+            return c
+        horizon = CLEARANCE_HORIZON / self.config.beta
+        q = tree.position(i)
+        p = int(tree.parent[i])
+        # Clearance is 1-Lipschitz: if the parent's clearance minus the edge length already
+        # reaches the horizon, the capped clearance of i is exactly the horizon.
+        c_p = float(tree.clearance[p]) if p >= 0 else math.nan
+        if c_p - math.dist(q, tree.xyz[:, p]) >= horizon:  # False when c_p is NaN
+            tree.clearance[i] = horizon
+            return horizon
+        c = float(self.world.clearance(q[None, :], radius=horizon)[0])
+        tree.clearance[i] = c
+        return c
+
+    def step_size(self, i_near: int) -> float:
+        """Adaptive step (module C) from the nearest node's clearance, else δ_max."""
+        cfg = self.config
+        if not cfg.module_c:
+            return cfg.delta_max
+        d = self.node_clearance(i_near)
+        return float(adaptive_step(d, cfg.delta_max, cfg.beta, cfg.delta_min))
+
+    # ------------------------------------------------------------------------ module D
+
+    def admit(self, q_new: FloatArray) -> bool:
+        """Reject a new node whose Φ exceeds the best cost (module D)."""
+        if not self.config.module_d or not math.isfinite(self.c_best):
+            return True
+        phi = math.dist(q_new, self.start) + math.dist(q_new, self.goal)
+        return phi <= self.c_best + PHI_EPS
+
+    def on_best_improved(self, c_best: float) -> None:
+        """Retire every node whose Φ exceeds the new best cost (module D)."""
+        if not self.config.module_d:
+            return
+        tree = self.tree
+        phi = ellipse_heuristic(tree.xyz[:, : tree.n].T, self.start, self.goal)
+        tree.retire(phi > c_best + PHI_EPS)
+
+    # ------------------------------------------------------------------------ module E
+
+    def post_process(self, path: FloatArray) -> FloatArray:
+        """Maximum-leap pruning then iterative smoothing (module E), else the path as is."""
+        cfg = self.config
+        if not cfg.module_e:
+            return path
+        margin = self.margin
+        world = self.world
+
+        def seg_free(a: FloatArray, b: FloatArray) -> npt.NDArray[np.bool_]:
+            return world.segments_free(a, b, margin)
+
+        def pts_free(p: FloatArray) -> npt.NDArray[np.bool_]:
+            inside = np.all((p >= self.lo) & (p <= self.hi), axis=1)
+            return inside & (world.clearance(p, radius=margin + 1e-6) >= margin)
+
+        pruned = prune_path(path, seg_free)
+        smoothed, _ok = smooth_path(
+            pruned,
+            seg_free,
+            pts_free,
+            ds=cfg.ds_smooth,
+            lambda_s=cfg.lambda_s,
+            lambda_p=cfg.lambda_p,
+            iters=cfg.smooth_iters,
+            weight_gain=cfg.smooth_weight_gain,
+            params=self.smoothing,
+        )
+        return smoothed

@@ -1,0 +1,343 @@
+"""RRT* (Karaman & Frazzoli 2011): the core every planner of the family is built on.
+
+The methods follow the algorithm's steps, as in PythonRobotics' ``RRTStar``, so the code reads
+beside the paper (SPEC §2, module A)::
+
+    for k in 1..N_max:
+        q_rand  = sample()
+        i_near  = nearest(q_rand)
+        q_new   = steer(i_near, q_rand)            # step δ = step_size(i_near)
+        if not admit(q_new): continue              # module D rejects inefficient nodes
+        near    = near_nodes(q_new)                # live nodes within radius()
+        parent  = choose_parent(q_new, i_near, near)   # the edge i_near → q_new must be free
+        i_new   = add node; rewire(i_new, near)    # propagate_cost_to_leaves on every rewire
+        connect_goal(i_new); update_best()         # a node within ε_goal with a free edge
+    path = post_process(extract_path())            # module E; then re-checked collision-free
+
+Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``sample``,
+``step_size``, ``steer``, ``admit``, ``radius``, ``on_best_improved``, ``select_goal_link`` and
+``post_process``.
+
+Performance: nodes live in :class:`uav_env.planning.tree.Tree` (numpy arrays, vectorised
+distances); candidate parents are tried in cost order in small batches through
+:meth:`World.segments_free`; only neighbours whose cost would drop are rewire-checked (one
+batched call); cost changes go down the subtree through child lists.
+
+Conventions: the problem's ``goal_tolerance`` (ε_goal) and ``margin`` (δ_safe) are used — the
+config's ``eps_goal`` / ``delta_safe`` are the values callers build the problem with
+(:meth:`PlanningProblem.from_world`). The :class:`Budget` bounds the run; ``config.n_max`` is
+the default callers put in it. Plain RRT* ignores the ``module_*`` switches (see
+:class:`uav_env.planning.dasrrt.DASRRTStar`). A planner instance holds the state of the solve in
+progress, so one instance must not run two solves at once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import PlannerConfig
+from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
+from uav_env.planning.metrics import path_length
+from uav_env.planning.sampling import sample_box
+from uav_env.planning.tree import Tree
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+#: candidate parents checked per batched ``segments_free`` call in :meth:`choose_parent`.
+PARENT_BATCH = 8
+#: cost decrease below which a rewire is not worth doing, m.
+COST_EPS = 1e-9
+#: fractions of the iteration budget at which tree snapshots are taken.
+SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3, 1.0)
+
+
+class RRTStar(Planner):
+    """Baseline RRT* (DASRRT* module A alone).
+
+    Args:
+        config: the common parameters (δ_max, r_rewire, …; SPEC §2).
+        snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget (for
+            growth pictures).
+    """
+
+    name = "rrt_star"
+
+    def __init__(self, config: PlannerConfig | None = None, *, snapshots: bool = True) -> None:
+        self.config = config if config is not None else PlannerConfig()
+        self.snapshots = snapshots
+
+    # ========================================================================================
+    # public entry
+    # ========================================================================================
+
+    def settings(self) -> dict[str, Any]:
+        """The settings of this planner (config fields plus variant parameters)."""
+        return {"planner": self.name, **dataclasses.asdict(self.config)}
+
+    def _solve(
+        self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
+    ) -> PlanResult:
+        t0 = time.perf_counter()
+        self._begin(problem, rng)
+        n_iter = budget.iterations if budget.iterations is not None else -1
+        deadline = t0 + budget.seconds if budget.seconds is not None else math.inf
+        snap_at: set[int] = set()
+        if self.snapshots and n_iter > 0:
+            snap_at = {max(1, round(f * n_iter)) for f in SNAPSHOT_FRACTIONS}
+        trace: list[float] = []
+        snapshots: dict[int, tuple[FloatArray, IntArray]] = {}
+        t_first = math.nan if not math.isfinite(self.c_best) else 0.0
+        it = 0
+        while it != n_iter and time.perf_counter() < deadline:
+            self.iterate()
+            it += 1
+            trace.append(self.c_best)
+            if math.isnan(t_first) and math.isfinite(self.c_best):
+                t_first = time.perf_counter() - t0
+            if it in snap_at:
+                snapshots[it] = self.tree.live_view()
+        raw = self.extract_path()
+        path = raw
+        if raw.shape[0] >= 2:
+            path = self.post_process(raw)
+            if path is not raw and not self.path_free(path):
+                path = raw
+        solved = raw.shape[0] >= 2 and self.path_free(path)
+        if not solved:
+            path = np.zeros((0, 3))
+            t_first = math.nan
+        nodes, parents = self.tree.live_view()
+        settings = self.settings()
+        settings.update(margin=self.margin, goal_tolerance=self.eps_goal)
+        return PlanResult(
+            planner=self.name,
+            solved=solved,
+            path=path,
+            cost=path_length(path) if solved else math.inf,
+            iterations=it,
+            num_nodes=self.tree.num_live,
+            time_first_solution=t_first,
+            total_time=time.perf_counter() - t0,
+            tree_nodes=nodes,
+            tree_parents=parents,
+            best_cost_trace=np.asarray(trace, dtype=np.float64),
+            raw_path=raw if solved else np.zeros((0, 3)),
+            settings=settings,
+            tree_snapshots=snapshots,
+        )
+
+    # ========================================================================================
+    # state
+    # ========================================================================================
+
+    def _begin(self, problem: PlanningProblem, rng: np.random.Generator) -> None:
+        """Reset the search state for a new solve."""
+        self.problem = problem
+        self.world = problem.world
+        self.rng = rng
+        self.lo = np.asarray(problem.bounds_min, dtype=np.float64)
+        self.hi = np.asarray(problem.bounds_max, dtype=np.float64)
+        self.start = np.asarray(problem.start, dtype=np.float64)
+        self.goal = np.asarray(problem.goal, dtype=np.float64)
+        self.margin = float(problem.margin)
+        self.eps_goal = float(problem.goal_tolerance)
+        self.c_min = float(np.linalg.norm(self.goal - self.start))
+        self.tree = Tree(self.start, capacity=1024)
+        self.c_best = math.inf
+        self._goal_nodes: list[int] = []
+        self._goal_edges: list[float] = []
+        self.connect_goal(0)
+        self.update_best()
+
+    # ========================================================================================
+    # one iteration
+    # ========================================================================================
+
+    def iterate(self) -> None:
+        """One sample → extend → rewire step."""
+        q_rand = self.sample()
+        i_near = self.tree.nearest(q_rand)
+        q_new = self.steer(i_near, q_rand)
+        if q_new is None or not self.admit(q_new):
+            return
+        near_idx, near_d = self.tree.near(q_new, self.radius())
+        parent, cost = self.choose_parent(q_new, i_near, near_idx, near_d)
+        if parent < 0:
+            return
+        i_new = self.tree.add(q_new, parent, cost)
+        self.rewire(i_new, near_idx, near_d)
+        self.connect_goal(i_new)
+        self.update_best()
+
+    # ---------------------------------------------------------------------------- hooks
+
+    def sample(self) -> FloatArray:
+        """(3,) random sample, m: uniform in the map box."""
+        return sample_box(self.rng, self.lo, self.hi)
+
+    def step_size(self, i_near: int) -> float:
+        """Extension step from node ``i_near``, m: the fixed δ_max."""
+        return self.config.delta_max
+
+    def steer(self, i_near: int, q_rand: FloatArray) -> FloatArray | None:
+        """(3,) point at most :meth:`step_size` from node ``i_near`` toward ``q_rand``.
+
+        Returns ``None`` when ``q_rand`` coincides with the node (nothing to add).
+        """
+        q_near = self.tree.position(i_near)
+        d = q_rand - q_near
+        dist = math.sqrt(float(d @ d))
+        if dist == 0.0:
+            return None
+        step = self.step_size(i_near)
+        if dist <= step:
+            return np.asarray(q_rand, dtype=np.float64).copy()
+        return np.asarray(q_near + d * (step / dist))
+
+    def admit(self, q_new: FloatArray) -> bool:
+        """Whether a new node at ``q_new`` may join the tree (always, for plain RRT*)."""
+        return True
+
+    def radius(self) -> float:
+        """Near-neighbour / rewire radius, m: the fixed r_rewire."""
+        return self.config.r_rewire
+
+    def on_best_improved(self, c_best: float) -> None:
+        """Called whenever the best cost drops (to ``c_best``, m). No-op here."""
+
+    def select_goal_link(self, costs: FloatArray) -> int:
+        """Which goal link gives the path: the cheapest. ``costs`` (L,) total costs, m."""
+        return int(np.argmin(costs))
+
+    def post_process(self, path: FloatArray) -> FloatArray:
+        """Post-process the (K, 3) tree path (identity for plain RRT*)."""
+        return path
+
+    # ---------------------------------------------------------------------------- steps
+
+    def edges_free(self, a: FloatArray, b: FloatArray) -> npt.NDArray[np.bool_]:
+        """(M,) whether each segment ``a[i] → b[i]`` ((M, 3), broadcastable) is free."""
+        a2 = a if a.ndim == 2 else a[None, :]
+        b2 = b if b.ndim == 2 else b[None, :]
+        if a2.shape[0] != b2.shape[0]:
+            m = max(a2.shape[0], b2.shape[0])
+            if a2.shape[0] == 1:
+                a2 = np.repeat(a2, m, axis=0)
+            else:
+                b2 = np.repeat(b2, m, axis=0)
+        return self.world.segments_free(a2, b2, self.margin)
+
+    def choose_parent(
+        self, q_new: FloatArray, i_near: int, near_idx: IntArray, near_d: FloatArray
+    ) -> tuple[int, float]:
+        """Cheapest collision-free parent of ``q_new`` among the near nodes.
+
+        The edge from the nearest node must be free (else the extension fails, as in RRT*).
+        Candidates cheaper than going through the nearest node are tried in increasing
+        cost-to-come order, :data:`PARENT_BATCH` per batched call, until one is free.
+
+        Args:
+            q_new: (3,) new node position, m.
+            i_near: the nearest node.
+            near_idx: (k,) live nodes within :meth:`radius` of ``q_new``.
+            near_d: (k,) their distances to ``q_new``, m.
+
+        Returns:
+            (parent index, cost-to-come of ``q_new``), or (-1, inf) if the extension fails.
+        """
+        tree = self.tree
+        q_near = tree.position(i_near)
+        d_near = math.dist(q_new, q_near)
+        c_near = float(tree.cost[i_near]) + d_near
+        total = tree.cost[near_idx] + near_d
+        cheaper = np.flatnonzero((total < c_near - COST_EPS) & (near_idx != i_near))
+        order = cheaper[np.argsort(total[cheaper], kind="stable")]
+        first = order[: PARENT_BATCH - 1]
+        pos = tree.xyz  # (3, capacity)
+        ends = np.concatenate([q_near[None, :], pos[:, near_idx[first]].T])
+        free = self.edges_free(ends, q_new)
+        if not free[0]:
+            return -1, math.inf
+        hits = first[free[1:]]
+        if hits.size:
+            return int(near_idx[hits[0]]), float(total[hits[0]])
+        rest = order[PARENT_BATCH - 1 :]
+        for s in range(0, rest.size, PARENT_BATCH):
+            chunk = rest[s : s + PARENT_BATCH]
+            free = self.edges_free(pos[:, near_idx[chunk]].T, q_new)
+            if np.any(free):
+                k = chunk[int(np.argmax(free))]
+                return int(near_idx[k]), float(total[k])
+        return i_near, c_near
+
+    def rewire(self, i_new: int, near_idx: IntArray, near_d: FloatArray) -> None:
+        """Give near nodes ``i_new`` as parent where that lowers their cost.
+
+        Only neighbours whose cost would drop are edge-checked (one batched call); each
+        accepted rewire pushes its cost change down the subtree
+        (:meth:`Tree.propagate_cost_to_leaves`).
+        """
+        tree = self.tree
+        c_new = float(tree.cost[i_new])
+        mask = c_new + near_d < tree.cost[near_idx] - COST_EPS
+        if not np.any(mask):
+            return
+        cand = near_idx[mask]
+        dist = near_d[mask]
+        q_new = tree.position(i_new)
+        free = self.edges_free(q_new, tree.xyz[:, cand].T)
+        for j, dj in zip(cand[free].tolist(), dist[free].tolist(), strict=True):
+            c = c_new + dj
+            if c < tree.cost[j] - COST_EPS:  # earlier rewires in this loop may have lowered it
+                tree.reparent(j, i_new, c)
+
+    def connect_goal(self, i: int) -> None:
+        """Link node ``i`` to the goal if it is within ε_goal and the edge is free."""
+        q = self.tree.position(i)
+        d = math.dist(self.goal, q)
+        if d <= self.eps_goal and bool(self.edges_free(q, self.goal)[0]):
+            self._goal_nodes.append(i)
+            self._goal_edges.append(d)
+
+    def goal_link_costs(self) -> FloatArray:
+        """(L,) total cost of the path through each goal link, m."""
+        nodes = np.asarray(self._goal_nodes, dtype=np.int64)
+        return np.asarray(self.tree.cost[nodes] + np.asarray(self._goal_edges))
+
+    def update_best(self) -> None:
+        """Refresh ``c_best`` from the goal links; call :meth:`on_best_improved` if it drops."""
+        if not self._goal_nodes:
+            return
+        c = float(self.goal_link_costs().min())
+        if c < self.c_best:
+            self.c_best = c
+            self.on_best_improved(c)
+
+    def extract_path(self) -> FloatArray:
+        """(K, 3) tree path start → goal (ends exactly at the goal), or (0, 3) if none."""
+        if not self._goal_nodes:
+            return np.zeros((0, 3))
+        k = self.select_goal_link(self.goal_link_costs())
+        idx = self.tree.path_to_root(self._goal_nodes[k])
+        pts = np.concatenate([self.tree.xyz[:, idx].T, self.goal[None, :]])
+        step = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        return np.ascontiguousarray(pts[np.concatenate([[True], step > 0])])
+
+    def path_free(self, path: FloatArray) -> bool:
+        """Independent re-check: ``path`` runs start → goal and every segment is free."""
+        if path.ndim != 2 or path.shape[0] < 2 or path.shape[1] != 3:
+            return False
+        if not (np.allclose(path[0], self.start) and np.allclose(path[-1], self.goal)):
+            return False
+        if not np.all(np.isfinite(path)):
+            return False
+        if np.any(path < self.lo - 1e-9) or np.any(path > self.hi + 1e-9):
+            return False
+        return bool(np.all(self.world.segments_free(path[:-1], path[1:], self.margin)))
