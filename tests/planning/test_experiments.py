@@ -330,3 +330,29 @@ def test_plot_errors(tmp_path: Path, bit_result: PlanResult) -> None:
     )
     with pytest.raises(ValueError, match=r"tree_snapshots\[5\]: 3 nodes but 2 parents"):
         plot_tree_growth(SCENE, broken, tmp_path / "x.png")
+
+
+# ------------------------------------------------------------------------------ scripts
+
+
+def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from scripts import experiment, plan
+    from uav_env.scenario.io import save_scene
+
+    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
+    overrides = tmp_path / "small.yaml"
+    overrides.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n")
+    argv = ["planners", "--scene", str(scene_file), "--config", str(overrides), "--seeds", "2",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
+            "--name", "cli"]  # fmt: skip
+    assert experiment.main(argv) == 0
+    assert "| solved runs | 2/2 |" in capsys.readouterr().out
+    assert len(read_runs_csv(tmp_path / "cli" / "runs.csv")) == 2
+    out = tmp_path / "plan"
+    argv = ["--scene", str(scene_file), "--config", str(overrides), "--planner", "bit_star",
+            "--out", str(out)]  # fmt: skip
+    assert plan.main(argv) == 0
+    assert (out / "bit_star_path.csv").is_file() and (out / "metrics.json").is_file()
+    assert (out / "bit_star_tree.png").read_bytes()[:8] == PNG_MAGIC
+    with pytest.raises(SystemExit):
+        experiment.main(["planners", "--planners", "nope"])

@@ -1,0 +1,109 @@
+"""Plan one mission with one or more planners and draw the result.
+
+    python -m scripts.plan --scene paper_urban --planner dasrrt_star --seed 0 --out runs/plan
+    python -m scripts.plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
+
+Writes to ``--out``: ``<planner>_path.csv`` (x, y, z in m), ``metrics.json`` (Table 2 metrics
+and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
+``<planner>_tree.png`` (tree at 1/3, 2/3, 3/3 of the iterations) and the resolved
+``config.yaml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from uav_env.config import load_config, save_config
+from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
+from uav_env.planning.metrics import check_path, path_metrics
+from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
+from uav_env.scenario.io import get_scene
+from uav_env.world import World
+
+
+def _jsonable(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    return str(value)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
+    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
+    ap.add_argument(
+        "--planner",
+        action="append",
+        choices=sorted(PLANNERS),
+        help="registered planner name (repeat for several; default dasrrt_star)",
+    )
+    ap.add_argument("--seed", type=int, default=0, help="planner seed")
+    ap.add_argument("--seconds", type=float, default=None, help="optional wall-time cap, s")
+    ap.add_argument("--out", default="runs/plan", help="output folder")
+    args = ap.parse_args(argv)
+    planners = args.planner or ["dasrrt_star"]
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cfg = load_config(args.config)
+    save_config(cfg, out / "config.yaml")
+    scene = get_scene(args.scene)
+    plans: dict[str, object] = {}
+    report: dict[str, object] = {"scene": scene.name, "seed": args.seed, "plans": plans}
+    paths: dict[str, np.ndarray] = {}
+    with World(scene, cfg.world) as world:
+        problem = PlanningProblem.from_world(
+            world, goal_tolerance=cfg.planner.eps_goal, margin=cfg.planner.delta_safe
+        )
+        budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)
+        for name in tqdm(planners, desc="planning", unit="planner"):
+            result = make_planner(name, cfg.planner).solve(
+                problem, budget, np.random.default_rng(args.seed)
+            )
+            free = result.solved and check_path(world, result.path, problem.margin)
+            m = path_metrics(result)
+            plans[name] = {
+                "solved": bool(result.solved and free),
+                "collision_free": bool(free),
+                "iterations": result.iterations,
+                "total_time_s": result.total_time,
+                "time_first_solution_s": result.time_first_solution,
+                **m._asdict(),
+                "settings": result.settings,
+            }
+            if result.solved and free:
+                paths[name] = result.path
+                np.savetxt(
+                    out / f"{name}_path.csv",
+                    result.path,
+                    delimiter=",",
+                    header="x,y,z",
+                    comments="",
+                    fmt="%.4f",
+                )
+            plot_tree_growth(scene, result, out / f"{name}_tree.png")
+            tqdm.write(
+                f"{name}: solved={result.solved and free} length={m.length:.2f} m "
+                f"nodes={result.num_nodes} time={result.total_time:.2f} s"
+            )
+    (out / "metrics.json").write_text(json.dumps(_jsonable(report), indent=2) + "\n", "utf-8")
+    plot_paths_top(scene, paths, out / "paths_top.png", title=f"{scene.name}, seed {args.seed}")
+    plot_paths_3d(scene, paths, out / "paths_3d.png")
+    print(f"wrote {out}/")
+    return 0 if paths else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
