@@ -1,0 +1,233 @@
+"""DASRRT*: each module changes what it should (over several seeds), and only that."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tests.planning.conftest import analytic_path_clearance, first_solution_iteration, wall_scene
+from uav_env.config import PlannerConfig
+from uav_env.planning import make_planner
+from uav_env.planning.base import Budget, PlanningProblem, PlanResult
+from uav_env.planning.dasrrt import DASRRTStar, adaptive_step, ellipse_heuristic
+from uav_env.planning.metrics import max_turning_angle_deg, path_length
+from uav_env.planning.rrt_star import RRTStar
+from uav_env.planning.smoothing import SmoothingParams, prune_path
+
+OFF = {"module_b": False, "module_c": False, "module_d": False, "module_e": False}
+SEEDS = range(4)
+ITERS = 1500
+
+# the 12 module groups of paper Table 4
+GROUPS = ["A", "AB", "AC", "AD", "AE", "ABC", "ABD", "ABE", "ACD", "ACE", "ADE", "ABCDE"]
+
+
+def group_config(group: str) -> PlannerConfig:
+    """The PlannerConfig of an ablation group such as ``"ABD"``."""
+    return PlannerConfig(**{f"module_{m}": m.upper() in group for m in "bcde"})
+
+
+def _run(problem: PlanningProblem, cfg: PlannerConfig, seed: int, iters: int = ITERS) -> PlanResult:
+    return DASRRTStar(cfg, snapshots=False).solve(
+        problem, Budget(iterations=iters), np.random.default_rng(seed)
+    )
+
+
+def test_registry_builds_dasrrt_star() -> None:
+    planner = make_planner("dasrrt_star")
+    assert type(planner) is DASRRTStar and planner.name == "dasrrt_star"
+
+
+# ------------------------------------------------------------------------------- module C
+
+
+def test_adaptive_step_hand_values() -> None:
+    # δ = max(2 (1 − exp(−0.8 d)), 0.4)
+    assert float(adaptive_step(0.0, 2.0, 0.8, 0.4)) == pytest.approx(0.4)
+    assert float(adaptive_step(0.2, 2.0, 0.8, 0.4)) == pytest.approx(0.4)  # 0.295 < δ_min
+    assert float(adaptive_step(1.0, 2.0, 0.8, 0.4)) == pytest.approx(2 * (1 - math.exp(-0.8)))
+    assert float(adaptive_step(1.0, 2.0, 0.8, 0.4)) == pytest.approx(1.101342, abs=1e-6)
+    assert float(adaptive_step(10.0, 2.0, 0.8, 0.4)) == pytest.approx(1.999329, abs=1e-6)
+    np.testing.assert_allclose(
+        adaptive_step(np.array([0.0, 1.0, 10.0]), 2.0, 0.8, 0.4),
+        [0.4, 1.101342, 1.999329],
+        atol=1e-6,
+    )
+
+
+def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningProblem) -> None:
+    planner = DASRRTStar(PlannerConfig())
+    planner._begin(wall_problem, np.random.default_rng(0))
+    tree = planner.tree
+    near_wall = tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # 1.5 m from the wall face
+    open_air = tree.add(np.array([6.0, 17.0, 5.0]), 0, 8.0)
+    d = wall_problem.world.clearance(tree.positions[[near_wall, open_air]], radius=10.0)
+    assert d[0] == pytest.approx(1.5, abs=1e-2)
+    s_wall, s_open = planner.step_size(near_wall), planner.step_size(open_air)
+    assert s_wall == pytest.approx(float(adaptive_step(d[0], 2.0, 0.8, 0.4)), rel=1e-9)
+    assert s_open == pytest.approx(float(adaptive_step(d[1], 2.0, 0.8, 0.4)), rel=1e-9)
+    assert s_wall < s_open <= 2.0
+    # the step actually taken
+    q = planner.steer(near_wall, np.array([10.0, 8.0, 3.0]))
+    assert q is not None and np.linalg.norm(q - tree.position(near_wall)) == pytest.approx(s_wall)
+    off = DASRRTStar(PlannerConfig(module_c=False))
+    off._begin(wall_problem, np.random.default_rng(0))
+    assert off.step_size(0) == 2.0
+
+
+def test_clearance_is_cached_and_inferred_far_from_obstacles(
+    wall_problem: PlanningProblem,
+) -> None:
+    planner = DASRRTStar(PlannerConfig())
+    planner._begin(wall_problem, np.random.default_rng(0))
+    tree = planner.tree
+    a = tree.add(np.array([6.0, 17.0, 5.0]), 0, 8.0)
+    ca = planner.node_clearance(a)
+    assert tree.clearance[a] == ca
+    horizon = 5.0 / 0.8
+    assert ca <= horizon
+    # a child 0.1 m away of a node with clearance ≥ horizon + 0.1 gets the horizon without a
+    # query; a child whose bound is not conclusive is queried
+    tree.clearance[a] = horizon + 0.5
+    b = tree.add(np.array([6.0, 17.1, 5.0]), a, 8.1)
+    assert planner.node_clearance(b) == horizon
+    tree.clearance[a] = horizon
+    c = tree.add(np.array([6.0, 16.9, 5.0]), a, 8.1)
+    exact = float(wall_problem.world.clearance(tree.position(c)[None, :], radius=horizon)[0])
+    assert planner.node_clearance(c) == pytest.approx(exact)
+
+
+# ------------------------------------------------------------------------------- module D
+
+
+def test_ellipse_heuristic_hand_value() -> None:
+    s, g = np.zeros(3), np.array([4.0, 0.0, 0.0])
+    np.testing.assert_allclose(
+        ellipse_heuristic(np.array([[2.0, 0, 0], [2.0, 1.5, 0], [0, 3.0, 0]]), s, g),
+        [4.0, 5.0, 8.0],
+    )
+
+
+@pytest.mark.slow
+def test_pruning_lowers_the_live_node_count(wall_problem: PlanningProblem) -> None:
+    for seed in SEEDS:
+        plain = _run(wall_problem, PlannerConfig(**OFF), seed)
+        pruned = _run(wall_problem, PlannerConfig(**{**OFF, "module_d": True}), seed)
+        assert plain.solved and pruned.solved
+        assert plain.num_nodes == len(plain.tree_nodes)
+        assert pruned.num_nodes == len(pruned.tree_nodes)
+        assert pruned.num_nodes < 0.8 * plain.num_nodes
+
+
+def test_live_nodes_all_lie_in_the_informed_ellipsoid(wall_problem: PlanningProblem) -> None:
+    planner = DASRRTStar(PlannerConfig(**{**OFF, "module_d": True}))
+    res = planner.solve(wall_problem, Budget(iterations=ITERS), np.random.default_rng(2))
+    tree = planner.tree
+    live = tree.live[: tree.n]
+    phi = ellipse_heuristic(tree.positions, wall_problem.start, wall_problem.goal)
+    c_best = res.best_cost_trace[-1]
+    assert np.all(phi[live] <= c_best + 1e-9)
+    assert res.num_nodes == int(live.sum()) < tree.n  # some nodes were retired
+    # the best path never loses a node to pruning
+    best = planner._goal_nodes[int(np.argmin(planner.goal_link_costs()))]
+    assert np.all(live[tree.path_to_root(best)])
+
+
+# ------------------------------------------------------------------------------- module E
+
+
+@pytest.mark.slow
+def test_path_optimisation_lowers_the_turning_angle(wall_problem: PlanningProblem) -> None:
+    for seed in SEEDS:
+        plain = _run(wall_problem, PlannerConfig(**OFF), seed)
+        smooth = _run(wall_problem, PlannerConfig(**{**OFF, "module_e": True}), seed)
+        assert plain.solved and smooth.solved
+        # same tree (module E acts only after the search), so the raw paths coincide
+        np.testing.assert_array_equal(plain.raw_path, smooth.raw_path)
+        assert max_turning_angle_deg(smooth.path) < 0.5 * max_turning_angle_deg(plain.path)
+        assert smooth.cost < plain.cost
+        assert analytic_path_clearance(wall_scene(), smooth.path) >= wall_problem.margin - 1e-2
+        # resampled at the smoothing interval, endpoints exact
+        seg = np.linalg.norm(np.diff(smooth.path, axis=0), axis=1)
+        assert seg.max() <= 0.25
+        np.testing.assert_array_equal(smooth.path[-1], wall_problem.goal)
+
+
+def test_path_optimisation_falls_back_to_the_pruned_path(wall_problem: PlanningProblem) -> None:
+    # a smoothing weight so large the first solve flattens the path through the wall and one
+    # iteration cannot repair it: the pruned path (collision-free) is returned instead
+    cfg = PlannerConfig(**{**OFF, "module_e": True}, lambda_s=1e6, smooth_iters=1)
+    res = _run(wall_problem, cfg, 0)
+    assert res.solved
+    world, margin = wall_problem.world, wall_problem.margin
+    pruned = prune_path(res.raw_path, lambda a, b: world.segments_free(a, b, margin))
+    np.testing.assert_array_equal(res.path, pruned)  # pruned, not resampled and smoothed
+    assert path_length(res.path) <= path_length(res.raw_path)
+    assert analytic_path_clearance(wall_scene(), res.path) >= wall_problem.margin - 1e-2
+
+
+# ------------------------------------------------------------------------------- module B
+
+
+@pytest.mark.slow
+def test_guided_sampling_finds_a_first_solution_sooner(wide_problem: PlanningProblem) -> None:
+    cap = 1500
+    plain, guided = [], []
+    for seed in range(30):
+        r = _run(wide_problem, PlannerConfig(**OFF), seed, cap)
+        plain.append(first_solution_iteration(r.best_cost_trace, cap))
+        r = _run(wide_problem, PlannerConfig(**{**OFF, "module_b": True}), seed, cap)
+        guided.append(first_solution_iteration(r.best_cost_trace, cap))
+    assert np.mean(guided) < 0.85 * np.mean(plain)
+
+
+def test_guided_sampling_changes_only_the_samples(wall_problem: PlanningProblem) -> None:
+    planner = DASRRTStar(PlannerConfig(**{**OFF, "module_b": True}, p_f=1.0, p_g=1.0))
+    planner._begin(wall_problem, np.random.default_rng(0))
+    q = np.array([planner.sample() for _ in range(500)])
+    r = np.linalg.norm(q - wall_problem.goal, axis=1)
+    assert np.all(r <= np.linalg.norm(wall_problem.goal - wall_problem.start) + 1e-9)
+    assert np.all(q >= wall_problem.bounds_min) and np.all(q <= wall_problem.bounds_max)
+
+
+# ------------------------------------------------------------------------------- together
+
+
+def test_all_modules_off_is_exactly_plain_rrt_star(wall_problem: PlanningProblem) -> None:
+    a = _run(wall_problem, PlannerConfig(**OFF), 7, 800)
+    b = RRTStar(PlannerConfig(), snapshots=False).solve(
+        wall_problem, Budget(iterations=800), np.random.default_rng(7)
+    )
+    np.testing.assert_array_equal(a.path, b.path)
+    np.testing.assert_array_equal(a.tree_nodes, b.tree_nodes)
+    assert a.num_nodes == b.num_nodes
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("group", GROUPS)
+def test_every_ablation_group_runs_from_configuration(
+    wall_problem: PlanningProblem, group: str
+) -> None:
+    res = _run(wall_problem, group_config(group), 0, ITERS)
+    for m in "bcde":
+        assert res.settings[f"module_{m}"] == (m.upper() in group)
+    assert res.solved
+    assert analytic_path_clearance(wall_scene(), res.path) >= wall_problem.margin - 1e-2
+
+
+def test_full_dasrrt_is_deterministic_per_seed(wall_problem: PlanningProblem) -> None:
+    a, b = _run(wall_problem, PlannerConfig(), 3, 800), _run(wall_problem, PlannerConfig(), 3, 800)
+    np.testing.assert_array_equal(a.path, b.path)
+    np.testing.assert_array_equal(a.best_cost_trace, b.best_cost_trace)
+
+
+def test_smoothing_parameters_are_recorded(wall_problem: PlanningProblem) -> None:
+    planner = DASRRTStar(PlannerConfig(), smoothing=SmoothingParams(spread=4))
+    assert planner.settings()["smoothing_spread"] == 4
+
+
+def test_unreachable_goal_with_every_module_on(enclosed_problem: PlanningProblem) -> None:
+    res = _run(enclosed_problem, PlannerConfig(), 0, 300)
+    assert not res.solved and res.path.shape == (0, 3) and res.cost == math.inf
