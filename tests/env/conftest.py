@@ -6,9 +6,10 @@ import warnings
 from collections.abc import Iterator
 
 import pytest
-from envkit import make_small_env
 
 from uav_env.env import UAVFormationEnv
+
+from .envkit import make_small_env
 
 
 @pytest.fixture

@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from envkit import SMALL_PATH, SMALL_SCENE, StraightLinePlanner, env_module
 from pettingzoo.test import (
     api_test,
     max_cycles_test,
@@ -29,6 +28,8 @@ from pettingzoo.utils.wrappers import BlackDeathParallelV4
 from uav_env.env import EpisodeConfig, UAVFormationEnv
 from uav_env.mission import MissionConfig
 from uav_env.scenario.scene import Scene
+
+from .envkit import SMALL_PATH, SMALL_SCENE, StraightLinePlanner, env_module
 
 
 @functools.lru_cache(maxsize=1)
@@ -151,7 +152,7 @@ def test_module_max_cycles_with_default_factories(monkeypatch: pytest.MonkeyPatc
 
 
 def _crash_env(**kwargs: Any) -> UAVFormationEnv:
-    from test_env import CRASH_SCENE
+    from .test_env import CRASH_SCENE
 
     return UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, **{"max_cycles": 10, **kwargs})
 

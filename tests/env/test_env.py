@@ -10,12 +10,13 @@ from typing import Any
 
 import numpy as np
 import pytest
-from envkit import SMALL_PATH, SMALL_SCENE, make_small_env
 
 from uav_env import urban_formation_v0
 from uav_env.env import EpisodeConfig, UAVFormationEnv
 from uav_env.formation import formation_offsets
 from uav_env.scenario.scene import Box
+
+from .envkit import SMALL_PATH, SMALL_SCENE, make_small_env
 
 ZERO = np.zeros(3, dtype=np.float32)
 
@@ -484,9 +485,9 @@ def _fresh_caches() -> None:
 
 
 def test_global_path_is_planned_once_per_scene_and_seed() -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner()
@@ -505,9 +506,9 @@ def test_global_path_is_planned_once_per_scene_and_seed() -> None:
 
 
 def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner()
@@ -521,9 +522,9 @@ def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
 
 
 def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner()
@@ -542,9 +543,9 @@ def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
 
 
 def test_planning_failure_names_scene_and_planner() -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner(solved=False)
@@ -565,10 +566,10 @@ def test_scene_key_ignores_source_and_sees_content(tmp_path: Any) -> None:
 
 
 def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env import mission
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
     built: list[int] = []
@@ -593,10 +594,10 @@ def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.MonkeyPatch) -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env import mission
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
     built: list[int] = []
@@ -616,10 +617,10 @@ def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.Mon
 
 
 def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.MonkeyPatch) -> None:
-    from envkit import StraightLinePlanner
-
     from uav_env import mission
     from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
 
     _fresh_caches()
 
@@ -645,3 +646,28 @@ def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.Monkey
         goals.add(env.mission.scene.goal[0])
     assert goals == {30.0, 32.0}  # city 1 was replaced by the next spare seed, 2
     env.close()
+
+
+@pytest.mark.slow
+def test_registered_planner_gives_a_free_path_on_paper_urban() -> None:
+    """Through the registry with a real planner (RRT*, N_max = 7000): a collision-free path."""
+    from uav_env.mission import MissionConfig
+    from uav_env.scenario.io import get_scene
+
+    scene = get_scene("paper_urban")
+    env = UAVFormationEnv(scene, 5, mission=MissionConfig(planner="rrt_star"), max_cycles=5)
+    try:
+        env.reset(seed=0)
+        path = env.mission.path
+        np.testing.assert_allclose(path[0], scene.start)
+        assert np.linalg.norm(path[-1] - np.asarray(scene.goal)) <= env.config.planner.eps_goal
+        world = env.mission.world
+        assert world.segments_free(
+            path[:-1], path[1:], margin=0.75
+        ).all()  # δ_safe = 0.8 less the check quantum
+        length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        assert 143.0 < length < 250.0  # straight line 143 m, blocked
+        env.reset(seed=1)  # cached: same path
+        np.testing.assert_array_equal(env.mission.path, path)
+    finally:
+        env.close()

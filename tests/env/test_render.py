@@ -8,7 +8,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-from envkit import SMALL_SCENE, make_small_env
 
 import uav_env.env as env_module
 from uav_env.recording import (
@@ -20,6 +19,8 @@ from uav_env.recording import (
     write_video,
 )
 from uav_env.render import _UAV_COLOURS, RenderConfig, Renderer
+
+from .envkit import SMALL_SCENE, make_small_env
 
 ZERO = np.zeros(3, np.float32)
 
@@ -77,10 +78,10 @@ def test_background_has_buildings_and_path() -> None:
 
 
 def test_dead_uav_drawn_as_cross() -> None:
-    from envkit import SMALL_PATH
-    from test_env import CRASH_SCENE
-
     from uav_env.env import UAVFormationEnv
+
+    from .envkit import SMALL_PATH
+    from .test_env import CRASH_SCENE
 
     env = UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, render_mode="rgb_array")
     try:
