@@ -598,16 +598,19 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             summary = self._summary()
             self._last_summary = summary
         index = self._index
-        obs_d = {a: obs[index[a]] for a in live_agents}
-        rew_d = {a: float(reward[index[a]]) for a in live_agents}
-        term_d = {a: bool(term[index[a]]) for a in live_agents}
-        trunc_d = {a: trunc and not term_d[a] for a in live_agents}
-        info_d = {a: infos[index[a]] for a in live_agents}
-        for a in live_agents:
-            if trunc_d[a]:
-                info_d[a]["TimeLimit.truncated"] = True
-            if ended:
-                info_d[a]["episode"] = self._last_summary
+        rows = [index[a] for a in live_agents]
+        rew_l, term_l = reward.tolist(), term.tolist()
+        obs_d = {a: obs[i] for a, i in zip(live_agents, rows, strict=True)}
+        rew_d = {a: rew_l[i] for a, i in zip(live_agents, rows, strict=True)}
+        term_d = {a: term_l[i] for a, i in zip(live_agents, rows, strict=True)}
+        trunc_d = {a: trunc and not term_l[i] for a, i in zip(live_agents, rows, strict=True)}
+        info_d = {a: infos[i] for a, i in zip(live_agents, rows, strict=True)}
+        if trunc or ended:
+            for a in live_agents:
+                if trunc_d[a]:
+                    info_d[a]["TimeLimit.truncated"] = True
+                if ended:
+                    info_d[a]["episode"] = self._last_summary
         self.agents = [a for a in live_agents if not (term_d[a] or trunc_d[a])]
         if self.render_mode == "human":
             self.render()
@@ -635,15 +638,16 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         obs_pts = np.where(mask[..., None], hits.point, 0.0)
         obs_vel = hits.velocity
         if step_leader:
+            every = bool(alive.all())
             leader.step(
-                p[alive], self._offsets[alive], obs_pts[n], obs_vel[n], mask[n],
-                self.config.dynamics.dt,
+                p if every else p[alive], self._offsets if every else self._offsets[alive],
+                obs_pts[n], obs_vel[n], mask[n], self.config.dynamics.dt,
             )  # fmt: skip
         lp, lv = leader.p, leader.v
         target = leader.local_target
         e_p = p - (lp + self._offsets)
         e_v = v - lv
-        e_norm = np.linalg.norm(e_p, axis=1)
+        e_norm = np.sqrt(np.einsum("ij,ij->i", e_p, e_p))
         min_obs = np.minimum(dist[:n, 0], scfg.r_u)
 
         # inter-UAV distances among the UAVs still flying

@@ -191,3 +191,17 @@ def test_supersuit_vector_env() -> None:
 
 
 Factory = Callable[..., UAVFormationEnv]
+
+
+@pytest.mark.slow
+def test_module_defaults_plan_with_dasrrt_star() -> None:
+    """The factories' defaults: paper_urban, 5 UAVs, DASRRT* global path (planned once)."""
+    from uav_env import urban_formation_v0
+
+    max_cycles_test(urban_formation_v0)
+    env = urban_formation_v0.parallel_env(max_cycles=20)
+    parallel_api_test(env, num_cycles=20)
+    path = env.mission.path
+    np.testing.assert_allclose(path[0], env.mission.scene.start)
+    assert env.mission.world.segments_free(path[:-1], path[1:], margin=0.75).all()
+    env.close()
