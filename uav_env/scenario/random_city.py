@@ -8,8 +8,8 @@
    streets run between the block columns.
 2. **Buildings.** With probability ``merge_probability`` a block joins the next one across
    an inner east-west street (a superblock), so that streets do not all run straight through.
-   ``tree_clusters`` blocks become parks; every other block is split into 1 or
-   2 lots per side, and each lot holds, with probability ``building_fill``, a box building set
+   ``tree_clusters`` blocks become parks; every other block is split into 1 to
+   ``max_lots_per_side`` lots per side, and each lot holds, with probability ``building_fill``, a box building set
    back from the lot edges, of height in ``[building_height_min, building_height_max]``,
    yawed by up to ``max_yaw`` with probability ``yaw_probability``.
 3. **Walls with windows.** ``walls_with_windows`` street segments are closed by a wall across
@@ -19,12 +19,13 @@
 5. **Movers.** ``num_dynamic`` cylinders and boxes (alternating) move along the centreline of
    streets without walls, at a speed in ``[dynamic_speed_min, dynamic_speed_max]``, and
    ``bounce`` at the map bounds (uninterrupted streets only, so they never meet a static
-   obstacle).
+   obstacle). A mover that finds no start ``mover_keepout`` away from the formation and the
+   goal in a bounded number of tries is left out, so there may be fewer.
 6. **Mission.** The start is ``start_margin`` from x-min and the goal ``goal_margin`` from
    x-max, on two different random east-west streets (when there are two with room for the
-   formation) at ``flight_altitude``. The formation is the
-   V of paper Table 5 generalised to ``num_uavs``: U1 at the start and, for k = 1, 2, …,
-   the pair at offsets ``(-s k, +s k, 0)`` and ``(-s k, -s k, 0)``, s = ``spacing``.
+   formation) at ``flight_altitude``. The formation is the V of paper Table 5 generalised
+   to ``num_uavs``: U1 at the start and, for k = 1, 2, …, the pair at offsets
+   ``(-s k, +s k, 0)`` and ``(-s k, -s k, 0)``, s = ``spacing``.
 
 Guarantees: every static obstacle closer than ``endpoint_clearance`` to the start, the goal
 or a formation position is removed, so these keep at least ``endpoint_clearance`` (> the
@@ -47,6 +48,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uav_env.config import param
+from uav_env.geometry import box_signed_distance, cylinder_signed_distance
 from uav_env.scenario import occupancy
 from uav_env.scenario.io import validate_scene
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Scene, Vec3
@@ -495,11 +497,7 @@ def _draw(rng: np.random.Generator, cfg: RandomCityConfig, name: str) -> Scene:
     goal = _vec([cfg.size_x - cfg.goal_margin, lines[i_goal], cfg.flight_altitude])
     formation = v_formation(start, cfg.num_uavs, cfg.spacing)
     keep = np.array([goal, *formation.positions])
-    static = [
-        s
-        for s in static
-        if occupancy.clearance(_bare(cfg, [s]), keep).min() >= cfg.endpoint_clearance
-    ]
+    static = [s for s in static if _signed_distance(s, keep).min() >= cfg.endpoint_clearance]
 
     # movers along streets without walls
     interrupted = {s for s, _ in merged}
@@ -547,18 +545,11 @@ def _draw(rng: np.random.Generator, cfg: RandomCityConfig, name: str) -> Scene:
     )
 
 
-def _bare(cfg: RandomCityConfig, static: list[Box | Cylinder]) -> Scene:
-    """A scene holding only ``static`` (for clearance queries)."""
-    origin = (0.0, 0.0, 0.0)
-    return Scene(
-        name="probe",
-        bounds_min=origin,
-        bounds_max=(cfg.size_x, cfg.size_y, cfg.size_z),
-        start=origin,
-        goal=origin,
-        formation=Formation((origin,), (origin,)),
-        static=tuple(static),
-    )
+def _signed_distance(shape: Box | Cylinder, points: FloatArray) -> FloatArray:
+    """(M,) signed distance from points to one box or cylinder, m."""
+    if isinstance(shape, Box):
+        return box_signed_distance(points, shape.center, shape.size, shape.yaw)
+    return cylinder_signed_distance(points, shape.center, shape.radius, shape.height)
 
 
 def city_is_connected(scene: Scene, resolution: float, margin: float) -> bool:
