@@ -9,9 +9,10 @@
 2. **Buildings.** With probability ``merge_probability`` a block joins the next one across
    an inner east-west street (a superblock), so that streets do not all run straight through.
    ``tree_clusters`` blocks become parks; every other block is split into 1 to
-   ``max_lots_per_side`` lots per side, and each lot holds, with probability ``building_fill``, a box building set
-   back from the lot edges, of height in ``[building_height_min, building_height_max]``,
-   yawed by up to ``max_yaw`` with probability ``yaw_probability``.
+   ``max_lots_per_side`` lots per side, and each lot holds, with probability
+   ``building_fill``, a box building set back from the lot edges, of height in
+   ``[building_height_min, building_height_max]``, yawed by up to ``max_yaw`` with
+   probability ``yaw_probability``.
 3. **Walls with windows.** ``walls_with_windows`` street segments are closed by a wall across
    the street, with one square window of ``window_size`` (pier, pier, sill, lintel boxes).
 4. **Tree clusters.** Each park holds up to ``trees_per_cluster`` trees (a thin trunk under a
