@@ -139,8 +139,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     ``Box(low, high, (size,), float32)``, the same size for every N, laid out by
     :class:`uav_env.perception.ObservationLayout` (defaults: 4 neighbours, 4 obstacles,
-    no lidar). Positions are relative to the agent and normalised by ``obs_scale``;
-    every entry is clipped into the finite bounds.
+    no lidar; 89 entries). Everything is relative to the agent, in the world frame, and
+    normalised: errors and leader/target/path offsets by ``obs_scale`` (10 m), velocities by
+    v_max, neighbour positions by ``comm_range``, obstacle points by r_u; every entry is
+    clipped into the finite bounds ([-1, 1], masks and lidar [0, 1]).
 
     | Slice               | Size        | Content                                              |
     |---------------------|-------------|------------------------------------------------------|

@@ -671,3 +671,51 @@ def test_registered_planner_gives_a_free_path_on_paper_urban() -> None:
         np.testing.assert_array_equal(env.mission.path, path)
     finally:
         env.close()
+
+
+# --------------------------------------------------------------------------------------------
+# configuration: lidar, config files
+# --------------------------------------------------------------------------------------------
+
+
+def test_lidar_sees_the_nearby_building() -> None:
+    from uav_env.config import Config, override
+
+    cfg = override(Config(), {"env": {"n_lidar": 64}})
+    env = UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, config=cfg)
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.layout.size == 89 + 64
+        lidar = env.layout.decode(obs["uav_2"])["lidar"]
+        assert lidar.shape == (64,) and np.all((lidar >= 0) & (lidar <= 1))
+        # the box face is 0.5 m away along -y: the ray closest to -y hits at ≈ 0.5 / 10 m
+        from uav_env.perception import lidar_directions
+
+        dirs = lidar_directions(64)
+        k = int(np.argmax(dirs @ np.array([0.0, -1.0, 0.0])))
+        cos = float(dirs[k] @ np.array([0.0, -1.0, 0.0]))
+        assert lidar[k] == pytest.approx(0.5 / cos / 10.0, abs=0.01)
+        lidar0 = env.layout.decode(obs["uav_0"])["lidar"]
+        assert lidar0.min() > lidar.min()
+        for a in env.agents:
+            assert env.observation_space(a).contains(obs[a])
+    finally:
+        env.close()
+
+
+def test_config_file_overrides(tmp_path: Any) -> None:
+    file = tmp_path / "run.yaml"
+    file.write_text("env:\n  k_neighbours: 2\n  k_obstacles: 1\ndynamics:\n  u_max: 3.0\n")
+    env = make_small_env(config=file)
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.layout.size == 21 + 2 * 10 + 1 * 7
+        assert obs["uav_0"].shape == (env.layout.size,)
+        env.step({a: np.array([1.0, 0, 0], np.float32) for a in env.agents})
+        np.testing.assert_allclose(env.velocities[0], [3.0 * 0.05, 0, 0], atol=1e-12)
+    finally:
+        env.close()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("env:\n  k_neighbors: 2\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml.*k_neighbors"):
+        make_small_env(config=bad)
