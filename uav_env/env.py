@@ -469,7 +469,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self.agents = self.possible_agents[:]
         obs, info = self._sense_and_observe()
         self._traj = {k: [] for k in ("t", "p", "v", "e_p", "leader_p", "min_obs", "alive")}
-        self._record(world.time, info)
+        self._record(world.time, self._alive)
         if self.render_mode == "human":
             self.render()
         return (
@@ -592,8 +592,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         trunc = self._steps >= self.max_cycles
         infos: list[dict[str, Any]] = info["infos"]
 
+        # recorded as flying in the step they end in, so metrics see the collision itself
+        self._record(world.time, alive)
         self._alive = alive & ~dies
-        self._record(world.time, info)
         ended = success or trunc or not self._alive.any()
         if ended:
             self._done = True
@@ -703,7 +704,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     # recording and metrics
     # ---------------------------------------------------------------------------------------
 
-    def _record(self, t: float, info: dict[str, Any]) -> None:
+    def _record(self, t: float, alive: BoolArray) -> None:
+        """Append the current step; ``alive`` are the UAVs that flew during it."""
         tr = self._traj
         assert self._leader is not None
         tr["t"].append(t)
@@ -712,7 +714,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         tr["e_p"].append(self._e_p)
         tr["leader_p"].append(self._leader.p.copy())
         tr["min_obs"].append(self._min_obs)
-        tr["alive"].append(self._alive.copy())
+        tr["alive"].append(alive.copy())
 
     def trajectory(self) -> Trajectory:
         """The current episode so far as a :class:`uav_env.metrics.Trajectory` (copies).

@@ -229,6 +229,15 @@ def test_collision_terminates_agent_and_later_actions_are_ignored() -> None:
         np.testing.assert_array_equal(env.positions[2], frozen)
         assert env.alive.tolist() == [True, True, False]
         assert env.state()[6 * 3 + 2] == 0.0
+        # the trajectory shows uav_2 flying in its crash step, and gone after it
+        tr = env.trajectory()
+        assert tr.alive[:, 2].tolist() == [True, True, False]
+        while env.agents:
+            env.step(zeros(env))
+        summary = env.episode_summary
+        assert summary is not None
+        assert summary["obstacle_collisions"] >= 1
+        assert summary["min_obstacle_distance"] == pytest.approx(0.5, abs=1e-3)
     finally:
         env.close()
 
