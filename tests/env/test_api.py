@@ -205,3 +205,25 @@ def test_module_defaults_plan_with_dasrrt_star() -> None:
     np.testing.assert_allclose(path[0], env.mission.scene.start)
     assert env.mission.world.segments_free(path[:-1], path[1:], margin=0.75).all()
     env.close()
+
+
+@pytest.mark.parametrize(
+    "scenario", ["paper_urban", pytest.param("random_city", marks=needs_random_city)]
+)
+def test_pickled_env_steps_like_the_original(scenario: str) -> None:
+    import pickle
+
+    env = make_env(scenario, 5)
+    env.reset(seed=3)
+    twin = pickle.loads(pickle.dumps(env))
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        acts = {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.agents}
+        o1, r1, *_ = env.step(acts)
+        o2, r2, *_ = twin.step(acts)
+        assert r1 == r2
+        for a in o1:
+            np.testing.assert_array_equal(o1[a], o2[a])
+    assert twin.mission.world.client_id != env.mission.world.client_id
+    env.close()
+    twin.close()
