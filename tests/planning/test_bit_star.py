@@ -113,6 +113,18 @@ def test_same_seed_same_path(wall_problem: PlanningProblem) -> None:
     assert not np.array_equal(a.tree_nodes, c.tree_nodes)
 
 
+def test_batched_edge_checks_do_not_change_the_search(wall_problem: PlanningProblem) -> None:
+    lazy = BITStar(PlannerConfig(), check_batch=1).solve(
+        wall_problem, Budget(300), np.random.default_rng(5)
+    )
+    batched = BITStar(PlannerConfig(), check_batch=8).solve(
+        wall_problem, Budget(300), np.random.default_rng(5)
+    )
+    np.testing.assert_array_equal(lazy.path, batched.path)
+    np.testing.assert_array_equal(lazy.tree_parents, batched.tree_parents)
+    assert batched.settings["collision_checks"] >= lazy.settings["collision_checks"]
+
+
 def test_open_space_zero_samples_connects_straight(open_problem: PlanningProblem) -> None:
     # 26 m apart > r(2 states) = 16 m: no edge without samples; forced r = 30 m connects
     r = BITStar(PlannerConfig()).solve(open_problem, Budget(0), np.random.default_rng(0))

@@ -6,13 +6,17 @@ The comparison planner of paper Table 1: batches of ``N_b = 150`` samples up to
 the reference implementation; this one follows the ICRA 2015 pseudo-code step by step so the
 paper can be read beside it:
 
-- :meth:`BITStar._prune` — drop samples and vertices that cannot beat ``c_best``
+- :meth:`_Search.prune` — drop samples and vertices that cannot beat ``c_best``
   (``f̂(x) = ‖x − x_start‖ + ‖x − x_goal‖``), recycle disconnected vertices as samples;
-- :meth:`BITStar._sample_batch` — ``N_b`` collision-free samples, uniform in the map box
+- :meth:`_Search.sample_batch` — ``N_b`` collision-free samples, uniform in the map box
   until a solution exists, then uniform in the informed prolate spheroid ∩ box;
-- :meth:`BITStar._radius` — ``r(q) = 2η (1 + 1/d)^{1/d} (λ(X̂)/ζ_d)^{1/d} (log q / q)^{1/d}``;
-- :meth:`BITStar._expand_vertex` — queue edges to nearby samples (and, for vertices new in
-  this batch, to nearby vertices) ordered by ``g_T(v) + ĉ(v, x) + ĥ(x)``;
+- :meth:`_Search.connection_radius` —
+  ``r(q) = 2η (1 + 1/d)^{1/d} (λ(X̂)/ζ_d)^{1/d} (log q / q)^{1/d}``;
+- :meth:`_Search.expand_vertex` — queue edges to nearby samples (and, for vertices new in
+  this batch, to nearby vertices) ordered by ``g_T(v) + ĉ(v, x) + ĥ(x)``; a vertex that
+  existed before the batch is connected only to the samples new in this batch (its edges to
+  older samples were queued in earlier batches with a larger radius — Gammell et al.,
+  IJRR 2020);
 - the main loop — pop the best edge, check it lazily with ``world.segments_free`` (results
   cached per state pair), add or rewire, propagate the new costs to the descendants.
 
@@ -82,6 +86,12 @@ class BITStarConfig:
     oversample: float = param(
         2.0, doc="candidates drawn per wanted sample in one rejection round (ours)", lo=1.0
     )
+    check_batch: int = param(
+        8,
+        doc="edges checked per segments_free call: the popped edge plus promising ones from "
+        "the top of the queue (ours; 1 = strictly lazy)",
+        lo=1,
+    )
     max_rejection_rounds: int = param(
         50, doc="rejection rounds per batch before the batch is accepted short (ours)", lo=1
     )
@@ -117,6 +127,9 @@ class _Search:
         self.h = np.zeros(cap)  # ĥ: straight-line cost-to-go, m
         self.gh = np.zeros(cap)  # ĝ: straight-line cost-to-come, m
         self.old = np.zeros(cap, dtype=bool)  # vertex existed when the batch started
+        self.born = np.zeros(cap, dtype=np.int64)  # batch in which a state became a sample
+        self.batch = 0
+        self.started = False
         self.in_qv = np.zeros(cap, dtype=bool)
         self.children: dict[int, set[int]] = {}
         self.n = 0
@@ -126,7 +139,7 @@ class _Search:
         self.edge_cache: dict[tuple[int, int], bool] = {}
         self.collision_checks = 0
         self.qv: list[tuple[float, int]] = []
-        self.qe: list[tuple[float, int, int]] = []
+        self.qe: list[tuple[float, int, int, float]] = []  # (key, v, x, ĉ(v, x))
         self.radius = cfg.r_max
         self.kdtree: cKDTree | None = None
         self.kd_index = np.zeros(0, dtype=np.int64)
@@ -141,6 +154,7 @@ class _Search:
         self.status[sl] = SAMPLE
         self.gh[sl] = np.linalg.norm(pts - self.start, axis=1)
         self.h[sl] = np.linalg.norm(pts - self.goal, axis=1)
+        self.born[sl] = self.batch
         self.n += k
 
     @property
@@ -255,6 +269,7 @@ class _Search:
             self._detach(int(idx))
             self.children.pop(int(idx), None)
         st[orphan] = SAMPLE
+        self.born[:n][orphan] = self.batch
         self.g[:n][orphan | bad_vertex] = np.inf
         self.edge_cache = {
             k: v for k, v in self.edge_cache.items() if st[k[0]] != DELETED and st[k[1]] != DELETED
@@ -270,6 +285,9 @@ class _Search:
 
     def new_batch(self, m: int) -> int:
         """Prune, add ``m`` samples, refill the vertex queue; returns samples added."""
+        if self.started:
+            self.batch += 1
+        self.started = True
         self.prune()
         pts = self.sample_batch(m)
         if len(pts) > self.x.shape[0] - self.n:
@@ -318,34 +336,62 @@ class _Search:
         st = self.status[near]
         dist = np.linalg.norm(self.x[near] - self.x[v], axis=1)
         samples = st == SAMPLE
+        if self.old[v]:  # its edges to older samples were queued in earlier batches
+            samples &= self.born[near] == self.batch
         promising = self.gh[v] + dist + self.h[near] < c_best
         mask = samples & promising
         if not self.old[v]:
             g_near = self.g[near]
             not_edge = (self.parent[near] != v) & (near != self.parent[v])
             mask |= (st == VERTEX) & promising & not_edge & (self.g[v] + dist < g_near)
-        keys = self.g[v] + dist[mask] + self.h[near[mask]]
-        for key, x in zip(keys.tolist(), near[mask].tolist(), strict=True):
-            heapq.heappush(self.qe, (key, v, x))
+        d = dist[mask]
+        keys = self.g[v] + d + self.h[near[mask]]
+        for key, x, c in zip(keys.tolist(), near[mask].tolist(), d.tolist(), strict=True):
+            heapq.heappush(self.qe, (key, v, x, c))
 
     def edge_free(self, v: int, x: int) -> bool:
-        """Lazy, cached collision check of the edge v — x."""
+        """Lazy, cached collision check of the edge v — x.
+
+        On a cache miss the edge is checked in one ``segments_free`` call together with up to
+        ``check_batch − 1`` still-promising, unchecked edges from the top of the edge queue
+        (the ones most likely to be processed next); all results are cached.
+        """
         key = (v, x) if v < x else (x, v)
         hit = self.edge_cache.get(key)
-        if hit is None:
-            a, b = self.x[v][None, :], self.x[x][None, :]
-            hit = bool(self.problem.world.segments_free(a, b, self.problem.margin)[0])
-            self.edge_cache[key] = hit
-            self.collision_checks += 1
-        return hit
+        if hit is not None:
+            return hit
+        pairs = [key]
+        if self.cfg.check_batch > 1:
+            c_best = self.c_best
+            for _, a, b, c in self.qe[: 4 * self.cfg.check_batch]:
+                if len(pairs) >= self.cfg.check_batch:
+                    break
+                k = (a, b) if a < b else (b, a)
+                if (
+                    k in self.edge_cache
+                    or k in pairs
+                    or self.status[a] != VERTEX
+                    or self.status[b] == DELETED
+                    or not self.g[a] + c + self.h[b] < c_best
+                    or not self.g[a] + c < self.g[b]
+                ):
+                    continue
+                pairs.append(k)
+        idx = np.asarray(pairs, dtype=np.int64)
+        free = self.problem.world.segments_free(
+            self.x[idx[:, 0]], self.x[idx[:, 1]], self.problem.margin
+        )
+        for k, ok in zip(pairs, np.asarray(free, dtype=bool).tolist(), strict=True):
+            self.edge_cache[k] = ok
+        self.collision_checks += len(pairs)
+        return bool(free[0])
 
     def process_best_edge(self) -> bool:
         """Pop and process the best edge; returns False when the batch is exhausted."""
-        _, v, x = heapq.heappop(self.qe)
+        _, v, x, c_hat = heapq.heappop(self.qe)
         if self.status[v] != VERTEX or self.status[x] == DELETED:
             return True
         c_best = self.c_best
-        c_hat = float(np.linalg.norm(self.x[x] - self.x[v]))
         if not self.g[v] + c_hat + self.h[x] < c_best:
             self.qe = []
             self.qv = []
