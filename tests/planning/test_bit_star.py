@@ -122,7 +122,8 @@ def test_batched_edge_checks_do_not_change_the_search(wall_problem: PlanningProb
     )
     np.testing.assert_array_equal(lazy.path, batched.path)
     np.testing.assert_array_equal(lazy.tree_parents, batched.tree_parents)
-    assert batched.settings["collision_checks"] >= lazy.settings["collision_checks"]
+    nb, nl = batched.settings["collision_checks"], lazy.settings["collision_checks"]
+    assert isinstance(nb, int) and isinstance(nl, int) and nb >= nl
 
 
 def test_open_space_zero_samples_connects_straight(open_problem: PlanningProblem) -> None:
