@@ -5,8 +5,8 @@
 
 Writes to ``--out``: ``<planner>_path.csv`` (x, y, z in m), ``metrics.json`` (Table 2 metrics
 and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
-``<planner>_tree.png`` (tree at 1/3, 2/3, 3/3 of the iterations) and the resolved
-``config.yaml``.
+``tree_growth.png`` (one row per planner: its tree at 1/3, 2/3, 3/3 of the iterations) and
+the resolved ``config.yaml``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 from tqdm import tqdm
 
 from uav_env.config import load_config, save_config
-from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
+from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
@@ -63,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     plans: dict[str, object] = {}
     report: dict[str, object] = {"scene": scene.name, "seed": args.seed, "plans": plans}
     paths: dict[str, np.ndarray] = {}
+    results: dict[str, PlanResult] = {}
     with World(scene, cfg.world) as world:
         problem = PlanningProblem.from_world(
             world, goal_tolerance=cfg.planner.eps_goal, margin=cfg.planner.delta_safe
@@ -93,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
                     comments="",
                     fmt="%.4f",
                 )
-            plot_tree_growth(scene, result, out / f"{name}_tree.png")
+            results[name] = result
             tqdm.write(
                 f"{name}: solved={result.solved and free} length={m.length:.2f} m "
                 f"nodes={result.num_nodes} time={result.total_time:.2f} s"
@@ -101,6 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "metrics.json").write_text(json.dumps(_jsonable(report), indent=2) + "\n", "utf-8")
     plot_paths_top(scene, paths, out / "paths_top.png", title=f"{scene.name}, seed {args.seed}")
     plot_paths_3d(scene, paths, out / "paths_3d.png")
+    plot_tree_growth(scene, results, out / "tree_growth.png")
     print(f"wrote {out}/")
     return 0 if paths else 1
 

@@ -315,6 +315,9 @@ def test_plots_write_png(tmp_path: Path, bit_result: PlanResult) -> None:
         assert f.read_bytes()[:8] == PNG_MAGIC
     f = plot_tree_growth(SCENE, bit_result, tmp_path / "tree.png")
     assert f.read_bytes()[:8] == PNG_MAGIC
+    final_only = dataclasses.replace(bit_result, tree_snapshots={})
+    f = plot_tree_growth(SCENE, {"a": bit_result, "b": final_only}, tmp_path / "grid.png")
+    assert f.read_bytes()[:8] == PNG_MAGIC
     recs = [_record(g, s, 20.0 + s + i) for i, g in enumerate(["A", "A+B"]) for s in range(3)]
     f = plot_ablation_bars(recs, tmp_path / "bars.png")
     assert f.read_bytes()[:8] == PNG_MAGIC
@@ -328,8 +331,10 @@ def test_plot_errors(tmp_path: Path, bit_result: PlanResult) -> None:
     broken = dataclasses.replace(
         bit_result, tree_snapshots={5: (np.zeros((3, 3)), np.zeros(2, dtype=np.int64))}
     )
-    with pytest.raises(ValueError, match=r"tree_snapshots\[5\]: 3 nodes but 2 parents"):
+    with pytest.raises(ValueError, match=r"bit_star\.tree_snapshots\[5\]: 3 nodes but 2 parents"):
         plot_tree_growth(SCENE, broken, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="nothing to draw"):
+        plot_tree_growth(SCENE, {}, tmp_path / "x.png")
 
 
 # ------------------------------------------------------------------------------ scripts
@@ -353,6 +358,6 @@ def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture
             "--out", str(out)]  # fmt: skip
     assert plan.main(argv) == 0
     assert (out / "bit_star_path.csv").is_file() and (out / "metrics.json").is_file()
-    assert (out / "bit_star_tree.png").read_bytes()[:8] == PNG_MAGIC
+    assert (out / "tree_growth.png").read_bytes()[:8] == PNG_MAGIC
     with pytest.raises(SystemExit):
         experiment.main(["planners", "--planners", "nope"])

@@ -113,31 +113,57 @@ def _draw_tree(ax: Any, nodes: FloatArray, parents: npt.NDArray[np.int64]) -> No
     ax.plot(nodes[:, 0], nodes[:, 1], ".", color="#4c72b0", ms=0.8)
 
 
-def plot_tree_growth(scene: Scene, result: PlanResult, path: str | Path) -> Path:
-    """Top views of the tree at the snapshots of ``result`` (1/3, 2/3, 3/3 of the iterations).
-
-    The final tree is ``result.tree_nodes`` when there are no snapshots; the final path is
-    drawn on the last panel.
-
-    Raises:
-        ValueError: a snapshot whose nodes and parents disagree in length.
-    """
+def _snapshots(result: PlanResult) -> dict[int, tuple[FloatArray, npt.NDArray[np.int64]]]:
     snaps = dict(sorted(result.tree_snapshots.items()))
     if not snaps:
         snaps = {result.iterations: (result.tree_nodes, result.tree_parents)}
     for k, (nodes, parents) in snaps.items():
         if len(nodes) != len(parents):
-            raise ValueError(f"tree_snapshots[{k}]: {len(nodes)} nodes but {len(parents)} parents")
-    w, h = _aspect_size(scene, 6.0)
-    fig = _figure(w, h * len(snaps) * 0.9)
-    axes = fig.subplots(len(snaps), 1, squeeze=False)[:, 0]
-    for i, (ax, (k, (nodes, parents))) in enumerate(zip(axes, snaps.items(), strict=True)):
-        draw_scene_top(ax, scene, show_mission=True)
-        n = np.asarray(nodes, dtype=np.float64).reshape(-1, 3)
-        _draw_tree(ax, n, np.asarray(parents, dtype=np.int64))
-        if i == len(snaps) - 1 and result.solved and len(result.path):
-            ax.plot(result.path[:, 0], result.path[:, 1], "-", color="#d62728", lw=1.6)
-        ax.set_title(f"{result.planner}: iteration {k}, {len(n)} nodes", fontsize=9)
+            raise ValueError(
+                f"{result.planner}.tree_snapshots[{k}]: {len(nodes)} nodes but "
+                f"{len(parents)} parents"
+            )
+    return snaps
+
+
+def plot_tree_growth(
+    scene: Scene, results: PlanResult | Mapping[str, PlanResult], path: str | Path
+) -> Path:
+    """Top views of the trees at their snapshots (1/3, 2/3, 3/3 of the iterations; Fig. 15).
+
+    One row per planner, one column per snapshot; a result without snapshots shows its final
+    tree only. The final path is drawn on the last panel of each row.
+
+    Args:
+        scene: the scene.
+        results: one result, or label → result.
+        path: output file.
+
+    Raises:
+        ValueError: no result, or a snapshot whose nodes and parents disagree in length.
+    """
+    rows = {results.planner: results} if isinstance(results, PlanResult) else dict(results)
+    if not rows:
+        raise ValueError("results: nothing to draw")
+    snaps = {label: _snapshots(r) for label, r in rows.items()}
+    ncols = max(len(v) for v in snaps.values())
+    w, h = _aspect_size(scene, 5.0)
+    fig = _figure(w * ncols, h * len(rows))
+    axes = fig.subplots(len(rows), ncols, squeeze=False)
+    for row, (label, result) in enumerate(rows.items()):
+        items = list(snaps[label].items())
+        for col in range(ncols):
+            ax = axes[row, col]
+            if col >= len(items):
+                ax.set_axis_off()
+                continue
+            k, (nodes, parents) = items[col]
+            draw_scene_top(ax, scene, show_mission=True)
+            n = np.asarray(nodes, dtype=np.float64).reshape(-1, 3)
+            _draw_tree(ax, n, np.asarray(parents, dtype=np.int64))
+            if col == len(items) - 1 and result.solved and len(result.path):
+                ax.plot(result.path[:, 0], result.path[:, 1], "-", color="#d62728", lw=1.6)
+            ax.set_title(f"{label}: iteration {k}, {len(n)} nodes", fontsize=9)
     return _save(fig, path)
 
 
