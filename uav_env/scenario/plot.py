@@ -24,14 +24,25 @@ def _box_corners(center: Any, size: Any, yaw: float) -> np.ndarray:
     return np.asarray(center, dtype=float) + (signs * h) @ yaw_matrix(yaw).T
 
 
-def draw_scene_top(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool = True) -> None:
+def draw_scene_top(
+    ax: Any,
+    scene: Scene,
+    *,
+    t: float = 0.0,
+    show_mission: bool = True,
+    track_horizon: float = 200.0,
+) -> None:
     """Draw the scene seen from above (x right, y up) on a 2D matplotlib axes.
+
+    Dynamic obstacles are drawn at time ``t`` with a dashed track of their centre over the
+    next ``track_horizon`` seconds (so movers that start outside the map still show).
 
     Args:
         ax: a matplotlib ``Axes``.
         scene: the scene.
         t: time at which dynamic obstacles are drawn, s.
         show_mission: mark the start, the goal and the formation.
+        track_horizon: how far ahead the tracks of dynamic obstacles go, s.
     """
     from matplotlib.patches import Circle, Polygon
 
@@ -56,6 +67,13 @@ def draw_scene_top(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool 
     for d in scene.dynamic:
         c, v = d.state_at(t, scene.bounds_min, scene.bounds_max)
         patch(d.shape, c, DYNAMIC_COLOUR, 0.6)
+        track = np.array(
+            [
+                d.state_at(tk, scene.bounds_min, scene.bounds_max)[0]
+                for tk in np.linspace(t, t + track_horizon, 101)
+            ]
+        )
+        ax.plot(track[:, 0], track[:, 1], "--", color=DYNAMIC_COLOUR, lw=1.0)
         ax.arrow(c[0], c[1], 5 * v[0], 5 * v[1], width=0.3, color=DYNAMIC_COLOUR)
     if show_mission:
         f = np.asarray(scene.formation.positions)
@@ -133,6 +151,7 @@ def draw_scene_3d(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool =
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
     ax.set_box_aspect(tuple(float(b - a) for a, b in zip(lo, hi, strict=True)))
+    ax.set_zticks(np.linspace(lo[2], hi[2], 3))
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
