@@ -323,6 +323,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._arc = 0.0
         self._done = True
         self._lost_box = (np.zeros(3), np.zeros(3))
+        self._off_diagonal = ~np.eye(n, dtype=bool)
         self._renderer: Renderer | None = None
         self._renderer_key = ""
         self._viewer: HumanViewer | None = None
@@ -553,8 +554,12 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         alive = self._alive
         live_agents = self.agents
         p_new, v_new = integrate(self._p, self._v, u, dyn)
-        self._p = np.where(alive[:, None], p_new, self._p)
-        self._v = np.where(alive[:, None], v_new, 0.0)
+        every = len(live_agents) == self.num_uavs
+        if every:
+            self._p, self._v = p_new, v_new
+        else:  # finished UAVs stay where they ended, at rest
+            self._p = np.where(alive[:, None], p_new, self._p)
+            self._v = np.where(alive[:, None], v_new, 0.0)
         world = self._mission.world
         world.step(dyn.dt)
         self._steps += 1
@@ -567,7 +572,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         progress = arc - self._arc
         self._arc = arc
         e_norm: FloatArray = info["e_norm"]
-        mean_err = float(e_norm[alive].mean()) if alive.any() else math.inf
+        mean_err = (
+            float(e_norm.mean() if every else e_norm[alive].mean()) if live_agents else math.inf
+        )
         reached = bool(leader.reached_goal(self.episode_config.goal_tolerance))
         self._settled = (
             self._settled + 1 if (reached and mean_err < self.config.env.settle_error) else 0
@@ -633,6 +640,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         n = self.num_uavs
         k = max(ecfg.k_obstacles, 1)
         alive = self._alive
+        every = bool(alive.all())
         p, v = self._p, self._v
         points = np.vstack([p, leader.p[None, :]])
         hits = world.nearby_obstacles(points, scfg.r_u, k)
@@ -641,7 +649,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         obs_pts = np.where(mask[..., None], hits.point, 0.0)
         obs_vel = hits.velocity
         if step_leader:
-            every = bool(alive.all())
             leader.step(
                 p if every else p[alive], self._offsets if every else self._offsets[alive],
                 obs_pts[n], obs_vel[n], mask[n], self.config.dynamics.dt,
@@ -656,10 +663,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         # inter-UAV distances among the UAVs still flying
         diff = p[:, None, :] - p[None, :, :]
         dmat = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-        pair_ok = alive[:, None] & alive[None, :]
-        np.fill_diagonal(pair_ok, False)
-        dmat = np.where(pair_ok, dmat, np.inf)
-        min_nb = dmat.min(axis=1) if n > 1 else np.full(n, np.inf)
+        pair_ok = self._off_diagonal if every else self._off_diagonal & alive & alive[:, None]
+        min_nb = np.where(pair_ok, dmat, np.inf).min(axis=1)
         collided = alive & ((min_obs < scfg.delta_safe) | (min_nb < scfg.r_s))
         lo, hi = self._lost_box
         lost = alive & ((p < lo) | (p > hi)).any(axis=1)
