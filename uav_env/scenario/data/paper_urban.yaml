@@ -10,7 +10,8 @@
 #      y = 30 runs into it, so a greedy (potential-field) planner is trapped in the pocket
 #      x 18-32 × y 20.5-39.5. Ways round: the south street y 12-19 (under a 14 m block at
 #      y 0-12 that can be overflown above 14.8 m) or the north street y 41-48 (beside a
-#      full-height block at y 48-60). A 6 m low annex x 38-43 × y 25-35 stands before the wall.
+#      full-height block at y 48-60). Before the wall: a 6 m low annex x 38-43 × y 25-35 and
+#      kiosks x 40-44 × y 2-8 (9 m) and x 39-44 × y 50-58 (12 m).
 #   C  wall with windows, x 46-47, spanning y 0-60 and z 0-20 (10 boxes). Windows
 #      (y range × z range): W1 y 8-12.5 × z 3-7.5 (low, south), W2 y 27.75-32.25 × z 8-12.5
 #      (centre), W3 y 44-48.5 × z 9-13.5 (north). Each is 4.5 m × 4.5 m: 2.9 m × 2.9 m of
