@@ -361,3 +361,13 @@ def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture
     assert (out / "tree_growth.png").read_bytes()[:8] == PNG_MAGIC
     with pytest.raises(SystemExit):
         experiment.main(["planners", "--planners", "nope"])
+
+
+@pytest.mark.slow
+def test_worker_pool_matches_in_process_runs() -> None:
+    pooled = run_planner_experiment(SCENE, ["bit_star"], seeds=3, config=SMALL, processes=2)
+    local = run_planner_experiment(SCENE, ["bit_star"], seeds=3, config=SMALL, processes=0)
+    assert [r.seed for r in pooled] == [0, 1, 2]
+    for x, y in zip(pooled, local, strict=True):
+        np.testing.assert_array_equal(x.path, y.path)
+        assert (x.length, x.nodes) == (y.length, y.nodes)
