@@ -11,6 +11,7 @@ import pytest
 from scipy import ndimage
 from scipy.cluster.hierarchy import fcluster, linkage
 
+from uav_env.geometry import box_aabb, cylinder_aabb
 from uav_env.scenario import occupancy as oc
 from uav_env.scenario.io import DATA_DIR, get_scene, load_scene
 from uav_env.scenario.scene import Box, Cylinder, Scene
@@ -203,7 +204,12 @@ def test_dynamic_obstacles_cross_the_route_around_90_s(
         # the obstacle sweeps through empty space: no static obstacle in its track
         track = np.array([[x - 3.0, -10.0, 0.0], [x + 3.0, 70.0, 20.0]])
         for s in scene.static:
-            lo, hi = oc._aabb(s, None)
+            assert isinstance(s, (Box, Cylinder))
+            lo, hi = (
+                box_aabb(s.center, s.size, s.yaw)
+                if isinstance(s, Box)
+                else cylinder_aabb(s.center, s.radius, s.height)
+            )
             assert hi[0] < track[0, 0] or lo[0] > track[1, 0]
     # the formation, flying at up to v_max = 3.5 m/s, cannot get past them earlier than
     # route length / v_max

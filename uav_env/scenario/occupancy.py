@@ -22,6 +22,7 @@ Dynamic obstacles (only when asked for) are placed at their pose at time ``t``
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -54,11 +55,18 @@ _CHUNK = 2_000_000  # largest (points x triangles) block evaluated at once in me
 # --------------------------------------------------------------------------------------------
 
 
+@functools.lru_cache(maxsize=64)
 def mesh_triangles(mesh: Mesh) -> FloatArray:
-    """(F, 3, 3) triangles of a mesh in the world frame (scaled, then translated), m."""
+    """(F, 3, 3) triangles of a mesh in the world frame (scaled, then translated), m.
+
+    Cached per :class:`Mesh` value (the file is read once per process); the array is
+    read-only.
+    """
     verts, faces = read_obj_vertices_faces(str(mesh.path))
     verts = verts * np.asarray(mesh.scale, dtype=np.float64) + np.asarray(mesh.position)
-    return np.asarray(verts[faces])
+    tris = np.asarray(verts[faces])
+    tris.flags.writeable = False
+    return tris
 
 
 def _segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
