@@ -177,7 +177,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     (the scene's own positions when its formation has ``num_uavs`` UAVs and no shape is asked
     for, else ``formation_offsets(num_uavs, shape)`` around the lead position), plus optional
     Gaussian noise ``init_noise``; all velocities are zero. ``"random_city"`` draws a city
-    from the mission pool with the reset generator.
+    from the mission pool with the reset generator. ``reset(options=...)`` takes
+    ``{"positions": (N, 3)}`` (explicit initial positions, e.g. the paper's disturbed starts)
+    and ``{"city": k}`` (pool city k).
 
     ## Episode End
 
@@ -330,6 +332,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._warned_display = False
         self._traj: dict[str, list[Any]] = {}
         self._last_summary: dict[str, Any] | None = None
+        self._terms: dict[str, FloatArray] = {}
 
     # ---------------------------------------------------------------------------------------
     # construction helpers
@@ -425,16 +428,26 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         Args:
             seed: seeds the environment's generator (initial noise, city choice); ``None``
                 continues the current generator (seeded from entropy on first use).
-            options: accepted for API compatibility; unused.
+            options: ``{"positions": (N, 3) initial follower positions, m}`` (replaces the
+                formation slots and ``init_noise``, e.g. for the paper's disturbed starts),
+                ``{"city": k}`` (``random_city``: fly pool city ``k`` instead of a random
+                one). Other keys are ignored with a warning.
 
         Returns:
             (observations, infos) for every agent.
+
+        Raises:
+            ValueError: a bad option value (nothing is changed then).
         """
-        del options
+        positions, city = self._check_options(options)
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         rng = self._rng
-        mission = self._source.sample(rng)
+        if city is not None:
+            assert isinstance(self._source, RandomCitySource)
+            mission = self._source.pool_mission(city)
+        else:
+            mission = self._source.sample(rng)
         self._mission = mission
         m = self.episode_config.lost_margin
         self._lost_box = (
@@ -446,7 +459,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         p0, offsets = self._formation_for(mission.scene)
         self._offsets = offsets
         ecfg = self.episode_config
-        if ecfg.init_noise > 0:
+        if positions is not None:
+            p0 = positions
+        elif ecfg.init_noise > 0:
             p0 = p0 + rng.normal(0.0, ecfg.init_noise, size=p0.shape)
         self._p = np.array(p0, dtype=np.float64)
         self._v = np.zeros_like(self._p)
@@ -467,6 +482,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._settled = 0
         self._done = False
         self._last_summary = None
+        self._terms = {}
         self.agents = self.possible_agents[:]
         obs, info = self._sense_and_observe()
         self._traj = {k: [] for k in ("t", "p", "v", "e_p", "leader_p", "min_obs", "alive")}
@@ -477,6 +493,43 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             {a: obs[i] for i, a in enumerate(self.agents)},
             {a: info["infos"][i] for i, a in enumerate(self.agents)},
         )
+
+    def _check_options(
+        self, options: dict[str, Any] | None
+    ) -> tuple[FloatArray | None, int | None]:
+        """Validated ``(positions, city)`` of :meth:`reset`'s options."""
+        if options is None:
+            return None, None
+        if not isinstance(options, dict):
+            raise ValueError(f"options: expected a dict, got {type(options).__name__}")
+        unknown = sorted(str(k) for k in options if k not in ("positions", "city"))
+        if unknown:
+            warnings.warn(
+                f"reset(options): unknown keys {unknown} ignored (known: city, positions)",
+                stacklevel=3,
+            )
+        positions = None
+        if options.get("positions") is not None:
+            positions = np.array(options["positions"], dtype=np.float64)
+            if positions.shape != (self.num_uavs, 3):
+                raise ValueError(
+                    f"options['positions']: expected shape ({self.num_uavs}, 3), "
+                    f"got {positions.shape}"
+                )
+            if not np.all(np.isfinite(positions)):
+                bad = int(np.flatnonzero(~np.isfinite(positions).all(axis=1))[0])
+                raise ValueError(f"options['positions'][{bad}]: not finite")
+        city = options.get("city")
+        if city is not None:
+            if not isinstance(self._source, RandomCitySource):
+                raise ValueError("options['city']: only for scenario='random_city'")
+            size = self._source.config.pool_size
+            if isinstance(city, bool) or not isinstance(city, (int, np.integer)):
+                raise ValueError(f"options['city']: expected an integer, got {city!r}")
+            if not 0 <= city < size:
+                raise ValueError(f"options['city']: {city} not in the pool 0..{size - 1}")
+            city = int(city)
+        return positions, city
 
     def _validate_actions(self, actions: dict[str, Any]) -> FloatArray:
         """(N, 3) accelerations, m/s², from the action dict (validated, clipped, saturated).
@@ -592,6 +645,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             dyn.u_max,
         )
         reward = total_reward(terms)
+        self._terms = terms
 
         dies = lost | (collided if self.config.env.terminate_on_collision else False)
         dies = dies & alive
@@ -759,6 +813,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         return {
             k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()
         }
+
+    @property
+    def reward_terms(self) -> dict[str, FloatArray]:
+        """The last step's reward terms, each (N,) over all followers (empty after reset)."""
+        return {k: v.copy() for k, v in self._terms.items()}
 
     @property
     def episode_summary(self) -> dict[str, Any] | None:

@@ -397,6 +397,16 @@ class RandomCitySource:
             f"random_city: no plannable city found for pool slot {slot} (last: {last_error})"
         )
 
+    def pool_mission(self, slot: int) -> Mission:
+        """The mission of pool city ``slot`` (0 ≤ slot < pool_size).
+
+        Raises:
+            ValueError: ``slot`` outside the pool.
+        """
+        if not 0 <= slot < self.config.pool_size:
+            raise ValueError(f"slot: {slot} not in the pool 0..{self.config.pool_size - 1}")
+        return self._pool_entry(slot)
+
     def sample(self, rng: np.random.Generator) -> Mission:
         """A pooled city (uniform over the pool) or, with ``pool_size == 0``, a new one."""
         if self.config.pool_size > 0:

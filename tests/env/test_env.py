@@ -728,3 +728,81 @@ def test_config_file_overrides(tmp_path: Any) -> None:
     bad.write_text("env:\n  k_neighbors: 2\n")
     with pytest.raises(ValueError, match=r"bad\.yaml.*k_neighbors"):
         make_small_env(config=bad)
+
+
+# --------------------------------------------------------------------------------------------
+# reset options, reward terms
+# --------------------------------------------------------------------------------------------
+
+
+def test_reset_positions_option(small_env: UAVFormationEnv) -> None:
+    start = np.array([[5.0, 11.0, 5.0], [3.0, 14.0, 5.0], [3.0, 6.0, 4.0]])
+    _, infos = small_env.reset(seed=0, options={"positions": start})
+    np.testing.assert_array_equal(small_env.positions, start)
+    e = start - (np.asarray(SMALL_SCENE.formation.positions[0]) + small_env.offsets)
+    assert infos["uav_2"]["formation_error"] == pytest.approx(float(np.linalg.norm(e[2])))
+    small_env.reset(seed=0)  # without the option: the formation slots again
+    np.testing.assert_array_equal(small_env.positions, np.asarray(SMALL_SCENE.formation.positions))
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"positions": np.zeros((2, 3))}, r"positions.*\(3, 3\)"),
+        ({"positions": [[0, 0, 0], [1, 1, np.nan], [2, 2, 2]]}, r"positions'\]\[1\]"),
+        ({"city": 0}, "random_city"),
+        ("positions", "dict"),
+    ],
+)
+def test_bad_reset_options(small_env: UAVFormationEnv, options: Any, match: str) -> None:
+    small_env.reset(seed=0)
+    small_env.step(zeros(small_env))
+    before = small_env.state().copy()
+    with pytest.raises(ValueError, match=match):
+        small_env.reset(seed=1, options=options)
+    np.testing.assert_array_equal(small_env.state(), before)
+
+
+def test_unknown_reset_option_warns(small_env: UAVFormationEnv) -> None:
+    with pytest.warns(UserWarning, match=r"unknown keys \['colour'\]"):
+        small_env.reset(seed=0, options={"colour": 1})
+    assert small_env.agents
+
+
+def test_reset_city_option(monkeypatch: pytest.MonkeyPatch) -> None:
+    from uav_env import mission
+    from uav_env.mission import MissionConfig
+
+    from .envkit import StraightLinePlanner
+
+    _fresh_caches()
+    monkeypatch.setattr(
+        mission,
+        "random_city_scene",
+        lambda seed: dataclasses.replace(SMALL_SCENE, name=f"c{seed}", goal=(30.0 + seed, 10, 5)),
+    )
+    env = UAVFormationEnv(
+        "random_city", 3, planner=StraightLinePlanner(), mission=MissionConfig(pool_size=3)
+    )
+    try:
+        for k in (2, 0, 1, 2):
+            env.reset(seed=0, options={"city": k})
+            assert env.mission.scene.goal[0] == 30.0 + k
+        for bad in (3, -1, 1.0, True):
+            with pytest.raises(ValueError, match="city"):
+                env.reset(options={"city": bad})
+    finally:
+        env.close()
+
+
+def test_reward_terms_sum_to_the_reward(small_env: UAVFormationEnv) -> None:
+    small_env.reset(seed=0)
+    assert small_env.reward_terms == {}
+    _, rew, *_ = small_env.step({a: np.array([0.5, 0, 0], np.float32) for a in small_env.agents})
+    terms = small_env.reward_terms
+    assert {"formation", "progress", "proximity", "collision", "control", "goal"} <= set(terms)
+    total = sum(terms.values())
+    for i, a in enumerate(small_env.possible_agents):
+        assert rew[a] == pytest.approx(float(total[i]))
+    # control term: w_control ‖u‖² / u_max² with u = 0.5 u_max along x
+    assert terms["control"][0] == pytest.approx(-0.01 * 0.25)
