@@ -169,7 +169,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     Per agent, :func:`uav_env.rewards.reward_terms` (weights in
     :class:`~uav_env.config.RewardConfig`): a formation-error penalty, the leader's progress
     along the path, an obstacle-proximity penalty inside r_u, a collision penalty, a control
-    penalty on ‖u‖²/u_max² and a goal bonus when the mission ends at the goal.
+    penalty on ‖u‖²/u_max² and a goal bonus when the mission ends at the goal. The last
+    step's terms are in :attr:`reward_terms`.
 
     ## Starting State
 
