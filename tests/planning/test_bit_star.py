@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterator
 
@@ -202,6 +203,33 @@ def test_prune_drops_hopeless_states(
     samples = s.status[: s.n] == 0
     assert not np.any(samples & (f >= s.c_best))
     assert np.all(f[live & (s.status[: s.n] == 1)] <= s.c_best + 1e-9)
+
+
+def test_prune_keeps_a_collinear_solution_branch(open_problem: PlanningProblem) -> None:
+    # start → m1..m7 → goal on one straight line: f̂(m) = c_best exactly, but these numbers
+    # (found by search) give f̂(m) − c_best = 1.8e-15 in floating point; m must stay
+    start = np.array([28.46831024813296, 13.801354179272883, 22.731865359248744])
+    goal = np.array([14.92268086462857, 15.879364805903112, 23.573571021414224])
+    t = np.array([0.1149326332809052, 0.4146558493556708, 0.7111428779897498,
+                  0.7290151170763094, 0.7344835717887294, 0.9274239286245599,
+                  0.9320596866133782])[:, None]  # fmt: skip
+    prob = PlanningProblem(
+        open_problem.world, np.zeros(3), np.full(3, 30.0), start, goal, margin=MARGIN
+    )
+    s = _Search(prob, BITStarConfig(), np.random.default_rng(0), capacity=10)
+    s._add_states(start + t * (goal - start))  # indices 2..8
+    chain = [0, *range(2, 9), 1]
+    for p, c in itertools.pairwise(chain):
+        s.status[c] = 1
+        s.parent[c] = p
+        s.children.setdefault(p, set()).add(c)
+        s.g[c] = s.g[p] + float(np.linalg.norm(s.x[c] - s.x[p]))
+    c_best = s.c_best
+    assert np.max(s.gh[2:9] + s.h[2:9]) > c_best  # the rounding this test is about
+    s.prune()
+    assert s.c_best == c_best
+    assert np.all(s.status[chain] == 1)
+    np.testing.assert_array_equal(s.solution_path(), s.x[chain])
 
 
 def test_bad_options_raise() -> None:

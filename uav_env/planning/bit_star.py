@@ -49,6 +49,7 @@ IntArray = npt.NDArray[np.int64]
 
 SAMPLE, VERTEX, DELETED = 0, 1, 2  # state status codes
 START, GOAL = 0, 1  # indices of the start and goal states
+PRUNE_TOL = 1e-9  # relative tolerance of the vertex pruning test f̂(v) > c_best
 SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3, 1.0)  # tree snapshots for growth pictures (paper Fig. 15)
 
 
@@ -250,7 +251,9 @@ class _Search:
         f = self.gh[:n] + self.h[:n]
         st = self.status[:n]
         bad_sample = (st == SAMPLE) & (f >= c_best)
-        bad_vertex = (st == VERTEX) & (f > c_best)
+        # vertices on the best path have f̂ ≤ c_best exactly; the tolerance keeps rounding
+        # from cutting the solution's own branch
+        bad_vertex = (st == VERTEX) & (f > c_best + PRUNE_TOL * max(1.0, c_best))
         bad_vertex[GOAL] = bad_vertex[START] = False
         st[bad_sample] = DELETED
         st[bad_vertex] = DELETED
