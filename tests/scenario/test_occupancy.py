@@ -65,8 +65,8 @@ def test_cylinder_occupancy_matches_its_definition() -> None:
     i, j, k = np.nonzero(grid)
     r2 = (i - 5.0) ** 2 + (j - 5.0) ** 2
     assert np.all(r2 < 4.0) and np.all((k > 3) & (k < 7))
-    # in each of the layers z = 4, 5, 6: the 9 nodes with (dx, dy) in {-1,0,1}^2 plus the
-    # 4 at distance... none: (±2, 0) is on the surface, so 9 per layer
+    # in each of the layers z = 4, 5, 6 the 9 nodes with (dx, dy) in {-1, 0, 1}^2 (r ≤ √2);
+    # (±2, 0) and (0, ±2) lie on the surface (distance 0, not < 0), so 9 per layer
     assert int(grid.sum()) == 27
 
 
