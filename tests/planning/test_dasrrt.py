@@ -3,18 +3,23 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
+from tests.conftest import analytic_distances
 from tests.planning.conftest import analytic_path_clearance, first_solution_iteration, wall_scene
 from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.dasrrt import DASRRTStar, adaptive_step, ellipse_heuristic
 from uav_env.planning.metrics import max_turning_angle_deg, path_length
+from uav_env.planning.metrics import resample_path as metrics_resample
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.smoothing import SmoothingParams, prune_path
+from uav_env.scenario.io import get_scene
+from uav_env.world import World
 
 OFF = {"module_b": False, "module_c": False, "module_d": False, "module_e": False}
 SEEDS = range(4)
@@ -77,26 +82,26 @@ def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningPro
     assert off.step_size(0) == 2.0
 
 
-def test_clearance_is_cached_and_inferred_far_from_obstacles(
-    wall_problem: PlanningProblem,
-) -> None:
+def test_clearance_is_queried_once_per_node_and_capped(wall_problem: PlanningProblem) -> None:
     planner = DASRRTStar(PlannerConfig())
     planner._begin(wall_problem, np.random.default_rng(0))
     tree = planner.tree
-    a = tree.add(np.array([6.0, 17.0, 5.0]), 0, 8.0)
+    calls: list[int] = []
+    world = wall_problem.world
+
+    class Counting:
+        def clearance(self, points: np.ndarray, radius: float) -> np.ndarray:
+            calls.append(len(points))
+            return world.clearance(points, radius=radius)
+
+    planner.world = Counting()  # type: ignore[assignment]
+    a = tree.add(np.array([6.0, 17.0, 5.0]), 0, 8.0)  # 6.04 m from a box: inside the horizon
+    b = tree.add(np.array([10.0, 2.0, 9.0]), 0, 9.0)  # 7.16 m: beyond the 6.25 m horizon
     ca = planner.node_clearance(a)
-    assert tree.clearance[a] == ca
-    horizon = 5.0 / 0.8
-    assert ca <= horizon
-    # a child 0.1 m away of a node with clearance ≥ horizon + 0.1 gets the horizon without a
-    # query; a child whose bound is not conclusive is queried
-    tree.clearance[a] = horizon + 0.5
-    b = tree.add(np.array([6.0, 17.1, 5.0]), a, 8.1)
-    assert planner.node_clearance(b) == horizon
-    tree.clearance[a] = horizon
-    c = tree.add(np.array([6.0, 16.9, 5.0]), a, 8.1)
-    exact = float(wall_problem.world.clearance(tree.position(c)[None, :], radius=horizon)[0])
-    assert planner.node_clearance(c) == pytest.approx(exact)
+    assert ca == pytest.approx(float(world.clearance(tree.position(a)[None, :], 10.0)[0]))
+    assert planner.node_clearance(a) == ca and tree.clearance[a] == ca
+    assert planner.node_clearance(b) == pytest.approx(5.0 / 0.8)  # capped at the horizon
+    assert calls == [1, 1]
 
 
 # ------------------------------------------------------------------------------- module D
@@ -231,3 +236,32 @@ def test_smoothing_parameters_are_recorded(wall_problem: PlanningProblem) -> Non
 def test_unreachable_goal_with_every_module_on(enclosed_problem: PlanningProblem) -> None:
     res = _run(enclosed_problem, PlannerConfig(), 0, 300)
     assert not res.solved and res.path.shape == (0, 3) and res.cost == math.inf
+
+
+# ------------------------------------------------------------------------------- paper scene
+
+
+@pytest.fixture(scope="module")
+def urban_problem() -> Iterator[PlanningProblem]:
+    world = World(get_scene("paper_urban"))
+    yield PlanningProblem.from_world(world)
+    world.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["rrt_star", "dasrrt_star"])
+def test_paper_urban_path_is_collision_free_by_analytic_geometry(
+    urban_problem: PlanningProblem, name: str
+) -> None:
+    res = make_planner(name, snapshots=False).solve(
+        urban_problem, Budget(iterations=7000), np.random.default_rng(2)
+    )
+    assert res.solved
+    straight = float(np.linalg.norm(urban_problem.goal - urban_problem.start))
+    assert straight < res.cost < 1.3 * straight
+    pts = metrics_resample(res.path, 0.05)
+    d = analytic_distances(urban_problem.world.scene, pts).min(axis=0)
+    assert d.min() >= urban_problem.margin - 1e-2
+    if name == "dasrrt_star":
+        assert res.num_nodes < len(res.best_cost_trace)  # pruned below one node per iteration
+        assert max_turning_angle_deg(res.path) < 10.0

@@ -120,15 +120,7 @@ class DASRRTStar(RRTStar):
         if not math.isnan(c):
             return c
         horizon = CLEARANCE_HORIZON / self.config.beta
-        q = tree.position(i)
-        p = int(tree.parent[i])
-        # Clearance is 1-Lipschitz: if the parent's clearance minus the edge length already
-        # reaches the horizon, the capped clearance of i is exactly the horizon.
-        c_p = float(tree.clearance[p]) if p >= 0 else math.nan
-        if c_p - math.dist(q, tree.xyz[:, p]) >= horizon:  # False when c_p is NaN
-            tree.clearance[i] = horizon
-            return horizon
-        c = float(self.world.clearance(q[None, :], radius=horizon)[0])
+        c = float(self.world.clearance(tree.position(i)[None, :], radius=horizon)[0])
         tree.clearance[i] = c
         return c
 

@@ -257,23 +257,18 @@ class RRTStar(Planner):
         d_near = math.dist(q_new, q_near)
         c_near = float(tree.cost[i_near]) + d_near
         total = tree.cost[near_idx] + near_d
+        # The nearest edge alone first: in cluttered scenes most extensions fail here, and
+        # then no other edge is worth checking.
+        if not self.edges_free(q_near, q_new)[0]:
+            return -1, math.inf
         cheaper = np.flatnonzero((total < c_near - COST_EPS) & (near_idx != i_near))
         order = cheaper[np.argsort(total[cheaper], kind="stable")]
-        first = order[: PARENT_BATCH - 1]
         pos = tree.xyz  # (3, capacity)
-        ends = np.concatenate([q_near[None, :], pos[:, near_idx[first]].T])
-        free = self.edges_free(ends, q_new)
-        if not free[0]:
-            return -1, math.inf
-        hits = first[free[1:]]
-        if hits.size:
-            return int(near_idx[hits[0]]), float(total[hits[0]])
-        rest = order[PARENT_BATCH - 1 :]
-        for s in range(0, rest.size, PARENT_BATCH):
-            chunk = rest[s : s + PARENT_BATCH]
+        for s in range(0, order.size, PARENT_BATCH):
+            chunk = order[s : s + PARENT_BATCH]
             free = self.edges_free(pos[:, near_idx[chunk]].T, q_new)
             if np.any(free):
-                k = chunk[int(np.argmax(free))]
+                k = chunk[int(np.argmax(free))]  # the cheapest free one: chunk is sorted
                 return int(near_idx[k]), float(total[k])
         return i_near, c_near
 
