@@ -67,7 +67,7 @@ def _mpe(n: int, max_cycles: int) -> Any:
 def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray, str]:
     """The scene's global path from ``planner``, or the straight line if planning fails."""
     from uav_env.config import PlannerConfig
-    from uav_env.mission import plan_global_path
+    from uav_env.mission import MissionConfig, plan_global_path
     from uav_env.planning import Budget
     from uav_env.world import World
 
@@ -76,6 +76,7 @@ def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray,
         path, _ = plan_global_path(
             world, planner=planner, planner_config=PlannerConfig(),
             budget=Budget(iterations=iterations), seed=0,
+            attempts=MissionConfig().plan_attempts,
         )  # fmt: skip
         return path, f"{planner} ({len(path)} waypoints)"
     except (RuntimeError, ValueError, ImportError) as exc:
