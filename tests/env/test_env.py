@@ -806,3 +806,22 @@ def test_reward_terms_sum_to_the_reward(small_env: UAVFormationEnv) -> None:
         assert rew[a] == pytest.approx(float(total[i]))
     # control term: w_control ‖u‖² / u_max² with u = 0.5 u_max along x
     assert terms["control"][0] == pytest.approx(-0.01 * 0.25)
+
+
+@pytest.mark.parametrize("as_str", [False, True])
+def test_scenario_from_a_scene_file(as_str: bool) -> None:
+    from pathlib import Path
+
+    import uav_env.scenario
+
+    from .envkit import StraightLinePlanner
+
+    file = Path(uav_env.scenario.__file__).parent / "data" / "paper_urban.yaml"
+    env = UAVFormationEnv(str(file) if as_str else file, 5, planner=StraightLinePlanner())
+    try:
+        env.reset(seed=0)
+        assert env.mission.scene.name == "paper_urban"
+        assert len(env.mission.scene.dynamic) == 2
+        np.testing.assert_allclose(env.positions[0], (2.0, 30.0, 5.0))  # paper Table 5, U1
+    finally:
+        env.close()
