@@ -1,0 +1,34 @@
+"""The command-line entry points: the demo on a small budget, the dispatcher."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from scripts import cli, demo
+
+
+def test_demo_writes_pictures_summary_and_config(tmp_path: Path) -> None:
+    overrides = tmp_path / "small.yaml"
+    overrides.write_text("planner:\n  n_max: 1500\n")
+    out = tmp_path / "demo"
+    assert demo.main(["--config", str(overrides), "--out", str(out)]) == 0
+    for name in ("scene_top.png", "scene_3d.png", "summary.json", "config.yaml"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scene"] == "paper_urban"
+    assert summary["straight_line_blocked"] is True
+    assert summary["obstacles"]["dynamic_cylinder"] == 2
+    assert 0.0 < summary["free_space_fraction"] < 1.0
+    assert "n_max: 1500" in (out / "config.yaml").read_text()
+
+
+def test_cli_dispatches_and_rejects_unknown_commands(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["nope"]) == 2
+    assert "unknown command 'nope'" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["plan", "--help"])
+    assert exc.value.code == 0
+    assert "--planner" in capsys.readouterr().out
