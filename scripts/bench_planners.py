@@ -85,7 +85,7 @@ def main() -> None:
     for label, name, config in jobs:
         runs = []
         for seed in range(args.seeds):
-            planner = make_planner(name, config, snapshots=False)
+            planner = make_planner(name, config)
             t0, c0 = time.perf_counter(), time.process_time()
             res = planner.solve(problem, budget, np.random.default_rng(seed))
             runs.append((res, time.perf_counter() - t0, time.process_time() - c0))

@@ -281,3 +281,9 @@ def test_a_colliding_path_is_never_returned(wall_problem: PlanningProblem) -> No
         wall_problem, Budget(iterations=10), np.random.default_rng(0)
     )
     assert not res.solved and res.path.shape == (0, 3) and res.cost == math.inf
+
+
+@pytest.mark.parametrize("name", ["rrt_star", "dasrrt_star"])
+def test_unknown_planner_options_are_value_errors(name: str) -> None:
+    with pytest.raises(ValueError, match=r"unknown option.*snapshot"):
+        make_planner(name, snapshot=False)

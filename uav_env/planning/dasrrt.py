@@ -17,11 +17,22 @@
 Every module is switched by ``PlannerConfig.module_b`` … ``module_e``, so the 12 ablation
 groups of paper Table 4 run from configuration; with all four off this is plain RRT*
 (module A).
+
+Notes (measured on ``paper_urban``, 150 × 60 × 20 m, ‖q_goal − q_start‖ = 143 m):
+
+* With the Table 1 values (ρ = 1, λ = 1/3) the focus ball is far larger than the map, so
+  after the paper's coordinate clamping 98 % of the focus samples land on the box faces and
+  75 % on its edges; module B then acts as a pull toward the box boundary rather than a
+  focus. It helps where the start–goal region is small compared with the map.
+* Module C shortens the steps inside windows and narrow passages, so threading a 2.9 m
+  opening takes more consecutive lucky extensions; on ``paper_urban`` the first solution
+  comes later with C than without it.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -72,6 +83,7 @@ class DASRRTStar(RRTStar):
         config: common parameters, module switches and DASRRT* parameters.
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget.
         smoothing: module E re-weighting parameters (defaults when ``None``).
+        **unknown: rejected with ``ValueError``.
     """
 
     name = "dasrrt_star"
@@ -82,8 +94,9 @@ class DASRRTStar(RRTStar):
         *,
         snapshots: bool = True,
         smoothing: SmoothingParams | None = None,
+        **unknown: Any,
     ) -> None:
-        super().__init__(config, snapshots=snapshots)
+        super().__init__(config, snapshots=snapshots, **unknown)
         self.smoothing = smoothing if smoothing is not None else SmoothingParams()
 
     def settings(self) -> dict[str, object]:

@@ -65,11 +65,16 @@ class RRTStar(Planner):
         config: the common parameters (δ_max, r_rewire, …; SPEC §2).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget (for
             growth pictures).
+        **unknown: rejected: any other keyword raises ``ValueError`` naming it.
     """
 
     name = "rrt_star"
 
-    def __init__(self, config: PlannerConfig | None = None, *, snapshots: bool = True) -> None:
+    def __init__(
+        self, config: PlannerConfig | None = None, *, snapshots: bool = True, **unknown: Any
+    ) -> None:
+        if unknown:
+            raise ValueError(f"{self.name}: unknown option(s): {', '.join(sorted(unknown))}")
         self.config = config if config is not None else PlannerConfig()
         self.snapshots = snapshots
 
