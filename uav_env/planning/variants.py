@@ -375,15 +375,16 @@ class RRTStarPRIME(RRTStar):
         self.failures = 0
         self._emergency = False
 
-    def clearances(self, points: FloatArray) -> FloatArray:
-        """(M,) clearance of (M, 3) points, capped at ``5 κ`` (where exp(−d/κ) < 1 %), m."""
-        return self.world.clearance(points, radius=5.0 * self.params.kappa)
+    def clearances(self, points: FloatArray, cap: float) -> FloatArray:
+        """(M,) clearance of (M, 3) points, capped at ``cap``, m."""
+        return self.world.clearance(points, radius=cap)
 
     def node_clearance(self, i: int) -> float:
         """Cached clearance of node ``i``, m."""
         c = float(self.tree.clearance[i])
         if math.isnan(c):
-            c = float(self.clearances(self.tree.position(i)[None, :])[0])
+            # capped at 5 κ, where exp(−d/κ) < 1 %
+            c = float(self.clearances(self.tree.position(i)[None, :], 5.0 * self.params.kappa)[0])
             self.tree.clearance[i] = c
         return c
 
@@ -435,7 +436,8 @@ class RRTStarPRIME(RRTStar):
         else:
             consistency = np.ones(len(dirs))
         progress = (d_goal - np.linalg.norm(self.goal - cand, axis=1)) / step
-        clear = np.minimum(np.maximum(self.clearances(cand), 0.0) / prm.kappa, 1.0)
+        # the obstacle term min(d/κ, 1) saturates at κ: look no farther
+        clear = np.minimum(np.maximum(self.clearances(cand, prm.kappa), 0.0) / prm.kappa, 1.0)
         score = prm.w1 * progress + prm.w2 * consistency + prm.w3 * clear
         free = self.edges_free(q_near, cand)
         if not np.any(free):
