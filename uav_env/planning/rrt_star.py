@@ -158,6 +158,8 @@ class RRTStar(Planner):
         self.c_best = math.inf
         self._goal_nodes: list[int] = []
         self._goal_edges: list[float] = []
+        self._goal_idx = np.zeros(0, dtype=np.int64)  # array copies of the two lists
+        self._goal_len = np.zeros(0)
         self.connect_goal(0)
         self.update_best()
 
@@ -305,11 +307,12 @@ class RRTStar(Planner):
         if d <= self.eps_goal and bool(self.edges_free(q, self.goal)[0]):
             self._goal_nodes.append(i)
             self._goal_edges.append(d)
+            self._goal_idx = np.asarray(self._goal_nodes, dtype=np.int64)
+            self._goal_len = np.asarray(self._goal_edges, dtype=np.float64)
 
     def goal_link_costs(self) -> FloatArray:
         """(L,) total cost of the path through each goal link, m."""
-        nodes = np.asarray(self._goal_nodes, dtype=np.int64)
-        return np.asarray(self.tree.cost[nodes] + np.asarray(self._goal_edges))
+        return np.asarray(self.tree.cost[self._goal_idx] + self._goal_len)
 
     def update_best(self) -> None:
         """Refresh ``c_best`` from the goal links; call :meth:`on_best_improved` if it drops."""
