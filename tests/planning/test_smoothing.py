@@ -163,3 +163,14 @@ def test_smoothing_params_are_validated() -> None:
     assert SmoothingParams().spread == 2
     with pytest.raises(ValueError, match="spread"):
         override(SmoothingParams(), {"spread": -1})
+
+
+def test_segment_collisions_are_caught_when_every_point_is_clear() -> None:
+    path = np.array([[0.0, -0.25, 0.0], [2.15, -0.25, 0.0], [2.15, 2.5, 0.0]])
+    seg = _seg_free_box(0.2)
+    out, ok = smooth_path(
+        path, seg, _all_free, ds=0.2, lambda_s=1.0, lambda_p=0.05, iters=30, weight_gain=10
+    )
+    # the point check never complains, so only the segment check can keep the path clear
+    assert seg(out[:-1], out[1:]).all()
+    assert ok and len(out) > len(path)

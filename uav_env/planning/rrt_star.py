@@ -109,12 +109,13 @@ class RRTStar(Planner):
             if it in snap_at:
                 snapshots[it] = self.tree.live_view()
         raw = self.extract_path()
-        path = raw
+        path, solved = raw, False
         if raw.shape[0] >= 2:
             path = self.post_process(raw)
-            if path is not raw and not self.path_free(path):
+            solved = self.path_free(path)  # independent re-check of the final path
+            if not solved and path is not raw:
                 path = raw
-        solved = raw.shape[0] >= 2 and self.path_free(path)
+                solved = self.path_free(raw)
         if not solved:
             path = np.zeros((0, 3))
             t_first = math.nan

@@ -137,10 +137,10 @@ def smooth_path(
     """Iterative collision-aware smoothing of a (pruned, collision-free) path.
 
     Steps (paper §3.1.4): resample at ``ds``; weights ``w = 1``; solve
-    :func:`smooth_banded` with ``h = ds``; collect the points that collide (point check) and
-    both ends of every colliding segment; multiply the weights of those points and of ``spread``
-    neighbours on each side by ``weight_gain``; repeat until nothing collides or ``iters``
-    solves were made.
+    :func:`smooth_banded` with ``h = ds``; collect the points that collide (point check) and,
+    once no point does, both ends of every colliding segment; multiply the weights of those
+    points and of ``spread`` neighbours on each side by ``weight_gain``; repeat until nothing
+    collides or ``iters`` solves were made.
 
     Args:
         path: (K, 3) collision-free path, m.
@@ -169,11 +169,12 @@ def smooth_path(
     for _ in range(iters):
         cand = smooth_banded(ref, w, lambda_s, lambda_p, h=ds)
         bad = ~np.asarray(points_free(cand), dtype=bool)
-        seg_bad = ~np.asarray(segments_free(cand[:-1], cand[1:]), dtype=bool)
-        bad[:-1] |= seg_bad
-        bad[1:] |= seg_bad
-        if not np.any(bad):
-            return cand, True
+        if not np.any(bad):  # segments only once every point is clear
+            seg_bad = ~np.asarray(segments_free(cand[:-1], cand[1:]), dtype=bool)
+            bad[:-1] |= seg_bad
+            bad[1:] |= seg_bad
+            if not np.any(bad):
+                return cand, True
         idx = np.flatnonzero(bad)
         lo = np.maximum(idx - prm.spread, 0)
         hi = np.minimum(idx + prm.spread, n - 1)
