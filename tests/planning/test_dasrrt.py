@@ -9,7 +9,12 @@ import numpy as np
 import pytest
 
 from tests.conftest import analytic_distances
-from tests.planning.conftest import analytic_path_clearance, first_solution_iteration, wall_scene
+from tests.planning.conftest import (
+    analytic_path_clearance,
+    box_scene,
+    first_solution_iteration,
+    wall_scene,
+)
 from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
@@ -265,3 +270,18 @@ def test_paper_urban_path_is_collision_free_by_analytic_geometry(
     if name == "dasrrt_star":
         assert res.num_nodes < len(res.best_cost_trace)  # pruned below one node per iteration
         assert max_turning_angle_deg(res.path) < 10.0
+
+
+def test_open_space_gives_the_straight_segment() -> None:
+    scene = box_scene("open", (0, 0, 0), (40, 20, 10), (2, 10, 3), (38, 10, 3), ())
+    world = World(scene)
+    try:
+        prob = PlanningProblem.from_world(world)
+        dasrrt = _run(prob, PlannerConfig(), 0, 600)
+        plain = _run(prob, PlannerConfig(**OFF), 0, 600)
+    finally:
+        world.close()
+    # module E prunes any tree path in open space to the single start → goal segment
+    np.testing.assert_array_equal(dasrrt.path, [[2, 10, 3], [38, 10, 3]])
+    assert dasrrt.cost == pytest.approx(36.0)
+    assert 36.0 < plain.cost < 1.1 * 36.0  # RRT* itself is only near-optimal
