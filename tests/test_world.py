@@ -259,3 +259,24 @@ def test_thousand_worlds_leak_neither_clients_nor_memory() -> None:
     grown = _rss_mb() - before
     assert not any(p.isConnected(physicsClientId=c) for c in set(ids))
     assert grown < 20.0, f"RSS grew by {grown:.1f} MB over 1000 worlds"
+
+
+def test_single_queries_agree_with_batches(world: World) -> None:
+    """Small batches take PyBullet's broadphase, large ones numpy's: same answers."""
+    rng = np.random.default_rng(6)
+    pts = rng.uniform([0, 0, 0], [150, 60, 20], (300, 3))
+    d = rng.normal(size=(300, 3))
+    ends = pts + 2.0 * d / np.linalg.norm(d, axis=1)[:, None]
+    world.step(95.0)  # dynamic obstacles inside the map, moved since the bodies were built
+    batch = world.closest_obstacles(pts, 5.0)
+    single = [world.closest_obstacles(pts[i : i + 1], 5.0) for i in range(len(pts))]
+    np.testing.assert_array_equal(np.concatenate([s.distance for s in single]), batch.distance)
+    np.testing.assert_array_equal(
+        np.concatenate([s.obstacle_id for s in single]), batch.obstacle_id
+    )
+    np.testing.assert_array_equal(np.concatenate([s.velocity for s in single]), batch.velocity)
+    free = world.segments_free(pts, ends, 0.8)
+    assert (~free).sum() > 20
+    for i in range(len(pts)):
+        assert world.segment_free(pts[i], ends[i], 0.8) == free[i]
+    assert np.any(batch.obstacle_id >= world.num_static)  # the moved obstacles were seen

@@ -40,6 +40,7 @@ from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
+_SMALL_BATCH = 8  # up to this many queries use PyBullet's broadphase, more use numpy's
 _RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
 
 
@@ -106,7 +107,7 @@ def _as_points(points: npt.ArrayLike, name: str = "points") -> FloatArray:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"{name}: expected shape (M, 3), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not math.isfinite(float(arr.sum())) and not np.all(np.isfinite(arr)):  # sum: fast path
         bad = int(np.argwhere(~np.isfinite(arr))[0, 0])
         raise ValueError(f"{name}[{bad}]: not finite: {arr[bad].tolist()}")
     return arr
@@ -331,22 +332,36 @@ class World:
 
     # -------------------------------------------------------------------- point queries
 
-    def _candidates(self, lo: FloatArray, hi: FloatArray) -> tuple[IntArray, IntArray]:
+    def _candidates(self, lo: FloatArray, hi: FloatArray) -> tuple[list[int], list[int]]:
         """Pairs (query index, obstacle index) whose AABBs overlap: the broadphase.
+
+        Small batches ask PyBullet's own broadphase (``getOverlappingObjects``, about a
+        microsecond a query); larger ones test all obstacle boxes at once in numpy.
 
         Args:
             lo: (M, 3) lower corners of the query boxes.
             hi: (M, 3) upper corners of the query boxes.
         """
         if self.num_obstacles == 0:
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, empty
+            return [], []
+        if len(lo) <= _SMALL_BATCH:
+            cid = self._connect()
+            qi: list[int] = []
+            oi: list[int] = []
+            for i in range(len(lo)):
+                hits = p.getOverlappingObjects(lo[i].tolist(), hi[i].tolist(), physicsClientId=cid)
+                for body, _link in hits or ():
+                    o = self._body_to_obstacle.get(body)
+                    if o is not None:
+                        qi.append(i)
+                        oi.append(o)
+            return qi, oi
         a = self._aabb
         overlap = np.all(
             (lo[:, None, :] <= a[None, :, 1, :]) & (hi[:, None, :] >= a[None, :, 0, :]), axis=2
         )
-        qi, oi = np.nonzero(overlap)
-        return qi.astype(np.int64), oi.astype(np.int64)
+        q_idx, o_idx = np.nonzero(overlap)
+        return q_idx.tolist(), o_idx.tolist()
 
     def _point_distance(
         self, cid: int, obstacle: int, q: FloatArray, radius: float
@@ -398,11 +413,11 @@ class World:
         vel = np.zeros((m, k, 3))
         r_box = min(radius, 1e9)
         qi, oi = self._candidates(q - r_box, q + r_box)
-        if len(qi) == 0:
+        if not qi:
             return ObstacleHits(dist, point, normal, ids, vel)
         cid = self._connect()
         found: list[list[tuple[float, int, FloatArray, FloatArray]]] = [[] for _ in range(m)]
-        for i, o in zip(qi.tolist(), oi.tolist(), strict=True):
+        for i, o in zip(qi, oi, strict=True):
             hit = self._point_distance(cid, o, q[i], radius)
             if hit is not None:
                 found[i].append((hit[0], o, hit[1], hit[2]))
@@ -424,10 +439,24 @@ class World:
         Returns:
             :class:`ObstacleHits` with shapes (M,) and (M, 3).
         """
-        h = self.nearby_obstacles(points, radius, 1)
-        return ObstacleHits(
-            h.distance[:, 0], h.point[:, 0], h.normal[:, 0], h.obstacle_id[:, 0], h.velocity[:, 0]
-        )
+        q = _as_points(points)
+        if not radius >= 0.0:
+            raise ValueError(f"radius: must be ≥ 0, got {radius}")
+        m = len(q)
+        dist = np.full(m, np.inf)
+        point = np.full((m, 3), np.nan)
+        normal = np.full((m, 3), np.nan)
+        ids = np.full(m, -1, dtype=np.int64)
+        r_box = min(radius, 1e9)
+        qi, oi = self._candidates(q - r_box, q + r_box)
+        if qi:
+            cid = self._connect()
+            for i, o in zip(qi, oi, strict=True):
+                hit = self._point_distance(cid, o, q[i], radius)
+                if hit is not None and hit[0] < dist[i]:
+                    dist[i], point[i], normal[i], ids[i] = hit[0], hit[1], hit[2], o
+        vel = np.where((ids >= 0)[:, None], self._velocity[np.maximum(ids, 0)], 0.0)
+        return ObstacleHits(dist, point, normal, ids, vel)
 
     def clearance(self, points: npt.ArrayLike, radius: float = math.inf) -> FloatArray:
         """Signed distance from each point to the nearest obstacle surface (negative inside).
@@ -441,6 +470,8 @@ class World:
         """
         q = _as_points(points)
         d = np.minimum(self.closest_obstacles(q, radius).distance, radius)
+        if not self._mesh_triangles:
+            return d
         deep = (d > 0) & self._inside_meshes(q)  # inside a mesh, farther than radius from it
         if np.any(deep):
             cid = self._connect()
@@ -519,7 +550,7 @@ class World:
             raise ValueError(f"margin: must be ≥ 0, got {margin}")
         free = np.ones(len(a_), dtype=bool)
         qi, oi = self._candidates(np.minimum(a_, b_) - margin, np.maximum(a_, b_) + margin)
-        if len(qi) == 0:
+        if not qi:
             return free
         cid = self._connect()
         r0 = self.config.probe_radius
@@ -528,7 +559,7 @@ class World:
         length = np.linalg.norm(seg, axis=1)
         current = -1
         shape, pos, orn = -1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0)
-        for i, o in zip(qi.tolist(), oi.tolist(), strict=True):
+        for i, o in zip(qi, oi, strict=True):
             if not free[i]:
                 continue
             if i != current:
