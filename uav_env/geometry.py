@@ -12,6 +12,9 @@ import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
 
+_BLOCK = 2_000_000  # largest (points x triangles) block evaluated at once in mesh distances
+_WINDING_INSIDE = 0.5  # generalised winding number above which a point is inside a mesh
+
 
 def yaw_matrix(yaw: float) -> FloatArray:
     """(3, 3) rotation about +z by ``yaw`` rad (body → world)."""
@@ -152,3 +155,96 @@ def winding_number(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
     )
     omega = 2.0 * np.arctan2(det, dots)
     return np.asarray(omega.sum(axis=1) / (4.0 * np.pi))
+
+
+def _segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
+    """(M, F) distance from points p (M, 1, 3) to segments a–b (1, F, 3)."""
+    ab = b - a
+    length2 = np.einsum("...i,...i->...", ab, ab)
+    t = np.einsum("mfi,mfi->mf", p - a, np.broadcast_to(ab, (p.shape[0], *ab.shape[1:])))
+    t = np.clip(t / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
+    return np.asarray(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1))
+
+
+def point_triangle_distances(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
+    """Euclidean distance from every point to every (filled) triangle.
+
+    The nearest point of a triangle is the point's projection on its plane when that falls
+    inside the triangle, else the nearest point of one of its three edges.
+
+    Args:
+        points: (M, 3) query points, m.
+        triangles: (F, 3, 3) triangle vertices, m (degenerate triangles are allowed).
+
+    Returns:
+        (M, F) distances, m.
+    """
+    p = np.atleast_2d(np.asarray(points, dtype=np.float64))[:, None, :]  # (M, 1, 3)
+    a, b, c = (triangles[None, :, i, :] for i in range(3))  # (1, F, 3)
+    edge_dist = np.minimum(
+        np.minimum(_segment_distance(p, a, b), _segment_distance(p, b, c)),
+        _segment_distance(p, c, a),
+    )
+    n = np.cross(b - a, c - a)
+    n_norm = np.linalg.norm(n, axis=-1)
+    safe = np.where(n_norm > 0.0, n_norm, 1.0)[..., None]
+    unit = n / safe
+    height = np.einsum("mfi,mfi->mf", p - a, np.broadcast_to(unit, (p.shape[0], *unit.shape[1:])))
+    q = p - height[..., None] * unit  # projection on the plane
+    inside = n_norm > 0.0
+    for u, v in ((a, b), (b, c), (c, a)):
+        inside = inside & (
+            np.einsum("mfi,mfi->mf", np.cross(v - u, q - u), np.broadcast_to(n, q.shape)) >= 0.0
+        )
+    return np.where(inside, np.abs(height), edge_dist)
+
+
+def _blocks(m: int, f: int) -> tuple[int, int]:
+    """Point and triangle block sizes whose product stays within ``_BLOCK``."""
+    tri_step = max(1, min(f, _BLOCK))
+    return max(1, _BLOCK // tri_step), tri_step
+
+
+def triangle_distance(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
+    """Unsigned distance from each point to the nearest of a set of triangles.
+
+    Args:
+        points: (M, 3) query points, m.
+        triangles: (F, 3, 3) triangle vertices, m.
+
+    Returns:
+        (M,) distance, m (``inf`` when there is no triangle).
+    """
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    out = np.full(len(pts), np.inf)
+    pt_step, tri_step = _blocks(len(pts), len(triangles))
+    for i in range(0, len(pts), pt_step):
+        for k in range(0, len(triangles), tri_step):
+            d = point_triangle_distances(pts[i : i + pt_step], triangles[k : k + tri_step])
+            out[i : i + pt_step] = np.minimum(out[i : i + pt_step], d.min(axis=1))
+    return out
+
+
+def mesh_signed_distance(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
+    """Signed distance from points to a closed triangle mesh (negative inside).
+
+    The magnitude is the exact distance to the nearest triangle; the sign comes from the
+    generalised winding number (inside when > 1/2), so it is meaningful for closed meshes.
+
+    Args:
+        points: (M, 3) query points, m.
+        triangles: (F, 3, 3) triangle vertices, m.
+
+    Returns:
+        (M,) signed distance, m.
+    """
+    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
+    dist = triangle_distance(pts, triangles)
+    wind = np.zeros(len(pts))
+    pt_step, tri_step = _blocks(len(pts), len(triangles))
+    for i in range(0, len(pts), pt_step):
+        for k in range(0, len(triangles), tri_step):
+            wind[i : i + pt_step] += winding_number(
+                pts[i : i + pt_step], triangles[k : k + tri_step]
+            )
+    return np.where(wind > _WINDING_INSIDE, -dist, dist)

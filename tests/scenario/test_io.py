@@ -17,11 +17,10 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from uav_env.geometry import mesh_signed_distance, point_triangle_distances
 from uav_env.scenario import io
 from uav_env.scenario.io import (
     SceneChecks,
-    _mesh_signed_distance,
-    _point_triangle_distance,
     get_scene,
     list_scenes,
     load_scene,
@@ -691,7 +690,7 @@ def test_mesh_signed_distance_on_the_unit_cube() -> None:
         ]
     )
     expected = [-0.5, -0.2, 1.5, math.sqrt(2.0), math.sqrt(3.0), 0.0]
-    np.testing.assert_allclose(_mesh_signed_distance(points, tri), expected, atol=1e-12)
+    np.testing.assert_allclose(mesh_signed_distance(points, tri), expected, atol=1e-12)
 
 
 def test_point_triangle_distance_regions() -> None:
@@ -705,9 +704,9 @@ def test_point_triangle_distance_regions() -> None:
         ]
     )
     expected = [3.0, math.sqrt(2.0), 2.0, math.sqrt(0.5 + 1.0)]
-    np.testing.assert_allclose(_point_triangle_distance(points, tri)[:, 0], expected, atol=1e-12)
+    np.testing.assert_allclose(point_triangle_distances(points, tri)[:, 0], expected, atol=1e-12)
     degenerate = np.array([[[0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [1.0, 0.0, 0.0]]])
-    np.testing.assert_allclose(_point_triangle_distance([[1.0, 1.0, 0.0]], degenerate), [[1.0]])
+    np.testing.assert_allclose(point_triangle_distances([[1.0, 1.0, 0.0]], degenerate), [[1.0]])
 
 
 # --------------------------------------------------------------------------------------------

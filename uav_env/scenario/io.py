@@ -47,8 +47,8 @@ from uav_env.config import param, read_mapping
 from uav_env.geometry import (
     box_signed_distance,
     cylinder_signed_distance,
+    mesh_signed_distance,
     read_obj_vertices_faces,
-    winding_number,
 )
 from uav_env.scenario.scene import (
     Box,
@@ -86,9 +86,7 @@ _DYNAMIC_TYPES = ("box", "cylinder")
 _MOTIONS: tuple[MotionKind, ...] = ("linear", "bounce", "waypoints")
 _MOTION_FIELDS = ("velocity", "motion", "waypoints")
 _SEQUENCES = (list, tuple, np.ndarray)  # accepted as vectors (files give lists)
-_TRIANGLE_CHUNK = 4096  # triangles per block in the mesh distance / winding computations
 _SHOW_DEPTH = 3  # nesting shown in error messages (YAML aliases can make data cyclic)
-_WINDING_INSIDE = 0.5  # generalised winding number above which a point is inside a mesh
 
 
 @dataclass(frozen=True)
@@ -738,73 +736,8 @@ def _signed_distance(
     near = out <= min_clearance
     if near.any():
         triangles = world[faces]
-        out[near] = _mesh_signed_distance(points[near], triangles)
+        out[near] = mesh_signed_distance(points[near], triangles)
     return out
-
-
-def _mesh_signed_distance(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
-    """Signed distance from points to a closed triangle mesh (negative inside).
-
-    The magnitude is the exact distance to the nearest triangle; the sign comes from the
-    generalised winding number (inside when > 0.5), so it is meaningful for closed meshes.
-
-    Args:
-        points: (M, 3) query points, m.
-        triangles: (F, 3, 3) triangle vertices, m.
-
-    Returns:
-        (M,) signed distance, m.
-    """
-    p = np.atleast_2d(np.asarray(points, dtype=np.float64))
-    dist = np.full(len(p), np.inf)
-    wind = np.zeros(len(p))
-    for k in range(0, len(triangles), _TRIANGLE_CHUNK):
-        block = triangles[k : k + _TRIANGLE_CHUNK]
-        dist = np.minimum(dist, _point_triangle_distance(p, block).min(axis=1))
-        wind += winding_number(p, block)
-    return np.where(wind > _WINDING_INSIDE, -dist, dist)
-
-
-def _point_triangle_distance(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
-    """Euclidean distance from every point to every (filled) triangle.
-
-    The nearest point of a triangle is the point's projection on its plane when that falls
-    inside the triangle, else the nearest point of one of its three edges.
-
-    Args:
-        points: (M, 3) query points, m.
-        triangles: (F, 3, 3) triangle vertices, m (degenerate triangles are allowed).
-
-    Returns:
-        (M, F) distances, m.
-    """
-    p = np.atleast_2d(np.asarray(points, dtype=np.float64))[:, None, :]  # (M, 1, 3)
-    a, b, c = (triangles[None, :, i, :] for i in range(3))  # (1, F, 3)
-    edge_dist = np.minimum(
-        np.minimum(_segment_distance(p, a, b), _segment_distance(p, b, c)),
-        _segment_distance(p, c, a),
-    )
-    n = np.cross(b - a, c - a)
-    n_norm = np.linalg.norm(n, axis=-1)
-    safe = np.where(n_norm > 0.0, n_norm, 1.0)[..., None]
-    unit = n / safe
-    height = np.einsum("mfi,mfi->mf", p - a, np.broadcast_to(unit, (p.shape[0], *unit.shape[1:])))
-    q = p - height[..., None] * unit  # projection on the plane
-    inside = n_norm > 0.0
-    for u, v in ((a, b), (b, c), (c, a)):
-        inside = inside & (
-            np.einsum("mfi,mfi->mf", np.cross(v - u, q - u), np.broadcast_to(n, q.shape)) >= 0.0
-        )
-    return np.where(inside, np.abs(height), edge_dist)
-
-
-def _segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
-    """(M, F) distance from points p (M, 1, 3) to segments a–b (1, F, 3)."""
-    ab = b - a
-    length2 = np.einsum("...i,...i->...", ab, ab)
-    t = np.einsum("mfi,mfi->mf", p - a, np.broadcast_to(ab, (p.shape[0], *ab.shape[1:])))
-    t = np.clip(t / np.where(length2 > 0.0, length2, 1.0), 0.0, 1.0)
-    return np.asarray(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1))
 
 
 # --------------------------------------------------------------------------------------------

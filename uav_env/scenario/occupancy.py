@@ -37,8 +37,9 @@ from uav_env.geometry import (
     box_signed_distance,
     cylinder_aabb,
     cylinder_signed_distance,
+    mesh_signed_distance,
     read_obj_vertices_faces,
-    winding_number,
+    triangle_distance,
 )
 from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 
@@ -46,8 +47,6 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 IntArray = npt.NDArray[np.int64]
 Shape = Box | Cylinder | Mesh
-
-_CHUNK = 2_000_000  # largest (points x triangles) block evaluated at once in mesh distances
 
 
 # --------------------------------------------------------------------------------------------
@@ -67,70 +66,6 @@ def mesh_triangles(mesh: Mesh) -> FloatArray:
     tris = np.asarray(verts[faces])
     tris.flags.writeable = False
     return tris
-
-
-def _segment_distance(p: FloatArray, a: FloatArray, b: FloatArray) -> FloatArray:
-    """(M, F) distance from points p (M, 1, 3) to segments a-b (1, F, 3)."""
-    ab = b - a
-    denom = np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300)
-    t = np.clip(np.einsum("...i,...i->...", p - a, ab) / denom, 0.0, 1.0)
-    return np.asarray(np.linalg.norm(p - (a + t[..., None] * ab), axis=-1))
-
-
-def triangle_distance(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
-    """Unsigned distance from each point to the nearest of a set of triangles.
-
-    The distance to one triangle is the distance to its plane when the point projects inside
-    it, otherwise the distance to the nearest of its three edges.
-
-    Args:
-        points: (M, 3) query points, m.
-        triangles: (F, 3, 3) triangle vertices, m.
-
-    Returns:
-        (M,) distance, m (``inf`` when there is no triangle).
-    """
-    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
-    out = np.full(len(pts), np.inf)
-    if len(triangles) == 0 or len(pts) == 0:
-        return out
-    a, b, c = (triangles[None, :, k, :] for k in range(3))
-    n = np.cross(b - a, c - a)
-    n_norm = np.linalg.norm(n, axis=-1)
-    step = max(1, _CHUNK // len(triangles))
-    for lo in range(0, len(pts), step):
-        p = pts[lo : lo + step, None, :]
-        # inside test: the point's projection is on the inner side of all three edges
-        s1 = np.einsum("mfi,mfi->mf", np.cross(b - a, p - a), n)
-        s2 = np.einsum("mfi,mfi->mf", np.cross(c - b, p - b), n)
-        s3 = np.einsum("mfi,mfi->mf", np.cross(a - c, p - c), n)
-        inside = (s1 >= 0) & (s2 >= 0) & (s3 >= 0) & (n_norm > 0)
-        plane = np.abs(np.einsum("mfi,mfi->mf", p - a, n)) / np.maximum(n_norm, 1e-300)
-        edge = np.minimum(
-            np.minimum(_segment_distance(p, a, b), _segment_distance(p, b, c)),
-            _segment_distance(p, c, a),
-        )
-        out[lo : lo + step] = np.where(inside, plane, edge).min(axis=1)
-    return out
-
-
-def mesh_signed_distance(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:
-    """Signed distance to a closed triangle mesh (negative where the winding number > 1/2).
-
-    Args:
-        points: (M, 3) query points, m.
-        triangles: (F, 3, 3) triangle vertices, m.
-
-    Returns:
-        (M,) signed distance, m.
-    """
-    pts = np.atleast_2d(np.asarray(points, dtype=np.float64))
-    dist = triangle_distance(pts, triangles)
-    step = max(1, _CHUNK // max(len(triangles), 1))
-    inside = np.zeros(len(pts), dtype=bool)
-    for lo in range(0, len(pts), step):
-        inside[lo : lo + step] = winding_number(pts[lo : lo + step], triangles) > 0.5
-    return np.where(inside, -dist, dist)
 
 
 def _shapes_at(scene: Scene, t: float, include_dynamic: bool) -> list[Shape]:
