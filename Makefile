@@ -41,8 +41,14 @@ format: $(VENV)/.stamp-dev
 type: $(VENV)/.stamp-dev
 	$(BIN)/mypy
 
-bench: $(VENV)/.stamp-dev
+$(VENV)/.stamp-bench: $(VENV)/.stamp-dev
+	$(PIP) -e '.[dev,ompl,bench]'
+	touch $@
+
+bench: $(VENV)/.stamp-bench
 	$(BIN)/python scripts/bench_world.py
+	$(BIN)/python scripts/bench_planners.py
+	$(BIN)/python scripts/bench_env.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .mypy_cache .ruff_cache
