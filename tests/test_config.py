@@ -11,6 +11,7 @@ import pytest
 
 from uav_env.config import (
     Config,
+    DynamicsConfig,
     PlannerConfig,
     describe,
     load_config,
@@ -103,3 +104,26 @@ def test_saved_config_round_trips(tmp_path: Path) -> None:
 def test_override_of_a_single_group() -> None:
     p = override(PlannerConfig(), {"module_b": False})
     assert p == dataclasses.replace(PlannerConfig(), module_b=False)
+
+
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: PlannerConfig(n_max=-5), r"PlannerConfig\.n_max: -5 out of range, must be ≥ 0"),
+        (lambda: PlannerConfig(delta_max=float("nan")), r"PlannerConfig\.delta_max: expected a"),
+        (
+            lambda: PlannerConfig(module_b=1),  # type: ignore[arg-type]
+            r"PlannerConfig\.module_b: expected a boolean",
+        ),
+        (lambda: PlannerConfig(delta_min=5.0), r"PlannerConfig\.delta_min: 5.0 exceeds delta_max"),
+        (lambda: DynamicsConfig(dt=0.0), r"DynamicsConfig\.dt: 0.0 out of range, must be > 0"),
+    ],
+)
+def test_direct_construction_is_validated(build: typing.Callable[[], object], match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        build()
+
+
+def test_ints_in_float_fields_become_floats() -> None:
+    c = PlannerConfig(delta_max=3)
+    assert c.delta_max == 3.0 and isinstance(c.delta_max, float)

@@ -280,3 +280,17 @@ def test_single_queries_agree_with_batches(world: World) -> None:
     for i in range(len(pts)):
         assert world.segment_free(pts[i], ends[i], 0.8) == free[i]
     assert np.any(batch.obstacle_id >= world.num_static)  # the moved obstacles were seen
+
+
+def test_a_world_without_obstacles_answers_every_query() -> None:
+    w = World(_tiny_scene())
+    q = [[5.0, 5.0, 5.0], [6.0, 6.0, 6.0]]
+    h = w.closest_obstacles(q, 5.0)
+    assert np.all(np.isinf(h.distance)) and np.all(h.obstacle_id == -1)
+    np.testing.assert_array_equal(h.velocity, np.zeros((2, 3)))
+    assert np.all(w.clearance(q, 3.0) == 3.0)
+    assert w.nearby_obstacles(q, 5.0, 2).distance.shape == (2, 2)
+    assert np.all(w.segments_free(q, q[::-1], 0.8))
+    assert np.all(w.ray_cast(q, q[::-1]).obstacle_id == -1)
+    assert not np.any(w.contains(q))
+    w.close()

@@ -22,6 +22,7 @@ configuration next to a run's results.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import math
 import typing
@@ -65,13 +66,25 @@ def param(
     return field(default=default, metadata=meta)
 
 
+class Validated:
+    """Mixin for frozen config dataclasses: every field is checked on construction.
+
+    A value of the wrong type, a non-finite number or one outside the field's declared range
+    raises ``ValueError`` naming ``ClassName.field``; ints given for float fields become
+    floats. Subclasses with constraints between fields extend :meth:`__post_init__`.
+    """
+
+    def __post_init__(self) -> None:
+        check_fields(self, where=f"{type(self).__name__}.")
+
+
 # --------------------------------------------------------------------------------------------
 # Groups
 # --------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class WorldConfig:
+class WorldConfig(Validated):
     """Collision world (:class:`uav_env.world.World`) settings."""
 
     probe_radius: float = param(
@@ -91,7 +104,7 @@ class WorldConfig:
 
 
 @dataclass(frozen=True)
-class DynamicsConfig:
+class DynamicsConfig(Validated):
     """Damped double integrator of every UAV (SPEC §1, paper eq. 3)."""
 
     dt: float = param(
@@ -121,7 +134,7 @@ class DynamicsConfig:
 
 
 @dataclass(frozen=True)
-class SafetyConfig:
+class SafetyConfig(Validated):
     """Safety distances and sensing (SPEC §1)."""
 
     delta_safe: float = param(
@@ -161,7 +174,7 @@ class SafetyConfig:
 
 
 @dataclass(frozen=True)
-class PlannerConfig:
+class PlannerConfig(Validated):
     """Common RRT*-family parameters and the DASRRT* modules (SPEC §2, paper Table 1)."""
 
     n_max: int = param(7000, doc="iterations", symbol="N_max", eq="§5.1.1", lo=0)
@@ -249,7 +262,7 @@ class PlannerConfig:
 
 
 @dataclass(frozen=True)
-class LeaderConfig:
+class LeaderConfig(Validated):
     """Virtual leader and local-target selection (SPEC §4, paper §3.3)."""
 
     gamma1: float = param(1.2, doc="velocity damping", symbol="γ1", unit="1/s", eq="§3.3.1", lo=0.0)
@@ -310,7 +323,7 @@ class LeaderConfig:
 
 
 @dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(Validated):
     """Improved-APF formation controller and dual-mode switching (SPEC §3–§4)."""
 
     k1c: float = param(0.02, doc="inter-UAV barrier gain", symbol="k1c", eq="§3.2.1", lo=0.0)
@@ -377,7 +390,7 @@ class ControllerConfig:
 
 
 @dataclass(frozen=True)
-class RewardConfig:
+class RewardConfig(Validated):
     """Weights of the per-agent reward terms (:mod:`uav_env.rewards`)."""
 
     w_formation: float = param(0.1, doc="penalty per metre of formation error", lo=0.0)
@@ -389,7 +402,7 @@ class RewardConfig:
 
 
 @dataclass(frozen=True)
-class EnvConfig:
+class EnvConfig(Validated):
     """Episode settings of ``urban_formation_v0``."""
 
     max_cycles: int = param(4000, doc="steps before truncation", lo=1)
@@ -421,9 +434,15 @@ class Config:
 # --------------------------------------------------------------------------------------------
 
 
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """The resolved field types of a config class (cached: resolving them is slow)."""
+    return typing.get_type_hints(cls)
+
+
 def _check_value(cls: type, f: dataclasses.Field[Any], value: Any, where: str) -> Any:
     """Return ``value`` converted to the field's type, or raise ``ValueError``."""
-    hint = typing.get_type_hints(cls)[f.name]
+    hint = _hints(cls)[f.name]
     key = f"{where}{f.name}"
     if hint is bool:
         if not isinstance(value, bool):
@@ -477,19 +496,40 @@ def override(obj: T, values: Mapping[str, Any], *, where: str = "") -> T:
             changes[key] = override(current, value, where=f"{where}{key}.")
         else:
             changes[key] = _check_value(type(obj), fields[key], value, where)
-    new = dataclasses.replace(obj, **changes)
-    _cross_check(new, where)
-    return new
+    merged = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)} | changes
+    _cross_check(type(obj), merged, where)
+    return dataclasses.replace(obj, **changes)
 
 
-def _cross_check(obj: Any, where: str) -> None:
-    """Constraints between fields of one group."""
-    if isinstance(obj, LeaderConfig) and obj.ds_min > obj.ds_max:
-        raise ValueError(f"{where}ds_min: {obj.ds_min} exceeds ds_max {obj.ds_max}")
-    if isinstance(obj, PlannerConfig) and obj.delta_min > obj.delta_max:
-        raise ValueError(f"{where}delta_min: {obj.delta_min} exceeds delta_max {obj.delta_max}")
-    if isinstance(obj, ControllerConfig) and obj.k1min > obj.k1max:
-        raise ValueError(f"{where}k1min: {obj.k1min} exceeds k1max {obj.k1max}")
+def check_fields(obj: Any, where: str = "") -> None:
+    """Raise ``ValueError`` unless every scalar field of ``obj`` has its type and range.
+
+    Nested config groups are checked when they are built; ints in float fields are
+    converted in place (the dataclass is frozen, so through ``object.__setattr__``).
+    """
+    values = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            continue
+        checked = _check_value(type(obj), f, value, where)
+        if checked is not value:
+            object.__setattr__(obj, f.name, checked)
+        values[f.name] = checked
+    _cross_check(type(obj), values, where)
+
+
+def _cross_check(cls: type, v: Mapping[str, Any], where: str) -> None:
+    """Constraints between fields of one group (``v``: field values by name)."""
+    pairs = {
+        LeaderConfig: ("ds_min", "ds_max"),
+        PlannerConfig: ("delta_min", "delta_max"),
+        ControllerConfig: ("k1min", "k1max"),
+    }
+    if cls in pairs:
+        small, large = pairs[cls]
+        if v[small] > v[large]:
+            raise ValueError(f"{where}{small}: {v[small]} exceeds {large} {v[large]}")
 
 
 def read_mapping(path: str | Path) -> dict[str, Any]:
@@ -569,7 +609,9 @@ __all__ = [
     "PlannerConfig",
     "RewardConfig",
     "SafetyConfig",
+    "Validated",
     "WorldConfig",
+    "check_fields",
     "describe",
     "load_config",
     "override",

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import param
+from uav_env.config import Validated, param
 
 if TYPE_CHECKING:
     from uav_env.scenario.scene import Scene
@@ -52,7 +52,7 @@ _UAV_COLOURS = (
 
 
 @dataclass(frozen=True)
-class RenderConfig:
+class RenderConfig(Validated):
     """Size and content of the rendered image."""
 
     width: int = param(720, doc="image width", unit="px", lo=64, hi=4096)

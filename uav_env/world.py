@@ -455,7 +455,10 @@ class World:
                 hit = self._point_distance(cid, o, q[i], radius)
                 if hit is not None and hit[0] < dist[i]:
                     dist[i], point[i], normal[i], ids[i] = hit[0], hit[1], hit[2], o
-        vel = np.where((ids >= 0)[:, None], self._velocity[np.maximum(ids, 0)], 0.0)
+        vel = np.zeros((m, 3))
+        if qi:
+            seen = ids >= 0
+            vel[seen] = self._velocity[ids[seen]]
         return ObstacleHits(dist, point, normal, ids, vel)
 
     def clearance(self, points: npt.ArrayLike, radius: float = math.inf) -> FloatArray:

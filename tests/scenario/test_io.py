@@ -463,8 +463,12 @@ def test_min_clearance_demands_a_margin() -> None:
         "start: [16, 30, 5] is 0.5 m from static[0] (box), closer than min_clearance = 0.8 m",
         checks=SceneChecks(min_clearance=0.8),
     )
-    with pytest.raises(ValueError, match=r"SceneChecks\.min_clearance: must be a finite number"):
+    with pytest.raises(
+        ValueError, match=r"SceneChecks\.min_clearance: -1.0 out of range, must be ≥ 0"
+    ):
         SceneChecks(min_clearance=-1.0)
+    with pytest.raises(ValueError, match=r"SceneChecks\.min_clearance: expected a finite number"):
+        SceneChecks(min_clearance=float("inf"))
 
 
 def test_formation_shape_errors() -> None:

@@ -41,7 +41,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from uav_env.config import PlannerConfig, override, param
+from uav_env.config import PlannerConfig, Validated, override, param
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 
 FloatArray = npt.NDArray[np.float64]
@@ -54,7 +54,7 @@ SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3, 1.0)  # tree snapshots for growth pictures (
 
 
 @dataclass(frozen=True)
-class BITStarConfig:
+class BITStarConfig(Validated):
     """BIT* parameters (paper Table 1) and our implementation limits."""
 
     n_samples: int = param(
@@ -98,6 +98,7 @@ class BITStarConfig:
     )
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         if self.r_min > self.r_max:
             raise ValueError(f"bit_star.r_min: {self.r_min} exceeds r_max {self.r_max}")
 

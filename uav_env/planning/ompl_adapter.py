@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, override, param
+from uav_env.config import PlannerConfig, Validated, override, param
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.planning.metrics import check_path, path_length
 
@@ -56,7 +56,7 @@ _process_seed: int | None = None  # the OMPL seed of this process, once set
 
 
 @dataclass(frozen=True)
-class OMPLConfig:
+class OMPLConfig(Validated):
     """Adapter settings (ours; OMPL's own defaults otherwise)."""
 
     resolution_m: float = param(

@@ -43,7 +43,7 @@ import numpy as np
 import numpy.typing as npt
 import yaml
 
-from uav_env.config import param, read_mapping
+from uav_env.config import Validated, param, read_mapping
 from uav_env.geometry import (
     box_signed_distance,
     cylinder_signed_distance,
@@ -90,7 +90,7 @@ _SHOW_DEPTH = 3  # nesting shown in error messages (YAML aliases can make data c
 
 
 @dataclass(frozen=True)
-class SceneChecks:
+class SceneChecks(Validated):
     """Thresholds of the placement checks of :func:`scene_from_dict`."""
 
     min_clearance: float = param(
@@ -101,13 +101,6 @@ class SceneChecks:
         unit="m",
         lo=0.0,
     )
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.min_clearance) and self.min_clearance >= 0.0):
-            raise ValueError(
-                "SceneChecks.min_clearance: must be a finite number ≥ 0, "
-                f"got {self.min_clearance!r}"
-            )
 
 
 # --------------------------------------------------------------------------------------------

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import param
+from uav_env.config import check_fields, param
 from uav_env.geometry import box_signed_distance, cylinder_signed_distance
 from uav_env.scenario import occupancy
 from uav_env.scenario.io import validate_scene
@@ -177,23 +177,7 @@ class RandomCityConfig:
     max_attempts: int = param(10, doc="draws before giving up", lo=1)
 
     def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            where = f"RandomCityConfig.{f.name}"
-            expect = int if isinstance(f.default, int) else float
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"{where}: expected a number, got {value!r}")
-            if expect is int and not isinstance(value, int):
-                raise ValueError(f"{where}: expected an integer, got {value!r}")
-            if not math.isfinite(value):
-                raise ValueError(f"{where}: expected a finite number, got {value!r}")
-            lo, hi, lo_open = f.metadata["lo"], f.metadata["hi"], f.metadata["lo_open"]
-            if lo is not None and (value < lo or (lo_open and value == lo)):
-                raise ValueError(
-                    f"{where}: {value!r} out of range, must be {'>' if lo_open else '≥'} {lo}"
-                )
-            if hi is not None and value > hi:
-                raise ValueError(f"{where}: {value!r} out of range, must be ≤ {hi}")
+        check_fields(self, where="RandomCityConfig.")
         self._cross_check()
 
     def _cross_check(self) -> None:
