@@ -48,8 +48,15 @@ def saturate_norm(x: npt.ArrayLike, limit: float) -> FloatArray:
     """
     if not (math.isfinite(limit) and limit >= 0.0):
         raise ValueError(f"limit: must be a finite number ≥ 0, got {limit!r}")
-    a = _as_vectors(x, "x")
-    norm = np.linalg.norm(a, axis=-1, keepdims=True)
+    return _saturate_unchecked(_as_vectors(x, "x"), limit)
+
+
+def _saturate_unchecked(a: FloatArray, limit: float) -> FloatArray:
+    """:func:`saturate_norm` without input checks, for callers whose ``a`` is a finite
+    float64 (..., 3) array and ``limit`` a finite number ≥ 0 (the env's hot loop)."""
+    # ‖x‖ as np.linalg.norm computes it (sqrt of the add-reduced squares), without its
+    # per-call dispatch overhead; the result is bit-identical.
+    norm = np.sqrt(np.add.reduce(a * a, axis=-1, keepdims=True))
     # scale = min(1, limit / ‖x‖); rows with ‖x‖ = 0 keep scale 1.
     scale = np.minimum(1.0, limit / np.where(norm > 0.0, norm, 1.0))
     return np.asarray(a * scale)
@@ -89,10 +96,59 @@ def step_double_integrator(
     p_a, v_a, u_a = _as_vectors(p, "p"), _as_vectors(v, "v"), _as_vectors(u, "u")
     if not (p_a.shape == v_a.shape == u_a.shape):
         raise ValueError(f"p, v, u: shapes differ: p {p_a.shape}, v {v_a.shape}, u {u_a.shape}")
-    u_sat = saturate_norm(u_a, u_max)
-    v_new = saturate_norm((1.0 - gamma * dt) * v_a + u_sat * dt, v_max)
-    p_new = p_a + v_new * dt
+    if not (math.isfinite(u_max) and u_max >= 0.0):
+        raise ValueError(f"limit: must be a finite number ≥ 0, got {u_max!r}")
+    if not (math.isfinite(v_max) and v_max >= 0.0):
+        raise ValueError(f"limit: must be a finite number ≥ 0, got {v_max!r}")
+    return _step_unchecked(p_a, v_a, u_a, dt, gamma, u_max, v_max)
+
+
+def _step_unchecked(
+    p: FloatArray,
+    v: FloatArray,
+    u: FloatArray,
+    dt: float,
+    gamma: float,
+    u_max: float,
+    v_max: float,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`step_double_integrator` without input checks: ``p``, ``v``, ``u`` finite float64
+    arrays of one shape (..., 3) and valid parameters, as the env guarantees after validating
+    its actions once per step."""
+    u_sat = _saturate_unchecked(u, u_max)
+    v_new = _saturate_unchecked((1.0 - gamma * dt) * v + u_sat * dt, v_max)
+    p_new = p + v_new * dt
     return p_new, v_new
+
+
+def _step_one(
+    p: FloatArray,
+    v: FloatArray,
+    u: FloatArray,
+    dt: float,
+    gamma: float,
+    u_max: float,
+    v_max: float,
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`_step_unchecked` of one body, (3,) arrays (the virtual leader), in Python floats.
+
+    For three components NumPy's per-call overhead dominates, so the same operations run on
+    floats: the norm ``sqrt((x² + y²) + z²)`` is the order in which NumPy's reduction adds
+    three squares, ``min`` equals ``np.minimum`` on non-NaN values, and + − × ÷ and sqrt are
+    correctly rounded either way, so the result equals the array version (tested).
+    """
+    ux, uy, uz = u.tolist()
+    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+    scale = min(1.0, u_max / (norm if norm > 0.0 else 1.0))
+    ux, uy, uz = ux * scale, uy * scale, uz * scale
+    keep = 1.0 - gamma * dt
+    vx, vy, vz = v.tolist()
+    vx, vy, vz = keep * vx + ux * dt, keep * vy + uy * dt, keep * vz + uz * dt
+    norm = math.sqrt(vx * vx + vy * vy + vz * vz)
+    scale = min(1.0, v_max / (norm if norm > 0.0 else 1.0))
+    vx, vy, vz = vx * scale, vy * scale, vz * scale
+    px, py, pz = p.tolist()
+    return np.array([px + vx * dt, py + vy * dt, pz + vz * dt]), np.array([vx, vy, vz])
 
 
 def integrate(
@@ -115,6 +171,13 @@ def integrate(
     return step_double_integrator(
         p, v, u, dt=cfg.dt, gamma=cfg.gamma, u_max=cfg.u_max, v_max=cfg.v_max
     )
+
+
+def _integrate_unchecked(
+    p: FloatArray, v: FloatArray, u: FloatArray, cfg: DynamicsConfig
+) -> tuple[FloatArray, FloatArray]:
+    """:func:`integrate` for already-validated finite (N, 3) float64 arrays (the env's step)."""
+    return _step_unchecked(p, v, u, cfg.dt, cfg.gamma, cfg.u_max, cfg.v_max)
 
 
 __all__ = ["integrate", "saturate_norm", "step_double_integrator"]

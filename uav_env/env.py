@@ -18,11 +18,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
-from pettingzoo import AECEnv, ParallelEnv  # type: ignore[import-untyped]
-from pettingzoo.utils.conversions import parallel_to_aec  # type: ignore[import-untyped]
+from pettingzoo import AECEnv, ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
 
 from uav_env.config import Config, load_config, param
-from uav_env.dynamics import integrate, saturate_norm
+from uav_env.dynamics import _integrate_unchecked, _saturate_unchecked
 from uav_env.formation import formation_offsets, initial_positions
 from uav_env.leader import GlobalPath, VirtualLeader
 from uav_env.metrics import Trajectory, formation_summary
@@ -37,11 +37,11 @@ from uav_env.mission import (
 from uav_env.perception import (
     ObservationLayout,
     ObservationScale,
-    encode_observations,
+    _encode_unchecked,
     lidar_directions,
 )
 from uav_env.render import HumanViewer, RenderConfig, Renderer, display_available
-from uav_env.rewards import reward_terms, total_reward
+from uav_env.rewards import _reward_terms_unchecked, _total_unchecked
 from uav_env.scenario.scene import Scene
 
 if TYPE_CHECKING:
@@ -576,7 +576,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 raise ValueError(f"actions[{agent!r}]: not finite: {stacked[k].tolist()}")
             a[rows] = stacked
         u_max = self.config.dynamics.u_max
-        return saturate_norm(np.clip(a, -1.0, 1.0) * u_max, u_max)
+        return _saturate_unchecked(np.clip(a, -1.0, 1.0) * u_max, u_max)
 
     def step(
         self, actions: dict[str, Any]
@@ -603,11 +603,13 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             raise RuntimeError("step() called before reset()")
         if self._done:
             raise RuntimeError("step() called after the episode ended; call reset()")
+        # Validated once here; the pure modules below get checked arrays and run their
+        # unchecked variants (same arithmetic, no per-call validation).
         u = self._validate_actions(actions)
         dyn = self.config.dynamics
         alive = self._alive
         live_agents = self.agents
-        p_new, v_new = integrate(self._p, self._v, u, dyn)
+        p_new, v_new = _integrate_unchecked(self._p, self._v, u, dyn)
         every = len(live_agents) == self.num_uavs
         if every:
             self._p, self._v = p_new, v_new
@@ -634,7 +636,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             self._settled + 1 if (reached and mean_err < self.config.env.settle_error) else 0
         )
         success = self._settled >= self.episode_config.settle_steps
-        terms = reward_terms(
+        terms = _reward_terms_unchecked(
             e_norm,
             progress,
             info["min_obs"],
@@ -645,7 +647,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             self.config.safety,
             dyn.u_max,
         )
-        reward = total_reward(terms)
+        reward = _total_unchecked(terms)
         self._terms = terms
 
         dies = lost | (collided if self.config.env.terminate_on_collision else False)
@@ -697,14 +699,14 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         alive = self._alive
         every = bool(alive.all())
         p, v = self._p, self._v
-        points = np.vstack([p, leader.p[None, :]])
+        points = np.concatenate([p, leader.p[None, :]])
         hits = world.nearby_obstacles(points, scfg.r_u, k)
         dist = hits.distance
         mask = np.isfinite(dist)
-        obs_pts = np.where(mask[..., None], hits.point, 0.0)
-        obs_vel = hits.velocity
+        obs_pts = np.where(mask[..., None], hits.point, 0.0)  # finite: 0 where nothing sensed
+        obs_vel = hits.velocity  # finite: 0 where nothing sensed
         if step_leader:
-            leader.step(
+            leader._step_unchecked(
                 p if every else p[alive], self._offsets if every else self._offsets[alive],
                 obs_pts[n], obs_vel[n], mask[n], self.config.dynamics.dt,
             )  # fmt: skip
@@ -731,12 +733,12 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             ends = origins + np.tile(self._lidar_dirs, (n, 1))
             lidar = world.ray_cast(origins, ends).fraction.reshape(n, nl)
         path_point = leader.nearest_point
-        obs = encode_observations(
+        obs = _encode_unchecked(
             self.layout,
             p, v, e_p, e_v, lp, lv, target, path_point,
             self.episode_config.comm_range,
             obs_pts[:n, : ecfg.k_obstacles], obs_vel[:n, : ecfg.k_obstacles],
-            mask[:n, : ecfg.k_obstacles], alive, lidar, self._obs_scale,
+            mask[:n, : ecfg.k_obstacles], alive, lidar, self._obs_scale, self._off_diagonal,
         )  # fmt: skip
         infos = [
             {
@@ -772,7 +774,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         tr["p"].append(self._p)
         tr["v"].append(self._v)
         tr["e_p"].append(self._e_p)
-        tr["leader_p"].append(self._leader.p.copy())
+        tr["leader_p"].append(self._leader.p)  # .p is a copy
         tr["min_obs"].append(self._min_obs)
         tr["alive"].append(alive.copy())
 

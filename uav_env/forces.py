@@ -143,6 +143,20 @@ def apf_gradient_force(
     Raises:
         ValueError: shapes inconsistent, non-finite positions or goal, bad radius.
     """
+    pa, pts, vel, mask, g = _check_apf_inputs(p, obs_points, obs_vel, obs_mask, goal)
+    r_u = _positive(r_u, "r_u")
+    rho_min = _positive(rho_min, "rho_min")
+    return _apf_unchecked(pa, pts, vel, mask, g, k2o, k3o, n, r_u, rho_min)
+
+
+def _check_apf_inputs(
+    p: npt.ArrayLike,
+    obs_points: npt.ArrayLike,
+    obs_vel: npt.ArrayLike,
+    obs_mask: npt.ArrayLike,
+    goal: npt.ArrayLike,
+) -> tuple[FloatArray, FloatArray, FloatArray, BoolArray, FloatArray]:
+    """The inputs of :func:`apf_gradient_force` as arrays, checked (ValueError naming them)."""
     pa = _rows(p, "p")
     n_uav = pa.shape[0]
     pts = np.asarray(obs_points, dtype=np.float64)
@@ -159,8 +173,22 @@ def apf_gradient_force(
     g = np.asarray(goal, dtype=np.float64)
     if g.shape != (3,) or not np.all(np.isfinite(g)):
         raise ValueError(f"goal: expected a finite (3,) vector, got shape {g.shape}")
-    r_u = _positive(r_u, "r_u")
-    rho_min = _positive(rho_min, "rho_min")
+    return pa, pts, vel, mask, g
+
+
+def _apf_unchecked(
+    pa: FloatArray,
+    pts: FloatArray,
+    vel: FloatArray,
+    mask: BoolArray,
+    g: FloatArray,
+    k2o: float,
+    k3o: float,
+    n: float,
+    r_u: float,
+    rho_min: float,
+) -> tuple[FloatArray, npt.NDArray[np.int64]]:
+    """:func:`apf_gradient_force` on inputs already checked by :func:`_check_apf_inputs`."""
     valid = mask & np.all(np.isfinite(pts), axis=2) & np.all(np.isfinite(vel), axis=2)
     pts = np.where(valid[..., None], pts, 0.0)
     vel = np.where(valid[..., None], vel, 0.0)
@@ -189,6 +217,75 @@ def apf_gradient_force(
     att_mag = (0.5 * n * k1o * gap**2).sum(axis=1) * pow_n1  # (N,)
     force = rep_sum - att_mag[:, None] * goal_unit
     return np.asarray(force), active.sum(axis=1).astype(np.int64)
+
+
+def _apf_one(
+    p: FloatArray,
+    pts: FloatArray,
+    vel: FloatArray,
+    mask: BoolArray,
+    g: FloatArray,
+    k2o: float,
+    k3o: float,
+    n: float,
+    r_u: float,
+    rho_min: float,
+) -> tuple[FloatArray, int]:
+    """:func:`apf_gradient_force` of a single position (the virtual leader's case), fast.
+
+    The same arithmetic as :func:`_apf_unchecked` in the same order on the same contiguous
+    arrays, so the result equals the general path (tested on random inputs); only the (N,)
+    goal-distance terms become Python scalars and the (N,)-shaped ``where`` guards become
+    branches, which is where the general path spends most of its time for N = 1. The
+    powers ``ρ_g^n`` stay NumPy array powers: NumPy's SIMD ``power`` rounds differently from
+    ``math.pow``.
+
+    Args:
+        p: (3,) position, m.
+        pts: (K, 3) obstacle points, m, all finite (masked ones anywhere).
+        vel: (K, 3) obstacle velocities, m/s, all finite.
+        mask: (K,) bool, True for a valid point.
+        g: (3,) goal, m.
+        k2o, k3o, n, r_u, rho_min: as :func:`apf_gradient_force` (already checked).
+
+    Returns:
+        ``(force, count)``: (3,) force, m/s², and the number of points that acted. With no
+        point acting the force is exactly zero (the general path may give ``-0.0`` there).
+    """
+    diff = p - pts  # (K, 3)  p − p_o
+    # ‖·‖ as np.linalg.norm(axis=1) computes it (same ufuncs, same order)
+    rho_raw = np.sqrt(np.add.reduce(diff * diff, axis=1))
+    active = mask & (rho_raw <= r_u)
+    count = int(np.count_nonzero(active))
+    if count == 0:  # nothing within r_u: every term below is multiplied by gap = 0
+        return np.zeros(3), 0
+    rho = np.maximum(rho_raw, rho_min)
+    if rho_raw.all():  # the usual case: no obstacle point exactly at p
+        unit = diff / rho_raw[:, None]
+    else:
+        unit = np.divide(
+            diff, rho_raw[:, None], out=np.zeros_like(diff), where=rho_raw[:, None] > 0
+        )
+    k1o = velocity_adaptive_gain(np.sqrt(np.add.reduce(vel * vel, axis=1)), k2o, k3o)  # (K,)
+    gap = np.where(active, np.maximum(1.0 / rho - 1.0 / r_u, 0.0), 0.0)  # (K,)
+
+    to_goal = p - g
+    x, y, z = to_goal.tolist()
+    rho_g = math.sqrt(x * x + y * y + z * z)  # = the reduce-based norm for three squares
+    if rho_g <= 0.0:  # at the goal
+        goal_unit = np.zeros(3)
+        pow_n = 0.0 if n > 0 else 1.0
+        pow_n1 = 0.0
+    else:
+        goal_unit = to_goal / rho_g
+        rho_g_arr = np.array([rho_g])
+        pow_n = float((rho_g_arr**n)[0])
+        pow_n1 = float((rho_g_arr ** (n - 1.0))[0])
+
+    rep = (k1o * gap / rho**2)[:, None] * unit  # (K, 3)
+    rep_sum = rep.sum(axis=0) * pow_n
+    att_mag = float((0.5 * n * k1o * gap**2).sum()) * pow_n1
+    return np.asarray(rep_sum - att_mag * goal_unit), count
 
 
 def obstacle_force(

@@ -25,10 +25,11 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from uav_env.config import DynamicsConfig, LeaderConfig, param
-from uav_env.dynamics import step_double_integrator
-from uav_env.forces import apf_gradient_force
+from uav_env.dynamics import _step_one
+from uav_env.forces import _apf_one, _check_apf_inputs
 
 FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,12 @@ class GlobalPath:
         self._seg_len = seg_len
         self._s = np.concatenate([[0.0], np.cumsum(seg_len)])
         self._curv = self._menger(pts)
+        # precomputed for the per-step queries
+        self._starts = pts[:-1]
+        self._seg_len2 = seg_len**2
+        self._seg_lo, self._seg_hi = self._s[:-1], self._s[1:]
+        self._columns = tuple(np.ascontiguousarray(pts[:, k]) for k in range(3))
+        self._length = float(self._s[-1])
 
     @staticmethod
     def _menger(pts: FloatArray) -> FloatArray:
@@ -134,7 +141,7 @@ class GlobalPath:
     @property
     def length(self) -> float:
         """Total length, m."""
-        return float(self._s[-1])
+        return self._length
 
     @property
     def curvature(self) -> FloatArray:
@@ -154,27 +161,49 @@ class GlobalPath:
             ``(index, point, s)``: the vertex nearest to the closest point (the one whose
             curvature applies), the (3,) closest point on the polyline, its arc length, m.
         """
-        q = _vec3(p, "p")
-        rel = q - self._points[:-1]
-        t = np.clip(np.einsum("ij,ij->i", rel, self._seg) / self._seg_len**2, 0.0, 1.0)
-        proj = self._points[:-1] + t[:, None] * self._seg
-        dist = np.linalg.norm(proj - q, axis=1)
+        return self._nearest(_vec3(p, "p"), s_range)
+
+    def _nearest(
+        self, q: FloatArray, s_range: tuple[float, float] | None
+    ) -> tuple[int, FloatArray, float]:
+        """:meth:`nearest` of a checked finite (3,) point.
+
+        With a window, only the segments overlapping it (a contiguous run, found by binary
+        search on the arc lengths) are projected on; when none overlaps, all are. The
+        per-segment arithmetic is the same either way, so the result does not depend on
+        how many segments are searched.
+        """
+        lo_seg, hi_seg = 0, len(self._seg_len)
         if s_range is not None:
             lo, hi = s_range
-            seg_lo, seg_hi = self._s[:-1], self._s[1:]
-            inside = (seg_hi >= lo) & (seg_lo <= hi)
-            if np.any(inside):
-                dist = np.where(inside, dist, np.inf)
-        i = int(np.argmin(dist))
-        index = i if t[i] < 0.5 else i + 1
-        return index, proj[i].copy(), float(self._s[i] + t[i] * self._seg_len[i])
+            if not (math.isnan(lo) or math.isnan(hi)):  # NaN bounds overlap nothing
+                # overlapping segments i: s_hi[i] >= lo and s_lo[i] <= hi (both monotone in i)
+                first = int(self._seg_hi.searchsorted(lo, side="left"))
+                last = int(self._seg_lo.searchsorted(hi, side="right"))
+                if first < last:
+                    lo_seg, hi_seg = first, last
+        window = slice(lo_seg, hi_seg)
+        starts, seg = self._starts[window], self._seg[window]
+        rel = q - starts
+        t = (np.einsum("ij,ij->i", rel, seg) / self._seg_len2[window]).clip(0.0, 1.0)
+        proj = starts + t[:, None] * seg
+        diff = proj - q
+        dist = np.sqrt(np.add.reduce(diff * diff, axis=1))  # as np.linalg.norm(axis=1)
+        j = int(dist.argmin())
+        i = lo_seg + j
+        index = i if t[j] < 0.5 else i + 1
+        return index, proj[j].copy(), float(self._s[i] + t[j] * self._seg_len[i])
 
     def point_at(self, s: float) -> FloatArray:
         """(3,) point at arc length ``s`` (clipped to ``[0, length]``), m."""
         if not math.isfinite(s):
             raise ValueError(f"s: must be finite, got {s!r}")
-        sc = min(max(float(s), 0.0), self.length)
-        return np.array([np.interp(sc, self._s, self._points[:, k]) for k in range(3)])
+        return self._point_at(float(s))
+
+    def _point_at(self, s: float) -> FloatArray:
+        """:meth:`point_at` of a finite ``s``."""
+        sc = min(max(s, 0.0), self._length)
+        return np.array([np.interp(sc, self._s, col) for col in self._columns])
 
 
 def lookahead_step(kappa: float, cfg: LeaderConfig) -> float:
@@ -195,6 +224,13 @@ def lookahead_step(kappa: float, cfg: LeaderConfig) -> float:
     # 1/(1 + exp(−x)) = expit(x); stable for large |x|.
     sig = float(expit(cfg.alpha * (kappa - cfg.kappa_th)))
     return cfg.ds_min + (cfg.ds_max - cfg.ds_min) * (1.0 - sig)
+
+
+def _lookahead_steps(kappa: FloatArray, cfg: LeaderConfig) -> FloatArray:
+    """:func:`lookahead_step` of every entry of a finite, ≥ 0 curvature array (same values:
+    the same ufunc and arithmetic, elementwise)."""
+    sig = expit(cfg.alpha * (kappa - cfg.kappa_th))
+    return np.asarray(cfg.ds_min + (cfg.ds_max - cfg.ds_min) * (1.0 - sig))
 
 
 class VirtualLeader:
@@ -230,13 +266,15 @@ class VirtualLeader:
         self._target = path.point_at(0.0)
         self._forces: dict[str, FloatArray] = {}
         self._ready = False
+        # Δs of every path vertex, looked up by the nearest vertex each step
+        self._ds = _lookahead_steps(path.curvature, cfg)
 
     # ---------------------------------------------------------------------------- state
     def reset(self, p0: npt.ArrayLike, v0: npt.ArrayLike | None = None) -> None:
         """Place the leader at ``p0`` (m) with velocity ``v0`` (m/s, default 0)."""
         self._p = _vec3(p0, "p0").copy()
         self._v = np.zeros(3) if v0 is None else _vec3(v0, "v0").copy()
-        self._index, self._nearest, self._s = self.path.nearest(self._p)
+        self._index, self._nearest, self._s = self.path._nearest(self._p, None)
         self._target = self._select_target()
         self._forces = {}
         self._ready = True
@@ -273,21 +311,26 @@ class VirtualLeader:
 
     def k_form(self) -> float:
         """Formation-centre gain ``k_form0 exp(−γ2/‖p_0 − goal‖)``, 0 within ``δ_goal``."""
-        d = float(np.linalg.norm(self._p - self.goal))
+        d = self._goal_distance()
         if d <= self.cfg.delta_goal or d == 0.0:
             return 0.0
         return self.cfg.k_form0 * math.exp(-self.cfg.gamma2 / d)
 
+    def _goal_distance(self) -> float:
+        """‖p_0 − goal‖, m, as np.linalg.norm computes it for a vector (sqrt of the dot)."""
+        diff = self._p - self.goal
+        return math.sqrt(float(diff.dot(diff)))
+
     def reached_goal(self, tol: float) -> bool:
         """Whether the leader is within ``tol`` m of the goal."""
-        return bool(np.linalg.norm(self._p - self.goal) <= tol)
+        return self._goal_distance() <= tol
 
     # ---------------------------------------------------------------------------- step
     def _select_target(self) -> FloatArray:
-        ds = lookahead_step(float(self.path.curvature[self._index]), self.cfg)
+        ds = float(self._ds[self._index])  # lookahead_step(κ of the nearest vertex)
         if self.path.length - self._s < ds:
             return self.goal.copy()
-        return self.path.point_at(self._s + ds)
+        return self.path._point_at(self._s + ds)
 
     def step(
         self,
@@ -327,36 +370,66 @@ class VirtualLeader:
         pts = np.asarray(obs_points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"obs_points: expected shape (K, 3), got {pts.shape}")
-
-        ex = self.extra
-        f_att = self.cfg.k_att * (self._target - self._p)
-        f_rep, _ = apf_gradient_force(
+        _, pts3, vel3, mask2, _ = _check_apf_inputs(
             self._p[None, :],
             pts[None],
             np.asarray(obs_vel, dtype=np.float64)[None],
             np.asarray(obs_mask)[None],
             self.goal,
-            k2o=self.cfg.k_rep,
-            k3o=ex.k3_rep,
-            n=ex.n_rep,
-            r_u=ex.r_rep,
-            rho_min=ex.rho_min,
         )
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"dt: must be a finite number > 0, got {dt!r}")
+        # points or velocities that are not finite do not act (as masked ones)
+        valid = (
+            mask2[0] & np.all(np.isfinite(pts3[0]), axis=1) & np.all(np.isfinite(vel3[0]), axis=1)
+        )
+        pts_ok = np.where(valid[:, None], pts3[0], 0.0)
+        vel_ok = np.where(valid[:, None], vel3[0], 0.0)
+        self._step_unchecked(fp, d, pts_ok, vel_ok, valid, dt)
+
+    def _step_unchecked(
+        self,
+        follower_p: FloatArray,
+        offsets: FloatArray,
+        obs_points: FloatArray,
+        obs_vel: FloatArray,
+        obs_mask: BoolArray,
+        dt: float,
+    ) -> None:
+        """:meth:`step` for inputs the caller has checked (the env, once per step).
+
+        Args:
+            follower_p: (N, 3) finite float64 follower positions, m (N may be 0).
+            offsets: (N, 3) finite float64 offsets, m.
+            obs_points: (K, 3) float64 obstacle points, m, **all finite** (any value where
+                masked).
+            obs_vel: (K, 3) finite float64 velocities, m/s.
+            obs_mask: (K,) bool.
+            dt: step, s, finite and > 0.
+        """
+        ex = self.extra
+        f_att = self.cfg.k_att * (self._target - self._p)
+        f_rep, _ = _apf_one(
+            self._p, obs_points, obs_vel, obs_mask, self.goal,
+            self.cfg.k_rep, ex.k3_rep, ex.n_rep, ex.r_rep, ex.rho_min,
+        )  # fmt: skip
         k_form = self.k_form()
-        f_form = k_form * (np.mean(fp - d, axis=0) - self._p) if fp.shape[0] > 0 else np.zeros(3)
-        u = f_att + f_rep[0] + f_form
-        self._forces = {"att": f_att, "rep": f_rep[0], "form": f_form, "k_form": np.array(k_form)}
-        self._p, self._v = step_double_integrator(
-            self._p,
-            self._v,
-            u,
-            dt=dt,
-            gamma=self.cfg.gamma1,
-            u_max=self.dyn.u_max,
-            v_max=self.dyn.v_max,
+        n = follower_p.shape[0]
+        if n > 0:
+            # the centre as np.mean(axis=0) computes it: sum, then divide by the count
+            centre = np.add.reduce(follower_p - offsets, axis=0) / n
+            f_form = k_form * (centre - self._p)
+        else:
+            f_form = np.zeros(3)
+        u = f_att + f_rep + f_form
+        self._forces = {"att": f_att, "rep": f_rep, "form": f_form, "k_form": np.array(k_form)}
+        self._p, self._v = _step_one(
+            self._p, self._v, u, dt, self.cfg.gamma1, self.dyn.u_max, self.dyn.v_max
         )
         w = ex.search_window
-        self._index, self._nearest, self._s = self.path.nearest(self._p, (self._s - w, self._s + w))
+        self._index, self._nearest, self._s = self.path._nearest(
+            self._p, (self._s - w, self._s + w)
+        )
         self._target = self._select_target()
 
 

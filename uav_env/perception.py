@@ -26,6 +26,7 @@ are all zero (mask 0). Whatever a UAV cannot perceive is not in its observation.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -99,6 +100,9 @@ class ObservationLayout:
     n_lidar: int = 0
     slices: dict[str, slice] = field(init=False, repr=False, compare=False)
     size: int = field(init=False, repr=False, compare=False)
+    # float64 copies of low / high for clipping (built once: the properties return new arrays)
+    _low64: FloatArray = field(init=False, repr=False, compare=False)
+    _high64: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("k_neighbours", "k_obstacles", "n_lidar"):
@@ -116,6 +120,8 @@ class ObservationLayout:
             start += sizes[name]
         object.__setattr__(self, "slices", slices)
         object.__setattr__(self, "size", start)
+        object.__setattr__(self, "_low64", self.low.astype(np.float64))
+        object.__setattr__(self, "_high64", self.high.astype(np.float64))
 
     @property
     def low(self) -> Float32Array:
@@ -198,17 +204,28 @@ def nearest_neighbours(
         and whether the slot holds a neighbour.
     """
     n = p.shape[0]
-    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
-    ok = alive[None, :] & ~np.eye(n, dtype=bool) & (d <= comm_range)
-    d = np.where(ok, d, np.inf)
+    return _nearest_neighbours(p, alive, k, comm_range, ~np.eye(n, dtype=bool))
+
+
+def _nearest_neighbours(
+    p: FloatArray, alive: BoolArray, k: int, comm_range: float, off_diagonal: BoolArray
+) -> tuple[npt.NDArray[np.int64], BoolArray]:
+    """:func:`nearest_neighbours` with the (N, N) ``~eye`` mask given (the env caches it)."""
+    n = p.shape[0]
+    diff = p[:, None, :] - p[None, :, :]
+    d = np.sqrt(np.add.reduce(diff * diff, axis=2))  # = np.linalg.norm(diff, axis=2)
+    ok = d <= comm_range
+    ok &= off_diagonal
+    ok &= alive  # broadcast over rows: alive[None, :]
     kk = min(k, max(n - 1, 0))
     index = np.zeros((n, k), dtype=np.int64)
     valid = np.zeros((n, k), dtype=bool)
     if kk > 0:
-        order = np.argsort(d, axis=1, kind="stable")[:, :kk]
-        index[:, :kk] = order
-        valid[:, :kk] = np.isfinite(np.take_along_axis(d, order, axis=1))
-    index[~valid] = 0
+        order = np.where(ok, d, np.inf).argsort(axis=1, kind="stable")[:, :kk]
+        # the finite (in-range) distances sort first, so slot j holds a neighbour iff
+        # j < the row's number of neighbours in range
+        valid[:, :kk] = np.arange(kk) < ok.sum(axis=1)[:, None]
+        index[:, :kk] = np.where(valid[:, :kk], order, 0)
     return index, valid
 
 
@@ -296,54 +313,117 @@ def encode_observations(
     elif lidar is not None and np.size(lidar) != 0:
         raise ValueError("lidar: given but layout.n_lidar is 0")
 
-    obs = np.zeros((n, layout.size), dtype=np.float64)
-    s = layout.slices
-    ps, vs = scale.position, scale.velocity
-    obs[:, s["velocity"]] = va / vs
-    obs[:, s["e_p"]] = ep / ps
-    obs[:, s["e_v"]] = ev / vs
-    obs[:, s["leader_rel_pos"]] = (lp - pa) / ps
-    obs[:, s["leader_rel_vel"]] = (lv - va) / (2.0 * vs)
-    obs[:, s["local_target_rel"]] = (tgt - pa) / ps
-    obs[:, s["path_point_rel"]] = (pth - pa) / ps
+    # non-finite obstacle entries are not sensed: zero relative position and velocity, masked
+    finite = np.all(np.isfinite(pts), axis=2) & np.all(np.isfinite(ovel), axis=2)
+    if not finite.all():
+        pts = np.where(finite[..., None], pts, pa[:, None, :])  # rel = p − p = 0 exactly
+        ovel = np.where(finite[..., None], ovel, 0.0)
+        omask = omask & finite
+    return _encode_unchecked(
+        layout, pa, va, ep, ev, lp, lv, tgt, pth, neighbour_range, pts, ovel, omask, al,
+        None if layout.n_lidar == 0 else np.asarray(lidar, dtype=np.float64), scale,
+        ~np.eye(n, dtype=bool),
+    )  # fmt: skip
 
+
+def _encode_unchecked(
+    layout: ObservationLayout,
+    p: FloatArray,
+    v: FloatArray,
+    e_p: FloatArray,
+    e_v: FloatArray,
+    leader_p: FloatArray,
+    leader_v: FloatArray,
+    local_target: FloatArray,
+    path_point: FloatArray,
+    neighbour_range: float,
+    obs_points: FloatArray,
+    obs_vel: FloatArray,
+    obs_mask: BoolArray,
+    alive: BoolArray,
+    lidar: FloatArray | None,
+    scale: ObservationScale,
+    off_diagonal: BoolArray,
+) -> Float32Array:
+    """:func:`encode_observations` for inputs the caller has checked (the env's step).
+
+    The arguments are float64 arrays of the shapes :func:`encode_observations` documents
+    (``leader_p``, ``leader_v``, ``local_target``, ``path_point`` (3,) or (N, 3)), every
+    value finite — obstacle points and velocities too, masked ones included — plus the
+    (N, N) ``~eye`` mask. The arithmetic is that of the validated path, so the output is the
+    same; it only skips the checks and groups the writes.
+    """
+    n = p.shape[0]
+    obs = np.zeros((n, layout.size), dtype=np.float64)
+    sl = layout.slices
+    ps, vs = scale.position, scale.velocity
+
+    # the seven fixed 3-vectors, each divided by its scale in one pass at the end
+    obs[:, 0:3] = v
+    obs[:, 3:6] = e_p
+    obs[:, 6:9] = e_v
+    np.subtract(leader_p, p, out=obs[:, 9:12])
+    np.subtract(leader_v, v, out=obs[:, 12:15])
+    np.subtract(local_target, p, out=obs[:, 15:18])
+    np.subtract(path_point, p, out=obs[:, 18:21])
+    fixed = obs[:, 0:21]
+    np.divide(fixed, _fixed_scales(ps, vs), out=fixed)
+
+    # The neighbour and obstacle blocks are written through (n, k, features) views of
+    # ``obs`` (splitting its contiguous last axis never copies).
     k_n = layout.k_neighbours
     if k_n > 0:
-        idx, valid = nearest_neighbours(pa, al, k_n, neighbour_range)
-        nb = np.zeros((n, k_n, NEIGHBOUR_FEATURES))
-        nb[..., 0:3] = (pa[idx] - pa[:, None, :]) / neighbour_range
-        nb[..., 3:6] = (va[idx] - va[:, None, :]) / (2.0 * vs)
-        nb[..., 6:9] = ep[idx] / ps
+        idx, valid = _nearest_neighbours(p, alive, k_n, neighbour_range, off_diagonal)
+        nb = obs[:, sl["neighbours"]].reshape(n, k_n, NEIGHBOUR_FEATURES)
+        # [rel pos, rel vel, their e_p] = table[idx] − own, with own e_p part 0 (x − 0 = x)
+        table = np.concatenate([p, v, e_p], axis=1)  # (N, 9)
+        own = table.copy()
+        own[:, 6:9] = 0.0
+        rel = nb[..., 0:9]
+        np.subtract(table[idx], own[:, None, :], out=rel)
+        np.divide(rel, _neighbour_scales(neighbour_range, vs, ps), out=rel)
         nb[..., 9] = 1.0
         nb[~valid] = 0.0
-        obs[:, s["neighbours"]] = nb.reshape(n, -1)
 
     k_o = layout.k_obstacles
-    if k_o > 0 and pts.shape[1] > 0:
+    n_pts = obs_points.shape[1]
+    if k_o > 0 and n_pts > 0 and obs_mask.any():  # else every slot stays zero
         r_u = scale.sensing_radius
-        finite = np.all(np.isfinite(pts), axis=2) & np.all(np.isfinite(ovel), axis=2)
-        rel = np.where(finite[..., None], pts - pa[:, None, :], 0.0)
-        dist = np.linalg.norm(rel, axis=2)
-        ok = omask & finite & (dist <= r_u)
-        dist = np.where(ok, dist, np.inf)
-        kk = min(k_o, pts.shape[1])
-        order = np.argsort(dist, axis=1, kind="stable")[:, :kk]
-        sel_ok = np.take_along_axis(ok, order, axis=1)
-        ob = np.zeros((n, k_o, OBSTACLE_FEATURES))
-        ob[:, :kk, 0:3] = np.take_along_axis(rel, order[..., None], axis=1) / r_u
-        vel_sel = np.take_along_axis(
-            np.where(finite[..., None], ovel, 0.0), order[..., None], axis=1
-        )
-        ob[:, :kk, 3:6] = vel_sel / scale.obstacle_speed
-        ob[:, :kk, 6] = 1.0
-        ob[:, :kk][~sel_ok] = 0.0
-        obs[:, s["obstacles"]] = ob.reshape(n, -1)
+        rel = obs_points - p[:, None, :]
+        dist = np.sqrt(np.add.reduce(rel * rel, axis=2))  # = np.linalg.norm(rel, axis=2)
+        ok = obs_mask & (dist <= r_u)
+        kk = min(k_o, n_pts)
+        order = np.where(ok, dist, np.inf).argsort(axis=1, kind="stable")[:, :kk]
+        # the features of every sensed point, then the kk nearest gathered in one go
+        feat = np.empty((n, n_pts, OBSTACLE_FEATURES))
+        np.divide(rel, r_u, out=feat[..., 0:3])
+        np.divide(obs_vel, scale.obstacle_speed, out=feat[..., 3:6])
+        feat[..., 6] = 1.0
+        feat[~ok] = 0.0
+        ob = obs[:, sl["obstacles"]].reshape(n, k_o, OBSTACLE_FEATURES)
+        ob[:, :kk] = feat[np.arange(n)[:, None], order]
 
     if layout.n_lidar > 0:
-        obs[:, s["lidar"]] = np.asarray(lidar, dtype=np.float64)
+        obs[:, sl["lidar"]] = lidar
 
-    out = np.clip(obs, layout.low.astype(np.float64), layout.high.astype(np.float64))
-    return out.astype(np.float32)
+    obs.clip(layout._low64, layout._high64, out=obs)
+    return obs.astype(np.float32)
+
+
+@functools.lru_cache(maxsize=64)
+def _fixed_scales(ps: float, vs: float) -> FloatArray:
+    """(21,) divisors of the fixed part, in layout order (read-only, cached per scale)."""
+    out = np.repeat([vs, ps, vs, ps, 2.0 * vs, ps, ps], 3)
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=64)
+def _neighbour_scales(r_comm: float, vs: float, ps: float) -> FloatArray:
+    """(9,) divisors of a neighbour slot's rel pos, rel vel, e_p (read-only, cached)."""
+    out = np.repeat([r_comm, 2.0 * vs, ps], 3)
+    out.setflags(write=False)
+    return out
 
 
 def lidar_directions(n: int) -> FloatArray:

@@ -86,7 +86,23 @@ def reward_terms(
         raise ValueError(f"u_max: must be a finite number > 0, got {u_max!r}")
     if safety.r_u <= safety.delta_safe:
         raise ValueError(f"safety.r_u: {safety.r_u} must exceed delta_safe {safety.delta_safe}")
+    return _reward_terms_unchecked(e, float(progress), d, c, ua, reached_goal, cfg, safety, u_max)
 
+
+def _reward_terms_unchecked(
+    e: FloatArray,
+    progress: float,
+    d: FloatArray,
+    c: npt.NDArray[np.bool_],
+    ua: FloatArray,
+    reached_goal: bool,
+    cfg: RewardConfig,
+    safety: SafetyConfig,
+    u_max: float,
+) -> dict[str, FloatArray]:
+    """:func:`reward_terms` of inputs the caller has checked (float64 / bool arrays of the
+    documented shapes and values; the env's step)."""
+    n = e.shape[0]
     ramp = np.clip((safety.r_u - d) / (safety.r_u - safety.delta_safe), 0.0, 1.0)
     return {
         "formation": -cfg.w_formation * e,
@@ -112,6 +128,16 @@ def total_reward(terms: dict[str, FloatArray]) -> FloatArray:
         if a.shape != shape:
             raise ValueError(f"terms[{name!r}]: shape {a.shape} differs from {shape}")
     return np.asarray(np.sum(arrays, axis=0))
+
+
+def _total_unchecked(terms: dict[str, FloatArray]) -> FloatArray:
+    """:func:`total_reward` of non-empty float64 terms of one shape: the terms added in
+    order, as ``np.sum(axis=0)`` adds the rows of their stack (without building it)."""
+    arrays = iter(terms.values())
+    total = next(arrays).copy()
+    for a in arrays:
+        total += a
+    return total
 
 
 __all__ = ["TERMS", "reward_terms", "total_reward"]

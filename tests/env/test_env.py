@@ -825,3 +825,65 @@ def test_scenario_from_a_scene_file(as_str: bool) -> None:
         np.testing.assert_allclose(env.positions[0], (2.0, 30.0, 5.0))  # paper Table 5, U1
     finally:
         env.close()
+
+
+# --------------------------------------------------------------------------------------------
+# the step's unchecked fast paths give what the validated public functions give
+# --------------------------------------------------------------------------------------------
+
+
+def test_step_equals_the_validated_functions_on_the_env_state() -> None:
+    from uav_env.config import Config, override
+    from uav_env.dynamics import integrate, saturate_norm
+    from uav_env.perception import ObservationScale, encode_observations, lidar_directions
+    from uav_env.rewards import reward_terms, total_reward
+
+    cfg = override(Config(), {"env": {"n_lidar": 6, "k_neighbours": 2}})
+    env = UAVFormationEnv(CRASH_SCENE, 4, path=SMALL_PATH, config=cfg, max_cycles=60)
+    ecfg = env.episode_config
+    scale = ObservationScale.from_configs(cfg.dynamics, cfg.safety, position=ecfg.obs_scale)
+    dirs = lidar_directions(6) * ecfg.lidar_range
+    rng = np.random.default_rng(0)
+    try:
+        env.reset(seed=0)
+        dead_seen = False
+        while env.agents:
+            actions = {a: rng.uniform(-1.2, 1.2, 3).astype(np.float32) for a in env.agents}
+            p0, v0, alive0 = env.positions, env.velocities, env.alive
+            obs, rew, *_ = env.step(actions)
+            # dynamics: the UAVs that flew moved as integrate() says
+            a_full = np.zeros((4, 3))
+            for a, act in actions.items():
+                a_full[env.possible_agents.index(a)] = act
+            u = saturate_norm(np.clip(a_full, -1, 1) * cfg.dynamics.u_max, cfg.dynamics.u_max)
+            p1, v1 = integrate(p0, v0, u, cfg.dynamics)
+            np.testing.assert_array_equal(env.positions[alive0], p1[alive0])
+            np.testing.assert_array_equal(env.velocities[alive0], v1[alive0])
+            # observations: the validated encoder on the env's state and fresh world queries
+            leader, world = env.leader, env.mission.world
+            p, v = env.positions, env.velocities
+            hits = world.nearby_obstacles(p, cfg.safety.r_u, cfg.env.k_obstacles)
+            origins = np.repeat(p, 6, axis=0)
+            lidar = world.ray_cast(origins, origins + np.tile(dirs, (4, 1))).fraction
+            e_p = p - (leader.p + env.offsets)
+            want = encode_observations(
+                env.layout, p, v, e_p, v - leader.v, leader.p, leader.v, leader.local_target,
+                leader.nearest_point, ecfg.comm_range, hits.point, hits.velocity,
+                np.isfinite(hits.distance), alive0, lidar.reshape(4, 6), scale,
+            )  # fmt: skip
+            # rewards: the validated reward terms of the same quantities
+            terms = env.reward_terms
+            want_terms = reward_terms(
+                np.linalg.norm(e_p, axis=1), terms["progress"][0] / cfg.reward.w_progress,
+                np.minimum(hits.distance[:, 0], cfg.safety.r_u), terms["collision"] < 0, u,
+                bool(terms["goal"][0] > 0), cfg.reward, cfg.safety, cfg.dynamics.u_max,
+            )  # fmt: skip
+            total = total_reward(want_terms)
+            for a in obs:
+                i = env.possible_agents.index(a)
+                np.testing.assert_array_equal(obs[a], want[i])
+                assert rew[a] == pytest.approx(total[i], rel=1e-12, abs=1e-12)
+            dead_seen |= not env.alive.all()
+        assert dead_seen  # uav_2 crashed into the box beside it: masking paths ran too
+    finally:
+        env.close()

@@ -109,3 +109,56 @@ def test_step_rejects_bad_parameters(dt: float, gamma: float, match: str) -> Non
     z = np.zeros((1, 3))
     with pytest.raises(ValueError, match=match):
         step_double_integrator(z, z, z, dt=dt, gamma=gamma, u_max=1.0, v_max=1.0)
+
+
+# ------------------------------------------------ fast paths (env hot loop) = validated paths
+
+
+def _random_bodies(
+    rng: np.random.Generator, shape: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    p = rng.normal(scale=50.0, size=shape)
+    v = rng.normal(scale=3.0, size=shape)
+    u = rng.normal(scale=float(rng.choice([0.1, 5.0, 50.0])), size=shape)
+    return p, v, u
+
+
+def test_unchecked_variants_equal_the_validated_functions() -> None:
+    from uav_env.dynamics import _integrate_unchecked, _saturate_unchecked
+
+    rng = np.random.default_rng(3)
+    cfg = DynamicsConfig()
+    for n in (1, 2, 5, 20):
+        p, v, u = _random_bodies(rng, (n, 3))
+        u[0] = 0.0  # a zero row
+        np.testing.assert_array_equal(_saturate_unchecked(u, 2.0), saturate_norm(u, 2.0))
+        for got, want in zip(
+            _integrate_unchecked(p, v, u, cfg), integrate(p, v, u, cfg), strict=True
+        ):
+            np.testing.assert_array_equal(got, want)
+
+
+def test_single_body_float_step_equals_the_array_step() -> None:
+    from uav_env.dynamics import _step_one
+
+    rng = np.random.default_rng(4)
+    for k in range(3000):
+        p, v, u = _random_bodies(rng, (3,))
+        if k % 10 == 0:
+            u[:] = 0.0
+        if k % 11 == 0:
+            v[:] = 0.0
+        dt, gamma = float(rng.uniform(0.01, 0.2)), float(rng.uniform(0.0, 2.0))
+        u_max, v_max = float(rng.uniform(0.0, 8.0)), float(rng.uniform(0.0, 5.0))
+        want = step_double_integrator(p, v, u, dt=dt, gamma=gamma, u_max=u_max, v_max=v_max)
+        got = _step_one(p, v, u, dt, gamma, u_max, v_max)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+
+
+@pytest.mark.parametrize("bad", [{"u_max": -1.0}, {"v_max": float("nan")}])
+def test_step_rejects_bad_bounds(bad: dict[str, float]) -> None:
+    z = np.zeros((1, 3))
+    kwargs = {"dt": 0.1, "gamma": 0.5, "u_max": 1.0, "v_max": 1.0, **bad}
+    with pytest.raises(ValueError, match="limit: must be a finite number"):
+        step_double_integrator(z, z, z, **kwargs)

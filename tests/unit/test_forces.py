@@ -312,3 +312,31 @@ def test_consensus_rejects_bad_adjacency() -> None:
         consensus_force(z, z, -np.ones((2, 2)), CFG)
     with pytest.raises(ValueError, match="e_v"):
         consensus_force(z, np.zeros((3, 3)), np.zeros((2, 2)), CFG)
+
+
+# ------------------------------------------------ fast path (virtual leader) = validated path
+
+
+@pytest.mark.parametrize("k", [0, 1, 4, 7, 8, 9, 13])
+def test_single_point_apf_equals_the_general_path(k: int) -> None:
+    from uav_env.forces import _apf_one
+
+    rng = np.random.default_rng(k)
+    for trial in range(400):
+        p = rng.normal(scale=5.0, size=3)
+        goal = np.zeros(3) if trial % 40 == 0 else rng.normal(scale=20.0, size=3)
+        if trial % 40 == 1:
+            goal = p.copy()  # at the goal
+        pts = p + rng.normal(scale=3.0, size=(k, 3))
+        if k and trial % 7 == 0:
+            pts[0] = p  # an obstacle point exactly at p
+        vel = rng.normal(size=(k, 3)) * (rng.uniform(size=(k, 1)) < 0.5)
+        mask = rng.uniform(size=k) < 0.7
+        n = float(rng.choice([0.0, 0.5, 1.0, 1.7, 2.0, 3.0]))
+        r_u = float(rng.uniform(1.0, 6.0))
+        want, count = apf_gradient_force(
+            p[None], pts[None], vel[None], mask[None], goal, k2o=1.3, k3o=0.7, n=n, r_u=r_u
+        )
+        got, got_count = _apf_one(p, pts, vel, mask, goal, 1.3, 0.7, n, r_u, 0.05)
+        np.testing.assert_array_equal(got, want[0])
+        assert got_count == count[0]

@@ -277,3 +277,76 @@ def test_leader_errors() -> None:
         VirtualLeader(leader.path, np.zeros(4), LeaderConfig(), DynamicsConfig())
     cfg = dataclasses.replace(LeaderConfig(), k_att=0.0)
     assert cfg.k_att == 0.0
+
+
+# ------------------------------------------------ fast paths (env hot loop) = validated paths
+
+
+def _nearest_reference(
+    points: np.ndarray, q: np.ndarray, s_range: tuple[float, float] | None
+) -> tuple[int, np.ndarray, float]:
+    """GlobalPath.nearest as first written: project on every segment, mask the window."""
+    seg = np.diff(points, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg_len)])
+    rel = q - points[:-1]
+    t = np.clip(np.einsum("ij,ij->i", rel, seg) / seg_len**2, 0.0, 1.0)
+    proj = points[:-1] + t[:, None] * seg
+    dist = np.linalg.norm(proj - q, axis=1)
+    if s_range is not None:
+        lo, hi = s_range
+        inside = (s[1:] >= lo) & (s[:-1] <= hi)
+        if np.any(inside):
+            dist = np.where(inside, dist, np.inf)
+    i = int(np.argmin(dist))
+    return (i if t[i] < 0.5 else i + 1), proj[i], float(s[i] + t[i] * seg_len[i])
+
+
+def test_windowed_nearest_equals_masking_every_segment() -> None:
+    rng = np.random.default_rng(5)
+    for trial in range(300):
+        k = int(rng.integers(2, 60))
+        points = np.cumsum(rng.normal(scale=float(rng.choice([0.3, 3.0])), size=(k, 3)), axis=0)
+        path = GlobalPath(points)
+        q = points[int(rng.integers(k))] + rng.normal(scale=2.0, size=3)
+        c, w = float(rng.uniform(-5.0, path.length + 5.0)), float(rng.uniform(0.0, 8.0))
+        windows: list[tuple[float, float] | None] = [
+            None, (c - w, c + w), (c + w, c - w), (path.length + 1.0, path.length + 9.0),
+            (-9.0, -1.0), (float("nan"), c), (c, float("nan")), (-math.inf, math.inf),
+        ]  # fmt: skip
+        if trial % 10 == 0:  # window edges exactly on vertices
+            j = int(rng.integers(k))
+            windows.append((float(path.arc_lengths[j]), float(path.arc_lengths[j])))
+        for window in windows:
+            i, point, s = path.nearest(q, window)
+            ri, rpoint, rs = _nearest_reference(points, q, window)
+            assert (i, s) == (ri, rs), window
+            np.testing.assert_array_equal(point, rpoint)
+
+
+def test_lookahead_per_vertex_equals_lookahead_step() -> None:
+    from uav_env.leader import _lookahead_steps
+
+    theta = np.linspace(0.0, 3.0, 30) ** 2
+    path = GlobalPath(np.stack([np.cos(theta), np.sin(theta), theta], axis=1))
+    cfg = LeaderConfig()
+    want = [lookahead_step(float(kappa), cfg) for kappa in path.curvature]
+    np.testing.assert_array_equal(_lookahead_steps(path.curvature, cfg), want)
+
+
+def test_non_finite_obstacle_entries_act_as_masked_ones() -> None:
+    goal = np.array([30.0, 0.0, 0.0])
+    pts = np.array([[5.0, -1.0, 0.0], [np.nan, 0.0, 0.0], [3.0, 1.0, 0.0]])
+    vel = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [np.inf, 0.0, 0.0]])
+    with_nan = _leader(np.array([[0.0, 0.0, 0.0], goal]), goal)
+    masked = _leader(np.array([[0.0, 0.0, 0.0], goal]), goal)
+    d = formation_offsets(2)
+    for _ in range(40):
+        with_nan.step(with_nan.p + d, d, pts, vel, np.ones(3, dtype=bool), DT)
+        masked.step(
+            masked.p + d, d, np.nan_to_num(pts), np.nan_to_num(vel),
+            np.array([True, False, False]), DT,
+        )  # fmt: skip
+        np.testing.assert_array_equal(with_nan.p, masked.p)
+        np.testing.assert_array_equal(with_nan.v, masked.v)
+    assert with_nan.p[1] > 0.0  # the one valid point pushed it (to the left)

@@ -262,3 +262,36 @@ def test_encode_requires_lidar_when_layout_has_rays() -> None:
 def test_layout_rejects_bad_counts(bad: Any) -> None:
     with pytest.raises(ValueError, match="k_neighbours"):
         ObservationLayout(bad, 2, 0)
+
+
+# ------------------------------------------------ fast path (env hot loop) = validated path
+
+
+@pytest.mark.parametrize("n", [1, 2, 5, 9, 20])
+def test_unchecked_encoder_equals_the_validated_one(n: int) -> None:
+    from uav_env.perception import _encode_unchecked
+
+    rng = np.random.default_rng(n)
+    for trial in range(40):
+        layout = ObservationLayout(int(rng.integers(0, 6)), int(rng.integers(0, 5)), trial % 3)
+        k = int(rng.integers(0, 6))
+        args = _inputs(n, k, seed=trial, spread=float(rng.choice([1.0, 5.0, 30.0])))
+        args["alive"] = rng.uniform(size=n) < 0.8
+        args["obs_mask"] = rng.uniform(size=(n, k)) < 0.6
+        args["obs_vel"] = rng.normal(size=(n, k, 3))
+        args["lidar"] = rng.uniform(-0.5, 1.5, size=(n, layout.n_lidar)) if layout.n_lidar else None
+        if trial % 2:
+            args["local_target"] = rng.normal(size=(n, 3))
+        want = encode_observations(layout, **args)
+        got = _encode_unchecked(layout, *args.values(), ~np.eye(n, dtype=bool))
+        assert got.dtype == np.float32
+        np.testing.assert_array_equal(got, want)
+        # the validated encoder drops non-finite obstacle entries; the same points masked
+        # (and replaced by finite values) give the same observations
+        if k:
+            bad = rng.uniform(size=(n, k)) < 0.3
+            nan_args = {**args, "obs_points": np.where(bad[..., None], np.nan, args["obs_points"])}
+            clean_args = {**args, "obs_mask": args["obs_mask"] & ~bad}
+            np.testing.assert_array_equal(
+                encode_observations(layout, **nan_args), encode_observations(layout, **clean_args)
+            )

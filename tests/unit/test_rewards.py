@@ -90,3 +90,24 @@ def test_total_reward_rejects_bad_terms() -> None:
 def test_reward_terms_reject_bad_input(change: dict[str, Any], match: str) -> None:
     with pytest.raises(ValueError, match=match):
         reward_terms(**_args(**change))
+
+
+def test_unchecked_variants_equal_the_validated_functions() -> None:
+    from uav_env.rewards import _reward_terms_unchecked, _total_unchecked
+
+    rng = np.random.default_rng(0)
+    for n in (1, 3, 20):
+        args = _args(
+            e_p_norm=rng.uniform(0.0, 5.0, n),
+            progress=float(rng.normal()),
+            min_obs_dist=np.where(rng.uniform(size=n) < 0.3, np.inf, rng.uniform(-1, 6, n)),
+            collided=rng.uniform(size=n) < 0.3,
+            u=rng.normal(scale=4.0, size=(n, 3)),
+            reached_goal=bool(rng.uniform() < 0.5),
+        )
+        want = reward_terms(**args)
+        got = _reward_terms_unchecked(*args.values())
+        assert list(got) == list(want) == list(TERMS)
+        for name in TERMS:
+            np.testing.assert_array_equal(got[name], want[name])
+        np.testing.assert_array_equal(_total_unchecked(got), total_reward(want))
