@@ -13,6 +13,7 @@ Everything is vectorised over UAVs: arrays have shape ``(N, 3)``, world frame, S
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -124,20 +125,21 @@ def _step_unchecked(
 def _step_one(
     p: FloatArray,
     v: FloatArray,
-    u: FloatArray,
+    u: FloatArray | Sequence[float],
     dt: float,
     gamma: float,
     u_max: float,
     v_max: float,
 ) -> tuple[FloatArray, FloatArray]:
-    """:func:`_step_unchecked` of one body, (3,) arrays (the virtual leader), in Python floats.
+    """:func:`_step_unchecked` of one body, (3,) arrays (the virtual leader), in Python floats
+    (``u`` may also be three floats).
 
     For three components NumPy's per-call overhead dominates, so the same operations run on
     floats: the norm ``sqrt((x² + y²) + z²)`` is the order in which NumPy's reduction adds
     three squares, ``min`` equals ``np.minimum`` on non-NaN values, and + − × ÷ and sqrt are
     correctly rounded either way, so the result equals the array version (tested).
     """
-    ux, uy, uz = u.tolist()
+    ux, uy, uz = u.tolist() if isinstance(u, np.ndarray) else u
     norm = math.sqrt(ux * ux + uy * uy + uz * uz)
     scale = min(1.0, u_max / (norm if norm > 0.0 else 1.0))
     ux, uy, uz = ux * scale, uy * scale, uz * scale

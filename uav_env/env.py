@@ -113,6 +113,12 @@ class EpisodeConfig:
     )
 
 
+def _mean(x: FloatArray) -> float:
+    """Mean of a non-empty 1-D array, as ``float(x.mean())`` (the same sum and division) without
+    the method's dispatch overhead."""
+    return float(np.add.reduce(x)) / len(x)
+
+
 def _as_float_list(v: Any) -> list[float]:
     return [float(x) for x in np.asarray(v, dtype=np.float64).ravel()]
 
@@ -289,6 +295,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self.possible_agents = [f"{AGENT_PREFIX}{i}" for i in range(n)]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._all_rows = list(range(n))
         ecfg = cfg.env
         self.layout = ObservationLayout(
             k_neighbours=ecfg.k_neighbours, k_obstacles=ecfg.k_obstacles, n_lidar=ecfg.n_lidar
@@ -541,7 +548,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             raise ValueError(
                 f"actions: expected a dict agent -> action, got {type(actions).__name__}"
             )
-        index, alive = self._index, self._alive
+        index, alive = self._index, self._alive.tolist()
         rows: list[int] = []
         arrays: list[npt.NDArray[Any]] = []
         for agent, action in actions.items():
@@ -562,21 +569,24 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 raise ValueError(f"actions[{agent!r}]: expected shape (3,), got {arr.shape}")
             rows.append(i)
             arrays.append(arr)
-        if len(rows) != int(np.count_nonzero(alive)):
+        if len(rows) != sum(alive):
             given = set(rows)
             missing = [a for a in self.agents if index[a] not in given]
             raise ValueError(f"actions: missing for live agents {missing}")
-        a = np.zeros((self.num_uavs, 3))
         if rows:
             stacked = np.array(arrays, dtype=np.float64)
-            finite = np.isfinite(stacked).all(axis=1)
-            if not finite.all():
-                k = int(np.argmin(finite))
+            if not np.isfinite(stacked).all():
+                k = int(np.argmin(np.isfinite(stacked).all(axis=1)))
                 agent = self.possible_agents[rows[k]]
                 raise ValueError(f"actions[{agent!r}]: not finite: {stacked[k].tolist()}")
-            a[rows] = stacked
+        if rows == self._all_rows:  # every agent, in order: the stack is the action table
+            a = stacked
+        else:
+            a = np.zeros((self.num_uavs, 3))
+            if rows:
+                a[rows] = stacked
         u_max = self.config.dynamics.u_max
-        return _saturate_unchecked(np.clip(a, -1.0, 1.0) * u_max, u_max)
+        return _saturate_unchecked(a.clip(-1.0, 1.0) * u_max, u_max)
 
     def step(
         self, actions: dict[str, Any]
@@ -628,9 +638,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         progress = arc - self._arc
         self._arc = arc
         e_norm: FloatArray = info["e_norm"]
-        mean_err = (
-            float(e_norm.mean() if every else e_norm[alive].mean()) if live_agents else math.inf
-        )
+        mean_err = _mean(e_norm if every else e_norm[alive]) if live_agents else math.inf
         reached = bool(leader.reached_goal(self.episode_config.goal_tolerance))
         self._settled = (
             self._settled + 1 if (reached and mean_err < self.config.env.settle_error) else 0
@@ -665,13 +673,19 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             summary = self._summary()
             self._last_summary = summary
         index = self._index
-        rows = [index[a] for a in live_agents]
+        # per-agent values of the live agents, in their order (rows 0..N-1 while all fly)
+        obs_l: list[ObsArray] = list(obs)
         rew_l, term_l = reward.tolist(), term.tolist()
-        obs_d = {a: obs[i] for a, i in zip(live_agents, rows, strict=True)}
-        rew_d = {a: rew_l[i] for a, i in zip(live_agents, rows, strict=True)}
-        term_d = {a: term_l[i] for a, i in zip(live_agents, rows, strict=True)}
-        trunc_d = {a: trunc and not term_l[i] for a, i in zip(live_agents, rows, strict=True)}
-        info_d = {a: infos[i] for a, i in zip(live_agents, rows, strict=True)}
+        if not every:
+            rows = [index[a] for a in live_agents]
+            obs_l = [obs_l[i] for i in rows]
+            rew_l, term_l = [rew_l[i] for i in rows], [term_l[i] for i in rows]
+            infos = [infos[i] for i in rows]
+        obs_d = dict(zip(live_agents, obs_l, strict=True))
+        rew_d = dict(zip(live_agents, rew_l, strict=True))
+        term_d = dict(zip(live_agents, term_l, strict=True))
+        trunc_d = {a: trunc and not t for a, t in zip(live_agents, term_l, strict=True)}
+        info_d = dict(zip(live_agents, infos, strict=True))
         if trunc or ended:
             for a in live_agents:
                 if trunc_d[a]:

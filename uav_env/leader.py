@@ -264,7 +264,7 @@ class VirtualLeader:
         self._index = 0
         self._nearest = path.point_at(0.0)
         self._target = path.point_at(0.0)
-        self._forces: dict[str, FloatArray] = {}
+        self._forces: tuple[tuple[float, ...], FloatArray, tuple[float, ...], float] | None = None
         self._ready = False
         # Δs of every path vertex, looked up by the nearest vertex each step
         self._ds = _lookahead_steps(path.curvature, cfg)
@@ -276,7 +276,7 @@ class VirtualLeader:
         self._v = np.zeros(3) if v0 is None else _vec3(v0, "v0").copy()
         self._index, self._nearest, self._s = self.path._nearest(self._p, None)
         self._target = self._select_target()
-        self._forces = {}
+        self._forces = None
         self._ready = True
 
     @property
@@ -307,7 +307,15 @@ class VirtualLeader:
     @property
     def last_forces(self) -> dict[str, FloatArray]:
         """The (3,) terms ``att``, ``rep``, ``form`` and the gain ``k_form`` of the last step."""
-        return dict(self._forces)
+        if self._forces is None:
+            return {}
+        att, rep, form, k_form = self._forces
+        return {
+            "att": np.array(att),
+            "rep": rep.copy(),
+            "form": np.array(form),
+            "k_form": np.array(k_form),
+        }
 
     def k_form(self) -> float:
         """Formation-centre gain ``k_form0 exp(−γ2/‖p_0 − goal‖)``, 0 within ``δ_goal``."""
@@ -408,21 +416,28 @@ class VirtualLeader:
             dt: step, s, finite and > 0.
         """
         ex = self.extra
-        f_att = self.cfg.k_att * (self._target - self._p)
         f_rep, _ = _apf_one(
             self._p, obs_points, obs_vel, obs_mask, self.goal,
             self.cfg.k_rep, ex.k3_rep, ex.n_rep, ex.r_rep, ex.rho_min,
         )  # fmt: skip
         k_form = self.k_form()
+        # 3-vector sums in Python floats (NumPy's per-call overhead dominates at this size);
+        # the same elementwise operations in the same order as the array expressions
+        # k_att (s_local − p0), k_form (c − p0) and (F_att + F_rep) + F_form
+        px, py, pz = self._p.tolist()
+        tx, ty, tz = self._target.tolist()
+        k_att = self.cfg.k_att
+        att = (k_att * (tx - px), k_att * (ty - py), k_att * (tz - pz))
         n = follower_p.shape[0]
         if n > 0:
             # the centre as np.mean(axis=0) computes it: sum, then divide by the count
-            centre = np.add.reduce(follower_p - offsets, axis=0) / n
-            f_form = k_form * (centre - self._p)
+            cx, cy, cz = (np.add.reduce(follower_p - offsets, axis=0) / n).tolist()
+            form = (k_form * (cx - px), k_form * (cy - py), k_form * (cz - pz))
         else:
-            f_form = np.zeros(3)
-        u = f_att + f_rep + f_form
-        self._forces = {"att": f_att, "rep": f_rep, "form": f_form, "k_form": np.array(k_form)}
+            form = (0.0, 0.0, 0.0)
+        rep = f_rep.tolist()
+        u = [a + r + f for a, r, f in zip(att, rep, form, strict=True)]
+        self._forces = (att, f_rep, form, k_form)  # arrays built on demand by last_forces
         self._p, self._v = _step_one(
             self._p, self._v, u, dt, self.cfg.gamma1, self.dyn.u_max, self.dyn.v_max
         )

@@ -218,14 +218,16 @@ def _nearest_neighbours(
     ok &= off_diagonal
     ok &= alive  # broadcast over rows: alive[None, :]
     kk = min(k, max(n - 1, 0))
-    index = np.zeros((n, k), dtype=np.int64)
-    valid = np.zeros((n, k), dtype=bool)
-    if kk > 0:
-        order = np.where(ok, d, np.inf).argsort(axis=1, kind="stable")[:, :kk]
-        # the finite (in-range) distances sort first, so slot j holds a neighbour iff
-        # j < the row's number of neighbours in range
-        valid[:, :kk] = np.arange(kk) < ok.sum(axis=1)[:, None]
-        index[:, :kk] = np.where(valid[:, :kk], order, 0)
+    if kk == 0:
+        return np.zeros((n, k), dtype=np.int64), np.zeros((n, k), dtype=bool)
+    order = np.where(ok, d, np.inf).argsort(axis=1, kind="stable")[:, :kk]
+    # the finite (in-range) distances sort first, so slot j holds a neighbour iff
+    # j < the row's number of neighbours in range
+    valid = np.arange(kk) < ok.sum(axis=1)[:, None]
+    index = np.where(valid, order, 0)
+    if kk < k:  # fewer other UAVs than slots: pad with empty slots
+        pad = ((0, 0), (0, k - kk))
+        return np.pad(index, pad), np.pad(valid, pad)
     return index, valid
 
 

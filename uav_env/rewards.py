@@ -103,7 +103,7 @@ def _reward_terms_unchecked(
     """:func:`reward_terms` of inputs the caller has checked (float64 / bool arrays of the
     documented shapes and values; the env's step)."""
     n = e.shape[0]
-    ramp = np.clip((safety.r_u - d) / (safety.r_u - safety.delta_safe), 0.0, 1.0)
+    ramp = ((safety.r_u - d) / (safety.r_u - safety.delta_safe)).clip(0.0, 1.0)
     return {
         "formation": -cfg.w_formation * e,
         "progress": np.full(n, cfg.w_progress * float(progress)),
