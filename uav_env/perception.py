@@ -225,9 +225,12 @@ def _nearest_neighbours(
     # j < the row's number of neighbours in range
     valid = np.arange(kk) < ok.sum(axis=1)[:, None]
     index = np.where(valid, order, 0)
-    if kk < k:  # fewer other UAVs than slots: pad with empty slots
-        pad = ((0, 0), (0, k - kk))
-        return np.pad(index, pad), np.pad(valid, pad)
+    if kk < k:  # fewer other UAVs than slots: the rest are empty
+        index_k = np.zeros((n, k), dtype=np.int64)
+        valid_k = np.zeros((n, k), dtype=bool)
+        index_k[:, :kk] = index
+        valid_k[:, :kk] = valid
+        return index_k, valid_k
     return index, valid
 
 
