@@ -1,14 +1,19 @@
 """Benchmark the RRT* family and DASRRT* on a scene: time, path length, nodes, success.
 
-Each planner runs once per seed (seeds 0..N−1, one core, iteration budget) and the table shows
-the median over the runs (path length and first-solution time over the solved runs only).
-Target (issue 3): on ``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s and
-RRT* ≤ 2.5 s.
+Each planner runs once per seed (seeds ``S..S+N−1``, iteration budget, each run on one core)
+and the table shows the median over the runs (path length, first-solution time and turning
+angles over the solved runs only). ``turn1m °`` is the maximum turning angle of the path
+resampled every 1 m (SPEC §2: comparable across planners). Target (issue 3): on
+``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s and RRT* ≤ 2.5 s.
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]
-        [--planners rrt_star dasrrt_star ...] [--groups A AB ... ABCDE]
+        [--seed-start 0] [--jobs 1] [--planners rrt_star dasrrt_star ...]
+        [--groups A AB ... ABCDE] [--city SEED]
 
 ``--groups`` adds DASRRT* ablation rows (paper Table 4), e.g. ``AB`` = modules A and B.
+``--jobs 2`` runs the seeds in two worker processes (each builds its own World; the times are
+still single-core times per run). ``--city SEED`` benchmarks ``random_city(seed)`` instead of
+``--scene``.
 """
 
 from __future__ import annotations
@@ -17,12 +22,13 @@ import argparse
 import math
 import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from uav_env.config import PlannerConfig
-from uav_env.planning import Budget, PlanningProblem, PlanResult, make_planner
-from uav_env.planning.metrics import max_turning_angle_deg
+from uav_env.planning import Budget, PlanningProblem, make_planner
+from uav_env.planning.metrics import max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
 from uav_env.world import World
 
@@ -33,6 +39,12 @@ DEFAULT_PLANNERS = [
     "rrt_star_prime",
     "dasrrt_star",
 ]
+
+#: one run's numbers: solved, wall s, cpu s, first-solution s, length m, nodes, max turn °,
+#: max turn on the 1 m resampled path °.
+Run = tuple[bool, float, float, float, float, int, float, float]
+
+_WORKER: dict[str, object] = {}
 
 
 def group_config(group: str) -> PlannerConfig:
@@ -47,50 +59,77 @@ def _median(xs: list[float]) -> float:
     return statistics.median(xs) if xs else math.nan
 
 
-def _row(label: str, runs: list[tuple[PlanResult, float, float]]) -> str:
-    solved = [r for r, _, _ in runs if r.solved]
-    wall = _median([w for _, w, _ in runs])
-    cpu = _median([c for _, _, c in runs])
-    length = _median([r.cost for r in solved])
-    first = _median([r.time_first_solution for r in solved])
-    nodes = _median([float(r.num_nodes) for r, _, _ in runs])
-    turn = _median([max_turning_angle_deg(r.path) for r in solved])
+def _init(scene: str, city: int | None) -> None:
+    if city is not None:
+        from uav_env.scenario.random_city import random_city
+
+        world = World(random_city(city))
+    else:
+        world = World(get_scene(scene))
+    cfg = PlannerConfig()
+    _WORKER["problem"] = PlanningProblem.from_world(
+        world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe
+    )
+    _WORKER["world"] = world
+
+
+def _one(job: tuple[str, PlannerConfig | None, int, int]) -> Run:
+    name, config, seed, iterations = job
+    problem = _WORKER["problem"]
+    assert isinstance(problem, PlanningProblem)
+    planner = make_planner(name, config)
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = planner.solve(problem, Budget(iterations=iterations), np.random.default_rng(seed))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    turn = max_turning_angle_deg(res.path) if res.solved else math.nan
+    turn1 = max_turning_angle_deg(resample_path(res.path, 1.0)) if res.solved else math.nan
+    first = res.time_first_solution
+    return (res.solved, wall, cpu, first, res.cost, res.num_nodes, turn, turn1)
+
+
+def _row(label: str, runs: list[Run]) -> str:
+    ok = [r for r in runs if r[0]]
+    wall = _median([r[1] for r in runs])
+    cpu = _median([r[2] for r in runs])
+    first = _median([r[3] for r in ok])
+    length = _median([r[4] for r in ok])
+    nodes = _median([float(r[5]) for r in runs])
+    turn = _median([r[6] for r in ok])
+    turn1 = _median([r[7] for r in ok])
     return (
-        f"{label:<22} {len(solved):>2}/{len(runs):<2} {wall:>8.3f} {cpu:>8.3f} {first:>8.3f} "
-        f"{length:>9.2f} {nodes:>7.0f} {turn:>7.1f}"
+        f"{label:<22} {len(ok):>2}/{len(runs):<2} {wall:>7.3f} {cpu:>7.3f} {first:>7.3f} "
+        f"{length:>8.2f} {nodes:>6.0f} {turn:>6.1f} {turn1:>7.1f}"
     )
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
+    ap.add_argument("--city", type=int, default=None, help="use random_city(SEED) instead")
     ap.add_argument("--iterations", type=int, default=7000, help="iteration budget per run")
-    ap.add_argument("--seeds", type=int, default=5, help="runs per planner (seeds 0..N-1)")
+    ap.add_argument("--seeds", type=int, default=5, help="runs per planner")
+    ap.add_argument("--seed-start", type=int, default=0, help="first seed")
+    ap.add_argument("--jobs", type=int, default=1, help="worker processes (≥ 1)")
     ap.add_argument("--planners", nargs="*", default=DEFAULT_PLANNERS, help="registry names")
     ap.add_argument("--groups", nargs="*", default=[], help="DASRRT* ablation groups, e.g. AB")
     args = ap.parse_args()
+    if args.jobs < 1:
+        raise SystemExit(f"--jobs: must be ≥ 1, got {args.jobs}")
 
-    world = World(get_scene(args.scene))
-    cfg = PlannerConfig()
-    problem = PlanningProblem.from_world(world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe)
-    budget = Budget(iterations=args.iterations)
     jobs: list[tuple[str, str, PlannerConfig | None]] = [(n, n, None) for n in args.planners]
     jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", group_config(g)) for g in args.groups]
+    seeds = range(args.seed_start, args.seed_start + args.seeds)
 
-    print(f"scene {args.scene}, {args.iterations} iterations, seeds 0..{args.seeds - 1}")
+    where = f"random_city({args.city})" if args.city is not None else args.scene
+    print(f"scene {where}, {args.iterations} iterations, seeds {seeds.start}..{seeds.stop - 1}")
     print(
-        f"{'planner':<22} {'ok':>5} {'wall s':>8} {'cpu s':>8} {'first s':>8} "
-        f"{'length m':>9} {'nodes':>7} {'turn °':>7}"
+        f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
+        f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"
     )
-    for label, name, config in jobs:
-        runs = []
-        for seed in range(args.seeds):
-            planner = make_planner(name, config)
-            t0, c0 = time.perf_counter(), time.process_time()
-            res = planner.solve(problem, budget, np.random.default_rng(seed))
-            runs.append((res, time.perf_counter() - t0, time.process_time() - c0))
-        print(_row(label, runs), flush=True)
-    world.close()
+    with ProcessPoolExecutor(args.jobs, initializer=_init, initargs=(args.scene, args.city)) as ex:
+        for label, name, config in jobs:
+            runs = list(ex.map(_one, [(name, config, s, args.iterations) for s in seeds]))
+            print(_row(label, runs), flush=True)
 
 
 if __name__ == "__main__":

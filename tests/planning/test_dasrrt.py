@@ -18,7 +18,7 @@ from tests.planning.conftest import (
 from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
-from uav_env.planning.dasrrt import DASRRTStar, adaptive_step, ellipse_heuristic
+from uav_env.planning.dasrrt import DASRRTParams, DASRRTStar, adaptive_step, ellipse_heuristic
 from uav_env.planning.metrics import max_turning_angle_deg, path_length
 from uav_env.planning.metrics import resample_path as metrics_resample
 from uav_env.planning.rrt_star import RRTStar
@@ -68,7 +68,7 @@ def test_adaptive_step_hand_values() -> None:
 
 
 def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningProblem) -> None:
-    planner = DASRRTStar(PlannerConfig())
+    planner = DASRRTStar(PlannerConfig(), params=DASRRTParams(step_mode="paper"))
     planner._begin(wall_problem, np.random.default_rng(0))
     tree = planner.tree
     near_wall = tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # 1.5 m from the wall face
@@ -85,6 +85,97 @@ def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningPro
     off = DASRRTStar(PlannerConfig(module_c=False))
     off._begin(wall_problem, np.random.default_rng(0))
     assert off.step_size(0) == 2.0
+
+
+def test_fallback_mode_steps_full_first_then_adaptive(wall_problem: PlanningProblem) -> None:
+    planner = DASRRTStar(PlannerConfig())  # default: step_mode = "fallback"
+    assert planner.params.step_mode == "fallback"
+    planner._begin(wall_problem, np.random.default_rng(0))
+    tree = planner.tree
+    near_wall = tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # 1.5 m from the wall face
+    assert planner.step_size(near_wall) == 2.0  # the full step first
+    s_ad = planner.adaptive_step_size(near_wall)
+    assert s_ad == pytest.approx(float(adaptive_step(1.5, 2.0, 0.8, 0.4)), rel=1e-3)
+    q = planner.retry_steer(near_wall, np.array([25.0, 8.0, 3.0]))
+    assert q is not None
+    np.testing.assert_allclose(q, [18.0 + s_ad, 8.0, 3.0], atol=1e-9)
+    # nothing different to try: q_rand within the adaptive step, C off, or the paper's mode
+    assert planner.retry_steer(near_wall, np.array([18.5, 8.0, 3.0])) is None
+    off = DASRRTStar(PlannerConfig(module_c=False))
+    off._begin(wall_problem, np.random.default_rng(0))
+    off.tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)
+    assert off.retry_steer(1, np.array([25.0, 8.0, 3.0])) is None
+    paper = DASRRTStar(PlannerConfig(), params=DASRRTParams(step_mode="paper"))
+    paper._begin(wall_problem, np.random.default_rng(0))
+    paper.tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)
+    assert paper.retry_steer(1, np.array([25.0, 8.0, 3.0])) is None
+
+
+def test_fallback_adds_the_adaptive_step_node_when_the_full_step_collides(
+    wall_problem: PlanningProblem,
+) -> None:
+    world, margin = wall_problem.world, wall_problem.margin
+    planner = DASRRTStar(PlannerConfig(module_b=False, module_d=False, module_e=False))
+    planner._begin(wall_problem, np.random.default_rng(0))
+    q0 = np.array([16.9, 8.0, 3.0])  # 2.6 m in front of the wall face x = 19.5
+    i = planner.tree.add(q0, 0, 15.0)
+    s_ad = planner.adaptive_step_size(i)
+    full, short = q0 + np.array([2.0, 0, 0]), q0 + np.array([s_ad, 0, 0])
+    assert not world.segment_free(q0, full, margin) and world.segment_free(q0, short, margin)
+    planner.sample = lambda: np.array([30.0, 8.0, 3.0])  # type: ignore[method-assign]
+    planner.iterate()
+    assert planner.tree.n == 3
+    np.testing.assert_allclose(planner.tree.position(2), short, atol=1e-9)
+    assert planner.tree.parent[2] == i
+    # the paper's mode takes the adaptive step directly: the same node
+    paper = DASRRTStar(
+        PlannerConfig(module_b=False, module_d=False, module_e=False),
+        params=DASRRTParams(step_mode="paper"),
+    )
+    paper._begin(wall_problem, np.random.default_rng(0))
+    paper.tree.add(q0, 0, 15.0)
+    paper.sample = lambda: np.array([30.0, 8.0, 3.0])  # type: ignore[method-assign]
+    paper.iterate()
+    np.testing.assert_allclose(paper.tree.position(2), short, atol=1e-9)
+
+
+def test_dasrrt_params_are_validated_and_recorded() -> None:
+    with pytest.raises(ValueError, match="step_mode"):
+        DASRRTStar(PlannerConfig(), params=DASRRTParams(step_mode="always"))
+    with pytest.raises(ValueError, match="focus_out_of_box"):
+        DASRRTStar(PlannerConfig(), params=DASRRTParams(focus_out_of_box="wrap"))
+    s = DASRRTStar(PlannerConfig()).settings()
+    assert s["focus_out_of_box"] == "resample" and s["step_mode"] == "fallback"
+    assert s["clearance_beyond_margin"] is False
+
+
+def test_clearance_beyond_margin_shortens_the_step(wall_problem: PlanningProblem) -> None:
+    planner = DASRRTStar(PlannerConfig(), params=DASRRTParams(clearance_beyond_margin=True))
+    planner._begin(wall_problem, np.random.default_rng(0))
+    i = planner.tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # clearance 1.5 m
+    assert planner.adaptive_step_size(i) == pytest.approx(
+        float(adaptive_step(1.5 - 0.8, 2.0, 0.8, 0.4)), rel=1e-3
+    )
+
+
+def test_module_b_resamples_out_of_box_focus_points_by_default(
+    wall_problem: PlanningProblem,
+) -> None:
+    # wall scene: ball radius ‖q_goal − q_start‖ = 36 m around the goal, box 40 × 20 × 10 m
+    planner = DASRRTStar(PlannerConfig(**{**OFF, "module_b": True}, p_f=1.0, p_g=1.0))
+    planner._begin(wall_problem, np.random.default_rng(1))
+    planner.c_best = 1e3  # past the first solution: no goal-bias draws
+    q = np.array([planner.sample() for _ in range(500)])
+    lo, hi = wall_problem.bounds_min, wall_problem.bounds_max
+    assert not np.any(np.isclose(q, lo) | np.isclose(q, hi))
+    clamp = DASRRTStar(
+        PlannerConfig(**{**OFF, "module_b": True}, p_f=1.0, p_g=1.0),
+        params=DASRRTParams(focus_out_of_box="clamp"),
+    )
+    clamp._begin(wall_problem, np.random.default_rng(1))
+    clamp.c_best = 1e3
+    qc = np.array([clamp.sample() for _ in range(500)])
+    assert np.mean(np.any(np.isclose(qc, lo) | np.isclose(qc, hi), axis=1)) > 0.5
 
 
 def test_clearance_is_queried_once_per_node_and_capped(wall_problem: PlanningProblem) -> None:

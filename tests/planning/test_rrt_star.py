@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from tests.planning.conftest import analytic_path_clearance, wall_scene
-from uav_env.config import PlannerConfig
+from uav_env.config import PlannerConfig, override
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.metrics import path_length
-from uav_env.planning.rrt_star import RRTStar
+from uav_env.planning.rrt_star import CoreParams, RRTStar
 from uav_env.planning.tree import Tree
 from uav_env.world import World
 
@@ -123,9 +123,14 @@ def test_rrt_star_finds_a_collision_free_path_that_ends_at_the_goal(
     assert analytic_path_clearance(wall_scene(), result.path) >= wall_problem.margin - 1e-2
     # the straight line is blocked: the path must go through the gap in the wall
     assert result.cost > np.linalg.norm(wall_problem.goal - wall_problem.start)
+    # (where the path crosses the wall's mid-plane x = 20, interpolated on the crossing
+    # segment: inside the gap y ∈ [12, 16] shrunk by the margin on each side)
     crossing = np.flatnonzero(np.diff(np.sign(result.path[:, 0] - 20.0)))
-    y = result.path[crossing[0] : crossing[0] + 2, 1]
-    assert np.all((y > 12.0) & (y < 16.0))
+    assert crossing.size == 1
+    a, b = result.path[crossing[0]], result.path[crossing[0] + 1]
+    y = a[1] + (b[1] - a[1]) * (20.0 - a[0]) / (b[0] - a[0])
+    m = wall_problem.margin
+    assert 12.0 + m - 1e-2 < y < 16.0 - m + 1e-2
     # the last tree node is within ε_goal of the goal
     assert np.linalg.norm(result.path[-2] - wall_problem.goal) <= wall_problem.goal_tolerance
 
@@ -287,3 +292,104 @@ def test_a_colliding_path_is_never_returned(wall_problem: PlanningProblem) -> No
 def test_unknown_planner_options_are_value_errors(name: str) -> None:
     with pytest.raises(ValueError, match=r"unknown option.*snapshot"):
         make_planner(name, snapshot=False)
+
+
+# ------------------------------------------------------------------ goal connection, goal bias
+
+
+def _fresh(problem: PlanningProblem, core: CoreParams | None = None) -> RRTStar:
+    planner = RRTStar(PlannerConfig(), core=core)
+    planner._begin(problem, np.random.default_rng(0))
+    return planner
+
+
+def test_goal_extension_inserts_a_chain_that_ends_within_eps_goal(
+    wall_problem: PlanningProblem,
+) -> None:
+    planner = _fresh(wall_problem)
+    goal, world = wall_problem.goal, wall_problem.world
+    q = np.array([31.0, 6.0, 3.0])
+    d = float(np.linalg.norm(goal - q))  # 8.06 m: beyond ε_goal, within r_goal = 10 m
+    assert wall_problem.goal_tolerance < d <= 10.0
+    assert world.segment_free(q, goal, wall_problem.margin)
+    i = planner.tree.add(q, 0, 50.0)
+    planner.connect_goal(i)
+    planner.update_best()
+    # ceil(8.06 / min(δ_max, ε_goal) = 2) = 5 segments: 4 chain nodes on the segment
+    chain = np.arange(i + 1, planner.tree.n)
+    assert chain.size == 4
+    expected = q + (goal - q) * (np.arange(1, 5) / 5)[:, None]
+    np.testing.assert_allclose(planner.tree.positions[chain], expected, atol=1e-12)
+    np.testing.assert_array_equal(planner.tree.parent[chain], [i, *chain[:-1]])
+    np.testing.assert_allclose(planner.tree.cost[chain], 50.0 + d * np.arange(1, 5) / 5)
+    assert planner._goal_nodes == [int(chain[-1])]
+    assert planner._goal_edges[0] == pytest.approx(d / 5) and d / 5 <= wall_problem.goal_tolerance
+    assert planner.c_best == pytest.approx(50.0 + d)
+    path = planner.extract_path()
+    np.testing.assert_allclose(path[-6:], np.vstack([q, expected, goal]), atol=1e-12)
+
+
+def test_goal_extension_can_be_switched_off(wall_problem: PlanningProblem) -> None:
+    planner = _fresh(wall_problem, CoreParams(goal_connect_radius=0.0))
+    i = planner.tree.add(np.array([31.0, 6.0, 3.0]), 0, 50.0)
+    planner.connect_goal(i)
+    planner.update_best()
+    assert planner.tree.n == 2 and planner._goal_nodes == [] and math.isinf(planner.c_best)
+
+
+def test_goal_extension_needs_a_free_segment(wall_problem: PlanningProblem) -> None:
+    planner = _fresh(wall_problem)
+    q = np.array([28.5, 10.5, 3.0])  # 9.5 m from the goal, behind the yawed block
+    assert wall_problem.world.is_free(q[None, :], wall_problem.margin)[0]
+    assert not wall_problem.world.segment_free(q, wall_problem.goal, wall_problem.margin)
+    i = planner.tree.add(q, 0, 50.0)
+    planner.connect_goal(i)
+    assert planner.tree.n == 2 and planner._goal_nodes == []
+
+
+def test_goal_extension_only_when_it_can_lower_the_best_cost(
+    wall_problem: PlanningProblem,
+) -> None:
+    planner = _fresh(wall_problem)
+    planner.c_best = 55.0  # as if a solution of 55 m existed
+    q = np.array([31.0, 6.0, 3.0])
+    i = planner.tree.add(q, 0, 50.0)  # 50 + 8.06 > 55: cannot improve
+    planner.connect_goal(i)
+    assert planner.tree.n == 2
+    j = planner.tree.add(q + np.array([0.0, 0.0, 0.5]), 0, 40.0)  # 40 + 8.08 < 55
+    planner.connect_goal(j)
+    assert planner.tree.n == 2 + 1 + 4
+
+
+def test_goal_bias_samples_the_goal_only_before_a_solution(
+    wall_problem: PlanningProblem,
+) -> None:
+    always = _fresh(wall_problem, CoreParams(goal_bias=1.0))
+    np.testing.assert_array_equal(always.sample(), wall_problem.goal)
+    always.c_best = 60.0
+    q = always.sample()
+    assert not np.array_equal(q, wall_problem.goal)
+    assert np.all(q >= wall_problem.bounds_min) and np.all(q <= wall_problem.bounds_max)
+    # goal_bias = 0 draws nothing: the sample stream is the plain uniform one
+    never = _fresh(wall_problem, CoreParams(goal_bias=0.0))
+    ref = np.random.default_rng(0)
+    np.testing.assert_array_equal(
+        never.sample(),
+        wall_problem.bounds_min
+        + (wall_problem.bounds_max - wall_problem.bounds_min) * ref.random(3),
+    )
+
+
+def test_goal_bias_rate(wall_problem: PlanningProblem) -> None:
+    planner = _fresh(wall_problem, CoreParams(goal_bias=0.25))
+    hits = sum(bool(np.array_equal(planner.sample(), wall_problem.goal)) for _ in range(4000))
+    assert abs(hits / 4000 - 0.25) < 4 * math.sqrt(0.25 * 0.75 / 4000)
+
+
+def test_core_params_reach_the_settings_and_are_validated() -> None:
+    s = RRTStar(PlannerConfig(), core=CoreParams(goal_connect_radius=4.0)).settings()
+    assert s["goal_connect_radius"] == 4.0 and s["goal_bias"] == 0.05
+    with pytest.raises(ValueError, match="goal_bias"):
+        override(CoreParams(), {"goal_bias": 1.5})
+    with pytest.raises(ValueError, match="goal_connect_radius"):
+        override(CoreParams(), {"goal_connect_radius": -1.0})

@@ -159,3 +159,94 @@ def test_informed_without_a_solution_is_uniform_in_the_box() -> None:
     s, g = np.array([2.0, 30.0, 5.0]), np.array([145.0, 30.0, 5.0])
     q = np.array([sample_informed(rng, s, g, math.inf, LO, HI) for _ in range(2000)])
     assert stats.kstest(q[:, 0], stats.uniform(0, 150).cdf).pvalue > 1e-3
+
+
+# ------------------------------------------------------- module B: focus samples out of the box
+
+
+def test_resampled_focus_samples_lie_in_the_box_and_in_the_ball() -> None:
+    # paper_urban geometry: ρ = 1 makes the ball (r = 143 m) far bigger than the 20 m high box
+    rng = np.random.default_rng(3)
+    goal = np.array([145.0, 30.0, 5.0])
+    radius = 143.0
+    q = np.array(
+        [
+            sample_focus_sphere(rng, goal, radius, 1 / 3, LO, HI, out_of_box="resample")
+            for _ in range(2000)
+        ]
+    )
+    assert np.all(q >= LO) and np.all(q <= HI)
+    assert np.all(np.linalg.norm(q - goal, axis=1) <= radius + 1e-9)
+    # no pile-up on the faces: a continuous law puts no mass there
+    on_face = np.any(np.isclose(q, LO) | np.isclose(q, HI), axis=1)
+    assert not np.any(on_face)
+
+
+def test_clamped_focus_samples_pile_up_on_the_box_faces() -> None:
+    # the paper's clamp with the same ball: most samples land on a face (the diagnosis)
+    rng = np.random.default_rng(3)
+    goal = np.array([145.0, 30.0, 5.0])
+    q = np.array([sample_focus_sphere(rng, goal, 143.0, 1 / 3, LO, HI) for _ in range(2000)])
+    on_face = np.any(np.isclose(q, LO) | np.isclose(q, HI), axis=1)
+    assert on_face.mean() > 0.9
+
+
+def test_resampling_a_ball_that_holds_the_box_is_uniform_in_the_box() -> None:
+    # the midpoint ball of radius 143 m contains the whole box (farthest corner 83.5 m away):
+    # ball ∩ box = box and λ = 1/3 is uniform in the ball, so the samples are uniform in the box
+    rng = np.random.default_rng(4)
+    mid = np.array([73.5, 30.0, 5.0])
+    q = np.array(
+        [
+            sample_focus_sphere(rng, mid, 143.0, 1 / 3, LO, HI, out_of_box="resample")
+            for _ in range(3000)
+        ]
+    )
+    for k in range(3):
+        assert stats.kstest(q[:, k], stats.uniform(LO[k], HI[k] - LO[k]).cdf).pvalue > 1e-3
+
+
+def test_resampling_keeps_the_radial_law_inside_the_box() -> None:
+    # a ball well inside the box is never cut: resample and clamp give the same law (λ = 1)
+    rng = np.random.default_rng(5)
+    c = np.array([75.0, 30.0, 10.0])
+    q = np.array(
+        [sample_focus_sphere(rng, c, 8.0, 1.0, LO, HI, out_of_box="resample") for _ in range(3000)]
+    )
+    r = np.linalg.norm(q - c, axis=1) / 8.0
+    # r = ι^λ with λ = 1: r itself is U(0, 1)
+    assert stats.kstest(r, stats.uniform(0, 1).cdf).pvalue > 1e-3
+
+
+def test_resampling_falls_back_to_clamping_when_the_ball_misses_the_box() -> None:
+    rng = np.random.default_rng(6)
+    far = np.array([500.0, 30.0, 10.0])  # ball of radius 10 m never meets the box
+    q = sample_focus_sphere(rng, far, 10.0, 1 / 3, LO, HI, out_of_box="resample", max_batches=2)
+    assert np.all(q >= LO) and np.all(q <= HI)
+    assert q[0] == pytest.approx(150.0)  # clamped onto the near face
+
+
+def test_focus_sampling_rejects_bad_options() -> None:
+    rng = np.random.default_rng(0)
+    c = np.array([75.0, 30.0, 10.0])
+    with pytest.raises(ValueError, match="out_of_box"):
+        sample_focus_sphere(rng, c, 5.0, 1 / 3, LO, HI, out_of_box="wrap")
+    with pytest.raises(ValueError, match="batch"):
+        sample_focus_sphere(rng, c, 5.0, 1 / 3, LO, HI, out_of_box="resample", batch=0)
+    with pytest.raises(ValueError, match="max_batches"):
+        sample_focus_sphere(rng, c, 5.0, 1 / 3, LO, HI, out_of_box="resample", max_batches=0)
+
+
+def test_hybrid_sampling_passes_the_out_of_box_rule() -> None:
+    rng = np.random.default_rng(7)
+    s, g = np.array([2.0, 30.0, 5.0]), np.array([145.0, 30.0, 5.0])
+    q = np.array(
+        [
+            sample_hybrid_guided(
+                rng, s, g, LO, HI, p_f=1.0, p_g=1.0, rho=1.0, lam=1 / 3, out_of_box="resample"
+            )
+            for _ in range(500)
+        ]
+    )
+    assert not np.any(np.isclose(q, LO) | np.isclose(q, HI))
+    assert np.all(np.linalg.norm(q - g, axis=1) <= 143.0 + 1e-9)

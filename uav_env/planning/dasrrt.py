@@ -31,15 +31,17 @@ Notes (measured on ``paper_urban``, 150 × 60 × 20 m, ‖q_goal − q_start‖ 
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig
-from uav_env.planning.rrt_star import RRTStar
-from uav_env.planning.sampling import sample_box, sample_hybrid_guided
+from uav_env.config import PlannerConfig, param
+from uav_env.planning.rrt_star import CoreParams, RRTStar
+from uav_env.planning.sampling import FOCUS_OUT_OF_BOX, sample_box, sample_hybrid_guided
 from uav_env.planning.smoothing import SmoothingParams, prune_path, smooth_path
 
 FloatArray = npt.NDArray[np.float64]
@@ -47,9 +49,35 @@ FloatArray = npt.NDArray[np.float64]
 #: clearance queries look no farther than ``CLEARANCE_HORIZON / β``: beyond it the adaptive
 #: step is within exp(−5) ≈ 0.7 % of δ_max, so the exact distance does not matter.
 CLEARANCE_HORIZON = 5.0
+#: module C step modes (:class:`DASRRTParams`).
+STEP_MODES = ("paper", "fallback")
 #: slack on Φ > c_best so the nodes of the best path itself (Φ ≤ c_best exactly) are never
 #: lost to rounding, m.
 PHI_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class DASRRTParams:
+    """DASRRT* choices the paper leaves open (ours; reconstructions, see the module notes)."""
+
+    focus_out_of_box: str = param(
+        "resample",
+        doc="module B focus samples outside the map box: 'resample' (rejection into "
+        "ball ∩ box) or 'clamp' (the paper's coordinate clamp)",
+        eq="§3.1.1 (reconstruction)",
+    )
+    step_mode: str = param(
+        "fallback",
+        doc="module C: 'paper' = every extension uses the adaptive step; 'fallback' = the "
+        "full step δ_max first and, only if its edge collides, the adaptive step",
+        eq="§3.1.2 (reconstruction)",
+    )
+    clearance_beyond_margin: bool = param(
+        False,
+        doc="module C: d_obs is the clearance minus the safety margin δ_safe (the free room "
+        "the node really has) instead of the raw distance to the closest obstacle",
+        eq="§3.1.2 (reconstruction)",
+    )
 
 
 def adaptive_step(
@@ -83,7 +111,12 @@ class DASRRTStar(RRTStar):
         config: common parameters, module switches and DASRRT* parameters.
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget.
         smoothing: module E re-weighting parameters (defaults when ``None``).
+        params: the reconstruction choices (defaults when ``None``).
+        core: goal-connection parameters of the shared core (defaults when ``None``).
         **unknown: rejected with ``ValueError``.
+
+    Raises:
+        ValueError: an unknown keyword or an unknown ``params.focus_out_of_box``.
     """
 
     name = "dasrrt_star"
@@ -94,21 +127,38 @@ class DASRRTStar(RRTStar):
         *,
         snapshots: bool = True,
         smoothing: SmoothingParams | None = None,
+        params: DASRRTParams | None = None,
+        core: CoreParams | None = None,
         **unknown: Any,
     ) -> None:
-        super().__init__(config, snapshots=snapshots, **unknown)
+        super().__init__(config, snapshots=snapshots, core=core, **unknown)
         self.smoothing = smoothing if smoothing is not None else SmoothingParams()
+        self.params = params if params is not None else DASRRTParams()
+        if self.params.step_mode not in STEP_MODES:
+            raise ValueError(
+                f"{self.name}: params.step_mode must be one of {STEP_MODES}, "
+                f"got {self.params.step_mode!r}"
+            )
+        if self.params.focus_out_of_box not in FOCUS_OUT_OF_BOX:
+            raise ValueError(
+                f"{self.name}: params.focus_out_of_box must be one of {FOCUS_OUT_OF_BOX}, "
+                f"got {self.params.focus_out_of_box!r}"
+            )
 
     def settings(self) -> dict[str, object]:
         """Config fields plus the smoothing parameters."""
         out = super().settings()
         out["smoothing_spread"] = self.smoothing.spread
+        out.update(dataclasses.asdict(self.params))
         return out
 
     # ------------------------------------------------------------------------ module B
 
     def sample(self) -> FloatArray:
-        """Hybrid guided sample (module B) or uniform in the box."""
+        """Hybrid guided sample (module B) or uniform in the box; goal-biased before the
+        first solution like the core (:meth:`RRTStar.goal_sample`)."""
+        if self.goal_sample():
+            return self.goal.copy()
         cfg = self.config
         if not cfg.module_b:
             return sample_box(self.rng, self.lo, self.hi)
@@ -122,6 +172,7 @@ class DASRRTStar(RRTStar):
             p_g=cfg.p_g,
             rho=cfg.rho,
             lam=cfg.lam,
+            out_of_box=self.params.focus_out_of_box,
         )
 
     # ------------------------------------------------------------------------ module C
@@ -137,13 +188,39 @@ class DASRRTStar(RRTStar):
         tree.clearance[i] = c
         return c
 
-    def step_size(self, i_near: int) -> float:
-        """Adaptive step (module C) from the nearest node's clearance, else δ_max."""
+    def adaptive_step_size(self, i_near: int) -> float:
+        """Module C step from node ``i_near``'s clearance, m."""
         cfg = self.config
-        if not cfg.module_c:
-            return cfg.delta_max
         d = self.node_clearance(i_near)
+        if self.params.clearance_beyond_margin:
+            d = max(d - self.margin, 0.0)
         return float(adaptive_step(d, cfg.delta_max, cfg.beta, cfg.delta_min))
+
+    def step_size(self, i_near: int) -> float:
+        """Adaptive step (module C, ``"paper"`` mode) from the nearest node's clearance, else
+        (C off, or ``"fallback"`` mode) δ_max."""
+        cfg = self.config
+        if not cfg.module_c or self.params.step_mode == "fallback":
+            return cfg.delta_max
+        return self.adaptive_step_size(i_near)
+
+    def retry_steer(self, i_near: int, q_rand: FloatArray) -> FloatArray | None:
+        """Module C, ``"fallback"`` mode: after the full step collided, the adaptive step.
+
+        Returns the point the adaptive step reaches toward ``q_rand``, or ``None`` when there
+        is nothing different to try (C off, ``"paper"`` mode, or ``q_rand`` within the
+        adaptive step, in which case the full step already tried ``q_rand`` itself).
+        """
+        cfg = self.config
+        if not cfg.module_c or self.params.step_mode != "fallback":
+            return None
+        q_near = self.tree.position(i_near)
+        d = q_rand - q_near
+        dist = math.sqrt(float(d @ d))
+        step = self.adaptive_step_size(i_near)
+        if dist <= step or step >= min(dist, cfg.delta_max):
+            return None
+        return np.asarray(q_near + d * (step / dist))
 
     # ------------------------------------------------------------------------ module D
 

@@ -10,13 +10,26 @@ beside the paper (SPEC §2, module A)::
         if not admit(q_new): continue              # module D rejects inefficient nodes
         near    = near_nodes(q_new)                # live nodes within radius()
         parent  = choose_parent(q_new, i_near, near)   # the edge i_near → q_new must be free
+        (if that edge collides: once more with q_new = retry_steer(i_near, q_rand), if any)
         i_new   = add node; rewire(i_new, near)    # propagate_cost_to_leaves on every rewire
-        connect_goal(i_new); update_best()         # a node within ε_goal with a free edge
+        connect_goal(i_new); update_best()         # a node within ε_goal with a free edge;
+                                                   # a node within r_goal: goal extension
     path = post_process(extract_path())            # module E; then re-checked collision-free
 
 Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``sample``,
-``step_size``, ``steer``, ``admit``, ``radius``, ``on_best_improved``, ``select_goal_link`` and
-``post_process``.
+``step_size``, ``steer``, ``retry_steer``, ``admit``, ``radius``, ``on_best_improved``,
+``select_goal_link`` and ``post_process``.
+
+Goal connection (:class:`CoreParams`): the paper's rule links a node within ``ε_goal`` of the
+goal by a free edge. On its own this leaves runs whose tree ends 3–6 m short of the goal with
+a free line to it. **[reconstruction]** A new node within ``goal_connect_radius`` (default the
+paper's r_rewire, 10 m) of the goal whose straight segment to the goal is free and would
+lower the best cost also gets a *goal extension*: the segment is inserted as a chain of tree
+nodes at most ``min(δ_max, ε_goal)`` apart (each one an ordinary RRT* insertion: cheapest
+parent among the near nodes, then rewire), so that the last one is within ε_goal and links to
+the goal by the paper's rule. This is RRT-Connect's CONNECT step toward the goal (Kuffner &
+LaValle 2000), the same as steering toward the goal repeatedly; it applies to the whole family.
+``goal_connect_radius = 0`` restores the paper's rule alone.
 
 Performance: nodes live in :class:`uav_env.planning.tree.Tree` (numpy arrays, vectorised
 distances); candidate parents are tried in cost order in small batches through
@@ -36,12 +49,13 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig
+from uav_env.config import PlannerConfig, param
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.planning.metrics import path_length
 from uav_env.planning.sampling import sample_box
@@ -58,6 +72,32 @@ COST_EPS = 1e-9
 SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3, 1.0)
 
 
+@dataclass(frozen=True)
+class CoreParams:
+    """Parameters of the shared RRT* core the paper does not print (ours)."""
+
+    goal_connect_radius: float = param(
+        10.0,
+        doc="a new node this close to the goal with a free straight segment to it that would "
+        "lower the best cost gets a goal extension (chain of nodes ending within ε_goal); "
+        "0 = the paper's ε_goal rule alone; default = the paper's r_rewire",
+        symbol="r_goal",
+        unit="m",
+        eq="§3.1 (goal connection, reconstruction)",
+        lo=0.0,
+    )
+    goal_bias: float = param(
+        0.05,
+        doc="probability that a sample is the goal itself, before the first solution only "
+        "(the classic RRT goal bias; planners with their own goal-directed sampling, "
+        "Informed RRT* (P_g) and RRT*-APF, do not use it)",
+        symbol="p_goal",
+        eq="§3.1 (sampling, reconstruction)",
+        lo=0.0,
+        hi=1.0,
+    )
+
+
 class RRTStar(Planner):
     """Baseline RRT* (DASRRT* module A alone).
 
@@ -65,18 +105,25 @@ class RRTStar(Planner):
         config: the common parameters (δ_max, r_rewire, …; SPEC §2).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget (for
             growth pictures).
+        core: goal-connection parameters of the shared core (defaults when ``None``).
         **unknown: rejected: any other keyword raises ``ValueError`` naming it.
     """
 
     name = "rrt_star"
 
     def __init__(
-        self, config: PlannerConfig | None = None, *, snapshots: bool = True, **unknown: Any
+        self,
+        config: PlannerConfig | None = None,
+        *,
+        snapshots: bool = True,
+        core: CoreParams | None = None,
+        **unknown: Any,
     ) -> None:
         if unknown:
             raise ValueError(f"{self.name}: unknown option(s): {', '.join(sorted(unknown))}")
         self.config = config if config is not None else PlannerConfig()
         self.snapshots = snapshots
+        self.core = core if core is not None else CoreParams()
 
     # ========================================================================================
     # public entry
@@ -84,7 +131,11 @@ class RRTStar(Planner):
 
     def settings(self) -> dict[str, Any]:
         """The settings of this planner (config fields plus variant parameters)."""
-        return {"planner": self.name, **dataclasses.asdict(self.config)}
+        return {
+            "planner": self.name,
+            **dataclasses.asdict(self.config),
+            **dataclasses.asdict(self.core),
+        }
 
     def _solve(
         self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
@@ -178,7 +229,13 @@ class RRTStar(Planner):
         near_idx, near_d = self.tree.near(q_new, self.radius())
         parent, cost = self.choose_parent(q_new, i_near, near_idx, near_d)
         if parent < 0:
-            return
+            q_new = self.retry_steer(i_near, q_rand)  # the edge from the nearest collided
+            if q_new is None or not self.admit(q_new):
+                return
+            near_idx, near_d = self.tree.near(q_new, self.radius())
+            parent, cost = self.choose_parent(q_new, i_near, near_idx, near_d)
+            if parent < 0:
+                return
         i_new = self.tree.add(q_new, parent, cost)
         self.rewire(i_new, near_idx, near_d)
         self.connect_goal(i_new)
@@ -187,8 +244,20 @@ class RRTStar(Planner):
     # ---------------------------------------------------------------------------- hooks
 
     def sample(self) -> FloatArray:
-        """(3,) random sample, m: uniform in the map box."""
+        """(3,) random sample, m: uniform in the map box (goal-biased, :meth:`goal_sample`)."""
+        if self.goal_sample():
+            return self.goal.copy()
         return sample_box(self.rng, self.lo, self.hi)
+
+    def goal_sample(self) -> bool:
+        """Whether this iteration samples the goal: w.p. ``goal_bias`` until a solution exists.
+
+        Draws one number from the generator only while no solution exists and
+        ``goal_bias > 0``.
+        """
+        if math.isfinite(self.c_best) or self.core.goal_bias <= 0.0:
+            return False
+        return bool(self.rng.random() < self.core.goal_bias)
 
     def step_size(self, i_near: int) -> float:
         """Extension step from node ``i_near``, m: the fixed δ_max."""
@@ -208,6 +277,14 @@ class RRTStar(Planner):
         if dist <= step:
             return np.asarray(q_rand, dtype=np.float64).copy()
         return np.asarray(q_near + d * (step / dist))
+
+    def retry_steer(self, i_near: int, q_rand: FloatArray) -> FloatArray | None:
+        """A second, different ``q_new`` after the edge to :meth:`steer`'s point collided.
+
+        ``None`` (no retry) for plain RRT*; DASRRT* module C uses it in its ``"fallback"``
+        mode.
+        """
+        return None
 
     def admit(self, q_new: FloatArray) -> bool:
         """Whether a new node at ``q_new`` may join the tree (always, for plain RRT*)."""
@@ -302,14 +379,58 @@ class RRTStar(Planner):
                 tree.reparent(j, i_new, c)
 
     def connect_goal(self, i: int) -> None:
-        """Link node ``i`` to the goal if it is within ε_goal and the edge is free."""
+        """Link node ``i`` to the goal if it is within ε_goal and the edge is free.
+
+        Otherwise, if ``i`` is within ``goal_connect_radius`` of the goal, its cost plus the
+        distance to the goal is below the best cost and the segment to the goal is free, run
+        the goal extension (:meth:`extend_to_goal`).
+        """
         q = self.tree.position(i)
         d = math.dist(self.goal, q)
-        if d <= self.eps_goal and bool(self.edges_free(q, self.goal)[0]):
-            self._goal_nodes.append(i)
-            self._goal_edges.append(d)
-            self._goal_idx = np.asarray(self._goal_nodes, dtype=np.int64)
-            self._goal_len = np.asarray(self._goal_edges, dtype=np.float64)
+        if d <= self.eps_goal:
+            if bool(self.edges_free(q, self.goal)[0]):
+                self._add_goal_link(i, d)
+            return
+        if d > self.core.goal_connect_radius:
+            return
+        if float(self.tree.cost[i]) + d >= self.c_best - COST_EPS:
+            return
+        if bool(self.edges_free(q, self.goal)[0]):
+            self.extend_to_goal(i)
+
+    def _add_goal_link(self, i: int, d: float) -> None:
+        self._goal_nodes.append(i)
+        self._goal_edges.append(d)
+        self._goal_idx = np.asarray(self._goal_nodes, dtype=np.int64)
+        self._goal_len = np.asarray(self._goal_edges, dtype=np.float64)
+
+    def extend_to_goal(self, i: int) -> None:
+        """Insert the (free) segment node ``i`` → goal as a chain of tree nodes.
+
+        The chain points are evenly spaced at most ``min(δ_max, ε_goal)`` apart, up to the
+        last one before the goal (within ε_goal of it). Each is an ordinary RRT* insertion
+        (:meth:`choose_parent` with the previous chain node as the nearest, :meth:`rewire`),
+        then the last one is linked to the goal. The caller has checked that the segment is
+        free, so every chain edge is (a sub-segment of a free capsule is free).
+        """
+        tree = self.tree
+        q = tree.position(i)
+        d = math.dist(self.goal, q)
+        spacing = min(self.config.delta_max, self.eps_goal)
+        n_seg = max(1, math.ceil(d / spacing - 1e-12))
+        prev = i
+        for j in range(1, n_seg):
+            p = q + (self.goal - q) * (j / n_seg)
+            near_idx, near_d = tree.near(p, self.radius())
+            parent, cost = self.choose_parent(p, prev, near_idx, near_d)
+            if parent < 0:  # cannot happen for a free segment; stop rather than guess
+                return
+            prev = tree.add(p, parent, cost)
+            self.rewire(prev, near_idx, near_d)
+        last = tree.position(prev)
+        d_last = math.dist(self.goal, last)
+        if d_last <= self.eps_goal and bool(self.edges_free(last, self.goal)[0]):
+            self._add_goal_link(prev, d_last)
 
     def goal_link_costs(self) -> FloatArray:
         """(L,) total cost of the path through each goal link, m."""

@@ -4,7 +4,8 @@
 * :func:`sample_focus_sphere` / :func:`sample_hybrid_guided` — DASRRT* module B (SPEC §2,
   paper §3.1.1): with probability ``P_f`` a point in a focus sphere centred on the goal (prob.
   ``P_g``) or on the start–goal midpoint, of radius ``r = ρ ‖q_goal − q_start‖ ι^λ``,
-  ``ι ~ U(0, 1)``; otherwise uniform in the box. Points are clamped to the box.
+  ``ι ~ U(0, 1)``; otherwise uniform in the box. Focus points outside the box are clamped
+  to it (the paper) or redrawn (rejection into ball ∩ box, a reconstruction).
 * :func:`sample_informed` — Informed RRT* (Gammell et al. 2014): uniform in the prolate
   hyperspheroid ``‖q − q_start‖ + ‖q − q_goal‖ ≤ c_best`` intersected with the box.
 
@@ -37,6 +38,10 @@ def unit_sphere_direction(theta: float, eta: float) -> FloatArray:
     return np.array([sin_phi * math.cos(theta), sin_phi * math.sin(theta), cos_phi])
 
 
+#: how focus samples outside the map box are handled (see :func:`sample_focus_sphere`).
+FOCUS_OUT_OF_BOX = ("clamp", "resample")
+
+
 def sample_focus_sphere(
     rng: np.random.Generator,
     center: FloatArray,
@@ -44,24 +49,71 @@ def sample_focus_sphere(
     lam: float,
     lo: FloatArray,
     hi: FloatArray,
+    *,
+    out_of_box: str = "clamp",
+    batch: int = 256,
+    max_batches: int = 8,
 ) -> FloatArray:
-    """One point of the focus sphere (paper eq. for ``q_rand``), clamped to the box.
+    """One point of the focus sphere (paper eq. for ``q_rand``), kept inside the box.
+
+    The point is ``q_c + r (sinφ cosθ, sinφ sinθ, cosφ)`` with ``r = radius · ι^λ``. Points
+    outside ``[lo, hi]`` are handled by ``out_of_box``:
+
+    * ``"clamp"`` — the paper's literal rule: clamp each coordinate to the box. When the ball
+      is much larger than the box this piles the samples on the box faces and edges
+      (on ``paper_urban``, ρ = 1: 98 % of them).
+    * ``"resample"`` **[reconstruction]** — rejection: draw again until the point is inside
+      the box, i.e. sample the paper's radial law restricted to ``ball ∩ box`` (the density
+      shape inside the box is unchanged). Draws are made ``batch`` at a time (vectorised) and
+      the first inside point is returned; after ``max_batches`` batches without one (a ball
+      that barely touches the box) the last draw is clamped.
 
     Args:
-        rng: the random generator (draws ι, θ, η in this order).
+        rng: the random generator (draws ι, θ, η in this order; ``batch`` of each per batch
+            in ``"resample"`` mode).
         center: (3,) sphere centre ``q_c``, m.
         radius: full radius ``ρ ‖q_goal − q_start‖``, m (≥ 0).
         lam: shape λ of ``r = radius · ι^λ``: 1/3 is uniform in the ball, λ > 1/3
             concentrates near the centre.
         lo: (3,) lower corner of the map box, m.
         hi: (3,) upper corner of the map box, m.
+        out_of_box: ``"clamp"`` or ``"resample"``.
+        batch: candidates per vectorised draw in ``"resample"`` mode (≥ 1).
+        max_batches: draws before falling back to clamping (≥ 1).
 
     Returns:
         (3,) the sample, m, inside ``[lo, hi]``.
+
+    Raises:
+        ValueError: unknown ``out_of_box`` or ``batch`` / ``max_batches`` < 1.
     """
-    iota, theta_u, eta = rng.random(3)
-    r = radius * iota**lam
-    q = center + r * unit_sphere_direction(2.0 * math.pi * theta_u, eta)
+    if out_of_box == "clamp":
+        iota, theta_u, eta = rng.random(3)
+        r = radius * iota**lam
+        q = center + r * unit_sphere_direction(2.0 * math.pi * theta_u, eta)
+        return np.asarray(np.minimum(np.maximum(q, lo), hi))
+    if out_of_box != "resample":
+        raise ValueError(
+            f"focus sampling: out_of_box must be one of {FOCUS_OUT_OF_BOX}, got {out_of_box!r}"
+        )
+    if batch < 1 or max_batches < 1:
+        raise ValueError(
+            f"focus sampling: batch and max_batches must be ≥ 1, got {batch}, {max_batches}"
+        )
+    q = np.asarray(center, dtype=np.float64)
+    for _ in range(max_batches):
+        iota, theta_u, eta = rng.random((3, batch))
+        r = radius * iota**lam
+        cos_phi = 2.0 * eta - 1.0
+        sin_phi = np.sqrt(np.maximum(0.0, 1.0 - cos_phi * cos_phi))
+        theta = 2.0 * math.pi * theta_u
+        pts = center[:, None] + r * np.stack(
+            [sin_phi * np.cos(theta), sin_phi * np.sin(theta), cos_phi]
+        )
+        inside = np.all((pts >= lo[:, None]) & (pts <= hi[:, None]), axis=0)
+        if np.any(inside):
+            return np.asarray(pts[:, int(np.argmax(inside))])
+        q = pts[:, -1]
     return np.asarray(np.minimum(np.maximum(q, lo), hi))
 
 
@@ -76,6 +128,7 @@ def sample_hybrid_guided(
     p_g: float,
     rho: float,
     lam: float,
+    out_of_box: str = "clamp",
 ) -> FloatArray:
     """DASRRT* module B: focus-sphere sample w.p. ``p_f``, else uniform in the box.
 
@@ -89,6 +142,8 @@ def sample_hybrid_guided(
         p_g: probability that the focus centre is the goal rather than the midpoint (P_g).
         rho: radius scale ρ.
         lam: radius shape λ.
+        out_of_box: focus samples outside the box: ``"clamp"`` (paper) or ``"resample"``
+            (see :func:`sample_focus_sphere`).
 
     Returns:
         (3,) the sample, m, inside ``[lo, hi]``.
@@ -97,7 +152,7 @@ def sample_hybrid_guided(
         return sample_box(rng, lo, hi)
     center = goal if rng.random() < p_g else 0.5 * (start + goal)
     radius = rho * float(np.linalg.norm(goal - start))
-    return sample_focus_sphere(rng, center, radius, lam, lo, hi)
+    return sample_focus_sphere(rng, center, radius, lam, lo, hi, out_of_box=out_of_box)
 
 
 def informed_frame(start: FloatArray, goal: FloatArray) -> FloatArray:

@@ -76,7 +76,16 @@ def prune_path(path: FloatArray, segments_free: SegmentCheck) -> FloatArray:
         ok = cand[np.asarray(free, dtype=bool)]
         i = int(ok.max()) if ok.size else i + 1
         keep.append(i)
-    return p[keep].copy()
+    out = p[keep]
+    # the triangle inequality makes the result no longer than the input; dropping collinear
+    # points can still add a rounding ulp, so keep the contract exactly
+    if _length(out) > _length(p):
+        return p.copy()
+    return out.copy()
+
+
+def _length(p: FloatArray) -> float:
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
 def smooth_banded(
