@@ -223,3 +223,14 @@ def test_single_uav_and_single_step() -> None:
     s = formation_summary(_straight(1, v=np.zeros((1, 3, 3))), **KW)
     assert s["flight_time"] == 0.0 and not s["target_reached"] and not s["trapped"]
     assert math.isnan(s["order_parameter"])  # nobody moves
+
+
+def test_component_norms_equal_linalg_norm() -> None:
+    from uav_env.metrics import _norm3
+
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(50, 30, 3)) * rng.choice([1e-3, 1.0, 1e3], size=(50, 30, 1))
+    d[0, 0] = 0.0
+    np.testing.assert_array_equal(
+        _norm3(d[..., 0], d[..., 1], d[..., 2]), np.linalg.norm(d, axis=-1)
+    )
