@@ -8,25 +8,28 @@ resampled every 1 m (SPEC §2: comparable across planners). Target (issue 3): on
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]
         [--seed-start 0] [--jobs 1] [--planners rrt_star dasrrt_star ...]
-        [--groups A AB ... ABCDE] [--city SEED]
+        [--groups A AB ... ABCDE] [--city SEED] [--set lambda_p=0.0016 ...]
 
 ``--groups`` adds DASRRT* ablation rows (paper Table 4), e.g. ``AB`` = modules A and B.
 ``--jobs 2`` runs the seeds in two worker processes (each builds its own World; the times are
 still single-core times per run). ``--city SEED`` benchmarks ``random_city(seed)`` instead of
-``--scene``.
+``--scene``. ``--set KEY=VALUE`` overrides :class:`PlannerConfig` fields for every row (the
+group rows keep their module switches).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
+import yaml
 
-from uav_env.config import PlannerConfig
+from uav_env.config import PlannerConfig, override
 from uav_env.planning import Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
@@ -47,12 +50,33 @@ Run = tuple[bool, float, float, float, float, int, float, float]
 _WORKER: dict[str, object] = {}
 
 
-def group_config(group: str) -> PlannerConfig:
-    """The DASRRT* configuration of an ablation group such as ``"ABD"`` (A is always on)."""
+def group_config(group: str, base: PlannerConfig | None = None) -> PlannerConfig:
+    """The DASRRT* configuration of an ablation group such as ``"ABD"`` (A is always on).
+
+    Args:
+        group: module letters.
+        base: the configuration whose module switches are set (defaults when ``None``).
+    """
     unknown = set(group.upper()) - set("ABCDE")
     if unknown or "A" not in group.upper():
         raise ValueError(f"group {group!r}: letters must be from ABCDE and include A")
-    return PlannerConfig(**{f"module_{m}": m.upper() in group.upper() for m in "bcde"})
+    switches = {f"module_{m}": m.upper() in group.upper() for m in "bcde"}
+    return dataclasses.replace(base if base is not None else PlannerConfig(), **switches)
+
+
+def parse_sets(items: list[str]) -> PlannerConfig:
+    """``["lambda_p=0.0016", ...]`` → a validated :class:`PlannerConfig` (YAML-typed values).
+
+    Raises:
+        ValueError: an item without ``=``, an unknown field or an out-of-range value.
+    """
+    values: dict[str, object] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+        values[key] = yaml.safe_load(raw)
+    return override(PlannerConfig(), values, where="--set: ")
 
 
 def _median(xs: list[float]) -> float:
@@ -112,16 +136,21 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (≥ 1)")
     ap.add_argument("--planners", nargs="*", default=DEFAULT_PLANNERS, help="registry names")
     ap.add_argument("--groups", nargs="*", default=[], help="DASRRT* ablation groups, e.g. AB")
+    ap.add_argument("--set", nargs="*", default=[], help="PlannerConfig overrides KEY=VALUE")
     args = ap.parse_args()
     if args.jobs < 1:
         raise SystemExit(f"--jobs: must be ≥ 1, got {args.jobs}")
+    base = parse_sets(args.set) if args.set else None
 
-    jobs: list[tuple[str, str, PlannerConfig | None]] = [(n, n, None) for n in args.planners]
-    jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", group_config(g)) for g in args.groups]
+    jobs: list[tuple[str, str, PlannerConfig | None]] = [(n, n, base) for n in args.planners]
+    jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", group_config(g, base)) for g in args.groups]
     seeds = range(args.seed_start, args.seed_start + args.seeds)
 
     where = f"random_city({args.city})" if args.city is not None else args.scene
-    print(f"scene {where}, {args.iterations} iterations, seeds {seeds.start}..{seeds.stop - 1}")
+    extra = f", set {' '.join(args.set)}" if args.set else ""
+    print(
+        f"scene {where}, {args.iterations} iterations, seeds {seeds.start}..{seeds.stop - 1}{extra}"
+    )
     print(
         f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
         f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"

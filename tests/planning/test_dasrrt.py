@@ -376,3 +376,18 @@ def test_open_space_gives_the_straight_segment() -> None:
     np.testing.assert_array_equal(dasrrt.path, [[2, 10, 3], [38, 10, 3]])
     assert dasrrt.cost == pytest.approx(36.0)
     assert 36.0 < plain.cost < 1.1 * 36.0  # RRT* itself is only near-optimal
+
+
+@pytest.mark.slow
+def test_dasrrt_solves_paper_urban_at_the_papers_iteration_budget(
+    urban_problem: PlanningProblem,
+) -> None:
+    # regression for issue 3: before the goal extension, the resampled focus samples and the
+    # fallback step, DASRRT* solved 6 of seeds 0–19 (seeds 0 and 1 among the failures)
+    for seed in range(4):
+        res = make_planner("dasrrt_star", snapshots=False).solve(
+            urban_problem, Budget(iterations=7000), np.random.default_rng(seed)
+        )
+        assert res.solved, f"seed {seed}"
+        assert res.cost < 165.0  # the grid shortest path is 161.5 m, the paper's 161.13 m
+        assert max_turning_angle_deg(res.path) < 10.0

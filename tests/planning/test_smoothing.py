@@ -174,3 +174,16 @@ def test_segment_collisions_are_caught_when_every_point_is_clear() -> None:
     # the point check never complains, so only the segment check can keep the path clear
     assert seg(out[:-1], out[1:]).all()
     assert ok and len(out) > len(path)
+
+
+def test_prune_is_never_longer_than_its_input_even_by_rounding() -> None:
+    # collinear points: dropping them may not add even an ulp of length
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        a, b = rng.uniform(-50, 50, 3), rng.uniform(-50, 50, 3)
+        t = np.sort(rng.random(7))
+        path = np.vstack([a, a + t[:, None] * (b - a), b])
+        out = prune_path(path, _all_free)
+        assert path_length(out) <= path_length(path)
+        np.testing.assert_array_equal(out[0], a)
+        np.testing.assert_array_equal(out[-1], b)

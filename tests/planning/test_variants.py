@@ -11,6 +11,7 @@ from tests.planning.conftest import analytic_path_clearance, wall_scene
 from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
+from uav_env.planning.rrt_star import CoreParams, RRTStar
 from uav_env.planning.variants import (
     APFParams,
     InformedParams,
@@ -203,3 +204,11 @@ def test_prime_picks_the_goal_path_by_its_table1_score(wall_problem: PlanningPro
     assert only_length.path_score(n, e) == pytest.approx(
         2.0 * (planner.tree.cost[n] + e) / planner.c_min
     )
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_each_variant_takes_the_core_goal_connection(name: str) -> None:
+    planner = make_planner(name, core=CoreParams(goal_connect_radius=0.0, goal_bias=0.1))
+    assert isinstance(planner, RRTStar)
+    s = planner.settings()
+    assert s["goal_connect_radius"] == 0.0 and s["goal_bias"] == 0.1

@@ -16,17 +16,32 @@
 
 Every module is switched by ``PlannerConfig.module_b`` … ``module_e``, so the 12 ablation
 groups of paper Table 4 run from configuration; with all four off this is plain RRT*
-(module A).
+(module A). The goal connection (goal extension within ``r_goal``, goal bias before the first
+solution) is the shared core's (:class:`uav_env.planning.rrt_star.CoreParams`).
 
-Notes (measured on ``paper_urban``, 150 × 60 × 20 m, ‖q_goal − q_start‖ = 143 m):
+Reconstructions (:class:`DASRRTParams`; measured on ``paper_urban``, 150 × 60 × 20 m,
+‖q_goal − q_start‖ = 143 m, 7000 iterations, seeds 0–19; tuned on seeds 100–129):
 
-* With the Table 1 values (ρ = 1, λ = 1/3) the focus ball is far larger than the map, so
-  after the paper's coordinate clamping 98 % of the focus samples land on the box faces and
-  75 % on its edges; module B then acts as a pull toward the box boundary rather than a
-  focus. It helps where the start–goal region is small compared with the map.
-* Module C shortens the steps inside windows and narrow passages, so threading a 2.9 m
-  opening takes more consecutive lucky extensions; on ``paper_urban`` the first solution
-  comes later with C than without it.
+* ``focus_out_of_box = "resample"`` (module B). With the Table 1 values (ρ = 1, λ = 1/3) the
+  focus ball is far larger than the map, and the paper's coordinate clamp puts 98 % of the
+  focus samples on the box faces (75 % on its edges, many inside corner buildings): module B
+  then pulls the tree to the boundary (before the core's goal fixes A+B solved 9/20 against
+  A's 13/20). Rejection into
+  ball ∩ box keeps the paper's radial law inside the box; with a ball that holds the whole
+  box it is uniform sampling, which is what ρ = 1 amounts to on this map. It focuses where
+  the start–goal region is small compared with the map. ``"clamp"`` is the paper's rule.
+* ``step_mode = "fallback"`` (module C). The printed rule shortens every extension from a
+  node near an obstacle, also those pointing away from it; on ``paper_urban`` (windows and
+  a passage 2.9 m wide at the margin) that only slows the tree through the openings, and each
+  short step adds a node against a wall whose Voronoi region (the far side of the wall) then
+  absorbs samples whose extensions all fail: with the core fixes every group with C solved
+  13–15/20 with the printed rule against 20/20 for every group without C. ``"fallback"``
+  keeps the intent (shorter steps where a full step would collide) by taking the full step
+  first and the adaptive step only as a retry when the full step's edge collides: the C
+  groups then solve 19/20. ``"paper"`` is the printed rule.
+* ``clearance_beyond_margin = False`` (module C): ``d_obs`` is the distance to the obstacle
+  surface. Measuring it beyond the safety margin shortens the steps further and solved only
+  4/20 (A+C, tuning seeds).
 """
 
 from __future__ import annotations

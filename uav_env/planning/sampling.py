@@ -64,9 +64,11 @@ def sample_focus_sphere(
       (on ``paper_urban``, ρ = 1: 98 % of them).
     * ``"resample"`` **[reconstruction]** — rejection: draw again until the point is inside
       the box, i.e. sample the paper's radial law restricted to ``ball ∩ box`` (the density
-      shape inside the box is unchanged). Draws are made ``batch`` at a time (vectorised) and
-      the first inside point is returned; after ``max_batches`` batches without one (a ball
-      that barely touches the box) the last draw is clamped.
+      shape inside the box is unchanged). ι is drawn only up to the radius of the farthest
+      box corner (exact, and it raises the acceptance where the ball dwarfs the box). Draws
+      are made ``batch`` at a time (vectorised) and the first inside point is returned;
+      after ``max_batches`` batches without one (a ball that barely touches the box) the
+      last draw is clamped.
 
     Args:
         rng: the random generator (draws ι, θ, η in this order; ``batch`` of each per batch
@@ -101,9 +103,13 @@ def sample_focus_sphere(
             f"focus sampling: batch and max_batches must be ≥ 1, got {batch}, {max_batches}"
         )
     q = np.asarray(center, dtype=np.float64)
+    # radii beyond the farthest box corner can never land inside: draw ι only where
+    # r = radius ι^λ ≤ r_far (exact: the paper's law conditioned on r ≤ r_far)
+    r_far = float(np.linalg.norm(np.maximum(np.abs(lo - center), np.abs(hi - center))))
+    iota_max = 1.0 if radius <= r_far else (r_far / radius) ** (1.0 / lam)
     for _ in range(max_batches):
         iota, theta_u, eta = rng.random((3, batch))
-        r = radius * iota**lam
+        r = radius * (iota_max * iota) ** lam
         cos_phi = 2.0 * eta - 1.0
         sin_phi = np.sqrt(np.maximum(0.0, 1.0 - cos_phi * cos_phi))
         theta = 2.0 * math.pi * theta_u
