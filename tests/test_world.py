@@ -294,3 +294,31 @@ def test_a_world_without_obstacles_answers_every_query() -> None:
     assert np.all(w.ray_cast(q, q[::-1]).obstacle_id == -1)
     assert not np.any(w.contains(q))
     w.close()
+
+
+def test_every_motion_kind_follows_state_at() -> None:
+    movers = (
+        DynamicObstacle(Cylinder((5.0, 5.0, 5.0), 1.0, 2.0), (1.0, 0.5, 0.0)),
+        DynamicObstacle(Box((10.0, 10.0, 5.0), (2.0, 1.0, 2.0), 0.4), (3.0, 0.0, 0.0), "bounce"),
+        DynamicObstacle(
+            Cylinder((3.0, 15.0, 5.0), 0.5, 2.0),
+            (2.0, 0.0, 0.0),
+            "waypoints",
+            ((15.0, 15.0, 5.0), (15.0, 3.0, 5.0)),
+        ),
+    )
+    scene = _tiny_scene(dynamic=movers)
+    w = World(scene)
+    for t in (0.0, 3.3, 7.9, 21.4):
+        w.set_time(t)
+        for j, d in enumerate(movers):
+            c, v = d.state_at(t, scene.bounds_min, scene.bounds_max)
+            np.testing.assert_allclose(w.obstacle_velocities()[j], v)
+            box = w.obstacle_aabbs()[j]
+            np.testing.assert_allclose(0.5 * (box[0] + box[1]), c, atol=1e-12)
+            # the PyBullet body is there too: its surface is at the analytic distance
+            probe = c + np.array([0.0, 0.0, 4.0])
+            ref = analytic_distances(scene, probe[None, :], t)[j, 0]
+            got = w.nearby_obstacles(probe[None, :], 10.0, 3)
+            assert ref == pytest.approx(got.distance[0][got.obstacle_id[0] == j][0], abs=TOL)
+    w.close()

@@ -287,22 +287,47 @@ class World:
         """Current time of the dynamic obstacles, s."""
         return self._time
 
+    def _init_dynamic(self) -> None:
+        """Constants of the dynamic obstacles: AABB half-sizes, linear-motion arrays."""
+        dyn = self.scene.dynamic
+        self._dyn_half = np.zeros((len(dyn), 3))
+        self._dyn_center = np.zeros((len(dyn), 3))
+        self._dyn_orn: list[tuple[float, float, float, float]] = []
+        for j, d in enumerate(dyn):
+            c = np.asarray(d.shape.center, dtype=np.float64)
+            box = self._shape_aabb(d.shape, c)
+            self._dyn_half[j] = 0.5 * (box[1] - box[0])
+            self._dyn_orn.append(
+                _yaw_quaternion(d.shape.yaw) if isinstance(d.shape, Box) else (0.0, 0.0, 0.0, 1.0)
+            )
+        self._linear = np.array([d.motion == "linear" for d in dyn], dtype=bool)
+        self._c0 = np.array([d.shape.center for d in dyn], dtype=np.float64).reshape(-1, 3)
+        self._v0 = np.array([d.velocity for d in dyn], dtype=np.float64).reshape(-1, 3)
+        self._other_motion = np.flatnonzero(~self._linear).tolist()
+        self._velocity[self.num_static :][self._linear] = self._v0[self._linear]
+
     def _update_dynamic_state(self) -> None:
-        for j, dyn in enumerate(self.scene.dynamic):
-            i = self.num_static + j
-            center, vel = dyn.state_at(self._time, self._lo, self._hi)
-            self._aabb[i] = self._shape_aabb(dyn.shape, center)
-            self._velocity[i] = vel
+        """Centres, velocities and AABBs of the dynamic obstacles at ``self._time``."""
+        if not hasattr(self, "_dyn_half"):
+            self._init_dynamic()
+        s = self.num_static
+        # linear movers in one vectorised update (their velocity is constant: set once)
+        np.add(self._c0, self._v0 * self._time, out=self._dyn_center, where=self._linear[:, None])
+        for j in self._other_motion:
+            c, v = self.scene.dynamic[j].state_at(self._time, self._lo, self._hi)
+            self._dyn_center[j], self._velocity[s + j] = c, v
+        np.subtract(self._dyn_center, self._dyn_half, out=self._aabb[s:, 0])
+        np.add(self._dyn_center, self._dyn_half, out=self._aabb[s:, 1])
 
     def _place_dynamic_bodies(self) -> None:
         if self._client is None:
             return
-        for j, dyn in enumerate(self.scene.dynamic):
-            i = self.num_static + j
-            center = 0.5 * (self._aabb[i, 0] + self._aabb[i, 1])
-            orn = _yaw_quaternion(dyn.shape.yaw) if isinstance(dyn.shape, Box) else (0, 0, 0, 1)
+        for j, center in enumerate(self._dyn_center.tolist()):
             p.resetBasePositionAndOrientation(
-                self._bodies[i], center.tolist(), orn, physicsClientId=self._client
+                self._bodies[self.num_static + j],
+                center,
+                self._dyn_orn[j],
+                physicsClientId=self._client,
             )
 
     def set_time(self, t: float) -> None:
