@@ -21,7 +21,7 @@ from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from uav_env.config import Config, load_config, param
+from uav_env.config import Config, Validated, load_config, param
 from uav_env.dynamics import _integrate_unchecked, _saturate_unchecked
 from uav_env.formation import formation_offsets, initial_positions
 from uav_env.leader import GlobalPath, VirtualLeader
@@ -56,17 +56,9 @@ AGENT_PREFIX = "uav_"
 
 
 @dataclass(frozen=True)
-class EpisodeConfig:
+class EpisodeConfig(Validated):
     """Episode settings of ``urban_formation_v0`` beyond :class:`~uav_env.config.EnvConfig`."""
 
-    comm_range: float = param(
-        10.0,
-        doc="communication range: neighbours farther are unseen",
-        unit="m",
-        eq="§2.1",
-        lo=0.0,
-        lo_open=True,
-    )
     lidar_range: float = param(10.0, doc="length of each lidar ray", unit="m", lo=0.0, lo_open=True)
     obs_scale: float = param(
         10.0,
@@ -147,8 +139,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     :class:`uav_env.perception.ObservationLayout` (defaults: 4 neighbours, 4 obstacles,
     no lidar; 89 entries). Everything is relative to the agent, in the world frame, and
     normalised: errors and leader/target/path offsets by ``obs_scale`` (10 m), velocities by
-    v_max, neighbour positions by ``comm_range``, obstacle points by r_u; every entry is
-    clipped into the finite bounds ([-1, 1], masks and lidar [0, 1]).
+    v_max, neighbour positions by the communication range ``safety.r_comm``, obstacle points
+    by r_u; every entry is clipped into the finite bounds ([-1, 1], masks and lidar [0, 1]).
 
     | Slice               | Size        | Content                                              |
     |---------------------|-------------|------------------------------------------------------|
@@ -750,7 +742,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         obs = _encode_unchecked(
             self.layout,
             p, v, e_p, e_v, lp, lv, target, path_point,
-            self.episode_config.comm_range,
+            self.config.safety.r_comm,
             obs_pts[:n, : ecfg.k_obstacles], obs_vel[:n, : ecfg.k_obstacles],
             mask[:n, : ecfg.k_obstacles], alive, lidar, self._obs_scale, self._off_diagonal,
         )  # fmt: skip

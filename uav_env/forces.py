@@ -33,14 +33,14 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import ControllerConfig, param
+from uav_env.config import ControllerConfig, Validated, param
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
-class ForceNumerics:
+class ForceNumerics(Validated):
     """Numerical guards of the force laws (not in the paper; to move into ``config.py``)."""
 
     rho_min: float = param(

@@ -24,7 +24,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.special import expit
 
-from uav_env.config import DynamicsConfig, LeaderConfig, param
+from uav_env.config import DynamicsConfig, LeaderConfig, Validated, param
 from uav_env.dynamics import _step_one
 from uav_env.forces import _apf_one, _check_apf_inputs
 
@@ -33,7 +33,7 @@ BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
-class LeaderExtraConfig:
+class LeaderExtraConfig(Validated):
     """Leader parameters not in :class:`LeaderConfig` (to move into ``config.py``)."""
 
     r_rep: float = param(

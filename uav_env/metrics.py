@@ -41,14 +41,14 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import SafetyConfig, param
+from uav_env.config import SafetyConfig, Validated, param
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
 @dataclass(frozen=True)
-class MetricsConfig:
+class MetricsConfig(Validated):
     """Thresholds of the episode summary (to move into ``config.py``)."""
 
     goal_tolerance: float = param(

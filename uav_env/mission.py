@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, param
+from uav_env.config import PlannerConfig, Validated, param
 from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
 
 if TYPE_CHECKING:
@@ -44,7 +44,7 @@ RANDOM_CITY = "random_city"
 
 
 @dataclass(frozen=True)
-class MissionConfig:
+class MissionConfig(Validated):
     """How the environment obtains its global path (paper §3.1) and, for random cities, scenes.
 
     The planner's own parameters are :class:`uav_env.config.PlannerConfig`; these fields say

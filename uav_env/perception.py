@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import DynamicsConfig, SafetyConfig, param
+from uav_env.config import DynamicsConfig, SafetyConfig, Validated, param
 
 FloatArray = npt.NDArray[np.float64]
 Float32Array = npt.NDArray[np.float32]
@@ -54,7 +54,7 @@ NAMES: tuple[str, ...] = (*_FIXED, "neighbours", "obstacles", "lidar")
 
 
 @dataclass(frozen=True)
-class ObservationScale:
+class ObservationScale(Validated):
     """Normalisation of the observation entries (to move into ``config.py``)."""
 
     position: float = param(
