@@ -194,6 +194,13 @@ def test_video_errors(tmp_path: Path) -> None:
     except ImportError:
         with pytest.raises(RuntimeError, match="imageio-ffmpeg"):
             write_video([frame], tmp_path / "x.mp4")
+    else:
+        frames = [np.full((64, 96, 3), 40 * k, np.uint8) for k in range(5)]
+        out = write_video(frames, tmp_path / "x.mp4")
+        import imageio.v3 as iio
+
+        back = iio.imread(out, index=None)
+        assert back.shape[0] == 5 and back.shape[-1] == 3
 
 
 def test_trajectory_npz_and_csv(tmp_path: Path) -> None:
