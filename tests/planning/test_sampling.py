@@ -177,8 +177,9 @@ def test_resampled_focus_samples_lie_in_the_box_and_in_the_ball() -> None:
     )
     assert np.all(q >= LO) and np.all(q <= HI)
     assert np.all(np.linalg.norm(q - goal, axis=1) <= radius + 1e-9)
-    # no pile-up on the faces: a continuous law puts no mass there
-    on_face = np.any(np.isclose(q, LO) | np.isclose(q, HI), axis=1)
+    # no pile-up on the faces: a continuous law puts no mass there (clamping sets a
+    # coordinate exactly to the face value)
+    on_face = np.any((q == LO) | (q == HI), axis=1)
     assert not np.any(on_face)
 
 
@@ -187,7 +188,7 @@ def test_clamped_focus_samples_pile_up_on_the_box_faces() -> None:
     rng = np.random.default_rng(3)
     goal = np.array([145.0, 30.0, 5.0])
     q = np.array([sample_focus_sphere(rng, goal, 143.0, 1 / 3, LO, HI) for _ in range(2000)])
-    on_face = np.any(np.isclose(q, LO) | np.isclose(q, HI), axis=1)
+    on_face = np.any((q == LO) | (q == HI), axis=1)
     assert on_face.mean() > 0.9
 
 
@@ -248,5 +249,29 @@ def test_hybrid_sampling_passes_the_out_of_box_rule() -> None:
             for _ in range(500)
         ]
     )
-    assert not np.any(np.isclose(q, LO) | np.isclose(q, HI))
+    assert not np.any((q == LO) | (q == HI))
     assert np.all(np.linalg.norm(q - g, axis=1) <= 143.0 + 1e-9)
+
+
+@pytest.mark.parametrize("lam", [1 / 3, 0.25])
+def test_resampled_focus_keeps_the_radial_law_for_small_lambda(lam: float) -> None:
+    # λ ≤ 1/3 is drawn by rejection from a uniform proposal: the radius law must still be
+    # r = R ι^λ, i.e. (r / R)^{1/λ} ~ U(0, 1), for a ball inside the box
+    rng = np.random.default_rng(8)
+    c = np.array([75.0, 30.0, 10.0])
+    q = np.array(
+        [sample_focus_sphere(rng, c, 8.0, lam, LO, HI, out_of_box="resample") for _ in range(3000)]
+    )
+    r = np.linalg.norm(q - c, axis=1) / 8.0
+    assert np.all(r <= 1.0)
+    assert stats.kstest(r ** (1.0 / lam), stats.uniform(0, 1).cdf).pvalue > 1e-3
+    # and the direction is uniform: each coordinate of the unit vector is U(−1, 1)
+    u = (q - c) / np.linalg.norm(q - c, axis=1)[:, None]
+    assert stats.kstest(u[:, 2], stats.uniform(-1, 2).cdf).pvalue > 1e-3
+
+
+def test_resampled_focus_for_small_lambda_falls_back_when_the_ball_misses_the_box() -> None:
+    rng = np.random.default_rng(9)
+    far = np.array([500.0, 30.0, 10.0])
+    q = sample_focus_sphere(rng, far, 10.0, 1 / 3, LO, HI, out_of_box="resample")
+    np.testing.assert_array_equal(q, [150.0, 30.0, 10.0])

@@ -38,6 +38,8 @@ def unit_sphere_direction(theta: float, eta: float) -> FloatArray:
     return np.array([sin_phi * math.cos(theta), sin_phi * math.sin(theta), cos_phi])
 
 
+#: proposals per vectorised draw of the λ ≤ 1/3 uniform-proposal focus sampler.
+UNIFORM_PROPOSAL_BATCH = 8
 #: how focus samples outside the map box are handled (see :func:`sample_focus_sphere`).
 FOCUS_OUT_OF_BOX = ("clamp", "resample")
 
@@ -64,11 +66,13 @@ def sample_focus_sphere(
       (on ``paper_urban``, ρ = 1: 98 % of them).
     * ``"resample"`` **[reconstruction]** — rejection: draw again until the point is inside
       the box, i.e. sample the paper's radial law restricted to ``ball ∩ box`` (the density
-      shape inside the box is unchanged). ι is drawn only up to the radius of the farthest
-      box corner (exact, and it raises the acceptance where the ball dwarfs the box). Draws
-      are made ``batch`` at a time (vectorised) and the first inside point is returned;
-      after ``max_batches`` batches without one (a ball that barely touches the box) the
-      last draw is clamped.
+      shape inside the box is unchanged). For λ ≤ 1/3 (bounded density) this is done
+      exactly by rejection from a uniform proposal in ``box ∩ AABB(ball)`` (high
+      acceptance when the ball dwarfs the box); for λ > 1/3 by drawing the paper's formula,
+      with ι only up to the radius of the farthest box corner (exact), until a point is in
+      the box. Draws are made ``batch`` at a time (vectorised) and the first accepted point
+      is returned; after ``max_batches`` batches without one (a ball that barely touches the
+      box) the point is clamped.
 
     Args:
         rng: the random generator (draws ι, θ, η in this order; ``batch`` of each per batch
@@ -102,6 +106,8 @@ def sample_focus_sphere(
         raise ValueError(
             f"focus sampling: batch and max_batches must be ≥ 1, got {batch}, {max_batches}"
         )
+    if lam <= 1.0 / 3.0:
+        return _focus_in_box_uniform_proposal(rng, center, radius, lam, lo, hi, batch, max_batches)
     q = np.asarray(center, dtype=np.float64)
     # radii beyond the farthest box corner can never land inside: draw ι only where
     # r = radius ι^λ ≤ r_far (exact: the paper's law conditioned on r ≤ r_far)
@@ -121,6 +127,47 @@ def sample_focus_sphere(
             return np.asarray(pts[:, int(np.argmax(inside))])
         q = pts[:, -1]
     return np.asarray(np.minimum(np.maximum(q, lo), hi))
+
+
+def _focus_in_box_uniform_proposal(
+    rng: np.random.Generator,
+    center: FloatArray,
+    radius: float,
+    lam: float,
+    lo: FloatArray,
+    hi: FloatArray,
+    batch: int,
+    max_batches: int,
+) -> FloatArray:
+    """``"resample"`` focus sampling for λ ≤ 1/3 by rejection from a uniform proposal.
+
+    For λ ≤ 1/3 the paper's law has the bounded density ``∝ (r / radius)^{1/λ − 3}`` in the
+    ball (uniform for λ = 1/3), so its restriction to ``ball ∩ box`` is drawn exactly by
+    proposing uniformly in ``box ∩ AABB(ball)`` and accepting with probability
+    ``(r / radius)^{1/λ − 3}`` when ``r ≤ radius``. Same law as drawing in the ball and
+    rejecting outside the box, but the acceptance is ``vol(ball ∩ box) / vol(box ∩ AABB)``
+    instead of ``vol(ball ∩ box) / vol(ball)`` (97 % against 1.4 % on ``paper_urban``).
+    Falls back to the clamped centre-side point when nothing is accepted (a ball that
+    misses the box).
+    """
+    c = np.asarray(center, dtype=np.float64)
+    b_lo = np.maximum(lo, c - radius)
+    b_hi = np.minimum(hi, c + radius)
+    if np.any(b_lo > b_hi) or radius <= 0.0:
+        return np.asarray(np.minimum(np.maximum(c, lo), hi))
+    expo = 1.0 / lam - 3.0
+    # the acceptance is usually high: propose in small batches, same total number of tries
+    small = min(batch, UNIFORM_PROPOSAL_BATCH)
+    for _ in range(max_batches * math.ceil(batch / small)):
+        u = rng.random((small, 4))
+        pts = b_lo + (b_hi - b_lo) * u[:, :3]
+        r = np.sqrt(((pts - c) ** 2).sum(axis=1)) / radius
+        ok = r <= 1.0
+        if expo > 0.0:
+            ok &= u[:, 3] < r**expo
+        if np.any(ok):
+            return np.asarray(pts[int(np.argmax(ok))])
+    return np.asarray(np.minimum(np.maximum(c, lo), hi))
 
 
 def sample_hybrid_guided(
