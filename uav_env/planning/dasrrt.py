@@ -38,7 +38,8 @@ Reconstructions (:class:`DASRRTParams`; measured on ``paper_urban``, 150 × 60 �
   13–15/20 with the printed rule against 20/20 for every group without C. ``"fallback"``
   keeps the intent (shorter steps where a full step would collide) by taking the full step
   first and the adaptive step only as a retry when the full step's edge collides: the C
-  groups then solve 19/20. ``"paper"`` is the printed rule.
+  groups then solve 18–19/20 (C still costs some reliability here, it does not add any).
+  ``"paper"`` is the printed rule.
 * ``clearance_beyond_margin = False`` (module C): ``d_obs`` is the distance to the obstacle
   surface. Measuring it beyond the safety margin shortens the steps further and solved only
   4/20 (A+C, tuning seeds).
