@@ -249,9 +249,22 @@ class PlannerConfig(Validated):
         lo=0.0,
         lo_open=True,
     )
-    lambda_s: float = param(1.0, doc="smoothness weight (ours)", symbol="λ_s", eq="§3.1.5", lo=0.0)
+    lambda_s: float = param(
+        1.0,
+        doc="smoothness weight on the second differences divided by h² (h = ds_smooth) (ours)",
+        symbol="λ_s",
+        eq="§3.1.5",
+        lo=0.0,
+    )
     lambda_p: float = param(
-        0.05, doc="fidelity weight (ours)", symbol="λ_p", eq="§3.1.5", lo=0.0, lo_open=True
+        0.0016,
+        doc="fidelity weight (ours). The smoother's length scale is (λ_s/λ_p)^(1/4) = 5 m, "
+        "i.e. corners are rounded to radii of about 5-6 m, which keeps turns at ≤ 10° per "
+        "metre of path",
+        symbol="λ_p",
+        eq="§3.1.5",
+        lo=0.0,
+        lo_open=True,
     )
     smooth_iters: int = param(
         20, doc="cap on smoothing re-weighting iterations (ours)", eq="§3.1.5", lo=1
