@@ -59,6 +59,10 @@ def main() -> None:
         i = next(it) % len(free)
         return world.segments_free(free[i : i + 1], ends[i : i + 1], 0.8)
 
+    def edge1_single() -> object:
+        i = next(it) % len(free)
+        return world.segment_free(free[i], ends[i], 0.8)
+
     def edges64() -> object:
         i = next(it) % (len(free) - 64)
         return world.segments_free(free[i : i + 64], ends[i : i + 64], 0.8)
@@ -85,16 +89,22 @@ def main() -> None:
             None,
         ),
         ("segments_free, one 2 m edge", "per edge", _median_us(edge1, 2000, 1, r), 20.0),
+        (
+            "segment_free (single-edge path), one 2 m edge",
+            "per edge",
+            _median_us(edge1_single, 2000, 1, r),
+            20.0,
+        ),
         ("segments_free, batch of 64 2 m edges", "per edge", _median_us(edges64, 100, 64, r), 20.0),
         ("ray_cast, batch of 320 rays of 5 m", "per ray", _median_us(rays, 50, 320, r), None),
     ]
     counts = ", ".join(f"{k}: {v}" for k, v in sorted(scene.counts().items()))
     print(f"scene {scene.name} ({counts}); median of {r} repeats")
-    print(f"| {'query':44s} | {'unit':9s} | {'µs':>7s} | {'target µs':>9s} |")
-    print(f"|{'-' * 46}|{'-' * 11}|{'-' * 9}|{'-' * 11}|")
+    print(f"| {'query':46s} | {'unit':9s} | {'µs':>7s} | {'target µs':>9s} |")
+    print(f"|{'-' * 48}|{'-' * 11}|{'-' * 9}|{'-' * 11}|")
     for name, unit, us, target in rows:
         tgt = f"≤ {target:.0f}" if target else "—"
-        print(f"| {name:44s} | {unit:9s} | {us:7.2f} | {tgt:>9s} |")
+        print(f"| {name:46s} | {unit:9s} | {us:7.2f} | {tgt:>9s} |")
     world.close()
 
 

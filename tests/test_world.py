@@ -122,7 +122,8 @@ def test_segments_match_dense_sampling(world: World, block_scene: Scene) -> None
     decided = np.abs(clear - 0.8) > 0.02  # away from the 5 mm sampling / quantum ambiguity
     assert (~free).sum() > 50 and free.sum() > 50
     np.testing.assert_array_equal(free[decided], clear[decided] >= 0.8)
-    assert world.segment_free(a[0], b[0], 0.8) == free[0]
+    single = np.array([world.segment_free(a[i], b[i], 0.8) for i in range(len(a))])
+    np.testing.assert_array_equal(single, free)  # the single-edge fast path is the same test
 
 
 def test_segment_through_thin_wall_and_long_segments() -> None:
@@ -194,6 +195,16 @@ def test_bad_query_input_is_rejected(world: World) -> None:
         world.segments_free([[0.0, 0.0, 0.0]], [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]], 0.8)
     with pytest.raises(ValueError, match="margin"):
         world.segments_free([[0.0, 0.0, 0.0]], [[1.0, 1.0, 1.0]], -1.0)
+    with pytest.raises(ValueError, match=r"a: not finite"):
+        world.segment_free([np.nan, 0.0, 0.0], [1.0, 1.0, 1.0], 0.8)
+    with pytest.raises(ValueError, match=r"b: not finite"):
+        world.segment_free([0.0, 0.0, 0.0], [1.0, np.inf, 1.0], 0.8)
+    with pytest.raises(ValueError, match=r"b: expected 3 numbers, got shape \(2,\)"):
+        world.segment_free([0.0, 0.0, 0.0], [1.0, 1.0], 0.8)
+    with pytest.raises(ValueError, match=r"a: expected 3 numbers, got shape \(1, 3\)"):
+        world.segment_free([[0.0, 0.0, 0.0]], [1.0, 1.0, 1.0], 0.8)
+    with pytest.raises(ValueError, match="margin"):
+        world.segment_free([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], -1.0)
     with pytest.raises(ValueError, match="k: must be"):
         world.nearby_obstacles([[0.0, 0.0, 0.0]], 5.0, 0)
     with pytest.raises(ValueError, match="time"):
@@ -291,6 +302,7 @@ def test_a_world_without_obstacles_answers_every_query() -> None:
     assert np.all(w.clearance(q, 3.0) == 3.0)
     assert w.nearby_obstacles(q, 5.0, 2).distance.shape == (2, 2)
     assert np.all(w.segments_free(q, q[::-1], 0.8))
+    assert w.segment_free(q[0], q[1], 0.8)
     assert np.all(w.ray_cast(q, q[::-1]).obstacle_id == -1)
     assert not np.any(w.contains(q))
     w.close()

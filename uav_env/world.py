@@ -40,6 +40,7 @@ from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
+_UP = np.array([0.0, 0.0, 1.0])  # capsule axis of a zero-length segment
 _SMALL_BATCH = 8  # up to this many queries use PyBullet's broadphase, more use numpy's
 _RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
 
@@ -111,6 +112,17 @@ def _as_points(points: npt.ArrayLike, name: str = "points") -> FloatArray:
         bad = int(np.argwhere(~np.isfinite(arr))[0, 0])
         raise ValueError(f"{name}[{bad}]: not finite: {arr[bad].tolist()}")
     return arr
+
+
+def _point3(v: npt.ArrayLike, name: str) -> tuple[float, float, float]:
+    """One (3,) point as three finite floats; ``ValueError`` naming ``name`` otherwise."""
+    try:
+        x, y, z = (float(c) for c in v)  # type: ignore[union-attr, arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected 3 numbers, got shape {np.shape(v)}") from None
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f"{name}: not finite: {[x, y, z]}")
+    return x, y, z
 
 
 class World:
@@ -592,7 +604,7 @@ class World:
                 continue
             if i != current:
                 current = i
-                d = seg[i] / length[i] if length[i] > 0 else np.array([0.0, 0.0, 1.0])
+                d = seg[i] / length[i] if length[i] > 0 else _UP
                 shape, _ = self._capsule(cid, float(length[i]))
                 pos = (0.5 * (a_[i] + b_[i])).tolist()
                 orn = _z_to_direction_quaternion(d)
@@ -610,8 +622,55 @@ class World:
         return free
 
     def segment_free(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> bool:
-        """Whether the single segment ``a → b`` keeps a clearance ≥ ``margin``."""
-        return bool(self.segments_free(np.asarray(a)[None, :], np.asarray(b)[None, :], margin)[0])
+        """Whether the single segment ``a → b`` ((3,) each, m) keeps a clearance ≥ ``margin``.
+
+        The same test as :meth:`segments_free` (PyBullet's broadphase on the margin-grown box,
+        then the capsule sweep), on plain floats: a planner's edge checks are mostly single
+        edges, and there the array bookkeeping of the batch method costs more than the
+        geometry.
+
+        Raises:
+            ValueError: ``a`` or ``b`` is not three finite numbers, or ``margin`` < 0.
+        """
+        ax, ay, az = _point3(a, "a")
+        bx, by, bz = _point3(b, "b")
+        if not margin >= 0.0:
+            raise ValueError(f"margin: must be ≥ 0, got {margin}")
+        if self.num_obstacles == 0:
+            return True
+        cid = self._connect()
+        hits = p.getOverlappingObjects(
+            [min(ax, bx) - margin, min(ay, by) - margin, min(az, bz) - margin],
+            [max(ax, bx) + margin, max(ay, by) + margin, max(az, bz) + margin],
+            physicsClientId=cid,
+        )
+        if not hits:
+            return True
+        to_obstacle = self._body_to_obstacle
+        obstacles = [o for o in (to_obstacle.get(body) for body, _link in hits) if o is not None]
+        if not obstacles:
+            return True
+        dx, dy, dz = bx - ax, by - ay, bz - az
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        d = np.array([dx / length, dy / length, dz / length]) if length > 0 else _UP
+        shape, _ = self._capsule(cid, length)
+        pos = [0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * (az + bz)]
+        orn = _z_to_direction_quaternion(d)
+        r0 = self.config.probe_radius
+        threshold = max(margin - r0, 0.0)
+        for o in obstacles:
+            res = p.getClosestPoints(
+                bodyA=self._bodies[o],
+                bodyB=-1,
+                distance=threshold,
+                collisionShapeB=shape,
+                collisionShapePositionB=pos,
+                collisionShapeOrientationB=orn,
+                physicsClientId=cid,
+            )
+            if any(r[8] + r0 < margin for r in res):
+                return False
+        return True
 
     # --------------------------------------------------------------------------- rays
 

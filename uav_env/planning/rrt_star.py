@@ -8,9 +8,10 @@ beside the paper (SPEC §2, module A)::
         i_near  = nearest(q_rand)
         q_new   = steer(i_near, q_rand)            # step δ = step_size(i_near)
         if not admit(q_new): continue              # module D rejects inefficient nodes
+        if edge i_near → q_new collides:           # checked before any other edge
+            q_new = retry_steer(i_near, q_rand)    # once more, if the planner has a retry
         near    = near_nodes(q_new)                # live nodes within radius()
-        parent  = choose_parent(q_new, i_near, near)   # the edge i_near → q_new must be free
-        (if that edge collides: once more with q_new = retry_steer(i_near, q_rand), if any)
+        parent  = choose_parent(q_new, i_near, near)   # cheapest free parent (else i_near)
         i_new   = add node; rewire(i_new, near)    # propagate_cost_to_leaves on every rewire
         connect_goal(i_new); update_best()         # a node within ε_goal with a free edge;
                                                    # a node within r_goal: goal extension
@@ -222,21 +223,21 @@ class RRTStar(Planner):
     def iterate(self) -> None:
         """One sample → extend → rewire step."""
         q_rand = self.sample()
-        i_near = self.tree.nearest(q_rand)
+        tree = self.tree
+        i_near = tree.nearest(q_rand)
         q_new = self.steer(i_near, q_rand)
         if q_new is None or not self.admit(q_new):
             return
-        near_idx, near_d = self.tree.near(q_new, self.radius())
+        # The edge from the nearest node first: in cluttered scenes most extensions fail
+        # here, and then neither the near search nor any other edge is worth doing.
+        q_near = tree.position(i_near)
+        if not self.edge_free(q_near, q_new):
+            q_new = self.retry_steer(i_near, q_rand)
+            if q_new is None or not self.admit(q_new) or not self.edge_free(q_near, q_new):
+                return
+        near_idx, near_d = tree.near(q_new, self.radius())
         parent, cost = self.choose_parent(q_new, i_near, near_idx, near_d)
-        if parent < 0:
-            q_new = self.retry_steer(i_near, q_rand)  # the edge from the nearest collided
-            if q_new is None or not self.admit(q_new):
-                return
-            near_idx, near_d = self.tree.near(q_new, self.radius())
-            parent, cost = self.choose_parent(q_new, i_near, near_idx, near_d)
-            if parent < 0:
-                return
-        i_new = self.tree.add(q_new, parent, cost)
+        i_new = tree.add(q_new, parent, cost)
         self.rewire(i_new, near_idx, near_d)
         self.connect_goal(i_new)
         self.update_best()
@@ -307,6 +308,10 @@ class RRTStar(Planner):
 
     # ---------------------------------------------------------------------------- steps
 
+    def edge_free(self, a: FloatArray, b: FloatArray) -> bool:
+        """Whether the single segment ``a → b`` ((3,) each) is free (margin included)."""
+        return self.world.segment_free(a, b, self.margin)
+
     def edges_free(self, a: FloatArray, b: FloatArray) -> npt.NDArray[np.bool_]:
         """(M,) whether each segment ``a[i] → b[i]`` ((M, 3), broadcastable) is free."""
         a2 = a if a.ndim == 2 else a[None, :]
@@ -324,28 +329,25 @@ class RRTStar(Planner):
     ) -> tuple[int, float]:
         """Cheapest collision-free parent of ``q_new`` among the near nodes.
 
-        The edge from the nearest node must be free (else the extension fails, as in RRT*).
-        Candidates cheaper than going through the nearest node are tried in increasing
-        cost-to-come order, :data:`PARENT_BATCH` per batched call, until one is free.
+        The caller has checked that the edge from the nearest node ``i_near`` is free (the
+        extension exists only then, as in RRT*), so ``i_near`` is the fallback parent.
+        Candidates cheaper than going through it are tried in increasing cost-to-come order,
+        :data:`PARENT_BATCH` per batched call, until one is free.
 
         Args:
             q_new: (3,) new node position, m.
-            i_near: the nearest node.
+            i_near: the nearest node, its edge to ``q_new`` known free.
             near_idx: (k,) live nodes within :meth:`radius` of ``q_new``.
             near_d: (k,) their distances to ``q_new``, m.
 
         Returns:
-            (parent index, cost-to-come of ``q_new``), or (-1, inf) if the extension fails.
+            (parent index, cost-to-come of ``q_new``).
         """
         tree = self.tree
         q_near = tree.position(i_near)
         d_near = math.dist(q_new, q_near)
         c_near = float(tree.cost[i_near]) + d_near
         total = tree.cost[near_idx] + near_d
-        # The nearest edge alone first: in cluttered scenes most extensions fail here, and
-        # then no other edge is worth checking.
-        if not self.edges_free(q_near, q_new)[0]:
-            return -1, math.inf
         cheaper = np.flatnonzero((total < c_near - COST_EPS) & (near_idx != i_near))
         order = cheaper[np.argsort(total[cheaper], kind="stable")]
         pos = tree.xyz  # (3, capacity)
@@ -388,14 +390,14 @@ class RRTStar(Planner):
         q = self.tree.position(i)
         d = math.dist(self.goal, q)
         if d <= self.eps_goal:
-            if bool(self.edges_free(q, self.goal)[0]):
+            if self.edge_free(q, self.goal):
                 self._add_goal_link(i, d)
             return
         if d > self.core.goal_connect_radius:
             return
         if float(self.tree.cost[i]) + d >= self.c_best - COST_EPS:
             return
-        if bool(self.edges_free(q, self.goal)[0]):
+        if self.edge_free(q, self.goal):
             self.extend_to_goal(i)
 
     def _add_goal_link(self, i: int, d: float) -> None:
@@ -411,7 +413,8 @@ class RRTStar(Planner):
         last one before the goal (within ε_goal of it). Each is an ordinary RRT* insertion
         (:meth:`choose_parent` with the previous chain node as the nearest, :meth:`rewire`),
         then the last one is linked to the goal. The caller has checked that the segment is
-        free, so every chain edge is (a sub-segment of a free capsule is free).
+        free, so every chain edge is too (a sub-segment of a free segment); each is still
+        checked, because the capsule test rounds lengths up, and the chain stops if one fails.
         """
         tree = self.tree
         q = tree.position(i)
@@ -421,15 +424,15 @@ class RRTStar(Planner):
         prev = i
         for j in range(1, n_seg):
             p = q + (self.goal - q) * (j / n_seg)
+            if not self.edge_free(tree.position(prev), p):
+                return
             near_idx, near_d = tree.near(p, self.radius())
             parent, cost = self.choose_parent(p, prev, near_idx, near_d)
-            if parent < 0:  # cannot happen for a free segment; stop rather than guess
-                return
             prev = tree.add(p, parent, cost)
             self.rewire(prev, near_idx, near_d)
         last = tree.position(prev)
         d_last = math.dist(self.goal, last)
-        if d_last <= self.eps_goal and bool(self.edges_free(last, self.goal)[0]):
+        if d_last <= self.eps_goal and self.edge_free(last, self.goal):
             self._add_goal_link(prev, d_last)
 
     def goal_link_costs(self) -> FloatArray:
