@@ -20,7 +20,6 @@ group rows keep their module switches).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 import statistics
 import time
@@ -61,7 +60,7 @@ def group_config(group: str, base: PlannerConfig | None = None) -> PlannerConfig
     if unknown or "A" not in group.upper():
         raise ValueError(f"group {group!r}: letters must be from ABCDE and include A")
     switches = {f"module_{m}": m.upper() in group.upper() for m in "bcde"}
-    return dataclasses.replace(base if base is not None else PlannerConfig(), **switches)
+    return override(base if base is not None else PlannerConfig(), switches)
 
 
 def parse_sets(items: list[str]) -> PlannerConfig:

@@ -73,6 +73,11 @@ def test_json_override_and_int_to_float(tmp_path: Path) -> None:
         ("planner:\n  p_f: 1.5\n", r"run\.yaml: planner\.p_f: 1.5 out of range, must be ≤ 1"),
         ("planner:\n  n_max: -1\n", r"run\.yaml: planner\.n_max: -1 out of range, must be ≥ 0"),
         ("planner:\n  delta_min: 3.0\n", r"run\.yaml: planner\.delta_min: 3.0 exceeds delta_max"),
+        (
+            "planner:\n  step_mode: always\n",
+            r"run\.yaml: planner\.step_mode: 'always' is not one of paper, fallback",
+        ),
+        ("planner:\n  step_mode: 1\n", r"run\.yaml: planner\.step_mode: expected a string"),
         ("planner: 3\n", r"run\.yaml: planner\.: expected a mapping"),
         ("- 1\n- 2\n", r"run\.yaml: top level must be a mapping"),
         ("planner: [unclosed\n", r"run\.yaml: cannot parse"),

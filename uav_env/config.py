@@ -46,6 +46,7 @@ def param(
     lo: float | None = None,
     hi: float | None = None,
     lo_open: bool = False,
+    choices: tuple[str, ...] | None = None,
 ) -> Any:
     """Declare a configuration field with its documentation and admissible range.
 
@@ -58,9 +59,10 @@ def param(
         lo: lower bound (inclusive unless ``lo_open``).
         hi: upper bound (inclusive).
         lo_open: whether ``lo`` itself is excluded.
+        choices: the admissible values of a string field.
     """
-    meta = {"doc": doc, "symbol": symbol, "unit": unit, "eq": eq, "lo": lo, "hi": hi}
-    meta["lo_open"] = lo_open
+    meta: dict[str, Any] = {"doc": doc, "symbol": symbol, "unit": unit, "eq": eq}
+    meta.update(lo=lo, hi=hi, lo_open=lo_open, choices=choices)
     if isinstance(default, (list, dict)):
         raise TypeError("mutable defaults are not allowed; use a tuple")
     return field(default=default, metadata=meta)
@@ -173,6 +175,12 @@ class SafetyConfig(Validated):
     )
 
 
+#: module B: what happens to focus samples outside the map box (PlannerConfig.focus_out_of_box).
+FOCUS_OUT_OF_BOX = ("clamp", "resample")
+#: module C step modes (PlannerConfig.step_mode).
+STEP_MODES = ("paper", "fallback")
+
+
 @dataclass(frozen=True)
 class PlannerConfig(Validated):
     """Common RRT*-family parameters and the DASRRT* modules (SPEC §2, paper Table 1)."""
@@ -271,6 +279,53 @@ class PlannerConfig(Validated):
     )
     smooth_weight_gain: float = param(
         10.0, doc="factor raising w of colliding points (ours)", eq="§3.1.5", lo=1.0, lo_open=True
+    )
+    smooth_spread: int = param(
+        2,
+        doc="neighbours on each side of a colliding point whose weight w is raised too (ours)",
+        eq="§3.1.5",
+        lo=0,
+    )
+    # --- choices the paper leaves open (ours; reconstructions, see uav_env.planning.dasrrt)
+    goal_connect_radius: float = param(
+        10.0,
+        doc="a new node this close to the goal with a free straight segment to it that would "
+        "lower the best cost gets a goal extension (chain of nodes ending within ε_goal); "
+        "0 = the paper's ε_goal rule alone; default = the paper's r_rewire. Whole RRT* family",
+        symbol="r_goal",
+        unit="m",
+        eq="§3.1 (goal connection, reconstruction)",
+        lo=0.0,
+    )
+    goal_bias: float = param(
+        0.05,
+        doc="probability that a sample is the goal itself, before the first solution only "
+        "(the classic RRT goal bias; Informed RRT* (P_g) and RRT*-APF, which have their own "
+        "goal-directed sampling, do not use it)",
+        symbol="p_goal",
+        eq="§3.1 (sampling, reconstruction)",
+        lo=0.0,
+        hi=1.0,
+    )
+    focus_out_of_box: str = param(
+        "resample",
+        doc="module B focus samples outside the map box: 'resample' (rejection into "
+        "ball ∩ box) or 'clamp' (the paper's coordinate clamp)",
+        eq="§3.1.2 (reconstruction)",
+        choices=FOCUS_OUT_OF_BOX,
+    )
+    step_mode: str = param(
+        "fallback",
+        doc="module C: 'paper' = every extension uses the adaptive step; 'fallback' = the "
+        "full step δ_max first and, only if its edge collides, the adaptive step",
+        eq="§3.1.3 (reconstruction)",
+        choices=STEP_MODES,
+    )
+    clearance_beyond_margin: bool = param(
+        False,
+        doc="module C: d_obs is the clearance minus the safety margin δ_safe (the free room "
+        "the node really has) instead of the raw distance to the closest obstacle",
+        eq="§3.1.3 (reconstruction)",
     )
 
 
@@ -473,6 +528,9 @@ def _check_value(cls: type, f: dataclasses.Field[Any], value: Any, where: str) -
     elif hint is str:
         if not isinstance(value, str):
             raise ValueError(f"{key}: expected a string, got {value!r}")
+        choices = f.metadata.get("choices")
+        if choices is not None and value not in choices:
+            raise ValueError(f"{key}: {value!r} is not one of {', '.join(choices)}")
         return value
     else:  # pragma: no cover - every field is bool/int/float/str
         raise ValueError(f"{key}: unsupported field type {hint}")

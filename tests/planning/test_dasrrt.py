@@ -15,14 +15,14 @@ from tests.planning.conftest import (
     first_solution_iteration,
     wall_scene,
 )
-from uav_env.config import PlannerConfig
+from uav_env.config import Config, PlannerConfig, override
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
-from uav_env.planning.dasrrt import DASRRTParams, DASRRTStar, adaptive_step, ellipse_heuristic
+from uav_env.planning.dasrrt import DASRRTStar, adaptive_step, ellipse_heuristic
 from uav_env.planning.metrics import max_turning_angle_deg, path_length
 from uav_env.planning.metrics import resample_path as metrics_resample
 from uav_env.planning.rrt_star import RRTStar
-from uav_env.planning.smoothing import SmoothingParams, prune_path
+from uav_env.planning.smoothing import prune_path
 from uav_env.scenario.io import get_scene
 from uav_env.world import World
 
@@ -68,7 +68,7 @@ def test_adaptive_step_hand_values() -> None:
 
 
 def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningProblem) -> None:
-    planner = DASRRTStar(PlannerConfig(), params=DASRRTParams(step_mode="paper"))
+    planner = DASRRTStar(PlannerConfig(step_mode="paper"))
     planner._begin(wall_problem, np.random.default_rng(0))
     tree = planner.tree
     near_wall = tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # 1.5 m from the wall face
@@ -89,7 +89,7 @@ def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningPro
 
 def test_fallback_mode_steps_full_first_then_adaptive(wall_problem: PlanningProblem) -> None:
     planner = DASRRTStar(PlannerConfig())  # default: step_mode = "fallback"
-    assert planner.params.step_mode == "fallback"
+    assert planner.config.step_mode == "fallback"
     planner._begin(wall_problem, np.random.default_rng(0))
     tree = planner.tree
     near_wall = tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # 1.5 m from the wall face
@@ -105,7 +105,7 @@ def test_fallback_mode_steps_full_first_then_adaptive(wall_problem: PlanningProb
     off._begin(wall_problem, np.random.default_rng(0))
     off.tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)
     assert off.retry_steer(1, np.array([25.0, 8.0, 3.0])) is None
-    paper = DASRRTStar(PlannerConfig(), params=DASRRTParams(step_mode="paper"))
+    paper = DASRRTStar(PlannerConfig(step_mode="paper"))
     paper._begin(wall_problem, np.random.default_rng(0))
     paper.tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)
     assert paper.retry_steer(1, np.array([25.0, 8.0, 3.0])) is None
@@ -129,8 +129,7 @@ def test_fallback_adds_the_adaptive_step_node_when_the_full_step_collides(
     assert planner.tree.parent[2] == i
     # the paper's mode takes the adaptive step directly: the same node
     paper = DASRRTStar(
-        PlannerConfig(module_b=False, module_d=False, module_e=False),
-        params=DASRRTParams(step_mode="paper"),
+        PlannerConfig(module_b=False, module_d=False, module_e=False, step_mode="paper")
     )
     paper._begin(wall_problem, np.random.default_rng(0))
     paper.tree.add(q0, 0, 15.0)
@@ -140,17 +139,17 @@ def test_fallback_adds_the_adaptive_step_node_when_the_full_step_collides(
 
 
 def test_dasrrt_params_are_validated_and_recorded() -> None:
-    with pytest.raises(ValueError, match="step_mode"):
-        DASRRTStar(PlannerConfig(), params=DASRRTParams(step_mode="always"))
-    with pytest.raises(ValueError, match="focus_out_of_box"):
-        DASRRTStar(PlannerConfig(), params=DASRRTParams(focus_out_of_box="wrap"))
+    with pytest.raises(ValueError, match=r"PlannerConfig.step_mode: 'always' is not one of"):
+        PlannerConfig(step_mode="always")
+    with pytest.raises(ValueError, match=r"planner.focus_out_of_box: 'wrap' is not one of"):
+        override(Config(), {"planner": {"focus_out_of_box": "wrap"}})
     s = DASRRTStar(PlannerConfig()).settings()
     assert s["focus_out_of_box"] == "resample" and s["step_mode"] == "fallback"
     assert s["clearance_beyond_margin"] is False
 
 
 def test_clearance_beyond_margin_shortens_the_step(wall_problem: PlanningProblem) -> None:
-    planner = DASRRTStar(PlannerConfig(), params=DASRRTParams(clearance_beyond_margin=True))
+    planner = DASRRTStar(PlannerConfig(clearance_beyond_margin=True))
     planner._begin(wall_problem, np.random.default_rng(0))
     i = planner.tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # clearance 1.5 m
     assert planner.adaptive_step_size(i) == pytest.approx(
@@ -169,8 +168,7 @@ def test_module_b_resamples_out_of_box_focus_points_by_default(
     lo, hi = wall_problem.bounds_min, wall_problem.bounds_max
     assert not np.any((q == lo) | (q == hi))
     clamp = DASRRTStar(
-        PlannerConfig(**{**OFF, "module_b": True}, p_f=1.0, p_g=1.0),
-        params=DASRRTParams(focus_out_of_box="clamp"),
+        PlannerConfig(**{**OFF, "module_b": True}, p_f=1.0, p_g=1.0, focus_out_of_box="clamp")
     )
     clamp._begin(wall_problem, np.random.default_rng(1))
     clamp.c_best = 1e3
@@ -325,8 +323,8 @@ def test_full_dasrrt_is_deterministic_per_seed(wall_problem: PlanningProblem) ->
 
 
 def test_smoothing_parameters_are_recorded(wall_problem: PlanningProblem) -> None:
-    planner = DASRRTStar(PlannerConfig(), smoothing=SmoothingParams(spread=4))
-    assert planner.settings()["smoothing_spread"] == 4
+    planner = DASRRTStar(PlannerConfig(smooth_spread=4))
+    assert planner.settings()["smooth_spread"] == 4
 
 
 def test_unreachable_goal_with_every_module_on(enclosed_problem: PlanningProblem) -> None:

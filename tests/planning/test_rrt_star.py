@@ -12,7 +12,7 @@ from uav_env.config import PlannerConfig, override
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.metrics import path_length
-from uav_env.planning.rrt_star import CoreParams, RRTStar
+from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.tree import Tree
 from uav_env.world import World
 
@@ -297,8 +297,8 @@ def test_unknown_planner_options_are_value_errors(name: str) -> None:
 # ------------------------------------------------------------------ goal connection, goal bias
 
 
-def _fresh(problem: PlanningProblem, core: CoreParams | None = None) -> RRTStar:
-    planner = RRTStar(PlannerConfig(), core=core)
+def _fresh(problem: PlanningProblem, **config: float) -> RRTStar:
+    planner = RRTStar(PlannerConfig(**config))
     planner._begin(problem, np.random.default_rng(0))
     return planner
 
@@ -330,7 +330,7 @@ def test_goal_extension_inserts_a_chain_that_ends_within_eps_goal(
 
 
 def test_goal_extension_can_be_switched_off(wall_problem: PlanningProblem) -> None:
-    planner = _fresh(wall_problem, CoreParams(goal_connect_radius=0.0))
+    planner = _fresh(wall_problem, goal_connect_radius=0.0)
     i = planner.tree.add(np.array([31.0, 6.0, 3.0]), 0, 50.0)
     planner.connect_goal(i)
     planner.update_best()
@@ -364,14 +364,14 @@ def test_goal_extension_only_when_it_can_lower_the_best_cost(
 def test_goal_bias_samples_the_goal_only_before_a_solution(
     wall_problem: PlanningProblem,
 ) -> None:
-    always = _fresh(wall_problem, CoreParams(goal_bias=1.0))
+    always = _fresh(wall_problem, goal_bias=1.0)
     np.testing.assert_array_equal(always.sample(), wall_problem.goal)
     always.c_best = 60.0
     q = always.sample()
     assert not np.array_equal(q, wall_problem.goal)
     assert np.all(q >= wall_problem.bounds_min) and np.all(q <= wall_problem.bounds_max)
     # goal_bias = 0 draws nothing: the sample stream is the plain uniform one
-    never = _fresh(wall_problem, CoreParams(goal_bias=0.0))
+    never = _fresh(wall_problem, goal_bias=0.0)
     ref = np.random.default_rng(0)
     np.testing.assert_array_equal(
         never.sample(),
@@ -381,15 +381,15 @@ def test_goal_bias_samples_the_goal_only_before_a_solution(
 
 
 def test_goal_bias_rate(wall_problem: PlanningProblem) -> None:
-    planner = _fresh(wall_problem, CoreParams(goal_bias=0.25))
+    planner = _fresh(wall_problem, goal_bias=0.25)
     hits = sum(bool(np.array_equal(planner.sample(), wall_problem.goal)) for _ in range(4000))
     assert abs(hits / 4000 - 0.25) < 4 * math.sqrt(0.25 * 0.75 / 4000)
 
 
 def test_core_params_reach_the_settings_and_are_validated() -> None:
-    s = RRTStar(PlannerConfig(), core=CoreParams(goal_connect_radius=4.0)).settings()
+    s = RRTStar(PlannerConfig(goal_connect_radius=4.0)).settings()
     assert s["goal_connect_radius"] == 4.0 and s["goal_bias"] == 0.05
     with pytest.raises(ValueError, match="goal_bias"):
-        override(CoreParams(), {"goal_bias": 1.5})
+        override(PlannerConfig(), {"goal_bias": 1.5})
     with pytest.raises(ValueError, match="goal_connect_radius"):
-        override(CoreParams(), {"goal_connect_radius": -1.0})
+        override(PlannerConfig(), {"goal_connect_radius": -1.0})

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uav_env.config import override
+from uav_env.config import PlannerConfig, override
 from uav_env.geometry import box_signed_distance
 from uav_env.planning.metrics import max_turning_angle_deg, path_length
-from uav_env.planning.smoothing import SmoothingParams, prune_path, smooth_banded, smooth_path
+from uav_env.planning.smoothing import prune_path, smooth_banded, smooth_path
 
 # an obstacle square [0.5, 1.9] × [0.3, 1.9] × [-1, 1] (z thick enough to block the plane)
 OBST_C, OBST_S = np.array([1.2, 1.1, 0.0]), np.array([1.4, 1.6, 2.0])
@@ -159,10 +159,24 @@ def test_smoothing_returns_the_input_when_it_cannot_clear() -> None:
     np.testing.assert_array_equal(two, path[[0, 2]])
 
 
-def test_smoothing_params_are_validated() -> None:
-    assert SmoothingParams().spread == 2
-    with pytest.raises(ValueError, match="spread"):
-        override(SmoothingParams(), {"spread": -1})
+def test_smoothing_spread_is_validated() -> None:
+    assert PlannerConfig().smooth_spread == 2
+    with pytest.raises(ValueError, match=r"planner.smooth_spread: -1 out of range"):
+        override(PlannerConfig(), {"smooth_spread": -1}, where="planner.")
+    path = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 0.0, 0.0]])
+    free = _seg_free_box(0.2)
+    with pytest.raises(ValueError, match="spread must be ≥ 0, got -1"):
+        smooth_path(
+            path,
+            free,
+            lambda p: np.ones(len(p), bool),
+            ds=0.2,
+            lambda_s=1.0,
+            lambda_p=0.0016,
+            iters=3,
+            weight_gain=10.0,
+            spread=-1,
+        )
 
 
 def test_segment_collisions_are_caught_when_every_point_is_clear() -> None:

@@ -11,7 +11,7 @@ from tests.planning.conftest import analytic_path_clearance, wall_scene
 from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
-from uav_env.planning.rrt_star import CoreParams, RRTStar
+from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.variants import (
     APFParams,
     InformedParams,
@@ -208,7 +208,7 @@ def test_prime_picks_the_goal_path_by_its_table1_score(wall_problem: PlanningPro
 
 @pytest.mark.parametrize("name", VARIANTS)
 def test_each_variant_takes_the_core_goal_connection(name: str) -> None:
-    planner = make_planner(name, core=CoreParams(goal_connect_radius=0.0, goal_bias=0.1))
+    planner = make_planner(name, PlannerConfig(goal_connect_radius=0.0, goal_bias=0.1))
     assert isinstance(planner, RRTStar)
     s = planner.settings()
     assert s["goal_connect_radius"] == 0.0 and s["goal_bias"] == 0.1

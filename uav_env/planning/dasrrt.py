@@ -17,9 +17,9 @@
 Every module is switched by ``PlannerConfig.module_b`` … ``module_e``, so the 12 ablation
 groups of paper Table 4 run from configuration; with all four off this is plain RRT*
 (module A). The goal connection (goal extension within ``r_goal``, goal bias before the first
-solution) is the shared core's (:class:`uav_env.planning.rrt_star.CoreParams`).
+solution) is the shared core's (``PlannerConfig.goal_connect_radius``, ``goal_bias``).
 
-Reconstructions (:class:`DASRRTParams`; measured on ``paper_urban``, 150 × 60 × 20 m,
+Reconstructions (``PlannerConfig`` fields, ours; measured on ``paper_urban``, 150 × 60 × 20 m,
 ‖q_goal − q_start‖ = 143 m, 7000 iterations, seeds 0–19; tuned on seeds 100–129):
 
 * ``focus_out_of_box = "resample"`` (module B). With the Table 1 values (ρ = 1, λ = 1/3) the
@@ -47,53 +47,23 @@ Reconstructions (:class:`DASRRTParams`; measured on ``paper_urban``, 150 × 60 �
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, param
-from uav_env.planning.rrt_star import CoreParams, RRTStar
-from uav_env.planning.sampling import FOCUS_OUT_OF_BOX, sample_box, sample_hybrid_guided
-from uav_env.planning.smoothing import SmoothingParams, prune_path, smooth_path
+from uav_env.planning.rrt_star import RRTStar
+from uav_env.planning.sampling import sample_box, sample_hybrid_guided
+from uav_env.planning.smoothing import prune_path, smooth_path
 
 FloatArray = npt.NDArray[np.float64]
 
 #: clearance queries look no farther than ``CLEARANCE_HORIZON / β``: beyond it the adaptive
 #: step is within exp(−5) ≈ 0.7 % of δ_max, so the exact distance does not matter.
 CLEARANCE_HORIZON = 5.0
-#: module C step modes (:class:`DASRRTParams`).
-STEP_MODES = ("paper", "fallback")
 #: slack on Φ > c_best so the nodes of the best path itself (Φ ≤ c_best exactly) are never
 #: lost to rounding, m.
 PHI_EPS = 1e-9
-
-
-@dataclass(frozen=True)
-class DASRRTParams:
-    """DASRRT* choices the paper leaves open (ours; reconstructions, see the module notes)."""
-
-    focus_out_of_box: str = param(
-        "resample",
-        doc="module B focus samples outside the map box: 'resample' (rejection into "
-        "ball ∩ box) or 'clamp' (the paper's coordinate clamp)",
-        eq="§3.1.1 (reconstruction)",
-    )
-    step_mode: str = param(
-        "fallback",
-        doc="module C: 'paper' = every extension uses the adaptive step; 'fallback' = the "
-        "full step δ_max first and, only if its edge collides, the adaptive step",
-        eq="§3.1.2 (reconstruction)",
-    )
-    clearance_beyond_margin: bool = param(
-        False,
-        doc="module C: d_obs is the clearance minus the safety margin δ_safe (the free room "
-        "the node really has) instead of the raw distance to the closest obstacle",
-        eq="§3.1.2 (reconstruction)",
-    )
 
 
 def adaptive_step(
@@ -124,49 +94,14 @@ class DASRRTStar(RRTStar):
     """DASRRT*: RRT* with modules B–E switched by the config (all on by default).
 
     Args:
-        config: common parameters, module switches and DASRRT* parameters.
+        config: common parameters, module switches, DASRRT* parameters and the
+            reconstruction choices (``focus_out_of_box``, ``step_mode``,
+            ``clearance_beyond_margin``, ``smooth_spread``).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget.
-        smoothing: module E re-weighting parameters (defaults when ``None``).
-        params: the reconstruction choices (defaults when ``None``).
-        core: goal-connection parameters of the shared core (defaults when ``None``).
         **unknown: rejected with ``ValueError``.
-
-    Raises:
-        ValueError: an unknown keyword or an unknown ``params.focus_out_of_box``.
     """
 
     name = "dasrrt_star"
-
-    def __init__(
-        self,
-        config: PlannerConfig | None = None,
-        *,
-        snapshots: bool = True,
-        smoothing: SmoothingParams | None = None,
-        params: DASRRTParams | None = None,
-        core: CoreParams | None = None,
-        **unknown: Any,
-    ) -> None:
-        super().__init__(config, snapshots=snapshots, core=core, **unknown)
-        self.smoothing = smoothing if smoothing is not None else SmoothingParams()
-        self.params = params if params is not None else DASRRTParams()
-        if self.params.step_mode not in STEP_MODES:
-            raise ValueError(
-                f"{self.name}: params.step_mode must be one of {STEP_MODES}, "
-                f"got {self.params.step_mode!r}"
-            )
-        if self.params.focus_out_of_box not in FOCUS_OUT_OF_BOX:
-            raise ValueError(
-                f"{self.name}: params.focus_out_of_box must be one of {FOCUS_OUT_OF_BOX}, "
-                f"got {self.params.focus_out_of_box!r}"
-            )
-
-    def settings(self) -> dict[str, object]:
-        """Config fields plus the smoothing parameters."""
-        out = super().settings()
-        out["smoothing_spread"] = self.smoothing.spread
-        out.update(dataclasses.asdict(self.params))
-        return out
 
     # ------------------------------------------------------------------------ module B
 
@@ -188,7 +123,7 @@ class DASRRTStar(RRTStar):
             p_g=cfg.p_g,
             rho=cfg.rho,
             lam=cfg.lam,
-            out_of_box=self.params.focus_out_of_box,
+            out_of_box=cfg.focus_out_of_box,
         )
 
     # ------------------------------------------------------------------------ module C
@@ -208,7 +143,7 @@ class DASRRTStar(RRTStar):
         """Module C step from node ``i_near``'s clearance, m."""
         cfg = self.config
         d = self.node_clearance(i_near)
-        if self.params.clearance_beyond_margin:
+        if cfg.clearance_beyond_margin:
             d = max(d - self.margin, 0.0)
         return float(adaptive_step(d, cfg.delta_max, cfg.beta, cfg.delta_min))
 
@@ -216,7 +151,7 @@ class DASRRTStar(RRTStar):
         """Adaptive step (module C, ``"paper"`` mode) from the nearest node's clearance, else
         (C off, or ``"fallback"`` mode) δ_max."""
         cfg = self.config
-        if not cfg.module_c or self.params.step_mode == "fallback":
+        if not cfg.module_c or cfg.step_mode == "fallback":
             return cfg.delta_max
         return self.adaptive_step_size(i_near)
 
@@ -228,7 +163,7 @@ class DASRRTStar(RRTStar):
         adaptive step, in which case the full step already tried ``q_rand`` itself).
         """
         cfg = self.config
-        if not cfg.module_c or self.params.step_mode != "fallback":
+        if not cfg.module_c or cfg.step_mode != "fallback":
             return None
         q_near = self.tree.position(i_near)
         d = q_rand - q_near
@@ -282,6 +217,6 @@ class DASRRTStar(RRTStar):
             lambda_p=cfg.lambda_p,
             iters=cfg.smooth_iters,
             weight_gain=cfg.smooth_weight_gain,
-            params=self.smoothing,
+            spread=cfg.smooth_spread,
         )
         return smoothed

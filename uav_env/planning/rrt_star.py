@@ -21,15 +21,16 @@ Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``s
 ``step_size``, ``steer``, ``retry_steer``, ``admit``, ``radius``, ``on_best_improved``,
 ``select_goal_link`` and ``post_process``.
 
-Goal connection (:class:`CoreParams`): the paper's rule links a node within ``ε_goal`` of the
-goal by a free edge. On its own this leaves runs whose tree ends 3–6 m short of the goal with
-a free line to it. **[reconstruction]** A new node within ``goal_connect_radius`` (default the
-paper's r_rewire, 10 m) of the goal whose straight segment to the goal is free and would
-lower the best cost also gets a *goal extension*: the segment is inserted as a chain of tree
-nodes at most ``min(δ_max, ε_goal)`` apart (each one an ordinary RRT* insertion: cheapest
-parent among the near nodes, then rewire), so that the last one is within ε_goal and links to
-the goal by the paper's rule. This is RRT-Connect's CONNECT step toward the goal (Kuffner &
-LaValle 2000), the same as steering toward the goal repeatedly; it applies to the whole family.
+Goal connection (``PlannerConfig.goal_connect_radius`` and ``goal_bias``): the paper's rule
+links a node within ``ε_goal`` of the goal by a free edge. On its own this leaves runs whose
+tree ends 3–6 m short of the goal with a free line to it. **[reconstruction]** A new node
+within ``goal_connect_radius`` (default the paper's r_rewire, 10 m) of the goal whose straight
+segment to the goal is free and would lower the best cost also gets a *goal extension*: the
+segment is inserted as a chain of tree nodes at most ``min(δ_max, ε_goal)`` apart (each one an
+ordinary RRT* insertion: cheapest parent among the near nodes, then rewire), so that the last
+one is within ε_goal and links to the goal by the paper's rule. This is RRT-Connect's CONNECT
+step toward the goal (Kuffner & LaValle 2000), the same as steering toward the goal
+repeatedly; it applies to the whole family.
 ``goal_connect_radius = 0`` restores the paper's rule alone.
 
 Performance: nodes live in :class:`uav_env.planning.tree.Tree` (numpy arrays, vectorised
@@ -50,13 +51,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, param
+from uav_env.config import PlannerConfig
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.planning.metrics import path_length
 from uav_env.planning.sampling import sample_box
@@ -73,32 +73,6 @@ COST_EPS = 1e-9
 SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3, 1.0)
 
 
-@dataclass(frozen=True)
-class CoreParams:
-    """Parameters of the shared RRT* core the paper does not print (ours)."""
-
-    goal_connect_radius: float = param(
-        10.0,
-        doc="a new node this close to the goal with a free straight segment to it that would "
-        "lower the best cost gets a goal extension (chain of nodes ending within ε_goal); "
-        "0 = the paper's ε_goal rule alone; default = the paper's r_rewire",
-        symbol="r_goal",
-        unit="m",
-        eq="§3.1 (goal connection, reconstruction)",
-        lo=0.0,
-    )
-    goal_bias: float = param(
-        0.05,
-        doc="probability that a sample is the goal itself, before the first solution only "
-        "(the classic RRT goal bias; planners with their own goal-directed sampling, "
-        "Informed RRT* (P_g) and RRT*-APF, do not use it)",
-        symbol="p_goal",
-        eq="§3.1 (sampling, reconstruction)",
-        lo=0.0,
-        hi=1.0,
-    )
-
-
 class RRTStar(Planner):
     """Baseline RRT* (DASRRT* module A alone).
 
@@ -106,7 +80,6 @@ class RRTStar(Planner):
         config: the common parameters (δ_max, r_rewire, …; SPEC §2).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget (for
             growth pictures).
-        core: goal-connection parameters of the shared core (defaults when ``None``).
         **unknown: rejected: any other keyword raises ``ValueError`` naming it.
     """
 
@@ -117,14 +90,12 @@ class RRTStar(Planner):
         config: PlannerConfig | None = None,
         *,
         snapshots: bool = True,
-        core: CoreParams | None = None,
         **unknown: Any,
     ) -> None:
         if unknown:
             raise ValueError(f"{self.name}: unknown option(s): {', '.join(sorted(unknown))}")
         self.config = config if config is not None else PlannerConfig()
         self.snapshots = snapshots
-        self.core = core if core is not None else CoreParams()
 
     # ========================================================================================
     # public entry
@@ -132,11 +103,7 @@ class RRTStar(Planner):
 
     def settings(self) -> dict[str, Any]:
         """The settings of this planner (config fields plus variant parameters)."""
-        return {
-            "planner": self.name,
-            **dataclasses.asdict(self.config),
-            **dataclasses.asdict(self.core),
-        }
+        return {"planner": self.name, **dataclasses.asdict(self.config)}
 
     def _solve(
         self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
@@ -256,9 +223,9 @@ class RRTStar(Planner):
         Draws one number from the generator only while no solution exists and
         ``goal_bias > 0``.
         """
-        if math.isfinite(self.c_best) or self.core.goal_bias <= 0.0:
+        if math.isfinite(self.c_best) or self.config.goal_bias <= 0.0:
             return False
-        return bool(self.rng.random() < self.core.goal_bias)
+        return bool(self.rng.random() < self.config.goal_bias)
 
     def step_size(self, i_near: int) -> float:
         """Extension step from node ``i_near``, m: the fixed δ_max."""
@@ -393,7 +360,7 @@ class RRTStar(Planner):
             if self.edge_free(q, self.goal):
                 self._add_goal_link(i, d)
             return
-        if d > self.core.goal_connect_radius:
+        if d > self.config.goal_connect_radius:
             return
         if float(self.tree.cost[i]) + d >= self.c_best - COST_EPS:
             return

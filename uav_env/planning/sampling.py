@@ -20,6 +20,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
+from uav_env.config import FOCUS_OUT_OF_BOX
+
 FloatArray = npt.NDArray[np.float64]
 
 
@@ -40,8 +42,6 @@ def unit_sphere_direction(theta: float, eta: float) -> FloatArray:
 
 #: proposals per vectorised draw of the λ ≤ 1/3 uniform-proposal focus sampler.
 UNIFORM_PROPOSAL_BATCH = 8
-#: how focus samples outside the map box are handled (see :func:`sample_focus_sphere`).
-FOCUS_OUT_OF_BOX = ("clamp", "resample")
 
 
 def sample_focus_sphere(

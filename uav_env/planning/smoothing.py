@@ -22,31 +22,17 @@ Cholesky, the symmetric counterpart of ``solve_banded``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from scipy.linalg import solveh_banded
 
-from uav_env.config import param
 from uav_env.planning.metrics import resample_path
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 SegmentCheck = Callable[[FloatArray, FloatArray], BoolArray]
 PointCheck = Callable[[FloatArray], BoolArray]
-
-
-@dataclass(frozen=True)
-class SmoothingParams:
-    """Parameters of the iterative re-weighting the paper leaves open (ours)."""
-
-    spread: int = param(
-        2,
-        doc="neighbours on each side of a colliding point whose weight w is raised too",
-        eq="§3.1.4 step 4",
-        lo=0,
-    )
 
 
 def prune_path(path: FloatArray, segments_free: SegmentCheck) -> FloatArray:
@@ -141,7 +127,7 @@ def smooth_path(
     lambda_p: float,
     iters: int,
     weight_gain: float,
-    params: SmoothingParams | None = None,
+    spread: int = 2,
 ) -> tuple[FloatArray, bool]:
     """Iterative collision-aware smoothing of a (pruned, collision-free) path.
 
@@ -160,13 +146,15 @@ def smooth_path(
         lambda_p: fidelity weight λ_p.
         iters: cap on solves (≥ 1).
         weight_gain: factor (> 1) applied to the weights of colliding points.
-        params: re-weighting parameters (defaults when ``None``).
+        spread: neighbours on each side of a colliding point whose weight is raised too
+            (≥ 0).
 
     Returns:
         (the smoothed (M, 3) path, True) if a collision-free smooth path was found, else
         (``path`` unchanged, False).
     """
-    prm = params if params is not None else SmoothingParams()
+    if spread < 0:
+        raise ValueError(f"smoothing: spread must be ≥ 0, got {spread}")
     p = np.asarray(path, dtype=np.float64)
     if p.shape[0] <= 2:
         return p.copy(), False
@@ -185,8 +173,8 @@ def smooth_path(
             if not np.any(bad):
                 return cand, True
         idx = np.flatnonzero(bad)
-        lo = np.maximum(idx - prm.spread, 0)
-        hi = np.minimum(idx + prm.spread, n - 1)
+        lo = np.maximum(idx - spread, 0)
+        hi = np.minimum(idx + spread, n - 1)
         mark = np.zeros(n + 1, dtype=np.int64)
         np.add.at(mark, lo, 1)
         np.add.at(mark, hi + 1, -1)

@@ -1,10 +1,9 @@
 """Comparison planners of paper Table 1 built on the RRT* core: Informed RRT*, RRT*-APF,
 RRT*-PRIME.
 
-Each takes ``(config: PlannerConfig, params=None, *, snapshots=True, core=None,
-**overrides)``: the common RRT* parameters come from ``config``, the shared goal connection
-from ``core`` (:class:`uav_env.planning.rrt_star.CoreParams`), the variant's own (paper
-Table 1, defaults = the printed values) from a small frozen dataclass, any field of which can
+Each takes ``(config: PlannerConfig, params=None, *, snapshots=True, **overrides)``: the
+common RRT* parameters and the shared goal connection come from ``config``, the variant's own
+(paper Table 1, defaults = the printed values) from a small frozen dataclass, any field of which can
 also be overridden by keyword (``make_planner("rrt_star_apf", k_apf=2.0)``); an unknown
 keyword or an out-of-range value raises ``ValueError`` naming it.
 """
@@ -20,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from uav_env.config import PlannerConfig, override, param
-from uav_env.planning.rrt_star import CoreParams, RRTStar
+from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.sampling import informed_frame, sample_box, sample_informed
 
 FloatArray = npt.NDArray[np.float64]
@@ -87,7 +86,6 @@ class InformedRRTStar(RRTStar):
         config: common RRT* parameters.
         params: the Table 1 parameters (defaults when ``None``).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the budget.
-        core: goal-connection parameters of the shared core (defaults when ``None``).
         **overrides: fields of :class:`InformedParams`.
     """
 
@@ -99,10 +97,9 @@ class InformedRRTStar(RRTStar):
         params: InformedParams | None = None,
         *,
         snapshots: bool = True,
-        core: CoreParams | None = None,
         **overrides: Any,
     ) -> None:
-        super().__init__(config, snapshots=snapshots, core=core)
+        super().__init__(config, snapshots=snapshots)
         self.params = _resolve(InformedParams, params, overrides, self.name)
 
     def settings(self) -> dict[str, Any]:
@@ -202,7 +199,6 @@ class RRTStarAPF(RRTStar):
         config: common RRT* parameters.
         params: the Table 1 parameters (defaults when ``None``).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the budget.
-        core: goal-connection parameters of the shared core (defaults when ``None``).
         **overrides: fields of :class:`APFParams`.
     """
 
@@ -214,10 +210,9 @@ class RRTStarAPF(RRTStar):
         params: APFParams | None = None,
         *,
         snapshots: bool = True,
-        core: CoreParams | None = None,
         **overrides: Any,
     ) -> None:
-        super().__init__(config, snapshots=snapshots, core=core)
+        super().__init__(config, snapshots=snapshots)
         self.params = _resolve(APFParams, params, overrides, self.name)
 
     def settings(self) -> dict[str, Any]:
@@ -355,7 +350,6 @@ class RRTStarPRIME(RRTStar):
         config: common RRT* parameters.
         params: the Table 1 parameters (defaults when ``None``).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the budget.
-        core: goal-connection parameters of the shared core (defaults when ``None``).
         **overrides: fields of :class:`PRIMEParams`.
     """
 
@@ -367,10 +361,9 @@ class RRTStarPRIME(RRTStar):
         params: PRIMEParams | None = None,
         *,
         snapshots: bool = True,
-        core: CoreParams | None = None,
         **overrides: Any,
     ) -> None:
-        super().__init__(config, snapshots=snapshots, core=core)
+        super().__init__(config, snapshots=snapshots)
         self.params = _resolve(PRIMEParams, params, overrides, self.name)
 
     def settings(self) -> dict[str, Any]:
