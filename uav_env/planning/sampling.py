@@ -156,17 +156,18 @@ def _focus_in_box_uniform_proposal(
     if np.any(b_lo > b_hi) or radius <= 0.0:
         return np.asarray(np.minimum(np.maximum(c, lo), hi))
     expo = 1.0 / lam - 3.0
-    # the acceptance is usually high: propose in small batches, same total number of tries
+    # the acceptance is usually high: propose in small batches, same total number of tries;
+    # the few proposals are tested in plain floats (faster than numpy on 8 rows)
     small = min(batch, UNIFORM_PROPOSAL_BATCH)
+    lx, ly, lz = b_lo.tolist()
+    wx, wy, wz = (b_hi - b_lo).tolist()
+    cx, cy, cz = c.tolist()
     for _ in range(max_batches * math.ceil(batch / small)):
-        u = rng.random((small, 4))
-        pts = b_lo + (b_hi - b_lo) * u[:, :3]
-        r = np.sqrt(((pts - c) ** 2).sum(axis=1)) / radius
-        ok = r <= 1.0
-        if expo > 0.0:
-            ok &= u[:, 3] < r**expo
-        if np.any(ok):
-            return np.asarray(pts[int(np.argmax(ok))])
+        for ux, uy, uz, ua in rng.random((small, 4)).tolist():
+            x, y, z = lx + wx * ux, ly + wy * uy, lz + wz * uz
+            r = math.sqrt((x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2) / radius
+            if r <= 1.0 and (expo <= 0.0 or ua < r**expo):
+                return np.array([x, y, z])
     return np.asarray(np.minimum(np.maximum(c, lo), hi))
 
 
