@@ -41,6 +41,8 @@ FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 _UP = np.array([0.0, 0.0, 1.0])  # capsule axis of a zero-length segment
+#: a segment's capsule: (PyBullet shape id, centre (3,) m, orientation quaternion x y z w).
+_Sweep = tuple[int, list[float], tuple[float, float, float, float]]
 _SMALL_BATCH = 8  # up to this many queries use PyBullet's broadphase, more use numpy's
 _RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
 
@@ -593,33 +595,41 @@ class World:
         if not qi:
             return free
         cid = self._connect()
-        r0 = self.config.probe_radius
-        threshold = max(margin - r0, 0.0)
-        seg = b_ - a_
-        length = np.linalg.norm(seg, axis=1)
         current = -1
-        shape, pos, orn = -1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0)
+        sweep: _Sweep = (-1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0))
         for i, o in zip(qi, oi, strict=True):
             if not free[i]:
                 continue
             if i != current:
                 current = i
-                d = seg[i] / length[i] if length[i] > 0 else _UP
-                shape, _ = self._capsule(cid, float(length[i]))
-                pos = (0.5 * (a_[i] + b_[i])).tolist()
-                orn = _z_to_direction_quaternion(d)
-            res = p.getClosestPoints(
-                bodyA=self._bodies[o],
-                bodyB=-1,
-                distance=threshold,
-                collisionShapeB=shape,
-                collisionShapePositionB=pos,
-                collisionShapeOrientationB=orn,
-                physicsClientId=cid,
-            )
-            if any(r[8] + r0 < margin for r in res):
+                sweep = self._sweep(cid, a_[i].tolist(), b_[i].tolist())
+            if self._sweep_hits(cid, o, sweep, margin):
                 free[i] = False
         return free
+
+    def _sweep(self, cid: int, a: list[float], b: list[float]) -> _Sweep:
+        """The capsule covering segment ``a → b``: (shape id, centre, orientation quaternion)."""
+        dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        d = np.array([dx / length, dy / length, dz / length]) if length > 0 else _UP
+        shape, _ = self._capsule(cid, length)
+        centre = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]
+        return shape, centre, _z_to_direction_quaternion(d)
+
+    def _sweep_hits(self, cid: int, obstacle: int, sweep: _Sweep, margin: float) -> bool:
+        """Whether ``obstacle`` comes closer than ``margin`` to the capsule ``sweep``."""
+        r0 = self.config.probe_radius
+        shape, centre, orn = sweep
+        res = p.getClosestPoints(
+            bodyA=self._bodies[obstacle],
+            bodyB=-1,
+            distance=max(margin - r0, 0.0),
+            collisionShapeB=shape,
+            collisionShapePositionB=centre,
+            collisionShapeOrientationB=orn,
+            physicsClientId=cid,
+        )
+        return any(r[8] + r0 < margin for r in res)
 
     def segment_free(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> bool:
         """Whether the single segment ``a → b`` ((3,) each, m) keeps a clearance ≥ ``margin``.
@@ -650,27 +660,8 @@ class World:
         obstacles = [o for o in (to_obstacle.get(body) for body, _link in hits) if o is not None]
         if not obstacles:
             return True
-        dx, dy, dz = bx - ax, by - ay, bz - az
-        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        d = np.array([dx / length, dy / length, dz / length]) if length > 0 else _UP
-        shape, _ = self._capsule(cid, length)
-        pos = [0.5 * (ax + bx), 0.5 * (ay + by), 0.5 * (az + bz)]
-        orn = _z_to_direction_quaternion(d)
-        r0 = self.config.probe_radius
-        threshold = max(margin - r0, 0.0)
-        for o in obstacles:
-            res = p.getClosestPoints(
-                bodyA=self._bodies[o],
-                bodyB=-1,
-                distance=threshold,
-                collisionShapeB=shape,
-                collisionShapePositionB=pos,
-                collisionShapeOrientationB=orn,
-                physicsClientId=cid,
-            )
-            if any(r[8] + r0 < margin for r in res):
-                return False
-        return True
+        sweep = self._sweep(cid, [ax, ay, az], [bx, by, bz])
+        return not any(self._sweep_hits(cid, o, sweep, margin) for o in obstacles)
 
     # --------------------------------------------------------------------------- rays
 
