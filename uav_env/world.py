@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -40,7 +41,6 @@ from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-_UP = np.array([0.0, 0.0, 1.0])  # capsule axis of a zero-length segment
 #: a segment's capsule: (PyBullet shape id, centre (3,) m, orientation quaternion x y z w).
 _Sweep = tuple[int, list[float], tuple[float, float, float, float]]
 _SMALL_BATCH = 8  # up to this many queries use PyBullet's broadphase, more use numpy's
@@ -92,7 +92,7 @@ def _yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
 
 
-def _z_to_direction_quaternion(d: FloatArray) -> tuple[float, float, float, float]:
+def _z_to_direction_quaternion(d: Sequence[float]) -> tuple[float, float, float, float]:
     """Quaternion (x, y, z, w) rotating +z onto the unit vector ``d``."""
     # half-way vector trick: q = (z × d, 1 + z·d), normalised; antiparallel handled apart.
     w = 1.0 + d[2]
@@ -118,10 +118,13 @@ def _as_points(points: npt.ArrayLike, name: str = "points") -> FloatArray:
 
 def _point3(v: npt.ArrayLike, name: str) -> tuple[float, float, float]:
     """One (3,) point as three finite floats; ``ValueError`` naming ``name`` otherwise."""
-    try:
-        x, y, z = (float(c) for c in v)  # type: ignore[union-attr, arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected 3 numbers, got shape {np.shape(v)}") from None
+    if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (3,):
+        x, y, z = v.tolist()  # the planners' case, without a Python-level loop
+    else:
+        try:
+            x, y, z = (float(c) for c in v)  # type: ignore[union-attr, arg-type]
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: expected 3 numbers, got shape {np.shape(v)}") from None
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
         raise ValueError(f"{name}: not finite: {[x, y, z]}")
     return x, y, z
@@ -611,7 +614,7 @@ class World:
         """The capsule covering segment ``a → b``: (shape id, centre, orientation quaternion)."""
         dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
-        d = np.array([dx / length, dy / length, dz / length]) if length > 0 else _UP
+        d = (dx / length, dy / length, dz / length) if length > 0 else (0.0, 0.0, 1.0)
         shape, _ = self._capsule(cid, length)
         centre = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]
         return shape, centre, _z_to_direction_quaternion(d)
