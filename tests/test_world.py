@@ -11,6 +11,13 @@ import pybullet as p
 import pytest
 
 from tests.conftest import analytic_distances, make_block_scene
+from uav_env.geometry import (
+    box_primitive,
+    box_signed_distance,
+    cylinder_primitive,
+    cylinder_signed_distance,
+    primitive_signed_distance,
+)
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Mesh, Scene
 from uav_env.world import World
 
@@ -334,3 +341,65 @@ def test_every_motion_kind_follows_state_at() -> None:
             got = w.nearby_obstacles(probe[None, :], 10.0, 3)
             assert ref == pytest.approx(got.distance[0][got.obstacle_id[0] == j][0], abs=TOL)
     w.close()
+
+
+def test_edge_certificates_agree_with_pybullet_for_every_kind(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """Boxes (yawed), cylinders, moved obstacles and meshes give the same answers as dense
+    analytic sampling, near the margin included; the mesh cube (no certificate, PyBullet
+    only) and an identical box agree edge for edge."""
+    obj = tmp_path / "cube.obj"
+    verts = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    obj.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
+        + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces)
+    )
+    box = Box((6.0, 14.0, 10.0), (4.0, 3.0, 6.0), 0.6)
+    cyl = Cylinder((14.0, 6.0, 10.0), 1.5, 8.0)
+    mover = DynamicObstacle(Box((2.0, 2.0, 10.0), (3.0, 3.0, 3.0)), (1.0, 1.0, 0.0))
+    mesh_world = World(_tiny_scene(static=(Mesh(obj, (4.0, 4.0, 4.0), (8.0, 8.0, 8.0)),)))
+    twin = World(_tiny_scene(static=(Box((10.0, 10.0, 10.0), (4.0, 4.0, 4.0)),)))
+    w = World(_tiny_scene(static=(box, cyl), dynamic=(mover,)))
+    w.set_time(8.0)  # the mover's box is now centred at (10, 10, 10)
+    moved = Box((10.0, 10.0, 10.0), (3.0, 3.0, 3.0))
+    rng = np.random.default_rng(11)
+    a = rng.uniform(2.0, 18.0, (1200, 3))
+    d = rng.normal(size=(1200, 3))
+    b = a + rng.uniform(0.0, 4.0, (1200, 1)) * d / np.linalg.norm(d, axis=1)[:, None]
+    s = np.linspace(0.0, 1.0, 801)
+    pts = a[:, None, :] + s[None, :, None] * (b - a)[:, None, :]
+    flat = pts.reshape(-1, 3)
+    phi = np.minimum.reduce(
+        [
+            box_signed_distance(flat, box.center, box.size, box.yaw),
+            cylinder_signed_distance(flat, cyl.center, cyl.radius, cyl.height),
+            box_signed_distance(flat, moved.center, moved.size, moved.yaw),
+        ]
+    )
+    clear = phi.reshape(len(a), -1).min(axis=1)
+    free = w.segments_free(a, b, 0.8)
+    single = np.array([w.segment_free(a[i], b[i], 0.8) for i in range(len(a))])
+    np.testing.assert_array_equal(single, free)
+    decided = np.abs(clear - 0.8) > 0.02  # the 5 mm sampling / quantum ambiguity left out
+    near = np.abs(clear - 0.8) < 0.1
+    assert near.sum() > 20 and (~free).sum() > 100 and free.sum() > 100
+    np.testing.assert_array_equal(free[decided], clear[decided] >= 0.8)
+    np.testing.assert_array_equal(
+        mesh_world.segments_free(a, b, 0.8), twin.segments_free(a, b, 0.8)
+    )
+    for x in (w, mesh_world, twin):
+        x.close()
+
+
+def test_primitive_signed_distance_matches_the_vectorised_functions() -> None:
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-6.0, 6.0, (500, 3))
+    for yaw in (0.0, 0.7, -2.1):
+        prim = box_primitive((0.5, -1.0, 0.2), (3.0, 1.5, 2.0), yaw)
+        ref = box_signed_distance(q, (0.5, -1.0, 0.2), (3.0, 1.5, 2.0), yaw)
+        got = np.array([primitive_signed_distance(prim, p) for p in q.tolist()])
+        np.testing.assert_allclose(got, ref, atol=1e-12)
+    prim = cylinder_primitive((1.0, 0.0, -0.5), 1.2, 3.0)
+    ref = cylinder_signed_distance(q, (1.0, 0.0, -0.5), 1.2, 3.0)
+    got = np.array([primitive_signed_distance(prim, p) for p in q.tolist()])
+    np.testing.assert_allclose(got, ref, atol=1e-12)

@@ -7,6 +7,9 @@ PyBullet's answers are checked against.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+
 import numpy as np
 import numpy.typing as npt
 
@@ -63,6 +66,43 @@ def cylinder_signed_distance(
     outside = np.linalg.norm(np.maximum(d, 0.0), axis=1)
     inside = np.minimum(d.max(axis=1), 0.0)
     return np.asarray(outside + inside)
+
+
+#: a box or cylinder for :func:`primitive_signed_distance`, in plain floats:
+#: box ``(0, cx, cy, cz, hx, hy, hz, cos yaw, sin yaw)``, cylinder ``(1, cx, cy, cz, r, h/2)``.
+Primitive = tuple[float, ...]
+
+
+def box_primitive(center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0) -> Primitive:
+    """The :data:`Primitive` of a yawed box (centre and full edge lengths, m; yaw, rad)."""
+    cx, cy, cz = np.asarray(center, dtype=np.float64).tolist()
+    hx, hy, hz = (0.5 * np.asarray(size, dtype=np.float64)).tolist()
+    return (0.0, cx, cy, cz, hx, hy, hz, float(np.cos(yaw)), float(np.sin(yaw)))
+
+
+def cylinder_primitive(center: npt.ArrayLike, radius: float, height: float) -> Primitive:
+    """The :data:`Primitive` of a vertical cylinder (centre half-way up, m)."""
+    cx, cy, cz = np.asarray(center, dtype=np.float64).tolist()
+    return (1.0, cx, cy, cz, float(radius), 0.5 * float(height))
+
+
+def primitive_signed_distance(prim: Primitive, q: Sequence[float]) -> float:
+    """Signed distance from one point ``q`` (3,) m to a :data:`Primitive` (negative inside).
+
+    The scalar twin of :func:`box_signed_distance` / :func:`cylinder_signed_distance`, in
+    plain floats: about a microsecond, for the world's per-edge certificates.
+    """
+    dx, dy, dz = q[0] - prim[1], q[1] - prim[2], q[2] - prim[3]
+    if prim[0] == 0.0:
+        c, s = prim[7], prim[8]
+        ex = abs(c * dx + s * dy) - prim[4]
+        ey = abs(c * dy - s * dx) - prim[5]
+        ez = abs(dz) - prim[6]
+        outside = math.sqrt(max(ex, 0.0) ** 2 + max(ey, 0.0) ** 2 + max(ez, 0.0) ** 2)
+        return outside + min(max(ex, ey, ez), 0.0)
+    er = math.sqrt(dx * dx + dy * dy) - prim[4]
+    ez = abs(dz) - prim[5]
+    return math.sqrt(max(er, 0.0) ** 2 + max(ez, 0.0) ** 2) + min(max(er, ez), 0.0)
 
 
 def box_aabb(center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0) -> FloatArray:

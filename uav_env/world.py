@@ -31,8 +31,12 @@ import pybullet as p
 
 from uav_env.config import WorldConfig
 from uav_env.geometry import (
+    Primitive,
     box_aabb,
+    box_primitive,
     cylinder_aabb,
+    cylinder_primitive,
+    primitive_signed_distance,
     read_obj_vertices_faces,
     winding_number,
 )
@@ -41,8 +45,23 @@ from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-#: a segment's capsule: (PyBullet shape id, centre (3,) m, orientation quaternion x y z w).
-_Sweep = tuple[int, list[float], tuple[float, float, float, float]]
+#: distances this far (m) from the margin are decided by the analytic certificates of
+#: :meth:`World._sweep_hits` without PyBullet; Bullet's closest points are good to < 2 mm
+#: (tests/test_world.py), so both always agree.
+_CERTIFICATE_TOL = 5e-3
+
+
+class _Sweep(NamedTuple):
+    """A segment's capsule and what the analytic certificates need of it."""
+
+    shape: int  # PyBullet capsule shape id
+    centre: list[float]  # (3,) midpoint, m
+    orn: tuple[float, float, float, float]  # quaternion x y z w: +z onto the segment
+    a: tuple[float, float, float]  # (3,) start, m
+    b: tuple[float, float, float]  # (3,) end, m
+    half: float  # half the capsule's (rounded-up) axis length, m
+
+
 _SMALL_BATCH = 8  # up to this many queries use PyBullet's broadphase, more use numpy's
 _RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
 
@@ -116,6 +135,13 @@ def _as_points(points: npt.ArrayLike, name: str = "points") -> FloatArray:
     return arr
 
 
+def _primitive(shape: Box | Cylinder, center: Sequence[float]) -> Primitive:
+    """The analytic :data:`Primitive` of a box or cylinder placed at ``center`` (3,) m."""
+    if isinstance(shape, Box):
+        return box_primitive(center, shape.size, shape.yaw)
+    return cylinder_primitive(center, shape.radius, shape.height)
+
+
 def _point3(v: npt.ArrayLike, name: str) -> tuple[float, float, float]:
     """One (3,) point as three finite floats; ``ValueError`` naming ``name`` otherwise."""
     if isinstance(v, np.ndarray) and v.dtype == np.float64 and v.shape == (3,):
@@ -175,6 +201,11 @@ class World:
                 self._aabb[i] = np.stack([verts.min(axis=0), verts.max(axis=0)])
             else:
                 self._aabb[i] = self._shape_aabb(shape, np.asarray(shape.center, dtype=float))
+        # analytic form of every box and cylinder (None: a mesh), for the edge certificates
+        self._sdf: list[Primitive | None] = [
+            None if isinstance(shape, Mesh) else _primitive(shape, shape.center)
+            for shape in scene.static
+        ] + [None] * len(scene.dynamic)
         self._update_dynamic_state()
 
     # ---------------------------------------------------------------- lifecycle / pickling
@@ -335,6 +366,8 @@ class World:
             self._dyn_center[j], self._velocity[s + j] = c, v
         np.subtract(self._dyn_center, self._dyn_half, out=self._aabb[s:, 0])
         np.add(self._dyn_center, self._dyn_half, out=self._aabb[s:, 1])
+        for j, center in enumerate(self._dyn_center.tolist()):
+            self._sdf[s + j] = _primitive(self.scene.dynamic[j].shape, center)
 
     def _place_dynamic_bodies(self) -> None:
         if self._client is None:
@@ -599,37 +632,61 @@ class World:
             return free
         cid = self._connect()
         current = -1
-        sweep: _Sweep = (-1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0))
+        ends = np.concatenate([a_, b_], axis=1).tolist()
+        sweep = _Sweep(-1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0), (0, 0, 0), (0, 0, 0), 0.0)
         for i, o in zip(qi, oi, strict=True):
             if not free[i]:
                 continue
             if i != current:
                 current = i
-                sweep = self._sweep(cid, a_[i].tolist(), b_[i].tolist())
+                e = ends[i]
+                sweep = self._sweep(cid, (e[0], e[1], e[2]), (e[3], e[4], e[5]))
             if self._sweep_hits(cid, o, sweep, margin):
                 free[i] = False
         return free
 
-    def _sweep(self, cid: int, a: list[float], b: list[float]) -> _Sweep:
-        """The capsule covering segment ``a → b``: (shape id, centre, orientation quaternion)."""
+    def _sweep(
+        self, cid: int, a: tuple[float, float, float], b: tuple[float, float, float]
+    ) -> _Sweep:
+        """The capsule covering segment ``a → b`` ((3,) each, m)."""
         dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
         length = math.sqrt(dx * dx + dy * dy + dz * dz)
         d = (dx / length, dy / length, dz / length) if length > 0 else (0.0, 0.0, 1.0)
-        shape, _ = self._capsule(cid, length)
+        shape, axis = self._capsule(cid, length)
         centre = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]
-        return shape, centre, _z_to_direction_quaternion(d)
+        return _Sweep(shape, centre, _z_to_direction_quaternion(d), a, b, 0.5 * axis)
 
     def _sweep_hits(self, cid: int, obstacle: int, sweep: _Sweep, margin: float) -> bool:
-        """Whether ``obstacle`` comes closer than ``margin`` to the capsule ``sweep``."""
+        """Whether ``obstacle`` comes closer than ``margin`` to the capsule ``sweep``.
+
+        Boxes and cylinders are first tried with two exact certificates on their analytic
+        signed distance φ (1-Lipschitz): an end point with φ < margin collides; a midpoint
+        with φ ≥ half-length + margin clears the whole capsule. Each applies only
+        :data:`_CERTIFICATE_TOL` away from the boundary; the rest goes to PyBullet's closest
+        points. For a mesh an end point inside it (winding number) is a hit first.
+        """
+        prim = self._sdf[obstacle]
+        if prim is not None:
+            limit = margin - _CERTIFICATE_TOL
+            phi = primitive_signed_distance
+            if phi(prim, sweep.a) < limit or phi(prim, sweep.b) < limit:
+                return True
+            if phi(prim, sweep.centre) >= sweep.half + margin + _CERTIFICATE_TOL:
+                return False
+        else:
+            # a mesh is a surface to PyBullet: a segment wholly inside it touches no triangle,
+            # so an end point inside (winding number) is a hit of its own
+            ends = np.array([sweep.a, sweep.b])
+            if np.any(np.abs(winding_number(ends, self._mesh_triangles[obstacle])) > 0.5):
+                return True
         r0 = self.config.probe_radius
-        shape, centre, orn = sweep
         res = p.getClosestPoints(
             bodyA=self._bodies[obstacle],
             bodyB=-1,
             distance=max(margin - r0, 0.0),
-            collisionShapeB=shape,
-            collisionShapePositionB=centre,
-            collisionShapeOrientationB=orn,
+            collisionShapeB=sweep.shape,
+            collisionShapePositionB=sweep.centre,
+            collisionShapeOrientationB=sweep.orn,
             physicsClientId=cid,
         )
         return any(r[8] + r0 < margin for r in res)
@@ -663,7 +720,7 @@ class World:
         obstacles = [o for o in (to_obstacle.get(body) for body, _link in hits) if o is not None]
         if not obstacles:
             return True
-        sweep = self._sweep(cid, [ax, ay, az], [bx, by, bz])
+        sweep = self._sweep(cid, (ax, ay, az), (bx, by, bz))
         return not any(self._sweep_hits(cid, o, sweep, margin) for o in obstacles)
 
     # --------------------------------------------------------------------------- rays
