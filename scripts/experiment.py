@@ -3,6 +3,12 @@
     python -m scripts.experiment planners --scene paper_urban --seeds 50 --processes 2 --name cmp
     python -m scripts.experiment planners --planners rrt_star bit_star dasrrt_star --seeds 5
     python -m scripts.experiment ablation --scene paper_urban --seeds 50 --name ablation
+    python -m scripts.experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
+
+``--config`` takes the YAML/JSON overrides of :class:`uav_env.config.Config` (its ``planner``
+group: the common parameters, DASRRT*'s modules and reconstruction choices); ``--option
+PLANNER.OPTION=VALUE`` sets one of a comparison planner's own parameters (Informed RRT*'s
+``p_g``, RRT*-APF's ``k_apf``, BIT*'s ``batch_size``, OMPL's ``simplify`` ...), repeatable.
 
 ``planners`` writes runs.csv, table2.md, table3.md (Welch p-values of DASRRT* vs each other
 planner), config.yaml, experiment.yaml, paths.npz and path pictures; ``ablation`` writes
@@ -20,6 +26,7 @@ from uav_env.config import load_config
 from uav_env.planning import PLANNERS
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
+    parse_planner_options,
     run_ablation_experiment,
     run_planner_experiment,
 )
@@ -55,12 +62,25 @@ def main(argv: list[str] | None = None) -> int:
         choices=list(ABLATION_GROUPS),
         help="module groups (ablation only)",
     )
+    ap.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="PLANNER.OPTION=VALUE",
+        help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0 (planners only)",
+    )
     ap.add_argument("--seconds", type=float, default=None, help="optional time cap per run, s")
     ap.add_argument("--name", default=None, help="run name (default: the experiment kind)")
     ap.add_argument("--runs-dir", default="runs", help="parent folder of the results")
     args = ap.parse_args(argv)
 
     cfg = load_config(args.config).planner
+    try:
+        options = parse_planner_options(args.option)
+    except ValueError as exc:
+        ap.error(str(exc))
+    if options and args.kind != "planners":
+        ap.error("--option: only the planners experiment takes planner options")
     out = Path(args.runs_dir) / (args.name or args.kind)
     total = args.seeds * (len(args.planners) if args.kind == "planners" else len(args.groups))
     with tqdm(total=total, desc=args.kind, unit="run") as bar:
@@ -69,10 +89,13 @@ def main(argv: list[str] | None = None) -> int:
             bar.update(done - bar.n)
 
         if args.kind == "planners":
-            records = run_planner_experiment(
-                args.scene, args.planners, args.seeds, cfg, args.processes, progress,
-                out_dir=out, seconds=args.seconds,
-            )  # fmt: skip
+            try:
+                records = run_planner_experiment(
+                    args.scene, args.planners, args.seeds, cfg, args.processes, progress,
+                    out_dir=out, seconds=args.seconds, options=options,
+                )  # fmt: skip
+            except ValueError as exc:
+                ap.error(str(exc))
         else:
             records = run_ablation_experiment(
                 args.scene, args.seeds, cfg, args.processes, progress,

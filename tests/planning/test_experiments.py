@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from uav_env.config import PlannerConfig, load_config
-from uav_env.planning import PLANNERS
+from uav_env.config import PlannerConfig, load_config, read_mapping
+from uav_env.planning import PLANNERS, make_planner
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
@@ -23,6 +23,7 @@ from uav_env.planning.experiments import (
     METRICS,
     RunRecord,
     ablation_config,
+    parse_planner_options,
     read_runs_csv,
     run_ablation_experiment,
     run_planner_experiment,
@@ -361,6 +362,23 @@ def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture
     assert (out / "tree_growth.png").read_bytes()[:8] == PNG_MAGIC
     with pytest.raises(SystemExit):
         experiment.main(["planners", "--planners", "nope"])
+    capsys.readouterr()
+    argv = ["planners", "--scene", str(scene_file), "--config", str(overrides), "--seeds", "1",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
+            "--name", "opt", "--option", "bit_star.batch_size=7"]  # fmt: skip
+    assert experiment.main(argv) == 0
+    assert "batch_size: 7" in (tmp_path / "opt" / "experiment.yaml").read_text()
+    for bad, message in (
+        (["--option", "bit_star.batch_size"], "expected PLANNER.OPTION=VALUE"),
+        (["--option", "bit_star.batch_sise=7"], "batch_sise"),
+        (["--option", "rrt_star.goal_bias=0.1"], "'rrt_star' is not in this run"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            experiment.main(argv[:-2] + bad)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(["ablation", "--seeds", "1", "--option", "bit_star.batch_size=7"])
+    assert exc.value.code == 2 and "only the planners experiment" in capsys.readouterr().err
 
 
 @pytest.mark.slow
@@ -371,3 +389,57 @@ def test_worker_pool_matches_in_process_runs() -> None:
     for x, y in zip(pooled, local, strict=True):
         np.testing.assert_array_equal(x.path, y.path)
         assert (x.length, x.nodes) == (y.length, y.nodes)
+
+
+def test_planner_options_are_parsed_with_yaml_scalars() -> None:
+    got = parse_planner_options(["rrt_star_apf.k_apf=2", "bit_star.batch_size=20", "x.y=true"])
+    assert got == {"rrt_star_apf": {"k_apf": 2}, "bit_star": {"batch_size": 20}, "x": {"y": True}}
+    assert parse_planner_options([]) == {}
+    for bad in ("k_apf=2", "rrt_star_apf.k_apf", ".k=1", "a.=1"):
+        with pytest.raises(ValueError, match=r"expected PLANNER\.OPTION=VALUE"):
+            parse_planner_options([bad])
+    with pytest.raises(ValueError, match="given twice"):
+        parse_planner_options(["a.b=1", "a.b=2"])
+    with pytest.raises(ValueError, match="cannot read the value"):
+        parse_planner_options(["a.b=[1"])
+
+
+def test_planner_options_reach_the_runs_and_are_recorded(tmp_path: Path) -> None:
+    base = run_planner_experiment(SCENE, ["bit_star"], seeds=2, config=SMALL, processes=0)
+    recs = run_planner_experiment(
+        SCENE,
+        ["bit_star"],
+        seeds=2,
+        config=SMALL,
+        processes=0,
+        options={"bit_star": {"batch_size": 7}},
+        out_dir=tmp_path,
+        plots=False,
+    )
+    assert any(not np.array_equal(a.path, b.path) for a, b in zip(base, recs, strict=True))
+    direct = make_planner("bit_star", SMALL, batch_size=7)
+    with World(SCENE) as world:
+        problem = PlanningProblem.from_world(world, goal_tolerance=1.0, margin=0.5)
+        res = direct.solve(problem, Budget(iterations=SMALL.n_max), np.random.default_rng(0))
+    np.testing.assert_array_equal(res.path, recs[0].path)
+    meta = read_mapping(tmp_path / "experiment.yaml")
+    assert meta["planner_options"] == {"bit_star": {"batch_size": 7}}
+
+
+def test_bad_planner_options_fail_before_any_run(registry: None) -> None:
+    with pytest.raises(ValueError, match="planner 'rrt_star_apf' is not in this run"):
+        run_planner_experiment(
+            SCENE, ["bit_star"], seeds=1, config=SMALL, options={"rrt_star_apf": {"k_apf": 2.0}}
+        )
+    with pytest.raises(ValueError, match="batch_sise"):
+        run_planner_experiment(
+            SCENE, ["bit_star"], seeds=1, config=SMALL, options={"bit_star": {"batch_sise": 7}}
+        )
+    with pytest.raises(ValueError, match="k_apf"):
+        run_planner_experiment(
+            SCENE,
+            ["rrt_star_apf"],
+            seeds=1,
+            config=SMALL,
+            options={"rrt_star_apf": {"k_apf": -1.0}},
+        )

@@ -140,6 +140,7 @@ class RunTask:
     config: PlannerConfig
     seconds: float | None = None
     spacing: float = 1.0
+    options: tuple[tuple[str, Any], ...] = ()  # planner keyword options (make_planner)
 
 
 @dataclass(frozen=True)
@@ -372,7 +373,7 @@ def run_task(task: RunTask) -> RunRecord:
     world = _world_for(task.scene)
     cfg = task.config
     problem = PlanningProblem.from_world(world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe)
-    planner = make_planner(task.planner, cfg)
+    planner = make_planner(task.planner, cfg, **dict(task.options))
     result = planner.solve(
         problem,
         Budget(iterations=cfg.n_max, seconds=task.seconds),
@@ -494,6 +495,7 @@ def run_planner_experiment(
     reference: str = REFERENCE_PLANNER,
     seconds: float | None = None,
     plots: bool = True,
+    options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> list[RunRecord]:
     """Run every planner with seeds ``0 .. seeds−1`` (paper Tables 2–3).
 
@@ -510,13 +512,17 @@ def run_planner_experiment(
             skipped when it is not among ``planners``).
         seconds: optional wall-time cap per run, s.
         plots: draw ``paths_top.png`` and ``paths_3d.png``.
+        options: per planner name, keyword options of :func:`make_planner` — the comparison
+            planners' own parameters, e.g. ``{"rrt_star_apf": {"k_apf": 2.0}}`` (see
+            :func:`parse_planner_options`); recorded in ``experiment.yaml``.
 
     Returns:
         One record per run, grouped by planner in the given order, seeds ascending.
 
     Raises:
         ValueError: no planners, an unknown or repeated planner name, bad ``seeds``, an
-            unknown scene.
+            unknown scene, options for a planner not in the run or options that planner
+            rejects (checked before any run starts).
         RuntimeError: a run failed.
     """
     from uav_env.planning import PLANNERS
@@ -530,8 +536,17 @@ def run_planner_experiment(
         raise ValueError(f"planners: repeated names in {list(planners)}")
     _check_seeds(seeds)
     cfg = config if config is not None else PlannerConfig()
+    opts = {name: dict(o) for name, o in (options or {}).items()}
+    for name, o in opts.items():
+        if name not in planners:
+            raise ValueError(f"options: planner {name!r} is not in this run ({list(planners)})")
+        make_planner(name, cfg, **o)  # raises ValueError naming a bad option
     scene = _scene(scene_name_or_path)
-    tasks = [RunTask(p, p, s, scene, cfg, seconds) for p in planners for s in range(seeds)]
+    tasks = [
+        RunTask(p, p, s, scene, cfg, seconds, options=tuple(sorted(opts.get(p, {}).items())))
+        for p in planners
+        for s in range(seeds)
+    ]
     t0 = time.perf_counter()
     records = run_tasks(tasks, processes, progress)
     if out_dir is not None:
@@ -543,6 +558,7 @@ def run_planner_experiment(
             "seeds": seeds,
             "processes": processes,
             "seconds_per_run": seconds,
+            "planner_options": opts,
             "wall_time_s": round(time.perf_counter() - t0, 3),
         }
         _write_common(out, records, cfg, meta)
@@ -556,6 +572,32 @@ def run_planner_experiment(
             plot_paths_top(scene, paths, out / "paths_top.png")
             plot_paths_3d(scene, paths, out / "paths_3d.png")
     return records
+
+
+def parse_planner_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """``["rrt_star_apf.k_apf=2.0", ...]`` → ``{"rrt_star_apf": {"k_apf": 2.0}}``.
+
+    Values are read as YAML scalars (``2.0``, ``true``, ``resample``). The planner and the
+    option are checked by :func:`run_planner_experiment`, not here.
+
+    Raises:
+        ValueError: an item not of the form ``PLANNER.OPTION=VALUE``, or a repeated option;
+            the message names the item.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        key, eq, raw = item.partition("=")
+        name, dot, option = key.strip().partition(".")
+        if not (eq and dot and name and option):
+            raise ValueError(f"planner option {item!r}: expected PLANNER.OPTION=VALUE")
+        if option in out.get(name, {}):
+            raise ValueError(f"planner option {item!r}: {name}.{option} given twice")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"planner option {item!r}: cannot read the value ({exc})") from exc
+        out.setdefault(name, {})[option] = value
+    return out
 
 
 def ablation_config(group: str, base: PlannerConfig | None = None) -> PlannerConfig:
