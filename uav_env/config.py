@@ -204,10 +204,10 @@ class PlannerConfig(Validated):
     delta_safe: float = param(
         0.8, doc="obstacle clearance of every edge", symbol="δ_safe", unit="m", eq="§5.1.1", lo=0.0
     )
-    module_b: bool = param(True, doc="hybrid guided sampling", eq="§3.1.2")
-    module_c: bool = param(True, doc="perception-based adaptive step", eq="§3.1.3")
-    module_d: bool = param(True, doc="inefficient-node pruning", eq="§3.1.4")
-    module_e: bool = param(True, doc="path pruning and iterative smoothing", eq="§3.1.5")
+    module_b: bool = param(True, doc="hybrid guided sampling", eq="§3.1.1")
+    module_c: bool = param(True, doc="perception-based adaptive step", eq="§3.1.2")
+    module_d: bool = param(True, doc="inefficient-node pruning", eq="§3.1.3")
+    module_e: bool = param(True, doc="path pruning and iterative smoothing", eq="§3.1.4")
     p_f: float = param(
         0.3, doc="probability of focus-sphere sampling", symbol="P_f", eq="Table 1", lo=0.0, hi=1.0
     )
@@ -261,7 +261,7 @@ class PlannerConfig(Validated):
         1.0,
         doc="smoothness weight on the second differences divided by h² (h = ds_smooth) (ours)",
         symbol="λ_s",
-        eq="§3.1.5",
+        eq="§3.1.4",
         lo=0.0,
     )
     lambda_p: float = param(
@@ -270,20 +270,20 @@ class PlannerConfig(Validated):
         "i.e. corners are rounded to radii of about 5-6 m, which keeps turns at ≤ 10° per "
         "metre of path",
         symbol="λ_p",
-        eq="§3.1.5",
+        eq="§3.1.4",
         lo=0.0,
         lo_open=True,
     )
     smooth_iters: int = param(
-        20, doc="cap on smoothing re-weighting iterations (ours)", eq="§3.1.5", lo=1
+        20, doc="cap on smoothing re-weighting iterations (ours)", eq="§3.1.4", lo=1
     )
     smooth_weight_gain: float = param(
-        10.0, doc="factor raising w of colliding points (ours)", eq="§3.1.5", lo=1.0, lo_open=True
+        10.0, doc="factor raising w of colliding points (ours)", eq="§3.1.4", lo=1.0, lo_open=True
     )
     smooth_spread: int = param(
         2,
         doc="neighbours on each side of a colliding point whose weight w is raised too (ours)",
-        eq="§3.1.5",
+        eq="§3.1.4",
         lo=0,
     )
     # --- choices the paper leaves open (ours; reconstructions, see uav_env.planning.dasrrt)
@@ -311,21 +311,21 @@ class PlannerConfig(Validated):
         "resample",
         doc="module B focus samples outside the map box: 'resample' (rejection into "
         "ball ∩ box) or 'clamp' (the paper's coordinate clamp)",
-        eq="§3.1.2 (reconstruction)",
+        eq="§3.1.1 (reconstruction)",
         choices=FOCUS_OUT_OF_BOX,
     )
     step_mode: str = param(
         "fallback",
         doc="module C: 'paper' = every extension uses the adaptive step; 'fallback' = the "
         "full step δ_max first and, only if its edge collides, the adaptive step",
-        eq="§3.1.3 (reconstruction)",
+        eq="§3.1.2 (reconstruction)",
         choices=STEP_MODES,
     )
     clearance_beyond_margin: bool = param(
         False,
         doc="module C: d_obs is the clearance minus the safety margin δ_safe (the free room "
         "the node really has) instead of the raw distance to the closest obstacle",
-        eq="§3.1.3 (reconstruction)",
+        eq="§3.1.2 (reconstruction)",
     )
 
 
