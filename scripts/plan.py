@@ -2,6 +2,7 @@
 
     python -m scripts.plan --scene paper_urban --planner dasrrt_star --seed 0 --out runs/plan
     python -m scripts.plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
+    python -m scripts.plan --planner rrt_star_apf --option rrt_star_apf.k_apf=2.0
 
 Writes to ``--out``: ``<planner>_path.csv`` (x, y, z in m), ``metrics.json`` (Table 2 metrics
 and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
@@ -21,6 +22,7 @@ from tqdm import tqdm
 
 from uav_env.config import load_config, save_config
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
+from uav_env.planning.experiments import parse_planner_options
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
@@ -49,15 +51,30 @@ def main(argv: list[str] | None = None) -> int:
         choices=sorted(PLANNERS),
         help="registered planner name (repeat for several; default dasrrt_star)",
     )
+    ap.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="PLANNER.OPTION=VALUE",
+        help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0 (repeatable)",
+    )
     ap.add_argument("--seed", type=int, default=0, help="planner seed")
     ap.add_argument("--seconds", type=float, default=None, help="optional wall-time cap, s")
     ap.add_argument("--out", default="runs/plan", help="output folder")
     args = ap.parse_args(argv)
     planners = args.planner or ["dasrrt_star"]
+    cfg = load_config(args.config)
+    try:
+        options = parse_planner_options(args.option)
+        for name in options:
+            if name not in planners:
+                raise ValueError(f"--option: planner {name!r} is not planned ({planners})")
+        made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
+    except ValueError as exc:
+        ap.error(str(exc))
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = load_config(args.config)
     save_config(cfg, out / "config.yaml")
     scene = get_scene(args.scene)
     plans: dict[str, object] = {}
@@ -70,9 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         )
         budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)
         for name in tqdm(planners, desc="planning", unit="planner"):
-            result = make_planner(name, cfg.planner).solve(
-                problem, budget, np.random.default_rng(args.seed)
-            )
+            result = made[name].solve(problem, budget, np.random.default_rng(args.seed))
             free = result.solved and check_path(world, result.path, problem.margin)
             m = path_metrics(result)
             plans[name] = {

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import json
 import math
 from collections.abc import Iterator
 from pathlib import Path
@@ -360,6 +361,17 @@ def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture
     assert plan.main(argv) == 0
     assert (out / "bit_star_path.csv").is_file() and (out / "metrics.json").is_file()
     assert (out / "tree_growth.png").read_bytes()[:8] == PNG_MAGIC
+    assert plan.main([*argv, "--option", "bit_star.batch_size=7"]) == 0
+    settings = json.loads((out / "metrics.json").read_text())["plans"]["bit_star"]["settings"]
+    assert settings["batch_size"] == 7
+    capsys.readouterr()
+    for bad, message in (
+        (["--option", "bit_star.batch_sise=7"], "batch_sise"),
+        (["--option", "rrt_star.goal_bias=0.1"], "'rrt_star' is not planned"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            plan.main([*argv, *bad])
+        assert exc.value.code == 2 and message in capsys.readouterr().err
     with pytest.raises(SystemExit):
         experiment.main(["planners", "--planners", "nope"])
     capsys.readouterr()
