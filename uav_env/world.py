@@ -348,6 +348,8 @@ class World:
             self._dyn_orn.append(
                 _yaw_quaternion(d.shape.yaw) if isinstance(d.shape, Box) else (0.0, 0.0, 0.0, 1.0)
             )
+        prims = [_primitive(d.shape, d.shape.center) for d in dyn]
+        self._dyn_prim = [(prim[0], prim[4:]) for prim in prims]
         self._linear = np.array([d.motion == "linear" for d in dyn], dtype=bool)
         self._c0 = np.array([d.shape.center for d in dyn], dtype=np.float64).reshape(-1, 3)
         self._v0 = np.array([d.velocity for d in dyn], dtype=np.float64).reshape(-1, 3)
@@ -366,8 +368,10 @@ class World:
             self._dyn_center[j], self._velocity[s + j] = c, v
         np.subtract(self._dyn_center, self._dyn_half, out=self._aabb[s:, 0])
         np.add(self._dyn_center, self._dyn_half, out=self._aabb[s:, 1])
-        for j, center in enumerate(self._dyn_center.tolist()):
-            self._sdf[s + j] = _primitive(self.scene.dynamic[j].shape, center)
+        # their analytic forms: the constant part (kind, sizes, yaw) with the new centre
+        for j, (x, y, z) in enumerate(self._dyn_center.tolist()):
+            kind, rest = self._dyn_prim[j]
+            self._sdf[s + j] = (kind, x, y, z, *rest)
 
     def _place_dynamic_bodies(self) -> None:
         if self._client is None:
