@@ -6,9 +6,11 @@
     python -m scripts.experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
 
 ``--config`` takes the YAML/JSON overrides of :class:`uav_env.config.Config` (its ``planner``
-group: the common parameters, DASRRT*'s modules and reconstruction choices); ``--option
-PLANNER.OPTION=VALUE`` sets one of a comparison planner's own parameters (Informed RRT*'s
-``p_g``, RRT*-APF's ``k_apf``, BIT*'s ``batch_size``, OMPL's ``simplify`` ...), repeatable.
+group: the common parameters, DASRRT*'s modules and reconstruction choices) and, under
+``planner_options``, the comparison planners' own parameters by planner name
+(:func:`uav_env.planning.experiments.load_run_config`); ``--option PLANNER.OPTION=VALUE``
+sets one of those on the command line (Informed RRT*'s ``p_g``, RRT*-APF's ``k_apf``, BIT*'s
+``batch_size``, OMPL's ``simplify`` ...), repeatable, over the file's.
 
 ``planners`` writes runs.csv, table2.md, table3.md (Welch p-values of DASRRT* vs each other
 planner), config.yaml, experiment.yaml, paths.npz and path pictures; ``ablation`` writes
@@ -22,10 +24,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from uav_env.config import load_config
 from uav_env.planning import PLANNERS
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
+    load_run_config,
+    merge_planner_options,
     parse_planner_options,
     run_ablation_experiment,
     run_planner_experiment,
@@ -74,11 +77,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs-dir", default="runs", help="parent folder of the results")
     args = ap.parse_args(argv)
 
-    cfg = load_config(args.config).planner
     try:
-        options = parse_planner_options(args.option)
+        config, file_options = load_run_config(args.config)
+        # a shared run file may hold options for planners this run does not use
+        run = args.planners if args.kind == "planners" else []
+        used = {k: v for k, v in file_options.items() if k in run}
+        options = merge_planner_options(used, parse_planner_options(args.option))
     except ValueError as exc:
         ap.error(str(exc))
+    cfg = config.planner
     if options and args.kind != "planners":
         ap.error("--option: only the planners experiment takes planner options")
     out = Path(args.runs_dir) / (args.name or args.kind)

@@ -4,6 +4,10 @@
     python -m scripts.plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
     python -m scripts.plan --planner rrt_star_apf --option rrt_star_apf.k_apf=2.0
 
+``--config`` is a run file of :func:`uav_env.planning.experiments.load_run_config` (the
+:class:`uav_env.config.Config` groups and ``planner_options``); ``--option`` overrides one of
+the latter.
+
 Writes to ``--out``: ``<planner>_path.csv`` (x, y, z in m), ``metrics.json`` (Table 2 metrics
 and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
 ``tree_growth.png`` (one row per planner: its tree at 1/3, 2/3, 3/3 of the iterations) and
@@ -20,9 +24,13 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from uav_env.config import load_config, save_config
+from uav_env.config import save_config
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
-from uav_env.planning.experiments import parse_planner_options
+from uav_env.planning.experiments import (
+    load_run_config,
+    merge_planner_options,
+    parse_planner_options,
+)
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
@@ -63,12 +71,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="runs/plan", help="output folder")
     args = ap.parse_args(argv)
     planners = args.planner or ["dasrrt_star"]
-    cfg = load_config(args.config)
     try:
-        options = parse_planner_options(args.option)
-        for name in options:
+        cfg, file_options = load_run_config(args.config)
+        cli = parse_planner_options(args.option)
+        for name in cli:
             if name not in planners:
                 raise ValueError(f"--option: planner {name!r} is not planned ({planners})")
+        used = {k: v for k, v in file_options.items() if k in planners}  # a shared file
+        options = merge_planner_options(used, cli)
         made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
     except ValueError as exc:
         ap.error(str(exc))

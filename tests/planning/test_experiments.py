@@ -24,6 +24,8 @@ from uav_env.planning.experiments import (
     METRICS,
     RunRecord,
     ablation_config,
+    load_run_config,
+    merge_planner_options,
     parse_planner_options,
     read_runs_csv,
     run_ablation_experiment,
@@ -455,3 +457,58 @@ def test_bad_planner_options_fail_before_any_run(registry: None) -> None:
             config=SMALL,
             options={"rrt_star_apf": {"k_apf": -1.0}},
         )
+
+
+def test_run_files_carry_planner_options(tmp_path: Path) -> None:
+    f = tmp_path / "run.yaml"
+    f.write_text("planner: {n_max: 150}\nplanner_options:\n  bit_star: {batch_size: 7}\n")
+    cfg, opts = load_run_config(f)
+    assert cfg.planner.n_max == 150 and opts == {"bit_star": {"batch_size": 7}}
+    assert load_run_config(None)[1] == {}
+    assert merge_planner_options(opts, {"bit_star": {"eta": 2.0}, "x": {"y": 1}}) == {
+        "bit_star": {"batch_size": 7, "eta": 2.0},
+        "x": {"y": 1},
+    }
+    assert merge_planner_options(opts, {"bit_star": {"batch_size": 9}})["bit_star"] == {
+        "batch_size": 9
+    }
+    for text, message in (
+        ("planner_options: 3\n", r"run\.yaml: planner_options: expected planner name"),
+        ("planner_options: {bit_star: 3}\n", r"run\.yaml: planner_options: expected planner"),
+        ("planner_options: {nope: {a: 1}}\n", r"run\.yaml: planner_options\.nope: unknown planner"),
+        (
+            "planner_options: {bit_star: {batch_sise: 7}}\n",
+            r"run\.yaml: planner_options\.bit_star: .*batch_sise",
+        ),
+        ("planner: {n_maxx: 1}\n", r"run\.yaml: planner\.n_maxx: unknown key"),
+    ):
+        f.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            load_run_config(f)
+
+
+def test_cli_reads_planner_options_from_the_run_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import experiment
+    from uav_env.scenario.io import save_scene
+
+    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
+    run = tmp_path / "run.yaml"
+    run.write_text(
+        "planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n"
+        "planner_options:\n  bit_star: {batch_size: 7}\n  rrt_star_apf: {k_apf: 2.0}\n"
+    )
+    argv = ["planners", "--scene", str(scene_file), "--config", str(run), "--seeds", "1",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path)]  # fmt: skip
+    assert experiment.main([*argv, "--name", "file"]) == 0
+    meta = read_mapping(tmp_path / "file" / "experiment.yaml")
+    assert meta["planner_options"] == {"bit_star": {"batch_size": 7}}  # APF's is not used here
+    assert experiment.main([*argv, "--name", "both", "--option", "bit_star.batch_size=9"]) == 0
+    meta = read_mapping(tmp_path / "both" / "experiment.yaml")
+    assert meta["planner_options"] == {"bit_star": {"batch_size": 9}}  # the command line wins
+    capsys.readouterr()
+    run.write_text("planner_options: {bit_star: {batch_sise: 7}}\n")
+    with pytest.raises(SystemExit) as exc:
+        experiment.main([*argv, "--name", "bad"])
+    assert exc.value.code == 2 and "planner_options.bit_star" in capsys.readouterr().err

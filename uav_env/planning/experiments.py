@@ -41,7 +41,7 @@ import numpy.typing as npt
 import yaml
 from scipy import stats
 
-from uav_env.config import Config, PlannerConfig, save_config
+from uav_env.config import Config, PlannerConfig, override, read_mapping, save_config
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.planning.metrics import check_path, path_metrics
@@ -572,6 +572,60 @@ def run_planner_experiment(
             plot_paths_top(scene, paths, out / "paths_top.png")
             plot_paths_3d(scene, paths, out / "paths_3d.png")
     return records
+
+
+def load_run_config(path: str | Path | None) -> tuple[Config, dict[str, dict[str, Any]]]:
+    """A run's YAML/JSON file: the :class:`Config` groups and an optional ``planner_options``.
+
+    ``planner_options`` maps a planner name to keyword options of :func:`make_planner` (the
+    comparison planners' own parameters)::
+
+        planner: {n_max: 5000}
+        planner_options:
+          rrt_star_apf: {k_apf: 2.0}
+          bit_star: {batch_size: 100}
+
+    Args:
+        path: the file, or ``None`` for the defaults and no options.
+
+    Returns:
+        (the configuration, the options by planner name).
+
+    Raises:
+        ValueError: anything :func:`uav_env.config.load_config` rejects, a ``planner_options``
+            that is not a mapping of mappings, an unknown planner or an option it rejects;
+            the message names the file and the key.
+    """
+    from uav_env.planning import PLANNERS
+
+    if path is None:
+        return Config(), {}
+    data = read_mapping(path)
+    raw = data.pop("planner_options", None) or {}
+    if not isinstance(raw, Mapping) or not all(isinstance(v, Mapping) for v in raw.values()):
+        raise ValueError(f"{path}: planner_options: expected planner name -> mapping of options")
+    cfg = override(Config(), data, where=f"{path}: ")
+    options = {str(name): dict(opts) for name, opts in raw.items()}
+    for name, opts in options.items():
+        where = f"{path}: planner_options.{name}"
+        if name not in PLANNERS:
+            raise ValueError(f"{where}: unknown planner (known: {', '.join(sorted(PLANNERS))})")
+        try:
+            make_planner(name, cfg.planner, **opts)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    return cfg, options
+
+
+def merge_planner_options(
+    *layers: Mapping[str, Mapping[str, Any]],
+) -> dict[str, dict[str, Any]]:
+    """Options by planner name, later layers winning key by key (file, then command line)."""
+    out: dict[str, dict[str, Any]] = {}
+    for layer in layers:
+        for name, opts in layer.items():
+            out.setdefault(name, {}).update(opts)
+    return out
 
 
 def parse_planner_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
