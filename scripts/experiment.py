@@ -27,6 +27,7 @@ from tqdm import tqdm
 from uav_env.planning import PLANNERS
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
+    check_planner_options,
     load_run_config,
     merge_planner_options,
     parse_planner_options,
@@ -77,17 +78,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--runs-dir", default="runs", help="parent folder of the results")
     args = ap.parse_args(argv)
 
+    if args.option and args.kind != "planners":
+        ap.error("--option: only the planners experiment takes planner options")
     try:
         config, file_options = load_run_config(args.config)
         # a shared run file may hold options for planners this run does not use
         run = args.planners if args.kind == "planners" else []
         used = {k: v for k, v in file_options.items() if k in run}
         options = merge_planner_options(used, parse_planner_options(args.option))
+        for name, opts in options.items():
+            if name not in run:
+                raise ValueError(f"--option: planner {name!r} is not in this run ({run})")
+            check_planner_options(name, config.planner, opts)
     except ValueError as exc:
         ap.error(str(exc))
     cfg = config.planner
-    if options and args.kind != "planners":
-        ap.error("--option: only the planners experiment takes planner options")
     out = Path(args.runs_dir) / (args.name or args.kind)
     total = args.seeds * (len(args.planners) if args.kind == "planners" else len(args.groups))
     with tqdm(total=total, desc=args.kind, unit="run") as bar:
@@ -96,13 +101,10 @@ def main(argv: list[str] | None = None) -> int:
             bar.update(done - bar.n)
 
         if args.kind == "planners":
-            try:
-                records = run_planner_experiment(
-                    args.scene, args.planners, args.seeds, cfg, args.processes, progress,
-                    out_dir=out, seconds=args.seconds, options=options,
-                )  # fmt: skip
-            except ValueError as exc:
-                ap.error(str(exc))
+            records = run_planner_experiment(
+                args.scene, args.planners, args.seeds, cfg, args.processes, progress,
+                out_dir=out, seconds=args.seconds, options=options,
+            )  # fmt: skip
         else:
             records = run_ablation_experiment(
                 args.scene, args.seeds, cfg, args.processes, progress,

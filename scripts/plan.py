@@ -27,6 +27,7 @@ from tqdm import tqdm
 from uav_env.config import save_config
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.experiments import (
+    check_planner_options,
     load_run_config,
     merge_planner_options,
     parse_planner_options,
@@ -79,6 +80,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--option: planner {name!r} is not planned ({planners})")
         used = {k: v for k, v in file_options.items() if k in planners}  # a shared file
         options = merge_planner_options(used, cli)
+        for name, opts in options.items():
+            check_planner_options(name, cfg.planner, opts)
         made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
     except ValueError as exc:
         ap.error(str(exc))

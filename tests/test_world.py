@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import gc
+import math
 import pickle
 
 import numpy as np
@@ -11,6 +12,7 @@ import pybullet as p
 import pytest
 
 from tests.conftest import analytic_distances, make_block_scene
+from uav_env import world as world_module
 from uav_env.geometry import (
     box_primitive,
     box_signed_distance,
@@ -242,6 +244,21 @@ def test_pickle_and_copy_round_trip(world: World) -> None:
     np.testing.assert_array_equal(world.clearance(pts, 5.0), expect)
 
 
+def test_a_shallow_copy_moves_its_obstacles_alone() -> None:
+    mover = DynamicObstacle(Box((2.0, 10.0, 10.0), (2.0, 2.0, 2.0)), (1.0, 0.0, 0.0))
+    w = World(_tiny_scene(dynamic=(mover,)))
+    w.set_time(8.0)  # the box is at x = 10 now
+    through = ([10.0, 5.0, 10.0], [10.0, 15.0, 10.0])
+    assert not w.segment_free(*through, 0.5)
+    clone = copy.copy(w)
+    clone.set_time(0.0)  # moves the clone's box back to x = 2, not the original's
+    assert clone.segment_free(*through, 0.5)
+    assert not w.segment_free(*through, 0.5)
+    assert not w.segments_free([through[0]], [through[1]], 0.5)[0]
+    for x in (w, clone):
+        x.close()
+
+
 def test_close_is_idempotent_and_final(block_scene: Scene) -> None:
     w = World(block_scene)
     cid = w.client_id
@@ -380,6 +397,9 @@ def test_edge_certificates_agree_with_pybullet_for_every_kind(tmp_path) -> None:
     free = w.segments_free(a, b, 0.8)
     single = np.array([w.segment_free(a[i], b[i], 0.8) for i in range(len(a))])
     np.testing.assert_array_equal(single, free)
+    with pytest.MonkeyPatch.context() as mp:  # no certificate applies: PyBullet alone
+        mp.setattr(world_module, "_CERTIFICATE_TOL", math.inf)
+        np.testing.assert_array_equal(w.segments_free(a, b, 0.8), free)
     decided = np.abs(clear - 0.8) > 0.02  # the 5 mm sampling / quantum ambiguity left out
     near = np.abs(clear - 0.8) < 0.1
     assert near.sum() > 20 and (~free).sum() > 100 and free.sum() > 100
@@ -387,6 +407,11 @@ def test_edge_certificates_agree_with_pybullet_for_every_kind(tmp_path) -> None:
     np.testing.assert_array_equal(
         mesh_world.segments_free(a, b, 0.8), twin.segments_free(a, b, 0.8)
     )
+    # wholly inside the mesh cube [8, 12]^3, more than the margin from every face: PyBullet
+    # alone (a surface) would call it free
+    assert not mesh_world.segment_free([9.5, 10.0, 10.0], [10.5, 10.0, 10.0], 0.8)
+    assert not mesh_world.segments_free([[9.5, 10.0, 10.0]], [[10.5, 10.0, 10.0]], 0.8)[0]
+    assert mesh_world.segment_free([5.0, 10.0, 10.0], [6.0, 10.0, 10.0], 0.8)
     for x in (w, mesh_world, twin):
         x.close()
 

@@ -318,6 +318,11 @@ class World:
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
         state.update(_client=None, _bodies=[], _body_to_obstacle={}, _capsules={}, _probe=-1)
+        # a copy moves its dynamic obstacles on its own: nothing mutable may be shared
+        for key, value in state.items():
+            if isinstance(value, np.ndarray):
+                state[key] = value.copy()
+        state["_sdf"] = list(self._sdf)
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:

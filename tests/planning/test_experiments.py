@@ -409,6 +409,10 @@ def test_planner_options_are_parsed_with_yaml_scalars() -> None:
     got = parse_planner_options(["rrt_star_apf.k_apf=2", "bit_star.batch_size=20", "x.y=true"])
     assert got == {"rrt_star_apf": {"k_apf": 2}, "bit_star": {"batch_size": 20}, "x": {"y": True}}
     assert parse_planner_options([]) == {}
+    assert parse_planner_options(["bit_star.eta=1e3", "x.m=resample"]) == {
+        "bit_star": {"eta": 1000.0},
+        "x": {"m": "resample"},
+    }
     for bad in ("k_apf=2", "rrt_star_apf.k_apf", ".k=1", "a.=1"):
         with pytest.raises(ValueError, match=r"expected PLANNER\.OPTION=VALUE"):
             parse_planner_options([bad])
@@ -440,7 +444,24 @@ def test_planner_options_reach_the_runs_and_are_recorded(tmp_path: Path) -> None
     assert meta["planner_options"] == {"bit_star": {"batch_size": 7}}
 
 
-def test_bad_planner_options_fail_before_any_run(registry: None) -> None:
+def test_bad_planner_options_fail_before_any_run() -> None:
+    calls: list[tuple[int, int]] = []
+    for planner, opts, message in (
+        ("bit_star", {"config": 1}, "config: not an option"),
+        ("rrt_star_apf", {"params": {"k_apf": 2.0}}, "params: expected APFParams, got dict"),
+        ("rrt_star", {"snapshots": "maybe"}, "snapshots: expected a boolean"),
+        ("dasrrt_star", {"step_mode": "paper"}, "PlannerConfig fields: the planner: group"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            run_planner_experiment(
+                SCENE,
+                [planner],
+                seeds=1,
+                config=SMALL,
+                progress=lambda d, t: calls.append((d, t)),
+                options={planner: opts},
+            )
+    assert calls == []  # nothing ran
     with pytest.raises(ValueError, match="planner 'rrt_star_apf' is not in this run"):
         run_planner_experiment(
             SCENE, ["bit_star"], seeds=1, config=SMALL, options={"rrt_star_apf": {"k_apf": 2.0}}
@@ -474,6 +495,12 @@ def test_run_files_carry_planner_options(tmp_path: Path) -> None:
     }
     for text, message in (
         ("planner_options: 3\n", r"run\.yaml: planner_options: expected planner name"),
+        ("planner_options: []\n", r"run\.yaml: planner_options: expected planner name"),
+        ("planner_options: false\n", r"run\.yaml: planner_options: expected planner name"),
+        (
+            "planner_options: {bit_star: {config: 1}}\n",
+            r"run\.yaml: planner_options\.bit_star: bit_star: config: not an option",
+        ),
         ("planner_options: {bit_star: 3}\n", r"run\.yaml: planner_options: expected planner"),
         ("planner_options: {nope: {a: 1}}\n", r"run\.yaml: planner_options\.nope: unknown planner"),
         (

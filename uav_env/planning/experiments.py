@@ -26,6 +26,7 @@ that can be set once per process, so they always run in fresh worker processes
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import math
@@ -540,7 +541,7 @@ def run_planner_experiment(
     for name, o in opts.items():
         if name not in planners:
             raise ValueError(f"options: planner {name!r} is not in this run ({list(planners)})")
-        make_planner(name, cfg, **o)  # raises ValueError naming a bad option
+        check_planner_options(name, cfg, o)
     scene = _scene(scene_name_or_path)
     tasks = [
         RunTask(p, p, s, scene, cfg, seconds, options=tuple(sorted(opts.get(p, {}).items())))
@@ -574,6 +575,21 @@ def run_planner_experiment(
     return records
 
 
+def check_planner_options(name: str, config: PlannerConfig, options: Mapping[str, Any]) -> None:
+    """Build planner ``name`` once with ``options``: ``ValueError`` if it rejects them.
+
+    Raises:
+        ValueError: an unknown planner, an option the planner does not have or a bad value
+            (the message names the option).
+    """
+    if "config" in options:
+        raise ValueError(f"{name}: config: not an option (the run file's planner: group sets it)")
+    try:
+        make_planner(name, config, **options)
+    except TypeError as exc:  # e.g. a positional parameter given twice
+        raise ValueError(f"{name}: {exc}") from None
+
+
 def load_run_config(path: str | Path | None) -> tuple[Config, dict[str, dict[str, Any]]]:
     """A run's YAML/JSON file: the :class:`Config` groups and an optional ``planner_options``.
 
@@ -601,7 +617,8 @@ def load_run_config(path: str | Path | None) -> tuple[Config, dict[str, dict[str
     if path is None:
         return Config(), {}
     data = read_mapping(path)
-    raw = data.pop("planner_options", None) or {}
+    raw = data.pop("planner_options", None)
+    raw = {} if raw is None else raw
     if not isinstance(raw, Mapping) or not all(isinstance(v, Mapping) for v in raw.values()):
         raise ValueError(f"{path}: planner_options: expected planner name -> mapping of options")
     cfg = override(Config(), data, where=f"{path}: ")
@@ -611,7 +628,7 @@ def load_run_config(path: str | Path | None) -> tuple[Config, dict[str, dict[str
         if name not in PLANNERS:
             raise ValueError(f"{where}: unknown planner (known: {', '.join(sorted(PLANNERS))})")
         try:
-            make_planner(name, cfg.planner, **opts)
+            check_planner_options(name, cfg.planner, opts)
         except ValueError as exc:
             raise ValueError(f"{where}: {exc}") from None
     return cfg, options
@@ -631,8 +648,8 @@ def merge_planner_options(
 def parse_planner_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
     """``["rrt_star_apf.k_apf=2.0", ...]`` → ``{"rrt_star_apf": {"k_apf": 2.0}}``.
 
-    Values are read as YAML scalars (``2.0``, ``true``, ``resample``). The planner and the
-    option are checked by :func:`run_planner_experiment`, not here.
+    Values are read as YAML scalars (``2.0``, ``true``, ``resample``; ``1e3`` as a number). The
+    planner and the option are checked by :func:`check_planner_options`, not here.
 
     Raises:
         ValueError: an item not of the form ``PLANNER.OPTION=VALUE``, or a repeated option;
@@ -650,6 +667,9 @@ def parse_planner_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
             value = yaml.safe_load(raw)
         except yaml.YAMLError as exc:
             raise ValueError(f"planner option {item!r}: cannot read the value ({exc})") from exc
+        if isinstance(value, str):  # YAML 1.1 reads 1e3 as a string
+            with contextlib.suppress(ValueError):
+                value = float(value)
         out.setdefault(name, {})[option] = value
     return out
 

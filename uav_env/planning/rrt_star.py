@@ -93,7 +93,15 @@ class RRTStar(Planner):
         **unknown: Any,
     ) -> None:
         if unknown:
-            raise ValueError(f"{self.name}: unknown option(s): {', '.join(sorted(unknown))}")
+            fields = {f.name for f in dataclasses.fields(PlannerConfig)}
+            hint = (
+                " (parameters of the RRT* family are PlannerConfig fields: the planner: group)"
+                if fields & set(unknown)
+                else ""
+            )
+            raise ValueError(f"{self.name}: unknown option(s): {', '.join(sorted(unknown))}{hint}")
+        if not isinstance(snapshots, bool):
+            raise ValueError(f"{self.name}: snapshots: expected a boolean, got {snapshots!r}")
         self.config = config if config is not None else PlannerConfig()
         self.snapshots = snapshots
 

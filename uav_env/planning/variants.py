@@ -27,6 +27,8 @@ P = TypeVar("P")
 
 
 def _resolve(cls: type[P], params: P | None, overrides: dict[str, Any], who: str) -> P:
+    if params is not None and not isinstance(params, cls):
+        raise ValueError(f"{who}: params: expected {cls.__name__}, got {type(params).__name__}")
     base = params if params is not None else cls()
     if not overrides:
         return base

@@ -1,0 +1,2 @@
+planner_options:
+  rrt_star_apf: {config: 1}

@@ -1,0 +1,2 @@
+planner_options:
+  ompl_bit_star: {simplify: 3}

@@ -1,0 +1,2 @@
+planner_options:
+  dasrrt_star: {step_mode: bogus}

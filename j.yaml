@@ -1,0 +1,1 @@
+planner: {step_mode: bogus}

@@ -1,0 +1,2 @@
+planner_options:
+  bit_star: {batch_size: 2.5}
