@@ -16,6 +16,7 @@ from uav_env.config import (
     describe,
     load_config,
     override,
+    param,
     save_config,
 )
 
@@ -132,3 +133,10 @@ def test_direct_construction_is_validated(build: typing.Callable[[], object], ma
 def test_ints_in_float_fields_become_floats() -> None:
     c = PlannerConfig(delta_max=3)
     assert c.delta_max == 3.0 and isinstance(c.delta_max, float)
+
+
+def test_param_rejects_choices_on_a_non_string_field() -> None:
+    with pytest.raises(TypeError, match="string fields only"):
+        param(1.0, doc="x", choices=("a", "b"))
+    with pytest.raises(TypeError, match="mutable defaults"):
+        param([1.0], doc="x")

@@ -65,6 +65,8 @@ def param(
     meta.update(lo=lo, hi=hi, lo_open=lo_open, choices=choices)
     if isinstance(default, (list, dict)):
         raise TypeError("mutable defaults are not allowed; use a tuple")
+    if choices is not None and not isinstance(default, str):
+        raise TypeError("choices apply to string fields only")
     return field(default=default, metadata=meta)
 
 
