@@ -499,7 +499,7 @@ def test_run_files_carry_planner_options(tmp_path: Path) -> None:
         ("planner_options: false\n", r"run\.yaml: planner_options: expected planner name"),
         (
             "planner_options: {bit_star: {config: 1}}\n",
-            r"run\.yaml: planner_options\.bit_star: bit_star: config: not an option",
+            r"run\.yaml: planner_options\.bit_star: config: not an option",
         ),
         ("planner_options: {bit_star: 3}\n", r"run\.yaml: planner_options: expected planner"),
         ("planner_options: {nope: {a: 1}}\n", r"run\.yaml: planner_options\.nope: unknown planner"),

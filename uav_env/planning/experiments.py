@@ -630,7 +630,8 @@ def load_run_config(path: str | Path | None) -> tuple[Config, dict[str, dict[str
         try:
             check_planner_options(name, cfg.planner, opts)
         except ValueError as exc:
-            raise ValueError(f"{where}: {exc}") from None
+            message = str(exc).removeprefix(f"{name}: ")  # the planner is named already
+            raise ValueError(f"{where}: {message}") from None
     return cfg, options
 
 
