@@ -27,10 +27,7 @@ from tqdm import tqdm
 from uav_env.planning import PLANNERS
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
-    check_planner_options,
-    load_run_config,
-    merge_planner_options,
-    parse_planner_options,
+    resolve_run,
     run_ablation_experiment,
     run_planner_experiment,
 )
@@ -81,15 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.option and args.kind != "planners":
         ap.error("--option: only the planners experiment takes planner options")
     try:
-        config, file_options = load_run_config(args.config)
-        # a shared run file may hold options for planners this run does not use
-        run = args.planners if args.kind == "planners" else []
-        used = {k: v for k, v in file_options.items() if k in run}
-        options = merge_planner_options(used, parse_planner_options(args.option))
-        for name, opts in options.items():
-            if name not in run:
-                raise ValueError(f"--option: planner {name!r} is not in this run ({run})")
-            check_planner_options(name, config.planner, opts)
+        run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
+        config, options = resolve_run(args.config, run, args.option)
     except ValueError as exc:
         ap.error(str(exc))
     cfg = config.planner

@@ -26,12 +26,7 @@ from tqdm import tqdm
 
 from uav_env.config import save_config
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
-from uav_env.planning.experiments import (
-    check_planner_options,
-    load_run_config,
-    merge_planner_options,
-    parse_planner_options,
-)
+from uav_env.planning.experiments import resolve_run
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
@@ -73,15 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     planners = args.planner or ["dasrrt_star"]
     try:
-        cfg, file_options = load_run_config(args.config)
-        cli = parse_planner_options(args.option)
-        for name in cli:
-            if name not in planners:
-                raise ValueError(f"--option: planner {name!r} is not planned ({planners})")
-        used = {k: v for k, v in file_options.items() if k in planners}  # a shared file
-        options = merge_planner_options(used, cli)
-        for name, opts in options.items():
-            check_planner_options(name, cfg.planner, opts)
+        cfg, options = resolve_run(args.config, planners, args.option)
         made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
     except ValueError as exc:
         ap.error(str(exc))

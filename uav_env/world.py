@@ -433,12 +433,9 @@ class World:
             qi: list[int] = []
             oi: list[int] = []
             for i in range(len(lo)):
-                hits = p.getOverlappingObjects(lo[i].tolist(), hi[i].tolist(), physicsClientId=cid)
-                for body, _link in hits or ():
-                    o = self._body_to_obstacle.get(body)
-                    if o is not None:
-                        qi.append(i)
-                        oi.append(o)
+                found = self._overlapping(cid, lo[i].tolist(), hi[i].tolist())
+                qi.extend([i] * len(found))
+                oi.extend(found)
             return qi, oi
         a = self._aabb
         overlap = np.all(
@@ -446,6 +443,12 @@ class World:
         )
         q_idx, o_idx = np.nonzero(overlap)
         return q_idx.tolist(), o_idx.tolist()
+
+    def _overlapping(self, cid: int, lo: list[float], hi: list[float]) -> list[int]:
+        """Obstacles whose AABBs overlap the box ``[lo, hi]`` (PyBullet's broadphase)."""
+        hits = p.getOverlappingObjects(lo, hi, physicsClientId=cid)
+        to_obstacle = self._body_to_obstacle
+        return [o for o in (to_obstacle.get(body) for body, _link in hits or ()) if o is not None]
 
     def _point_distance(
         self, cid: int, obstacle: int, q: FloatArray, radius: float
@@ -718,15 +721,11 @@ class World:
         if self.num_obstacles == 0:
             return True
         cid = self._connect()
-        hits = p.getOverlappingObjects(
+        obstacles = self._overlapping(
+            cid,
             [min(ax, bx) - margin, min(ay, by) - margin, min(az, bz) - margin],
             [max(ax, bx) + margin, max(ay, by) + margin, max(az, bz) + margin],
-            physicsClientId=cid,
         )
-        if not hits:
-            return True
-        to_obstacle = self._body_to_obstacle
-        obstacles = [o for o in (to_obstacle.get(body) for body, _link in hits) if o is not None]
         if not obstacles:
             return True
         sweep = self._sweep(cid, (ax, ay, az), (bx, by, bz))

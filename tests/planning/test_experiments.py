@@ -369,7 +369,7 @@ def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture
     capsys.readouterr()
     for bad, message in (
         (["--option", "bit_star.batch_sise=7"], "batch_sise"),
-        (["--option", "rrt_star.goal_bias=0.1"], "'rrt_star' is not planned"),
+        (["--option", "rrt_star.goal_bias=0.1"], "'rrt_star' is not in this run"),
     ):
         with pytest.raises(SystemExit) as exc:
             plan.main([*argv, *bad])

@@ -646,6 +646,31 @@ def merge_planner_options(
     return out
 
 
+def resolve_run(
+    path: str | Path | None, planners: Sequence[str], option_items: Sequence[str]
+) -> tuple[Config, dict[str, dict[str, Any]]]:
+    """The configuration and per-planner options of a command-line run.
+
+    The run file's ``planner_options`` for the planners in ``planners`` (a shared file may
+    hold others), overridden key by key by ``PLANNER.OPTION=VALUE`` items, each planner's set
+    checked with :func:`check_planner_options`.
+
+    Raises:
+        ValueError: a bad run file or item, an item for a planner not in ``planners``, or an
+            option a planner rejects.
+    """
+    cfg, file_options = load_run_config(path)
+    cli = parse_planner_options(option_items)
+    for name in cli:
+        if name not in planners:
+            raise ValueError(f"--option: planner {name!r} is not in this run ({list(planners)})")
+    used = {name: opts for name, opts in file_options.items() if name in planners}
+    options = merge_planner_options(used, cli)
+    for name, opts in options.items():
+        check_planner_options(name, cfg.planner, opts)
+    return cfg, options
+
+
 def parse_planner_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
     """``["rrt_star_apf.k_apf=2.0", ...]`` → ``{"rrt_star_apf": {"k_apf": 2.0}}``.
 
