@@ -41,9 +41,10 @@ Reconstructions (``PlannerConfig`` fields, ours; measured on ``paper_urban``, 15
   groups then solve 18–19/20 (C still costs some reliability here, it does not add any).
   ``"paper"`` is the printed rule. How little the retry does on this map (seeds 100–109):
   2,600–5,500 retries a run, 60–170 of them succeed (1–7 %; 3–5 % of the tree), and 90 % of
-  the nodes they add get no child. Over 150 seeds (0–149) all modules solve 132/150 and
-  all but C 140/150 (Fisher exact test p = 0.16: C does not help here, the cost is not
-  significant).
+  the nodes they add get no child. Over 200 seeds (0–199) all modules solve 175/200 and
+  all but C 184/200 (Fisher exact test p = 0.19), with the same mean length (158.53 against
+  158.55 m) and a later first solution (0.30 against 0.18 s): C does not help here, and
+  the cost is not significant (``docs/results/paper_urban.md``).
 * ``clearance_beyond_margin = False`` (module C): ``d_obs`` is the distance to the obstacle
   surface. Measuring it beyond the safety margin shortens the steps further and solved only
   4/20 (A+C, tuning seeds).
