@@ -393,3 +393,45 @@ def test_core_params_reach_the_settings_and_are_validated() -> None:
         override(PlannerConfig(), {"goal_bias": 1.5})
     with pytest.raises(ValueError, match="goal_connect_radius"):
         override(PlannerConfig(), {"goal_connect_radius": -1.0})
+
+
+# ------------------------------------------------------------------ budget and problem checks
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"iterations": 1.5}, "iterations"),
+        ({"iterations": math.nan}, "iterations"),
+        ({"iterations": "100"}, "iterations"),
+        ({"iterations": True}, "iterations"),
+        ({"iterations": -1}, "iterations"),
+        ({"iterations": None, "seconds": -1.0}, "seconds"),
+        ({"iterations": None, "seconds": math.nan}, "seconds"),
+        ({"iterations": None, "seconds": "1"}, "seconds"),
+    ],
+)
+def test_a_bad_budget_is_a_value_error_naming_the_field(kwargs: dict, field: str) -> None:
+    with pytest.raises(ValueError, match=rf"budget\.{field}"):
+        Budget(**kwargs)
+
+
+def test_budget_takes_numpy_numbers_as_plain_ones() -> None:
+    b = Budget(iterations=np.int64(5), seconds=np.float32(0.5))
+    assert type(b.iterations) is int and b.iterations == 5
+    assert type(b.seconds) is float and b.seconds == 0.5
+
+
+def test_start_equal_to_goal_is_a_value_error_for_every_planner(wall_world: World) -> None:
+    from uav_env.planning import PLANNERS
+
+    prob = PlanningProblem(
+        world=wall_world,
+        bounds_min=np.zeros(3),
+        bounds_max=np.array([40.0, 20.0, 10.0]),
+        start=np.array([2.0, 10.0, 3.0]),
+        goal=np.array([2.0, 10.0, 3.0]),
+    )
+    for name in sorted(n for n in PLANNERS if not n.startswith("ompl_")):
+        with pytest.raises(ValueError, match=r"problem\.goal.*coincides"):
+            make_planner(name).solve(prob, Budget(iterations=10), np.random.default_rng(0))

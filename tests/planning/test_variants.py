@@ -212,3 +212,29 @@ def test_each_variant_takes_the_core_goal_connection(name: str) -> None:
     assert isinstance(planner, RRTStar)
     s = planner.settings()
     assert s["goal_connect_radius"] == 0.0 and s["goal_bias"] == 0.1
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_a_goal_within_the_goal_connect_radius_is_reached_at_once(name: str) -> None:
+    # the core already extends to the goal while resetting, before any iteration: every
+    # variant's own state must exist by then (Informed RRT*'s radius constant did not)
+    from uav_env.scenario.scene import Formation, Scene
+    from uav_env.world import World
+
+    start, goal = (2.0, 15.0, 5.0), (9.0, 15.0, 5.0)
+    scene = Scene(
+        name="open",
+        bounds_min=(0.0, 0.0, 0.0),
+        bounds_max=(30.0, 30.0, 10.0),
+        start=start,
+        goal=goal,
+        formation=Formation((start,), ((0.0, 0.0, 0.0),)),
+    )
+    world = World(scene)
+    try:
+        prob = PlanningProblem.from_world(world)
+        res = make_planner(name).solve(prob, Budget(iterations=0), np.random.default_rng(0))
+        assert res.solved and res.cost == pytest.approx(7.0)
+        np.testing.assert_allclose(res.path[[0, -1]], [start, goal])
+    finally:
+        world.close()

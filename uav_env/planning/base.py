@@ -10,11 +10,15 @@ from __future__ import annotations
 
 import abc
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
+
+#: start and goal closer than this are the same point: the problem is rejected, m.
+COINCIDENT = 1e-6
 
 if TYPE_CHECKING:
     from uav_env.world import World
@@ -61,7 +65,9 @@ class PlanningProblem:
         )
 
     def validate(self) -> None:
-        """Raise ``ValueError`` for NaN/inf, out-of-bounds or colliding start/goal."""
+        """Raise ``ValueError`` for NaN/inf, out-of-bounds or colliding start/goal, or a goal
+        that coincides with the start (closer than :data:`COINCIDENT`; a goal merely within
+        the goal tolerance is a valid problem whose answer is the straight segment)."""
         for name in ("bounds_min", "bounds_max", "start", "goal"):
             v = np.asarray(getattr(self, name), dtype=np.float64)
             if v.shape != (3,):
@@ -75,6 +81,12 @@ class PlanningProblem:
             raise ValueError(f"problem.goal_tolerance: must be > 0, got {self.goal_tolerance}")
         if not (math.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"problem.margin: must be ≥ 0, got {self.margin}")
+        gap = float(np.linalg.norm(np.asarray(self.goal) - np.asarray(self.start)))
+        if gap < COINCIDENT:
+            raise ValueError(
+                f"problem.goal: {np.asarray(self.goal).tolist()} coincides with the start "
+                f"({gap:.1e} m away): nothing to plan"
+            )
         for name in ("start", "goal"):
             q = np.asarray(getattr(self, name), dtype=np.float64)
             if np.any(q < lo) or np.any(q > hi):
@@ -102,10 +114,22 @@ class Budget:
     def __post_init__(self) -> None:
         if self.iterations is None and self.seconds is None:
             raise ValueError("budget: give iterations, seconds or both")
-        if self.iterations is not None and self.iterations < 0:
-            raise ValueError(f"budget.iterations: must be ≥ 0, got {self.iterations}")
-        if self.seconds is not None and not (self.seconds >= 0 and math.isfinite(self.seconds)):
-            raise ValueError(f"budget.seconds: must be finite and ≥ 0, got {self.seconds}")
+        it = self.iterations
+        if it is not None and (
+            isinstance(it, bool) or not isinstance(it, numbers.Integral) or it < 0
+        ):
+            raise ValueError(f"budget.iterations: must be an integer ≥ 0, got {it!r}")
+        sec = self.seconds
+        if sec is not None and (
+            isinstance(sec, bool)
+            or not isinstance(sec, numbers.Real)
+            or not (math.isfinite(sec) and sec >= 0)
+        ):
+            raise ValueError(f"budget.seconds: must be a finite number ≥ 0, got {sec!r}")
+        if it is not None:
+            object.__setattr__(self, "iterations", int(it))
+        if sec is not None:
+            object.__setattr__(self, "seconds", float(sec))
 
 
 @dataclass
