@@ -605,12 +605,61 @@ def _cross_check(cls: type, v: Mapping[str, Any], where: str) -> None:
             raise ValueError(f"{where}{small}: {v[small]} exceeds {large} {v[large]}")
 
 
+def _check_yaml_duplicate_keys(path: Path, text: str) -> None:
+    """Reject duplicate mapping keys, which a YAML load silently collapses (last one wins).
+
+    Runs the (C, when available) composer only: no Python objects are constructed.
+
+    Raises:
+        ValueError: ``"<file>:<line>: duplicate key '<key>'"``.
+    """
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    root = yaml.compose(text, Loader=loader)
+    stack: list[yaml.Node] = [root] if root is not None else []
+    visited: set[int] = set()  # aliases make the node graph a DAG, or even cyclic
+    while stack:
+        node = stack.pop()
+        if id(node) in visited:
+            continue
+        visited.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            seen: set[str] = set()
+            for key, value in node.value:
+                if isinstance(key, yaml.ScalarNode):
+                    if key.value in seen:
+                        line = key.start_mark.line + 1
+                        raise ValueError(f"{path}:{line}: duplicate key {key.value!r}")
+                    seen.add(key.value)
+                stack.extend((key, value))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+
+
+def _json_pairs_without_duplicates(path: Path) -> Any:
+    """A ``json.loads`` ``object_pairs_hook`` rejecting duplicate keys (JSON keeps the last).
+
+    Raises:
+        ValueError: ``"<file>: duplicate key '<key>'"``.
+    """
+
+    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for key, value in items:
+            if key in out:
+                raise ValueError(f"{path}: duplicate key {key!r}")
+            out[key] = value
+        return out
+
+    return pairs
+
+
 def read_mapping(path: str | Path) -> dict[str, Any]:
     """Read a YAML (``.yaml``/``.yml``) or JSON (``.json``) file holding a mapping.
 
     Raises:
-        ValueError: unreadable file, bad syntax, unknown extension or not a mapping; the
-            message names the file.
+        ValueError: unreadable file, bad syntax, a duplicate key (plain parsers silently keep
+            the last one), unknown extension or not a mapping; the message names the file
+            (and the line of a duplicate YAML key).
     """
     path = Path(path)
     try:
@@ -622,8 +671,9 @@ def read_mapping(path: str | Path) -> dict[str, Any]:
         if suffix in (".yaml", ".yml"):
             # a safe loader only: the C one when PyYAML has it, else the pure-Python one
             data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+            _check_yaml_duplicate_keys(path, text)
         elif suffix == ".json":
-            data = json.loads(text)
+            data = json.loads(text, object_pairs_hook=_json_pairs_without_duplicates(path))
         else:
             raise ValueError(f"{path}: unknown extension {suffix!r} (use .yaml, .yml or .json)")
     except (yaml.YAMLError, json.JSONDecodeError) as exc:

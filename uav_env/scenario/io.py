@@ -131,10 +131,6 @@ def load_scene(path: str | os.PathLike[str], *, checks: SceneChecks | None = Non
     """
     path = Path(path)
     data = read_mapping(path)
-    if path.suffix.lower() in (".yaml", ".yml"):
-        _check_yaml_duplicate_keys(path)
-    else:
-        _check_json_duplicate_keys(path)
     return _build_scene(
         data,
         label=str(path),
@@ -229,54 +225,6 @@ def get_scene(name_or_path: str | os.PathLike[str], *, checks: SceneChecks | Non
         shipped = ", ".join(names) if names else "none"
         raise ValueError(f"unknown scene {text!r}{hint}; shipped scenes: {shipped}")
     return load_scene(DATA_DIR / f"{text}.yaml", checks=checks)
-
-
-def _check_yaml_duplicate_keys(path: Path) -> None:
-    """Reject duplicate mapping keys, which ``yaml.safe_load`` silently collapses.
-
-    Runs the (C, when available) composer only: no Python objects are constructed.
-
-    Raises:
-        ValueError: ``"<file>:<line>: duplicate key '<key>'"``.
-    """
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    root = yaml.compose(path.read_text(encoding="utf-8"), Loader=loader)
-    stack: list[yaml.Node] = [root] if root is not None else []
-    visited: set[int] = set()  # aliases make the node graph a DAG, or even cyclic
-    while stack:
-        node = stack.pop()
-        if id(node) in visited:
-            continue
-        visited.add(id(node))
-        if isinstance(node, yaml.MappingNode):
-            seen: set[str] = set()
-            for key, value in node.value:
-                if isinstance(key, yaml.ScalarNode):
-                    if key.value in seen:
-                        line = key.start_mark.line + 1
-                        raise ValueError(f"{path}:{line}: duplicate key {key.value!r}")
-                    seen.add(key.value)
-                stack.extend((key, value))
-        elif isinstance(node, yaml.SequenceNode):
-            stack.extend(node.value)
-
-
-def _check_json_duplicate_keys(path: Path) -> None:
-    """Reject duplicate object keys, which ``json.loads`` silently collapses.
-
-    Raises:
-        ValueError: ``"<file>: duplicate key '<key>'"``.
-    """
-
-    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for key, value in items:
-            if key in out:
-                raise ValueError(f"{path}: duplicate key {key!r}")
-            out[key] = value
-        return out
-
-    json.loads(path.read_text(encoding="utf-8"), object_pairs_hook=pairs)
 
 
 # --------------------------------------------------------------------------------------------
