@@ -29,7 +29,7 @@ import numpy as np
 import yaml
 
 from uav_env.config import PlannerConfig, override
-from uav_env.planning import Budget, PlanningProblem, make_planner
+from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
 from uav_env.world import World
@@ -82,14 +82,14 @@ def _median(xs: list[float]) -> float:
     return statistics.median(xs) if xs else math.nan
 
 
-def _init(scene: str, city: int | None) -> None:
+def _init(scene: str, city: int | None, cfg: PlannerConfig) -> None:
+    """Worker set-up: the World and the problem (ε_goal and δ_safe from ``cfg``)."""
     if city is not None:
         from uav_env.scenario.random_city import random_city
 
         world = World(random_city(city))
     else:
         world = World(get_scene(scene))
-    cfg = PlannerConfig()
     _WORKER["problem"] = PlanningProblem.from_world(
         world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe
     )
@@ -125,24 +125,34 @@ def _row(label: str, runs: list[Run]) -> str:
     )
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
     ap.add_argument("--city", type=int, default=None, help="use random_city(SEED) instead")
     ap.add_argument("--iterations", type=int, default=7000, help="iteration budget per run")
     ap.add_argument("--seeds", type=int, default=5, help="runs per planner")
     ap.add_argument("--seed-start", type=int, default=0, help="first seed")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (≥ 1)")
-    ap.add_argument("--planners", nargs="*", default=DEFAULT_PLANNERS, help="registry names")
+    ap.add_argument(
+        "--planners", nargs="*", default=DEFAULT_PLANNERS, choices=sorted(PLANNERS), help="names"
+    )
     ap.add_argument("--groups", nargs="*", default=[], help="DASRRT* ablation groups, e.g. AB")
     ap.add_argument("--set", nargs="*", default=[], help="PlannerConfig overrides KEY=VALUE")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     if args.jobs < 1:
-        raise SystemExit(f"--jobs: must be ≥ 1, got {args.jobs}")
-    base = parse_sets(args.set) if args.set else None
+        ap.error(f"--jobs: must be ≥ 1, got {args.jobs}")
+    try:
+        base = parse_sets(args.set) if args.set else None
+        groups = {g: group_config(g, base) for g in args.groups}
+        if args.city is None:
+            get_scene(args.scene)
+    except ValueError as exc:
+        ap.error(str(exc))
 
     jobs: list[tuple[str, str, PlannerConfig | None]] = [(n, n, base) for n in args.planners]
-    jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", group_config(g, base)) for g in args.groups]
+    jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", c) for g, c in groups.items()]
     seeds = range(args.seed_start, args.seed_start + args.seeds)
 
     where = f"random_city({args.city})" if args.city is not None else args.scene
@@ -154,7 +164,8 @@ def main() -> None:
         f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
         f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"
     )
-    with ProcessPoolExecutor(args.jobs, initializer=_init, initargs=(args.scene, args.city)) as ex:
+    init = (args.scene, args.city, base or PlannerConfig())
+    with ProcessPoolExecutor(args.jobs, initializer=_init, initargs=init) as ex:
         for label, name, config in jobs:
             runs = list(ex.map(_one, [(name, config, s, args.iterations) for s in seeds]))
             print(_row(label, runs), flush=True)

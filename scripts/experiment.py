@@ -12,21 +12,30 @@ group: the common parameters, DASRRT*'s modules and reconstruction choices) and,
 sets one of those on the command line (Informed RRT*'s ``p_g``, RRT*-APF's ``k_apf``, BIT*'s
 ``batch_size``, OMPL's ``simplify`` ...), repeatable, over the file's.
 
+Of the run file's groups the experiments use ``planner`` and ``world``; a note on stderr
+names any other group it sets (they do not change a plan).
+
 ``planners`` writes runs.csv, table2.md, table3.md (Welch p-values of DASRRT* vs each other
 planner), config.yaml, experiment.yaml, paths.npz and path pictures; ``ablation`` writes
-runs.csv, table4.md (the 12 module groups), config.yaml and ablation.png.
+runs.csv, table4.md (the 12 module groups), config.yaml, experiment.yaml, paths.npz and
+ablation.png. Everything is checked before the first run (bad input is a usage error, exit
+2); a re-run with the same name replaces all of these files.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import sys
 from pathlib import Path
 
 from tqdm import tqdm
 
+from uav_env.config import Config
 from uav_env.planning import PLANNERS
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
+    check_run,
     resolve_run,
     run_ablation_experiment,
     run_planner_experiment,
@@ -43,25 +52,29 @@ DEFAULT_PLANNERS = (
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("kind", choices=("planners", "ablation"), help="which experiment")
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
     ap.add_argument("--seeds", type=int, default=50, help="runs per planner / group")
-    ap.add_argument("--processes", type=int, default=2, help="worker processes")
+    ap.add_argument(
+        "--processes", type=int, default=2, help="worker processes (0 or 1: in this process)"
+    )
     ap.add_argument(
         "--planners",
         nargs="+",
-        default=list(DEFAULT_PLANNERS),
+        default=None,
         choices=sorted(PLANNERS),
-        help="planners to compare (planners only)",
+        help=f"planners to compare (planners only; default: {' '.join(DEFAULT_PLANNERS)})",
     )
     ap.add_argument(
         "--groups",
         nargs="+",
-        default=list(ABLATION_GROUPS),
+        default=None,
         choices=list(ABLATION_GROUPS),
-        help="module groups (ablation only)",
+        help="module groups (ablation only; default: all 12)",
     )
     ap.add_argument(
         "--option",
@@ -77,13 +90,41 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.option and args.kind != "planners":
         ap.error("--option: only the planners experiment takes planner options")
+    if args.planners is not None and args.kind != "planners":
+        ap.error(
+            "--planners: only the planners experiment takes planners (ablation runs dasrrt_star)"
+        )
+    if args.groups is not None and args.kind != "ablation":
+        ap.error("--groups: only the ablation experiment takes module groups")
+    args.planners = args.planners or list(DEFAULT_PLANNERS)
+    args.groups = args.groups or list(ABLATION_GROUPS)
+    out = Path(args.runs_dir) / (args.name or args.kind)
     try:
+        for flag, names in (("--planners", args.planners), ("--groups", args.groups)):
+            if len(set(names)) != len(names):
+                raise ValueError(f"{flag}: repeated names in {' '.join(names)}")
         run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
         config, options = resolve_run(args.config, run, args.option)
+        check_run(
+            args.scene, config.planner, config.world,
+            seeds=args.seeds, processes=args.processes, seconds=args.seconds,
+        )  # fmt: skip
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"{out}: exists and is not a folder")
     except ValueError as exc:
         ap.error(str(exc))
+    unused = [
+        f.name
+        for f in dataclasses.fields(Config)
+        if f.name not in ("planner", "world")
+        and getattr(config, f.name) != getattr(Config(), f.name)
+    ]
+    if unused:
+        print(
+            f"note: {args.config} sets {', '.join(unused)}, which planning does not use",
+            file=sys.stderr,
+        )
     cfg = config.planner
-    out = Path(args.runs_dir) / (args.name or args.kind)
     total = args.seeds * (len(args.planners) if args.kind == "planners" else len(args.groups))
     with tqdm(total=total, desc=args.kind, unit="run") as bar:
 
@@ -93,12 +134,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.kind == "planners":
             records = run_planner_experiment(
                 args.scene, args.planners, args.seeds, cfg, args.processes, progress,
-                out_dir=out, seconds=args.seconds, options=options,
+                out_dir=out, seconds=args.seconds, options=options, world=config.world,
             )  # fmt: skip
         else:
             records = run_ablation_experiment(
                 args.scene, args.seeds, cfg, args.processes, progress,
-                groups=args.groups, out_dir=out, seconds=args.seconds,
+                groups=args.groups, out_dir=out, seconds=args.seconds, world=config.world,
             )  # fmt: skip
     solved = sum(r.solved for r in records)
     print(f"{solved}/{len(records)} runs solved; results in {out}/")

@@ -11,7 +11,11 @@ the latter.
 Writes to ``--out``: ``<planner>_path.csv`` (x, y, z in m), ``metrics.json`` (Table 2 metrics
 and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
 ``tree_growth.png`` (one row per planner: its tree at 1/3, 2/3, 3/3 of the iterations) and
-the resolved ``config.yaml``.
+the resolved ``config.yaml``. The scene, the budget, the seed and the problem (start and goal
+in bounds and clear of obstacles) are checked before anything is written (bad input is a
+usage error, exit 2); the files are written once every planner has run, and a re-run into
+the same folder replaces all of them (a planner that no longer solves leaves no stale
+path file). Exit status 1 when no planner solved.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from tqdm import tqdm
 
 from uav_env.config import save_config
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
-from uav_env.planning.experiments import resolve_run
+from uav_env.planning.experiments import prepare_output_dir, resolve_run
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
@@ -45,8 +49,22 @@ def _jsonable(value: object) -> object:
     return str(value)
 
 
+#: the files this script writes (the path files of every registered planner, so a re-run
+#: removes those of planners that no longer solve or are no longer asked for).
+PLAN_OUTPUTS = (
+    *(f"{name}_path.csv" for name in sorted(PLANNERS)),
+    "metrics.json",
+    "config.yaml",
+    "paths_top.png",
+    "paths_3d.png",
+    "tree_growth.png",
+)
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
     ap.add_argument(
@@ -67,16 +85,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="runs/plan", help="output folder")
     args = ap.parse_args(argv)
     planners = args.planner or ["dasrrt_star"]
+    out = Path(args.out)
     try:
+        if len(set(planners)) != len(planners):
+            raise ValueError(f"--planner: repeated names in {' '.join(planners)}")
+        if args.seed < 0:
+            raise ValueError(f"--seed: must be ≥ 0, got {args.seed}")
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out: {out} exists and is not a folder")
         cfg, options = resolve_run(args.config, planners, args.option)
         made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
+        budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)
+        scene = get_scene(args.scene)
     except ValueError as exc:
         ap.error(str(exc))
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    save_config(cfg, out / "config.yaml")
-    scene = get_scene(args.scene)
     plans: dict[str, object] = {}
     report: dict[str, object] = {"scene": scene.name, "seed": args.seed, "plans": plans}
     paths: dict[str, np.ndarray] = {}
@@ -85,7 +108,10 @@ def main(argv: list[str] | None = None) -> int:
         problem = PlanningProblem.from_world(
             world, goal_tolerance=cfg.planner.eps_goal, margin=cfg.planner.delta_safe
         )
-        budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)
+        try:
+            problem.validate()
+        except ValueError as exc:
+            ap.error(f"{scene.name}: {exc}")
         for name in tqdm(planners, desc="planning", unit="planner"):
             result = made[name].solve(problem, budget, np.random.default_rng(args.seed))
             free = result.solved and check_path(world, result.path, problem.margin)
@@ -101,19 +127,17 @@ def main(argv: list[str] | None = None) -> int:
             }
             if result.solved and free:
                 paths[name] = result.path
-                np.savetxt(
-                    out / f"{name}_path.csv",
-                    result.path,
-                    delimiter=",",
-                    header="x,y,z",
-                    comments="",
-                    fmt="%.4f",
-                )
             results[name] = result
             tqdm.write(
                 f"{name}: solved={result.solved and free} length={m.length:.2f} m "
                 f"nodes={result.num_nodes} time={result.total_time:.2f} s"
             )
+    prepare_output_dir(out, PLAN_OUTPUTS)
+    save_config(cfg, out / "config.yaml")
+    for name, path in paths.items():
+        np.savetxt(
+            out / f"{name}_path.csv", path, delimiter=",", header="x,y,z", comments="", fmt="%.4f"
+        )
     (out / "metrics.json").write_text(json.dumps(_jsonable(report), indent=2) + "\n", "utf-8")
     plot_paths_top(scene, paths, out / "paths_top.png", title=f"{scene.name}, seed {args.seed}")
     plot_paths_3d(scene, paths, out / "paths_3d.png")

@@ -32,3 +32,38 @@ def test_cli_dispatches_and_rejects_unknown_commands(capsys: pytest.CaptureFixtu
         cli.main(["plan", "--help"])
     assert exc.value.code == 0
     assert "--planner" in capsys.readouterr().out
+
+
+def test_bench_planners_problem_takes_the_set_margin_and_goal_tolerance() -> None:
+    from scripts import bench_planners
+    from uav_env.planning import PlanningProblem
+
+    cfg = bench_planners.parse_sets(["delta_safe=1.5", "eps_goal=2.0"])
+    bench_planners._init("paper_urban", None, cfg)
+    try:
+        problem = bench_planners._WORKER["problem"]
+        assert isinstance(problem, PlanningProblem)
+        assert (problem.margin, problem.goal_tolerance) == (1.5, 2.0)
+    finally:
+        bench_planners._WORKER.pop("world").close()  # type: ignore[attr-defined]
+        bench_planners._WORKER.clear()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--planners", "nope"], "invalid choice: 'nope'"),
+        (["--set", "n_maxx=3"], "n_maxx"),
+        (["--groups", "BX"], "letters must be from ABCDE"),
+        (["--jobs", "0"], "--jobs: must be ≥ 1"),
+        (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
+    ],
+)
+def test_bench_planners_bad_arguments_are_usage_errors(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import bench_planners
+
+    with pytest.raises(SystemExit) as exc:
+        bench_planners.main(argv)
+    assert exc.value.code == 2 and message in capsys.readouterr().err

@@ -21,12 +21,15 @@ from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
     CSV_COLUMNS,
+    EXPERIMENT_OUTPUTS,
     METRICS,
     RunRecord,
     ablation_config,
+    check_run,
     load_run_config,
     merge_planner_options,
     parse_planner_options,
+    prepare_output_dir,
     read_runs_csv,
     run_ablation_experiment,
     run_planner_experiment,
@@ -285,6 +288,55 @@ def test_runner_errors(registry: None) -> None:
         run_planner_experiment(SCENE, ["exploding"], seeds=1, config=SMALL, processes=1)
 
 
+def test_check_run_rejects_what_would_fail_every_run_before_any_starts() -> None:
+    crowded = dataclasses.replace(SMALL, delta_safe=13.0)  # the wall is 12.5 m from the start
+    for kwargs, message in (
+        ({"seconds": -1.0}, r"budget\.seconds"),
+        ({"seconds": math.nan}, r"budget\.seconds"),
+        ({"processes": 1.5}, "processes: must be an integer"),
+        ({"seeds": True}, "seeds"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            check_run(SCENE, SMALL, **kwargs)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"problem\.start: .* is in collision"):
+        check_run(SCENE, crowded)
+    with pytest.raises(ValueError, match=r"problem\.start: .* is in collision"):
+        run_ablation_experiment(SCENE, seeds=1, config=crowded, groups=["A"], processes=2)
+    assert check_run(SCENE, SMALL) is SCENE
+
+
+def test_experiments_use_the_world_settings_and_record_them(tmp_path: Path) -> None:
+    from uav_env.config import WorldConfig
+
+    coarse = WorldConfig(segment_length_quantum=0.1)
+    out = tmp_path / "w"
+    records = run_planner_experiment(
+        SCENE, ["bit_star"], seeds=1, config=SMALL, processes=0, out_dir=out, world=coarse,
+        plots=False,
+    )  # fmt: skip
+    assert records[0].solved
+    assert load_config(out / "config.yaml").world == coarse
+
+
+def test_a_rerun_into_the_same_folder_leaves_no_stale_table(tmp_path: Path) -> None:
+    out = tmp_path / "again"
+    run_planner_experiment(
+        SCENE, ["bit_star", "dasrrt_star"], seeds=1, config=SMALL, processes=0, out_dir=out,
+        plots=False,
+    )  # fmt: skip
+    (out / "notes.txt").write_text("mine")
+    assert (out / "table3.md").is_file()
+    run_planner_experiment(
+        SCENE, ["bit_star"], seeds=1, config=SMALL, processes=0, out_dir=out, plots=False
+    )
+    assert not (out / "table3.md").exists()  # one planner: no p-values
+    assert {r.planner for r in read_runs_csv(out / "runs.csv")} == {"bit_star"}
+    assert (out / "notes.txt").read_text() == "mine"  # not ours: left alone
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ValueError, match="exists and is not a folder"):
+        prepare_output_dir(tmp_path / "file", EXPERIMENT_OUTPUTS)
+
+
 @pytest.mark.slow
 def test_worker_processes_and_ompl_seeding() -> None:
     pytest.importorskip("ompl")
@@ -539,3 +591,79 @@ def test_cli_reads_planner_options_from_the_run_file(
     with pytest.raises(SystemExit) as exc:
         experiment.main([*argv, "--name", "bad"])
     assert exc.value.code == 2 and "planner_options.bit_star" in capsys.readouterr().err
+
+
+def test_cli_usage_errors_exit_2_before_anything_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import experiment, plan
+    from uav_env.scenario.io import save_scene
+
+    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
+    small = tmp_path / "small.yaml"
+    small.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n")
+    crowded = tmp_path / "crowded.yaml"
+    crowded.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 13.0}\n")
+    (tmp_path / "a_file").write_text("x")
+    out = tmp_path / "plan_out"
+    base = ["--scene", str(scene_file), "--config", str(small), "--planner", "bit_star"]
+    for bad, message in (
+        (["--scene", str(tmp_path / "nope.yaml")], "nope.yaml: cannot read file"),
+        (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
+        (["--seconds", "-1"], "budget.seconds"),
+        (["--seconds", "nan"], "budget.seconds"),
+        (["--seed", "-1"], "--seed: must be ≥ 0"),
+        (["--config", str(crowded)], "problem.start"),
+        (["--planner", "bit_star"], "--planner: repeated names"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            plan.main([*base, *bad, "--out", str(out)])
+        assert exc.value.code == 2 and message in capsys.readouterr().err, bad
+        assert not out.exists(), bad
+    with pytest.raises(SystemExit) as exc:
+        plan.main([*base, "--out", str(tmp_path / "a_file")])
+    assert exc.value.code == 2 and "exists and is not a folder" in capsys.readouterr().err
+
+    argv = ["planners", "--scene", str(scene_file), "--config", str(small), "--seeds", "1",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
+            "--name", "exp_out"]  # fmt: skip
+    for bad, message in (
+        (["--seeds", "0"], "seeds: must be an integer ≥ 1"),
+        (["--processes", "-1"], "processes: must be an integer ≥ 0"),
+        (["--seconds", "-1"], "budget.seconds"),
+        (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
+        (["--config", str(crowded)], "problem.start"),
+        (["--planners", "bit_star", "bit_star"], "--planners: repeated names"),
+        (["--groups", "A"], "--groups: only the ablation experiment"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            experiment.main([*argv, *bad])
+        assert exc.value.code == 2 and message in capsys.readouterr().err, bad
+        assert not (tmp_path / "exp_out").exists(), bad
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(["ablation", "--planners", "rrt_star", "--seeds", "1"])
+    assert exc.value.code == 2 and "--planners: only the planners" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(["ablation", "--groups", "A", "A", "--seeds", "1"])
+    assert exc.value.code == 2 and "--groups: repeated names" in capsys.readouterr().err
+
+
+def test_plan_rerun_removes_the_path_file_of_a_planner_that_no_longer_solves(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import plan
+    from uav_env.scenario.io import save_scene
+
+    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
+    ok = tmp_path / "ok.yaml"
+    ok.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n")
+    none = tmp_path / "none.yaml"
+    none.write_text("planner: {n_max: 0, eps_goal: 1.0, delta_safe: 0.5}\n")
+    out = tmp_path / "p"
+    argv = ["--scene", str(scene_file), "--planner", "bit_star", "--out", str(out)]
+    assert plan.main([*argv, "--config", str(ok)]) == 0
+    assert (out / "bit_star_path.csv").is_file()
+    assert plan.main([*argv, "--config", str(none)]) == 1  # nothing solved
+    assert not (out / "bit_star_path.csv").exists()
+    assert json.loads((out / "metrics.json").read_text())["plans"]["bit_star"]["solved"] is False
+    capsys.readouterr()

@@ -10,9 +10,15 @@ writes under ``out_dir``:
   (solved runs only; the success count is its own row), like paper Table 2;
 - ``table3.md`` — Welch t-test p-values of the reference planner (DASRRT*) against every
   other planner for each metric, like paper Table 3;
-- ``config.yaml`` — the resolved configuration (loadable with
-  :func:`uav_env.config.load_config`), ``experiment.yaml`` — scene, planners, seeds;
+- ``config.yaml`` — the resolved configuration, its ``planner`` and ``world`` groups
+  (loadable with :func:`uav_env.config.load_config`), ``experiment.yaml`` — scene, planners,
+  seeds, options, wall time;
+- ``paths.npz`` — every solved path, keyed ``<label>__seed<k>``;
 - ``paths_top.png`` / ``paths_3d.png`` — the first solved path of every planner.
+
+Everything is checked before the first run (:func:`check_run`). A re-run into the same
+folder replaces every file of :data:`EXPERIMENT_OUTPUTS` (and leaves other files alone), so
+no earlier run's table stays beside the new results.
 
 :func:`run_ablation_experiment` does the same for the 12 module groups of paper Table 4
 (:data:`ABLATION_GROUPS`, planner ``dasrrt_star``) and writes ``table4.md`` and
@@ -42,7 +48,14 @@ import numpy.typing as npt
 import yaml
 from scipy import stats
 
-from uav_env.config import Config, PlannerConfig, override, read_mapping, save_config
+from uav_env.config import (
+    Config,
+    PlannerConfig,
+    WorldConfig,
+    override,
+    read_mapping,
+    save_config,
+)
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.planning.metrics import check_path, path_metrics
@@ -142,6 +155,7 @@ class RunTask:
     seconds: float | None = None
     spacing: float = 1.0
     options: tuple[tuple[str, Any], ...] = ()  # planner keyword options (make_planner)
+    world: WorldConfig = field(default_factory=WorldConfig)
 
 
 @dataclass(frozen=True)
@@ -185,8 +199,10 @@ def summarize(values: Iterable[float], confidence: float = CONFIDENCE) -> Summar
 def welch_p_value(a: Iterable[float], b: Iterable[float]) -> float:
     """Two-sided Welch t-test p-value (``scipy.stats.ttest_ind(equal_var=False)``).
 
-    Non-finite values are left out; ``nan`` when either side has fewer than two values or
-    both samples are constant.
+    Non-finite values are left out; ``nan`` when either side has fewer than two values.
+    When both samples are constant (the t statistic is undefined) the limit is returned:
+    1.0 for the same constant (no difference, e.g. ablation groups whose paths are
+    identical), 0.0 for different ones.
     """
     x = np.asarray([v for v in a if math.isfinite(v)], dtype=np.float64)
     y = np.asarray([v for v in b if math.isfinite(v)], dtype=np.float64)
@@ -348,20 +364,21 @@ def read_runs_csv(path: str | Path) -> list[RunRecord]:
 
 # ---------------------------------------------------------------------------------- workers
 
-_worker_world: tuple[Scene, Any] | None = None  # (scene, World) cached in a worker process
+#: (scene, world settings, World) cached in a worker process
+_worker_world: tuple[Scene, WorldConfig, Any] | None = None
 
 
-def _world_for(scene: Scene) -> Any:
-    """This process's World of ``scene`` (built once per process and scene)."""
+def _world_for(scene: Scene, settings: WorldConfig) -> Any:
+    """This process's World of ``scene`` (built once per process, scene and settings)."""
     global _worker_world
     from uav_env.world import World
 
-    if _worker_world is not None and _worker_world[0] == scene:
-        return _worker_world[1]
+    if _worker_world is not None and _worker_world[:2] == (scene, settings):
+        return _worker_world[2]
     if _worker_world is not None:
-        _worker_world[1].close()
-    world = World(scene)
-    _worker_world = (scene, world)
+        _worker_world[2].close()
+    world = World(scene, settings)
+    _worker_world = (scene, settings, world)
     return world
 
 
@@ -371,7 +388,7 @@ def run_task(task: RunTask) -> RunRecord:
     The problem is the scene's own mission with ``ε_goal`` and ``δ_safe`` from the config;
     the budget is ``config.n_max`` iterations (and ``task.seconds`` if given).
     """
-    world = _world_for(task.scene)
+    world = _world_for(task.scene, task.world)
     cfg = task.config
     problem = PlanningProblem.from_world(world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe)
     planner = make_planner(task.planner, cfg, **dict(task.options))
@@ -422,8 +439,7 @@ def run_tasks(
         ValueError: ``processes`` < 0.
         RuntimeError: a run failed (the message names the label and the seed).
     """
-    if processes < 0:
-        raise ValueError(f"processes: must be ≥ 0, got {processes}")
+    _check_processes(processes)
     total = len(tasks)
     fresh = any(t.planner.startswith("ompl_") for t in tasks)
     records: list[RunRecord | None] = [None] * total
@@ -463,6 +479,78 @@ def _check_seeds(seeds: int) -> None:
         raise ValueError(f"seeds: must be an integer ≥ 1, got {seeds!r}")
 
 
+def _check_processes(processes: int) -> None:
+    if isinstance(processes, bool) or not isinstance(processes, int) or processes < 0:
+        raise ValueError(f"processes: must be an integer ≥ 0, got {processes!r}")
+
+
+def check_run(
+    scene_name_or_path: Scene | str | Path,
+    config: PlannerConfig | None = None,
+    world: WorldConfig | None = None,
+    *,
+    seeds: int = 1,
+    processes: int = 1,
+    seconds: float | None = None,
+) -> Scene:
+    """Check an experiment's settings before any run starts, and return its scene.
+
+    Checks ``seeds`` (integer ≥ 1), ``processes`` (integer ≥ 0), the budget (``config.n_max``
+    and ``seconds``, :class:`Budget`), the scene (a shipped name or a file) and the planning
+    problem its mission makes with ``config``'s ε_goal and δ_safe
+    (:meth:`PlanningProblem.validate`: start and goal inside the bounds and clear by the
+    margin).
+
+    Raises:
+        ValueError: the first thing that is wrong, named (``seeds: …``, ``budget.seconds: …``,
+            the scene file and field, ``problem.start: … is in collision …``).
+    """
+    from uav_env.world import World
+
+    _check_seeds(seeds)
+    _check_processes(processes)
+    cfg = config if config is not None else PlannerConfig()
+    Budget(iterations=cfg.n_max, seconds=seconds)
+    scene = _scene(scene_name_or_path)
+    with World(scene, world) as w:
+        PlanningProblem.from_world(w, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe).validate()
+    return scene
+
+
+#: the files an experiment writes; a re-run into the same folder replaces all of them, so no
+#: earlier run's table (e.g. a ``table3.md`` the new run does not make) is left beside the
+#: new results.
+EXPERIMENT_OUTPUTS = (
+    "runs.csv",
+    "config.yaml",
+    "experiment.yaml",
+    "paths.npz",
+    "table2.md",
+    "table3.md",
+    "table4.md",
+    "paths_top.png",
+    "paths_3d.png",
+    "ablation.png",
+)
+
+
+def prepare_output_dir(path: str | Path, outputs: Iterable[str]) -> Path:
+    """Create the folder ``path`` and delete the files named in ``outputs`` from an earlier run.
+
+    Only those files are touched: anything else in the folder stays.
+
+    Raises:
+        ValueError: ``path`` exists and is not a folder.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    for name in outputs:
+        (out / name).unlink(missing_ok=True)
+    return out
+
+
 def first_paths(records: Sequence[RunRecord]) -> dict[str, FloatArray]:
     """The first solved path of every label (lowest seed), in label order."""
     out: dict[str, FloatArray] = {}
@@ -474,11 +562,15 @@ def first_paths(records: Sequence[RunRecord]) -> dict[str, FloatArray]:
 
 
 def _write_common(
-    out: Path, records: Sequence[RunRecord], config: PlannerConfig, meta: Mapping[str, Any]
+    out: Path,
+    records: Sequence[RunRecord],
+    config: PlannerConfig,
+    world: WorldConfig,
+    meta: Mapping[str, Any],
 ) -> None:
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_output_dir(out, EXPERIMENT_OUTPUTS)
     write_runs_csv(records, out / "runs.csv")
-    save_config(Config(planner=config), out / "config.yaml")
+    save_config(Config(planner=config, world=world), out / "config.yaml")
     (out / "experiment.yaml").write_text(yaml.safe_dump(dict(meta), sort_keys=False), "utf-8")
     arrays: dict[str, Any] = {f"{r.label}__seed{r.seed}": r.path for r in records if r.solved}
     np.savez_compressed(out / "paths.npz", **arrays)
@@ -497,6 +589,7 @@ def run_planner_experiment(
     seconds: float | None = None,
     plots: bool = True,
     options: Mapping[str, Mapping[str, Any]] | None = None,
+    world: WorldConfig | None = None,
 ) -> list[RunRecord]:
     """Run every planner with seeds ``0 .. seeds−1`` (paper Tables 2–3).
 
@@ -516,14 +609,15 @@ def run_planner_experiment(
         options: per planner name, keyword options of :func:`make_planner` — the comparison
             planners' own parameters, e.g. ``{"rrt_star_apf": {"k_apf": 2.0}}`` (see
             :func:`parse_planner_options`); recorded in ``experiment.yaml``.
+        world: the collision world's settings (default :class:`WorldConfig`).
 
     Returns:
         One record per run, grouped by planner in the given order, seeds ascending.
 
     Raises:
-        ValueError: no planners, an unknown or repeated planner name, bad ``seeds``, an
-            unknown scene, options for a planner not in the run or options that planner
-            rejects (checked before any run starts).
+        ValueError: no planners, an unknown or repeated planner name, options for a
+            planner not in the run or options that planner rejects, or anything
+            :func:`check_run` rejects (all checked before any run starts).
         RuntimeError: a run failed.
     """
     from uav_env.planning import PLANNERS
@@ -535,16 +629,20 @@ def run_planner_experiment(
             raise ValueError(f"planner {name!r}: unknown (known: {', '.join(sorted(PLANNERS))})")
     if len(set(planners)) != len(planners):
         raise ValueError(f"planners: repeated names in {list(planners)}")
-    _check_seeds(seeds)
     cfg = config if config is not None else PlannerConfig()
+    wcfg = world if world is not None else WorldConfig()
     opts = {name: dict(o) for name, o in (options or {}).items()}
     for name, o in opts.items():
         if name not in planners:
             raise ValueError(f"options: planner {name!r} is not in this run ({list(planners)})")
         check_planner_options(name, cfg, o)
-    scene = _scene(scene_name_or_path)
+    scene = check_run(
+        scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds
+    )
     tasks = [
-        RunTask(p, p, s, scene, cfg, seconds, options=tuple(sorted(opts.get(p, {}).items())))
+        RunTask(
+            p, p, s, scene, cfg, seconds, options=tuple(sorted(opts.get(p, {}).items())), world=wcfg
+        )
         for p in planners
         for s in range(seeds)
     ]
@@ -562,7 +660,7 @@ def run_planner_experiment(
             "planner_options": opts,
             "wall_time_s": round(time.perf_counter() - t0, 3),
         }
-        _write_common(out, records, cfg, meta)
+        _write_common(out, records, cfg, wcfg, meta)
         (out / "table2.md").write_text(table2_markdown(records, planners), "utf-8")
         if reference in planners and len(planners) > 1:
             (out / "table3.md").write_text(table3_markdown(records, reference, planners), "utf-8")
@@ -725,6 +823,7 @@ def run_ablation_experiment(
     out_dir: str | Path | None = None,
     seconds: float | None = None,
     plots: bool = True,
+    world: WorldConfig | None = None,
 ) -> list[RunRecord]:
     """Run the module groups of paper Table 4 with seeds ``0 .. seeds−1``.
 
@@ -739,9 +838,11 @@ def run_ablation_experiment(
         out_dir: where to write ``runs.csv``, ``table4.md``, ``config.yaml``, ``ablation.png``.
         seconds: optional wall-time cap per run, s.
         plots: draw ``ablation.png``.
+        world: the collision world's settings (default :class:`WorldConfig`).
 
     Raises:
-        ValueError: unknown or repeated group, bad ``seeds``, unknown scene or planner.
+        ValueError: unknown or repeated group, unknown planner, or anything
+            :func:`check_run` rejects (all checked before any run starts).
         RuntimeError: a run failed.
     """
     from uav_env.planning import PLANNERS
@@ -753,12 +854,16 @@ def run_ablation_experiment(
         raise ValueError(f"groups: repeated names in {groups}")
     if planner not in PLANNERS:
         raise ValueError(f"planner {planner!r}: unknown (known: {', '.join(sorted(PLANNERS))})")
-    _check_seeds(seeds)
     cfg = config if config is not None else PlannerConfig()
+    wcfg = world if world is not None else WorldConfig()
     configs = {g: ablation_config(g, cfg) for g in groups}
-    scene = _scene(scene_name_or_path)
+    scene = check_run(
+        scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds
+    )
     tasks = [
-        RunTask(g, planner, s, scene, configs[g], seconds) for g in groups for s in range(seeds)
+        RunTask(g, planner, s, scene, configs[g], seconds, world=wcfg)
+        for g in groups
+        for s in range(seeds)
     ]
     t0 = time.perf_counter()
     records = run_tasks(tasks, processes, progress)
@@ -774,7 +879,7 @@ def run_ablation_experiment(
             "seconds_per_run": seconds,
             "wall_time_s": round(time.perf_counter() - t0, 3),
         }
-        _write_common(out, records, cfg, meta)
+        _write_common(out, records, cfg, wcfg, meta)
         (out / "table4.md").write_text(table4_markdown(records, groups), "utf-8")
         if plots:
             from uav_env.planning.plots import plot_ablation_bars
@@ -786,13 +891,21 @@ def run_ablation_experiment(
 __all__ = [
     "ABLATION_GROUPS",
     "CSV_COLUMNS",
+    "EXPERIMENT_OUTPUTS",
     "METRICS",
     "RunRecord",
     "RunTask",
     "Summary",
     "ablation_config",
+    "check_planner_options",
+    "check_run",
     "first_paths",
+    "load_run_config",
+    "merge_planner_options",
+    "parse_planner_options",
+    "prepare_output_dir",
     "read_runs_csv",
+    "resolve_run",
     "run_ablation_experiment",
     "run_planner_experiment",
     "run_task",

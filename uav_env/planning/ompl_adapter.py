@@ -329,7 +329,8 @@ def _planner_tree(ob: Any, si: Any, planner: Any) -> tuple[FloatArray, IntArray]
 
 
 class OMPLRRTStar(OMPLPlanner):
-    """OMPL ``geometric.RRTstar`` (r-disc, range δ_max, iteration stop)."""
+    """OMPL ``geometric.RRTstar``: k-nearest rewiring by default (``OMPLConfig.k_nearest``;
+    False for the r-disc), range δ_max, iteration stop."""
 
     name = "ompl_rrt_star"
     ompl_class = "RRTstar"

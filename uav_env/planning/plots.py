@@ -80,7 +80,8 @@ def plot_paths_top(
     for i, (label, p) in enumerate(paths.items()):
         a = _check_path(label, p)
         ax.plot(a[:, 0], a[:, 1], "-", color=COLOURS[i % len(COLOURS)], lw=1.4, label=label)
-    ax.legend(loc="upper left", fontsize=7, ncols=2)
+    if paths:  # no empty legend box when nothing was solved
+        ax.legend(loc="upper left", fontsize=7, ncols=2)
     if title:
         ax.set_title(title)
     return _save(fig, path)
@@ -98,7 +99,8 @@ def plot_paths_3d(
         ax.plot(
             a[:, 0], a[:, 1], a[:, 2], "-", color=COLOURS[i % len(COLOURS)], lw=1.6, label=label
         )
-    ax.legend(loc="upper left", fontsize=7)
+    if paths:
+        ax.legend(loc="upper left", fontsize=7)
     if title:
         ax.set_title(title)
     return _save(fig, path)
