@@ -79,7 +79,8 @@ def test_json_override_and_int_to_float(tmp_path: Path) -> None:
             r"run\.yaml: planner\.step_mode: 'always' is not one of paper, fallback",
         ),
         ("planner:\n  step_mode: 1\n", r"run\.yaml: planner\.step_mode: expected a string"),
-        ("planner: 3\n", r"run\.yaml: planner\.: expected a mapping"),
+        ("planner: 3\n", r"run\.yaml: planner: expected a mapping of its fields, got int"),
+        ("planner: [1]\n", r"run\.yaml: planner: expected a mapping of its fields, got list"),
         ("- 1\n- 2\n", r"run\.yaml: top level must be a mapping"),
         ("planner: [unclosed\n", r"run\.yaml: cannot parse"),
     ],
@@ -158,3 +159,9 @@ def test_a_duplicate_key_in_a_json_run_file_is_an_error_naming_file(tmp_path: Pa
     with pytest.raises(ValueError) as info:
         load_config(path)
     assert str(info.value) == f"{path}: duplicate key 'n_max'"
+
+
+def test_an_empty_group_changes_nothing(tmp_path: Path) -> None:
+    f = tmp_path / "run.yaml"
+    f.write_text("planner:\nworld:\n")
+    assert load_config(f) == Config()

@@ -143,7 +143,8 @@ class SafetyConfig(Validated):
 
     delta_safe: float = param(
         0.8,
-        doc="obstacle safety margin; closer is a collision",
+        doc="obstacle safety margin of the flying UAVs; closer is a collision (the global "
+        "planner's own margin is planner.delta_safe)",
         symbol="δ_safe",
         unit="m",
         eq="§5.1.1",
@@ -204,7 +205,13 @@ class PlannerConfig(Validated):
         3.0, doc="goal tolerance", symbol="ε_goal", unit="m", eq="§5.1.1", lo=0.0, lo_open=True
     )
     delta_safe: float = param(
-        0.8, doc="obstacle clearance of every edge", symbol="δ_safe", unit="m", eq="§5.1.1", lo=0.0
+        0.8,
+        doc="obstacle clearance of every planned edge (the flying UAVs' collision margin is "
+        "safety.delta_safe)",
+        symbol="δ_safe",
+        unit="m",
+        eq="§5.1.1",
+        lo=0.0,
     )
     module_b: bool = param(True, doc="hybrid guided sampling", eq="§3.1.1")
     module_c: bool = param(True, doc="perception-based adaptive step", eq="§3.1.2")
@@ -566,6 +573,12 @@ def override(obj: T, values: Mapping[str, Any], *, where: str = "") -> T:
             raise ValueError(f"{where}{key}: unknown key (known: {known})")
         current = getattr(obj, key)
         if dataclasses.is_dataclass(current):
+            if value is None:  # an empty group (``planner:`` alone) changes nothing
+                continue
+            if not isinstance(value, Mapping):
+                raise ValueError(
+                    f"{where}{key}: expected a mapping of its fields, got {type(value).__name__}"
+                )
             changes[key] = override(current, value, where=f"{where}{key}.")
         else:
             changes[key] = _check_value(type(obj), fields[key], value, where)

@@ -156,6 +156,20 @@ def test_time_budget_stops(wall_problem: PlanningProblem) -> None:
     assert r.iterations == 0
 
 
+def test_the_sample_cap_is_the_smaller_of_the_budget_and_n_samples(
+    wall_problem: PlanningProblem,
+) -> None:
+    rng = np.random.default_rng
+    r = make_planner("bit_star", n_samples=300).solve(wall_problem, Budget(7000), rng(0))
+    assert r.settings["sample_cap"] == 300 and r.iterations <= 300
+    r = make_planner("bit_star").solve(wall_problem, Budget(300), rng(0))  # default 7000
+    assert r.settings["sample_cap"] == 300
+    r = make_planner("bit_star", n_samples=300).solve(
+        wall_problem, Budget(iterations=None, seconds=60.0), rng(0)
+    )
+    assert r.settings["sample_cap"] == 300
+
+
 def test_informed_samples_lie_in_the_ellipsoid(wall_problem: PlanningProblem) -> None:
     s = _Search(wall_problem, BITStarConfig(), np.random.default_rng(0), capacity=10)
     c_best = 30.0

@@ -59,7 +59,7 @@ class BITStarConfig(Validated):
 
     n_samples: int = param(
         7000,
-        doc="total samples when the budget gives no iteration cap",
+        doc="total samples; a smaller iteration cap of the budget wins",
         symbol="N_s",
         eq="Table 1",
         lo=0,
@@ -485,8 +485,9 @@ class BITStar(Planner):
     """Batch Informed Trees (BIT*) over a :class:`~uav_env.world.World`.
 
     Args:
-        config: the common planner parameters (only used for the record; the problem carries
-            the margin and the budget the sample cap).
+        config: the common planner parameters, kept for the registry's uniform signature and
+            not read: the problem carries the margin, and the sample cap is
+            ``min(budget.iterations, n_samples)``.
         **options: :class:`BITStarConfig` field overrides (e.g. ``batch_size=100``), or
             ``bit=BITStarConfig(...)``.
 
@@ -508,7 +509,9 @@ class BITStar(Planner):
     ) -> PlanResult:
         cfg = self.bit
         t0 = time.perf_counter()
-        n_total = cfg.n_samples if budget.iterations is None else budget.iterations
+        n_total = (
+            cfg.n_samples if budget.iterations is None else min(budget.iterations, cfg.n_samples)
+        )
         deadline = math.inf if budget.seconds is None else t0 + budget.seconds
         search = _Search(problem, cfg, rng, capacity=n_total)
         trace = np.full(n_total, np.inf)

@@ -214,7 +214,9 @@ def path_metrics(result_or_path: PlanResult | npt.ArrayLike, spacing: float = 1.
         spacing: resampling spacing for the fair curvature / turning-angle figures, m.
 
     Returns:
-        The metrics; all ``nan`` (and 0 counts) for an unsolved result or an empty path.
+        The metrics. For an unsolved result or an empty path the path metrics are ``nan``
+        and ``waypoints`` is 0, while ``nodes`` stays the result's tree size (the search
+        still built a tree; 0 for an empty bare path).
 
     Raises:
         ValueError: bad path shape, non-finite waypoint or ``spacing`` ≤ 0.

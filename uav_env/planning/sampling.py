@@ -75,8 +75,10 @@ def sample_focus_sphere(
       box) the point is clamped.
 
     Args:
-        rng: the random generator (draws ι, θ, η in this order; ``batch`` of each per batch
-            in ``"resample"`` mode).
+        rng: the random generator. ``"clamp"``: three uniforms ι, θ, η. ``"resample"``
+            with λ > 1/3: per batch a (3, ``batch``) array of uniforms (ι, θ, η rows);
+            with λ ≤ 1/3: the uniform proposals of
+            :func:`_focus_in_box_uniform_proposal`.
         center: (3,) sphere centre ``q_c``, m.
         radius: full radius ``ρ ‖q_goal − q_start‖``, m (≥ 0).
         lam: shape λ of ``r = radius · ι^λ``: 1/3 is uniform in the ball, λ > 1/3

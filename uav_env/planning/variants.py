@@ -32,7 +32,7 @@ def _resolve(cls: type[P], params: P | None, overrides: dict[str, Any], who: str
     base = params if params is not None else cls()
     if not overrides:
         return base
-    return override(base, overrides, where=f"{who}: ")
+    return override(base, overrides, where=f"{who}.")
 
 
 # ============================================================================================
