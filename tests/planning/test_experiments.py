@@ -667,3 +667,25 @@ def test_plan_rerun_removes_the_path_file_of_a_planner_that_no_longer_solves(
     assert not (out / "bit_star_path.csv").exists()
     assert json.loads((out / "metrics.json").read_text())["plans"]["bit_star"]["solved"] is False
     capsys.readouterr()
+
+
+@pytest.mark.slow
+def test_an_unguarded_script_fails_with_a_hint_instead_of_hanging(tmp_path: Path) -> None:
+    # spawned workers re-import the main script; without the __main__ guard each one starts
+    # an experiment of its own while bootstrapping and dies. A multiprocessing.Pool replaced
+    # them forever (a hang); the executor reports the broken pool.
+    import subprocess
+    import sys
+
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from uav_env.config import PlannerConfig\n"
+        "from uav_env.planning.experiments import run_planner_experiment\n"
+        "run_planner_experiment('paper_urban', ['rrt_star'], seeds=2, processes=2,\n"
+        "                       config=PlannerConfig(n_max=10))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.returncode != 0
+    assert "if __name__ == '__main__':" in done.stderr

@@ -39,6 +39,8 @@ import math
 import multiprocessing
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -437,7 +439,9 @@ def run_tasks(
 
     Raises:
         ValueError: ``processes`` < 0.
-        RuntimeError: a run failed (the message names the label and the seed).
+        RuntimeError: a run failed (the message names the label and the seed; the runs not
+            yet started are cancelled), or a worker process died (e.g. a script without an
+            ``if __name__ == "__main__":`` guard, which every spawned worker re-imports).
     """
     _check_processes(processes)
     total = len(tasks)
@@ -449,18 +453,29 @@ def run_tasks(
             if progress is not None:
                 progress(i + 1, total)
     else:
-        ctx = multiprocessing.get_context("spawn")
-        with ctx.Pool(max(1, processes), maxtasksperchild=1 if fresh else None) as pool:
-            results = pool.imap_unordered(_indexed_run, list(enumerate(tasks)))
-            for done, (i, rec) in enumerate(results, start=1):
-                records[i] = rec
+        pool = ProcessPoolExecutor(
+            max(1, processes),
+            mp_context=multiprocessing.get_context("spawn"),
+            max_tasks_per_child=1 if fresh else None,
+        )
+        try:
+            futures = {pool.submit(_safe_run, task): i for i, task in enumerate(tasks)}
+            for done, fut in enumerate(as_completed(futures), start=1):
+                records[futures[fut]] = fut.result()
                 if progress is not None:
                     progress(done, total)
+        except BrokenProcessPool as exc:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise RuntimeError(
+                "a worker process died while starting or running (a script that runs an "
+                "experiment must guard its entry point with `if __name__ == '__main__':`, "
+                "because workers are spawned and re-import it)"
+            ) from exc
+        except BaseException:  # a failed run or Ctrl-C: do not start the remaining runs
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
     return [r for r in records if r is not None]
-
-
-def _indexed_run(item: tuple[int, RunTask]) -> tuple[int, RunRecord]:
-    return item[0], _safe_run(item[1])
 
 
 # ------------------------------------------------------------------------------ experiments
