@@ -138,8 +138,12 @@ def draw_scene_3d(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool =
             add(s, np.asarray(s.center, dtype=float), STATIC_COLOUR)
     for d in scene.dynamic:
         add(d.shape, d.state_at(t, scene.bounds_min, scene.bounds_max)[0], DYNAMIC_COLOUR)
+    # autolim=False: the limits are the map's (set below); matplotlib's autoscale reads the
+    # padding of ragged polygon lists (quads beside 17-gon cylinder tops) as data and
+    # overflowed on uninitialised values
     ax.add_collection3d(
-        Poly3DCollection(polys, facecolors=colours, edgecolors="k", linewidths=0.1, alpha=0.45)
+        Poly3DCollection(polys, facecolors=colours, edgecolors="k", linewidths=0.1, alpha=0.45),
+        autolim=False,
     )
     if show_mission:
         f = np.asarray(scene.formation.positions)
