@@ -284,10 +284,18 @@ class PlannerConfig(Validated):
         lo_open=True,
     )
     smooth_iters: int = param(
-        20, doc="cap on smoothing re-weighting iterations (ours)", eq="§3.1.4", lo=1
+        60, doc="cap on smoothing re-weighting iterations (ours)", eq="§3.1.4", lo=1
     )
     smooth_weight_gain: float = param(
-        10.0, doc="factor raising w of colliding points (ours)", eq="§3.1.4", lo=1.0, lo_open=True
+        2.0,
+        doc="factor raising w of colliding points (ours). A gentle factor finds nearly the "
+        "smallest weights that clear the obstacles, so the path is pinned to the pruned "
+        "polyline only where it must be: against 10 (with 20 iterations) it lowered the mean "
+        "max turn on the 1 m path from 10.2 to 8.6 deg on held-out seeds 150-199 "
+        "(paper_urban; tuned on seeds 100-129)",
+        eq="§3.1.4",
+        lo=1.0,
+        lo_open=True,
     )
     smooth_spread: int = param(
         2,
