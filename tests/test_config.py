@@ -165,3 +165,12 @@ def test_an_empty_group_changes_nothing(tmp_path: Path) -> None:
     f = tmp_path / "run.yaml"
     f.write_text("planner:\nworld:\n")
     assert load_config(f) == Config()
+
+
+def test_override_needs_a_dataclass_instance_and_a_mapping() -> None:
+    with pytest.raises(TypeError, match="override\\(\\) needs a dataclass instance"):
+        override(PlannerConfig, {"n_max": 1})
+    with pytest.raises(ValueError, match="config: expected a mapping, got list"):
+        override(PlannerConfig(), [1])  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"run\.yaml: expected a mapping, got int"):
+        override(PlannerConfig(), 3, where="run.yaml")  # type: ignore[arg-type]

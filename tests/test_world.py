@@ -216,6 +216,12 @@ def test_bad_query_input_is_rejected(world: World) -> None:
         world.segment_free([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], -1.0)
     with pytest.raises(ValueError, match="k: must be"):
         world.nearby_obstacles([[0.0, 0.0, 0.0]], 5.0, 0)
+    with pytest.raises(ValueError, match="radius: must be ≥ 0, got -1"):
+        world.nearby_obstacles([[0.0, 0.0, 0.0]], -1.0, 2)
+    with pytest.raises(ValueError, match="radius: must be ≥ 0, got -1"):
+        world.closest_obstacles([[0.0, 0.0, 0.0]], -1.0)
+    with pytest.raises(ValueError, match=r"ends: shape \(2, 3\) differs from origins: \(1, 3\)"):
+        world.ray_cast([[0.0, 0.0, 0.0]], [[1.0, 1.0, 1.0], [2.0, 2.0, 2.0]])
     with pytest.raises(ValueError, match="time"):
         world.set_time(float("inf"))
 

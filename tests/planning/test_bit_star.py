@@ -100,7 +100,7 @@ def test_trace_tree_and_snapshots(wall_problem: PlanningProblem, wall_result: Pl
     assert np.all(wall_problem.world.segments_free(nodes[parents[child]], nodes[child], MARGIN))
     assert sorted(r.tree_snapshots) == [200, 400, 600]
     sizes = [len(r.tree_snapshots[k][0]) for k in (200, 400, 600)]
-    assert sizes[-1] == r.num_nodes
+    assert sizes[-1] == r.num_nodes  # (not monotone: pruning may shrink the tree)
     assert r.settings["stop"] == "samples"
 
 

@@ -217,7 +217,7 @@ def test_pruning_lowers_the_live_node_count(wall_problem: PlanningProblem) -> No
         assert plain.solved and pruned.solved
         assert plain.num_nodes == len(plain.tree_nodes)
         assert pruned.num_nodes == len(pruned.tree_nodes)
-        assert pruned.num_nodes < 0.8 * plain.num_nodes
+        assert pruned.num_nodes < 0.5 * plain.num_nodes  # measured 0.28-0.38 (seeds 0-29)
 
 
 def test_live_nodes_all_lie_in_the_informed_ellipsoid(wall_problem: PlanningProblem) -> None:
@@ -245,8 +245,11 @@ def test_path_optimisation_lowers_the_turning_angle(wall_problem: PlanningProble
         assert plain.solved and smooth.solved
         # same tree (module E acts only after the search), so the raw paths coincide
         np.testing.assert_array_equal(plain.raw_path, smooth.raw_path)
-        assert max_turning_angle_deg(smooth.path) < 0.5 * max_turning_angle_deg(plain.path)
-        assert smooth.cost < plain.cost
+        # measured ratio 0.02-0.23 (seeds 0-29)
+        assert max_turning_angle_deg(smooth.path) < 0.3 * max_turning_angle_deg(plain.path)
+        # pruning never lengthens the tree path; smoothing rounds its corners, which can
+        # cost a little length (seed 7: 38.35 -> 38.39 m) but usually saves some
+        assert smooth.cost < 1.01 * plain.cost
         assert analytic_path_clearance(wall_scene(), smooth.path) >= wall_problem.margin - 1e-2
         # resampled at the smoothing interval, endpoints exact
         seg = np.linalg.norm(np.diff(smooth.path, axis=0), axis=1)
@@ -320,6 +323,8 @@ def test_full_dasrrt_is_deterministic_per_seed(wall_problem: PlanningProblem) ->
     a, b = _run(wall_problem, PlannerConfig(), 3, 800), _run(wall_problem, PlannerConfig(), 3, 800)
     np.testing.assert_array_equal(a.path, b.path)
     np.testing.assert_array_equal(a.best_cost_trace, b.best_cost_trace)
+    c = _run(wall_problem, PlannerConfig(), 4, 800)  # and the seed is what decides
+    assert not np.array_equal(a.tree_nodes, c.tree_nodes)
 
 
 def test_smoothing_parameters_are_recorded(wall_problem: PlanningProblem) -> None:
@@ -347,9 +352,8 @@ def urban_problem() -> Iterator[PlanningProblem]:
 def test_paper_urban_path_is_collision_free_by_analytic_geometry(
     urban_problem: PlanningProblem, name: str
 ) -> None:
-    res = make_planner(name, snapshots=False).solve(
-        urban_problem, Budget(iterations=7000), np.random.default_rng(2)
-    )
+    planner = make_planner(name, snapshots=False)
+    res = planner.solve(urban_problem, Budget(iterations=7000), np.random.default_rng(2))
     assert res.solved
     straight = float(np.linalg.norm(urban_problem.goal - urban_problem.start))
     assert straight < res.cost < 1.3 * straight
@@ -357,7 +361,9 @@ def test_paper_urban_path_is_collision_free_by_analytic_geometry(
     d = analytic_distances(urban_problem.world.scene, pts).min(axis=0)
     assert d.min() >= urban_problem.margin - 1e-2
     if name == "dasrrt_star":
-        assert res.num_nodes < len(res.best_cost_trace)  # pruned below one node per iteration
+        assert isinstance(planner, DASRRTStar)
+        tree = planner.tree
+        assert res.num_nodes == int(tree.live[: tree.n].sum()) < tree.n  # D retired some
         assert max_turning_angle_deg(res.path) < 10.0
 
 

@@ -25,6 +25,7 @@ from uav_env.planning.experiments import (
     METRICS,
     RunRecord,
     ablation_config,
+    check_planner_options,
     check_run,
     load_run_config,
     merge_planner_options,
@@ -284,6 +285,12 @@ def test_runner_errors(registry: None) -> None:
         run_planner_experiment("no_such_scene", ["bit_star"], seeds=1, config=SMALL)
     with pytest.raises(ValueError, match="ablation group 'Z': unknown"):
         run_ablation_experiment(SCENE, seeds=1, config=SMALL, groups=["Z"])
+    with pytest.raises(ValueError, match="groups: give at least one ablation group"):
+        run_ablation_experiment(SCENE, seeds=1, config=SMALL, groups=[])
+    with pytest.raises(ValueError, match="groups: repeated names"):
+        run_ablation_experiment(SCENE, seeds=1, config=SMALL, groups=["A", "A"])
+    with pytest.raises(ValueError, match="planner 'nope': unknown"):
+        run_ablation_experiment(SCENE, seeds=1, config=SMALL, groups=["A"], planner="nope")
     with pytest.raises(RuntimeError, match="run 'exploding' seed 0: ArithmeticError: boom"):
         run_planner_experiment(SCENE, ["exploding"], seeds=1, config=SMALL, processes=1)
 
@@ -689,3 +696,8 @@ def test_an_unguarded_script_fails_with_a_hint_instead_of_hanging(tmp_path: Path
     )
     assert done.returncode != 0
     assert "if __name__ == '__main__':" in done.stderr
+
+
+def test_an_option_that_clashes_with_make_planners_own_arguments_is_a_value_error() -> None:
+    with pytest.raises(ValueError, match=r"rrt_star: .*multiple values for argument 'name'"):
+        check_planner_options("rrt_star", PlannerConfig(), {"name": "x"})

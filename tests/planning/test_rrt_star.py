@@ -183,7 +183,68 @@ def test_rrt_star_more_iterations_do_not_worsen_the_path(wall_problem: PlanningP
         wall_problem, Budget(iterations=3000), np.random.default_rng(5)
     )
     t = res.best_cost_trace
-    assert np.isfinite(t[1499]) and t[-1] <= t[1499]
+    assert np.all(np.diff(t[np.isfinite(t)]) <= 0.0)  # the best cost never rises
+    assert np.isfinite(t[1499]) and t[-1] < t[1499] - 0.05  # and rewiring keeps lowering it
+
+
+def _hand_tree(problem: PlanningProblem) -> RRTStar:
+    """An RRT* reset on the wall scene (wall x ∈ [19.5, 20.5], y ∈ [0, 12]), to build on."""
+    planner = RRTStar(PlannerConfig())
+    planner._begin(problem, np.random.default_rng(0))
+    return planner
+
+
+def test_choose_parent_takes_the_cheapest_parent_with_a_free_edge(
+    wall_problem: PlanningProblem,
+) -> None:
+    planner = _hand_tree(wall_problem)
+    tree = planner.tree
+    q_new = np.array([22.0, 10.0, 3.0])  # behind the wall as seen from the start
+    i_near = tree.add(np.array([23.0, 10.0, 3.0]), 0, 100.0)  # nearest, dear: 101 via it
+    i_free = tree.add(np.array([24.0, 12.0, 3.0]), 0, 50.0)  # 50 + 2.83
+    tree.add(np.array([22.0, 7.0, 3.0]), 0, 60.0)  # 60 + 3: free, cheaper than i_near
+    tree.add(np.array([17.0, 10.0, 3.0]), 0, 10.0)  # 10 + 5, cheapest, edge through the wall
+    near_idx, near_d = tree.near(q_new, planner.radius())
+    parent, cost = planner.choose_parent(q_new, i_near, near_idx, near_d)
+    assert parent == i_free
+    assert cost == pytest.approx(50.0 + math.sqrt(8.0))
+    # with nothing cheaper than the nearest node, the nearest node it is
+    only = np.array([i_near])
+    assert planner.choose_parent(q_new, i_near, only, np.array([1.0])) == (i_near, 101.0)
+
+
+def test_rewire_reparents_near_nodes_it_makes_cheaper_and_updates_their_subtrees(
+    wall_problem: PlanningProblem,
+) -> None:
+    planner = _hand_tree(wall_problem)
+    tree = planner.tree
+    i_new = tree.add(np.array([22.0, 10.0, 3.0]), 0, 5.0)
+    dear = tree.add(np.array([24.0, 10.0, 3.0]), 0, 50.0)  # 5 + 2 = 7 through i_new
+    child = tree.add(np.array([26.0, 10.0, 3.0]), dear, 52.0)
+    blocked = tree.add(np.array([18.0, 10.0, 3.0]), 0, 40.0)  # 5 + 4 = 9, but through the wall
+    cheap = tree.add(np.array([22.0, 12.0, 3.0]), 0, 6.0)  # 5 + 2 = 7 > 6: stays
+    near_idx, near_d = tree.near(tree.position(i_new), planner.radius())
+    planner.rewire(i_new, near_idx, near_d)
+    assert tree.parent[dear] == i_new and tree.cost[dear] == pytest.approx(7.0)
+    assert tree.parent[child] == dear and tree.cost[child] == pytest.approx(9.0)
+    assert tree.parent[blocked] == 0 and tree.cost[blocked] == 40.0
+    assert tree.parent[cheap] == 0 and tree.cost[cheap] == 6.0
+    assert dear in tree.children[i_new] and dear not in tree.children[0]
+
+
+def test_rrt_star_paths_approach_the_optimum_on_the_wall_scene(
+    wall_problem: PlanningProblem,
+) -> None:
+    # measured on seeds 0-5: RRT* 37.9-38.2 m (mean 38.0; BIT* with 7000 samples: 37.6-37.7);
+    # the nearest node as parent, RRT's rule, gives 39.1-41.1 m (mean 39.9), and without
+    # rewiring too 42.9-55.4 m
+    costs = [
+        RRTStar(PlannerConfig(), snapshots=False)
+        .solve(wall_problem, Budget(iterations=ITERS), np.random.default_rng(seed))
+        .cost
+        for seed in range(6)
+    ]
+    assert float(np.mean(costs)) < 38.6
 
 
 def test_unreachable_goal_gives_an_unsolved_result(enclosed_problem: PlanningProblem) -> None:
@@ -435,3 +496,32 @@ def test_start_equal_to_goal_is_a_value_error_for_every_planner(wall_world: Worl
     for name in sorted(n for n in PLANNERS if not n.startswith("ompl_")):
         with pytest.raises(ValueError, match=r"problem\.goal.*coincides"):
             make_planner(name).solve(prob, Budget(iterations=10), np.random.default_rng(0))
+
+
+def test_every_bad_problem_field_is_a_value_error_naming_it(wall_world: World) -> None:
+    import dataclasses
+
+    good = PlanningProblem(
+        world=wall_world,
+        bounds_min=np.zeros(3),
+        bounds_max=np.array([40.0, 20.0, 10.0]),
+        start=np.array([2.0, 10.0, 3.0]),
+        goal=np.array([38.0, 10.0, 3.0]),
+    )
+    good.validate()
+    for change, message in (
+        ({"start": np.array([2.0, 10.0])}, r"problem\.start: expected shape \(3,\)"),
+        ({"bounds_max": np.array([40.0, 0.0, 10.0])}, r"problem\.bounds_max: must exceed"),
+        ({"goal_tolerance": 0.0}, r"problem\.goal_tolerance: must be > 0"),
+        ({"goal_tolerance": math.nan}, r"problem\.goal_tolerance: must be > 0"),
+        ({"margin": -0.1}, r"problem\.margin: must be ≥ 0"),
+        ({"start": np.array([-1.0, 10.0, 3.0])}, r"problem\.start: .* is outside the bounds"),
+        ({"goal": np.array([38.0, 10.0, 11.0])}, r"problem\.goal: .* is outside the bounds"),
+    ):
+        with pytest.raises(ValueError, match=message):
+            dataclasses.replace(good, **change).validate()
+
+
+def test_a_budget_with_no_limit_is_a_value_error() -> None:
+    with pytest.raises(ValueError, match="budget: give iterations, seconds or both"):
+        Budget(iterations=None, seconds=None)

@@ -8,7 +8,13 @@ import pytest
 from uav_env.config import PlannerConfig, override
 from uav_env.geometry import box_signed_distance
 from uav_env.planning.metrics import max_turning_angle_deg, path_length
-from uav_env.planning.smoothing import prune_path, smooth_banded, smooth_path
+from uav_env.planning.smoothing import (
+    prune_path,
+    raise_weights,
+    segment_ends,
+    smooth_banded,
+    smooth_path,
+)
 
 # an obstacle square [0.5, 1.9] × [0.3, 1.9] × [-1, 1] (z thick enough to block the plane)
 OBST_C, OBST_S = np.array([1.2, 1.1, 0.0]), np.array([1.4, 1.6, 2.0])
@@ -201,3 +207,23 @@ def test_prune_is_never_longer_than_its_input_even_by_rounding() -> None:
         assert path_length(out) <= path_length(path)
         np.testing.assert_array_equal(out[0], a)
         np.testing.assert_array_equal(out[-1], b)
+
+
+def test_raise_weights_raises_flagged_points_and_their_neighbours_once() -> None:
+    w = np.ones(10)
+    bad = np.zeros(10, dtype=bool)
+    bad[[4, 5]] = True  # overlapping neighbourhoods 2..6 and 3..7
+    out = raise_weights(w, bad, spread=2, gain=3.0)
+    np.testing.assert_array_equal(out, [1, 1, 3, 3, 3, 3, 3, 3, 1, 1])
+    np.testing.assert_array_equal(w, np.ones(10))  # the input is left alone
+    edge = np.zeros(10, dtype=bool)
+    edge[0] = True
+    np.testing.assert_array_equal(raise_weights(w, edge, 1, 2.0), [2, 2, 1, 1, 1, 1, 1, 1, 1, 1])
+    np.testing.assert_array_equal(raise_weights(w, bad, 0, 2.0), [1, 1, 1, 1, 2, 2, 1, 1, 1, 1])
+    np.testing.assert_array_equal(raise_weights(w, np.zeros(10, dtype=bool), 2, 2.0), w)
+
+
+def test_segment_ends_flags_both_ends_of_every_flagged_segment() -> None:
+    seg = np.array([False, True, False, False, True])  # segments 1-2 and 4-5 of 6 points
+    np.testing.assert_array_equal(segment_ends(seg), [False, True, True, False, True, True])
+    np.testing.assert_array_equal(segment_ends(np.zeros(3, dtype=bool)), np.zeros(4, dtype=bool))

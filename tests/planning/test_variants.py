@@ -12,6 +12,7 @@ from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.rrt_star import RRTStar
+from uav_env.planning.sampling import sample_box
 from uav_env.planning.variants import (
     APFParams,
     InformedParams,
@@ -131,10 +132,16 @@ def test_informed_radius_shrinks_with_the_tree(wall_problem: PlanningProblem) ->
 def test_apf_samples_are_pushed_and_clamped(wall_problem: PlanningProblem) -> None:
     planner = RRTStarAPF(PlannerConfig())
     planner._begin(wall_problem, np.random.default_rng(0))
-    q = np.array([planner.sample() for _ in range(300)])
+    q = np.array([planner.sample() for _ in range(1000)])
     assert np.all(q >= wall_problem.bounds_min) and np.all(q <= wall_problem.bounds_max)
-    # the attraction pulls the mean toward the goal end of the box (uniform mean x = 20)
-    assert q[:, 0].mean() > 21.0
+    # each sample is the uniform draw of the same generator, pushed: the attraction moves it
+    # α_APF r_u = 2.4 m toward the goal, the repulsion and the clamp take some of that back
+    # (measured: 1.98-2.07 m on average over seeds 0-4; 0 without the field)
+    rng = np.random.default_rng(0)
+    raw = np.array([sample_box(rng, planner.lo, planner.hi) for _ in range(1000)])
+    before = np.linalg.norm(raw - wall_problem.goal, axis=1)
+    after = np.linalg.norm(q - wall_problem.goal, axis=1)
+    assert np.mean(before - after) > 1.5
 
 
 def test_prime_density_and_emergency_mode(wall_problem: PlanningProblem) -> None:
@@ -178,6 +185,10 @@ def test_each_variant_is_deterministic_per_seed(wall_problem: PlanningProblem, n
         for _ in range(2)
     )
     np.testing.assert_array_equal(a.tree_nodes, b.tree_nodes)
+    c = make_planner(name, snapshots=False).solve(
+        wall_problem, Budget(iterations=300), np.random.default_rng(5)
+    )
+    assert not np.array_equal(a.tree_nodes, c.tree_nodes)
     np.testing.assert_array_equal(a.path, b.path)
 
 

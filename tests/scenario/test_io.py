@@ -823,3 +823,23 @@ def test_mesh_paths_stay_absolute_across_drives(monkeypatch: pytest.MonkeyPatch)
     scene = scene_from_dict(base())
     monkeypatch.setattr(io.os.path, "relpath", other_drive)
     assert scene_to_dict(scene, base_dir=DATA)["static"][2]["path"] == CUBE.as_posix()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("v 0 0 0\nv 1 0 0\nf 1 2\n", r"bad\.obj:3: malformed record: face needs 3 vertices"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", r"bad\.obj: mesh has no faces"),
+        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", r"bad\.obj: face index out of range \(mesh has 3"),
+        ("v 0 0\n", r"bad\.obj:1: malformed record: vertex needs 3 coordinates"),
+    ],
+)
+def test_a_malformed_obj_file_is_an_error_naming_file_and_line(
+    tmp_path: Path, text: str, message: str
+) -> None:
+    from uav_env.geometry import read_obj_vertices_faces
+
+    path = tmp_path / "bad.obj"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        read_obj_vertices_faces(str(path))

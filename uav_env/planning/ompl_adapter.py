@@ -90,7 +90,7 @@ def _import_ompl() -> tuple[Any, Any, Any]:
         from ompl import base as ob
         from ompl import geometric as og
         from ompl import util as ou
-    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+    except ImportError as exc:
         raise ImportError(
             "the OMPL planners need the optional 'ompl' extra: pip install 'uav-formation[ompl]'"
         ) from exc

@@ -162,21 +162,46 @@ def smooth_path(
     if ref.shape[0] <= 2:
         return p.copy(), False
     w = np.ones(ref.shape[0])
-    n = ref.shape[0]
     for _ in range(iters):
         cand = smooth_banded(ref, w, lambda_s, lambda_p, h=ds)
         bad = ~np.asarray(points_free(cand), dtype=bool)
         if not np.any(bad):  # segments only once every point is clear
-            seg_bad = ~np.asarray(segments_free(cand[:-1], cand[1:]), dtype=bool)
-            bad[:-1] |= seg_bad
-            bad[1:] |= seg_bad
+            bad = segment_ends(~np.asarray(segments_free(cand[:-1], cand[1:]), dtype=bool))
             if not np.any(bad):
                 return cand, True
-        idx = np.flatnonzero(bad)
-        lo = np.maximum(idx - spread, 0)
-        hi = np.minimum(idx + spread, n - 1)
-        mark = np.zeros(n + 1, dtype=np.int64)
-        np.add.at(mark, lo, 1)
-        np.add.at(mark, hi + 1, -1)
-        w[np.cumsum(mark[:-1]) > 0] *= weight_gain
+        w = raise_weights(w, bad, spread, weight_gain)
     return p.copy(), False
+
+
+def segment_ends(seg_bad: BoolArray) -> BoolArray:
+    """(N,) the points at either end of a flagged segment, from (N−1,) segment flags."""
+    seg = np.asarray(seg_bad, dtype=bool)
+    out = np.zeros(seg.size + 1, dtype=bool)
+    out[:-1] |= seg
+    out[1:] |= seg
+    return out
+
+
+def raise_weights(w: FloatArray, bad: BoolArray, spread: int, gain: float) -> FloatArray:
+    """Step 4 of the paper's smoothing: raise the weights of flagged points and neighbours.
+
+    Args:
+        w: (N,) current weights.
+        bad: (N,) flagged (colliding) points.
+        spread: neighbours on each side of a flagged point that are raised too (≥ 0).
+        gain: factor applied once to every raised weight (overlapping neighbourhoods do not
+            compound).
+
+    Returns:
+        (N,) the new weights (``w`` is not modified).
+    """
+    n = w.size
+    idx = np.flatnonzero(bad)
+    lo = np.maximum(idx - spread, 0)
+    hi = np.minimum(idx + spread, n - 1)
+    mark = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(mark, lo, 1)
+    np.add.at(mark, hi + 1, -1)
+    out = np.asarray(w, dtype=np.float64).copy()
+    out[np.cumsum(mark[:-1]) > 0] *= gain
+    return out
