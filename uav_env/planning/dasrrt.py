@@ -42,8 +42,8 @@ Reconstructions (``PlannerConfig`` fields, ours; measured on ``paper_urban``, 15
   ``"paper"`` is the printed rule. How little the retry does on this map (seeds 100–109):
   2,600–5,500 retries a run, 60–170 of them succeed (1–7 %; 3–5 % of the tree), and 90 % of
   the nodes they add get no child. Over 200 seeds (0–199) all modules solve 175/200 and
-  all but C 184/200 (Fisher exact test p = 0.19), with the same mean length (158.53 against
-  158.55 m) and a later first solution (0.30 against 0.18 s): C does not help here, and
+  all but C 184/200 (Fisher exact test p = 0.19), with the same mean length (158.34 against
+  158.36 m) and a later first solution (0.30 against 0.21 s): C does not help here, and
   the cost is not significant (``docs/results/paper_urban.md``).
 * ``clearance_beyond_margin = False`` (module C): ``d_obs`` is the distance to the obstacle
   surface. Measuring it beyond the safety margin shortens the steps further and solved only
