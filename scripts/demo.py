@@ -92,6 +92,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     else:
         summary["plan"] = {"planner": args.planner, "seed": args.seed, "solved": False}
+        (out / "path.csv").unlink(missing_ok=True)  # an earlier run's path is not this one
         print(f"{args.planner}: no path found within {cfg.planner.n_max} iterations")
 
     fig, ax = plt.subplots(figsize=(12, 5.5))
@@ -116,7 +117,10 @@ def main(argv: list[str] | None = None) -> int:
     plt.close(fig)
 
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"wrote {out}/scene_top.png, scene_3d.png, summary.json, config.yaml")
+    wrote = ["scene_top.png", "scene_3d.png", "summary.json", "config.yaml"]
+    if result.solved:
+        wrote.insert(2, "path.csv")
+    print(f"wrote {out}/: {', '.join(wrote)}")
     world.close()
     return 0
 

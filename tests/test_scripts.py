@@ -67,3 +67,14 @@ def test_bench_planners_bad_arguments_are_usage_errors(
     with pytest.raises(SystemExit) as exc:
         bench_planners.main(argv)
     assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_demo_rerun_without_a_path_removes_the_earlier_path(tmp_path: Path) -> None:
+    out = tmp_path / "demo"
+    assert demo.main(["--out", str(out)]) == 0  # the paper's 7000 iterations: solved
+    assert (out / "path.csv").is_file()
+    none = tmp_path / "none.yaml"
+    none.write_text("planner:\n  n_max: 0\n")
+    demo.main(["--config", str(none), "--out", str(out)])
+    assert not (out / "path.csv").exists()
+    assert json.loads((out / "summary.json").read_text())["plan"]["solved"] is False
