@@ -17,9 +17,9 @@ beside the paper (SPEC §2, module A)::
                                                    # a node within r_goal: goal extension
     path = post_process(extract_path())            # module E; then re-checked collision-free
 
-Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``sample``,
-``step_size``, ``steer``, ``retry_steer``, ``admit``, ``radius``, ``on_best_improved``,
-``select_goal_link`` and ``post_process``.
+Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``prepare``,
+``sample``, ``step_size``, ``steer``, ``retry_steer``, ``admit``, ``radius``,
+``on_best_improved``, ``select_goal_link`` and ``post_process``.
 
 Goal connection (``PlannerConfig.goal_connect_radius`` and ``goal_bias``): the paper's rule
 links a node within ``ε_goal`` of the goal by a free edge. On its own this leaves runs whose
@@ -188,8 +188,16 @@ class RRTStar(Planner):
         self._goal_edges: list[float] = []
         self._goal_idx = np.zeros(0, dtype=np.int64)  # array copies of the two lists
         self._goal_len = np.zeros(0)
+        self.prepare()
         self.connect_goal(0)
         self.update_best()
+
+    def prepare(self) -> None:
+        """Per-solve set-up of a subclass's own state, once the problem is in place.
+
+        Runs before the start is linked to the goal: a goal within ``goal_connect_radius`` is
+        already extended to here, through the subclass's hooks.
+        """
 
     # ========================================================================================
     # one iteration

@@ -108,15 +108,10 @@ class InformedRRTStar(RRTStar):
         """Config fields plus the Table 1 parameters."""
         return {**super().settings(), **dataclasses.asdict(self.params)}
 
-    def _begin(self, problem: Any, rng: np.random.Generator) -> None:
-        # before the core's reset: it may already extend to a nearby goal, using radius()
-        lo = np.asarray(problem.bounds_min, dtype=np.float64)
-        hi = np.asarray(problem.bounds_max, dtype=np.float64)
-        self._gamma_star = rrt_star_radius_constant(float(np.prod(hi - lo)))
-        self._frame = informed_frame(
-            np.asarray(problem.start, dtype=np.float64), np.asarray(problem.goal, dtype=np.float64)
-        )
-        super()._begin(problem, rng)
+    def prepare(self) -> None:
+        """The informed frame and the radius constant γ* of this problem's box."""
+        self._frame = informed_frame(self.start, self.goal)
+        self._gamma_star = rrt_star_radius_constant(float(np.prod(self.hi - self.lo)))
 
     def sample(self) -> FloatArray:
         """Goal-biased uniform sample before a solution, informed sample after."""
@@ -377,10 +372,10 @@ class RRTStarPRIME(RRTStar):
         """Config fields plus the Table 1 parameters."""
         return {**super().settings(), **dataclasses.asdict(self.params)}
 
-    def _begin(self, problem: Any, rng: np.random.Generator) -> None:
-        self.failures = 0  # before the core's reset, which may already extend to the goal
+    def prepare(self) -> None:
+        """Reset the failure counter and the emergency mode."""
+        self.failures = 0
         self._emergency = False
-        super()._begin(problem, rng)
 
     def clearances(self, points: FloatArray, cap: float) -> FloatArray:
         """(M,) clearance of (M, 3) points, capped at ``cap``, m."""
