@@ -35,7 +35,9 @@ from uav_env.config import Config
 from uav_env.planning import PLANNERS
 from uav_env.planning.experiments import (
     ABLATION_GROUPS,
+    check_output_dir,
     check_run,
+    check_unique,
     resolve_run,
     run_ablation_experiment,
     run_planner_experiment,
@@ -100,17 +102,15 @@ def main(argv: list[str] | None = None) -> int:
     args.groups = args.groups or list(ABLATION_GROUPS)
     out = Path(args.runs_dir) / (args.name or args.kind)
     try:
-        for flag, names in (("--planners", args.planners), ("--groups", args.groups)):
-            if len(set(names)) != len(names):
-                raise ValueError(f"{flag}: repeated names in {' '.join(names)}")
+        check_unique("--planners", args.planners)
+        check_unique("--groups", args.groups)
+        check_output_dir(out)
         run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
         config, options = resolve_run(args.config, run, args.option)
-        check_run(
+        scene = check_run(
             args.scene, config.planner, config.world,
             seeds=args.seeds, processes=args.processes, seconds=args.seconds,
         )  # fmt: skip
-        if out.exists() and not out.is_dir():
-            raise ValueError(f"{out}: exists and is not a folder")
     except ValueError as exc:
         ap.error(str(exc))
     unused = [
@@ -133,12 +133,12 @@ def main(argv: list[str] | None = None) -> int:
 
         if args.kind == "planners":
             records = run_planner_experiment(
-                args.scene, args.planners, args.seeds, cfg, args.processes, progress,
+                scene, args.planners, args.seeds, cfg, args.processes, progress,
                 out_dir=out, seconds=args.seconds, options=options, world=config.world,
             )  # fmt: skip
         else:
             records = run_ablation_experiment(
-                args.scene, args.seeds, cfg, args.processes, progress,
+                scene, args.seeds, cfg, args.processes, progress,
                 groups=args.groups, out_dir=out, seconds=args.seconds, world=config.world,
             )  # fmt: skip
     solved = sum(r.solved for r in records)

@@ -30,7 +30,12 @@ from tqdm import tqdm
 
 from uav_env.config import save_config
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
-from uav_env.planning.experiments import prepare_output_dir, resolve_run
+from uav_env.planning.experiments import (
+    check_output_dir,
+    check_unique,
+    prepare_output_dir,
+    resolve_run,
+)
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
@@ -87,12 +92,10 @@ def main(argv: list[str] | None = None) -> int:
     planners = args.planner or ["dasrrt_star"]
     out = Path(args.out)
     try:
-        if len(set(planners)) != len(planners):
-            raise ValueError(f"--planner: repeated names in {' '.join(planners)}")
+        check_unique("--planner", planners)
         if args.seed < 0:
             raise ValueError(f"--seed: must be ≥ 0, got {args.seed}")
-        if out.exists() and not out.is_dir():
-            raise ValueError(f"--out: {out} exists and is not a folder")
+        check_output_dir(out)
         cfg, options = resolve_run(args.config, planners, args.option)
         made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
         budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)

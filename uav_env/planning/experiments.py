@@ -549,6 +549,24 @@ EXPERIMENT_OUTPUTS = (
 )
 
 
+def check_output_dir(path: str | Path) -> Path:
+    """``path`` as a :class:`Path`, checked usable as an output folder (it may not exist yet).
+
+    Raises:
+        ValueError: ``path`` exists and is not a folder.
+    """
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: exists and is not a folder")
+    return out
+
+
+def check_unique(what: str, names: Sequence[str]) -> None:
+    """Raise ``ValueError`` naming ``what`` if ``names`` repeats one."""
+    if len(set(names)) != len(names):
+        raise ValueError(f"{what}: repeated names in {' '.join(names)}")
+
+
 def prepare_output_dir(path: str | Path, outputs: Iterable[str]) -> Path:
     """Create the folder ``path`` and delete the files named in ``outputs`` from an earlier run.
 
@@ -557,9 +575,7 @@ def prepare_output_dir(path: str | Path, outputs: Iterable[str]) -> Path:
     Raises:
         ValueError: ``path`` exists and is not a folder.
     """
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"{out}: exists and is not a folder")
+    out = check_output_dir(path)
     out.mkdir(parents=True, exist_ok=True)
     for name in outputs:
         (out / name).unlink(missing_ok=True)
@@ -642,8 +658,7 @@ def run_planner_experiment(
     for name in planners:
         if name not in PLANNERS:
             raise ValueError(f"planner {name!r}: unknown (known: {', '.join(sorted(PLANNERS))})")
-    if len(set(planners)) != len(planners):
-        raise ValueError(f"planners: repeated names in {list(planners)}")
+    check_unique("planners", planners)
     cfg = config if config is not None else PlannerConfig()
     wcfg = world if world is not None else WorldConfig()
     opts = {name: dict(o) for name, o in (options or {}).items()}
@@ -865,8 +880,7 @@ def run_ablation_experiment(
     groups = list(groups) if groups is not None else list(ABLATION_GROUPS)
     if not groups:
         raise ValueError("groups: give at least one ablation group")
-    if len(set(groups)) != len(groups):
-        raise ValueError(f"groups: repeated names in {groups}")
+    check_unique("groups", groups)
     if planner not in PLANNERS:
         raise ValueError(f"planner {planner!r}: unknown (known: {', '.join(sorted(PLANNERS))})")
     cfg = config if config is not None else PlannerConfig()
@@ -912,8 +926,10 @@ __all__ = [
     "RunTask",
     "Summary",
     "ablation_config",
+    "check_output_dir",
     "check_planner_options",
     "check_run",
+    "check_unique",
     "first_paths",
     "load_run_config",
     "merge_planner_options",
