@@ -143,22 +143,25 @@ def test_param_rejects_choices_on_a_non_string_field() -> None:
         param([1.0], doc="x")
 
 
-def test_a_duplicate_key_in_a_yaml_run_file_is_an_error_naming_file_and_line(
-    tmp_path: Path,
+@pytest.mark.parametrize(
+    ("name", "text", "message"),
+    [
+        (
+            "run.yaml",
+            "planner: {n_max: 500}\nplanner: {module_d: false}\n",
+            ":2: duplicate key 'planner'",
+        ),
+        ("run.json", '{"planner": {"n_max": 500, "n_max": 600}}', ": duplicate key 'n_max'"),
+    ],
+)
+def test_a_duplicate_key_in_a_run_file_is_an_error_naming_file_and_line(
+    tmp_path: Path, name: str, text: str, message: str
 ) -> None:
-    path = tmp_path / "run.yaml"
-    path.write_text("planner: {n_max: 500}\nplanner: {module_d: false}\n", encoding="utf-8")
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
     with pytest.raises(ValueError) as info:
         load_config(path)
-    assert str(info.value) == f"{path}:2: duplicate key 'planner'"
-
-
-def test_a_duplicate_key_in_a_json_run_file_is_an_error_naming_file(tmp_path: Path) -> None:
-    path = tmp_path / "run.json"
-    path.write_text('{"planner": {"n_max": 500, "n_max": 600}}', encoding="utf-8")
-    with pytest.raises(ValueError) as info:
-        load_config(path)
-    assert str(info.value) == f"{path}: duplicate key 'n_max'"
+    assert str(info.value) == f"{path}{message}"
 
 
 def test_an_empty_group_changes_nothing(tmp_path: Path) -> None:

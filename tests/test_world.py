@@ -6,6 +6,7 @@ import copy
 import gc
 import math
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -174,14 +175,20 @@ def test_is_free_bounds_and_margin() -> None:
     w.close()
 
 
-def test_mesh_obstacle_distance_and_inside(tmp_path) -> None:  # type: ignore[no-untyped-def]
-    obj = tmp_path / "cube.obj"
+def _unit_cube_obj(folder: Path) -> Path:
+    """Write the cube [0, 1]³ as ``folder/cube.obj`` (quads, outward faces) and return it."""
+    obj = folder / "cube.obj"
     verts = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
     faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
     obj.write_text(
         "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
         + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces)
     )
+    return obj
+
+
+def test_mesh_obstacle_distance_and_inside(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    obj = _unit_cube_obj(tmp_path)
     mesh = Mesh(obj, scale=(4.0, 4.0, 4.0), position=(8.0, 8.0, 8.0))  # cube [8, 12]^3
     w = World(_tiny_scene(static=(mesh,)))
     d = w.clearance([[5.0, 10.0, 10.0], [10.0, 10.0, 14.5], [10.0, 10.0, 10.0]], radius=6.0)
@@ -370,13 +377,7 @@ def test_edge_certificates_agree_with_pybullet_for_every_kind(tmp_path) -> None:
     """Boxes (yawed), cylinders, moved obstacles and meshes give the same answers as dense
     analytic sampling, near the margin included; the mesh cube (no certificate, PyBullet
     only) and an identical box agree edge for edge."""
-    obj = tmp_path / "cube.obj"
-    verts = [(x, y, z) for x in (0, 1) for y in (0, 1) for z in (0, 1)]
-    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
-    obj.write_text(
-        "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
-        + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces)
-    )
+    obj = _unit_cube_obj(tmp_path)
     box = Box((6.0, 14.0, 10.0), (4.0, 3.0, 6.0), 0.6)
     cyl = Cylinder((14.0, 6.0, 10.0), 1.5, 8.0)
     mover = DynamicObstacle(Box((2.0, 2.0, 10.0), (3.0, 3.0, 3.0)), (1.0, 1.0, 0.0))

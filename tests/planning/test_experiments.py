@@ -402,14 +402,26 @@ def test_plot_errors(tmp_path: Path, bit_result: PlanResult) -> None:
 
 # ------------------------------------------------------------------------------ scripts
 
+#: the run-file line of SMALL
+SMALL_RUN = "planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n"
+
+
+def _cli_inputs(tmp_path: Path, **runs: str) -> tuple[Path, dict[str, Path]]:
+    """The tiny scene as a file, and one run file ``<name>.yaml`` per keyword (its text)."""
+    from uav_env.scenario.io import save_scene
+
+    files = {}
+    for name, text in runs.items():
+        files[name] = tmp_path / f"{name}.yaml"
+        files[name].write_text(text)
+    return save_scene(SCENE, tmp_path / "tiny.yaml"), files
+
 
 def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from scripts import experiment, plan
-    from uav_env.scenario.io import save_scene
 
-    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
-    overrides = tmp_path / "small.yaml"
-    overrides.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n")
+    scene_file, runs = _cli_inputs(tmp_path, small=SMALL_RUN)
+    overrides = runs["small"]
     argv = ["planners", "--scene", str(scene_file), "--config", str(overrides), "--seeds", "2",
             "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
             "--name", "cli"]  # fmt: skip
@@ -577,14 +589,10 @@ def test_cli_reads_planner_options_from_the_run_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from scripts import experiment
-    from uav_env.scenario.io import save_scene
 
-    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
-    run = tmp_path / "run.yaml"
-    run.write_text(
-        "planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n"
-        "planner_options:\n  bit_star: {batch_size: 7}\n  rrt_star_apf: {k_apf: 2.0}\n"
-    )
+    options = "planner_options:\n  bit_star: {batch_size: 7}\n  rrt_star_apf: {k_apf: 2.0}\n"
+    scene_file, runs = _cli_inputs(tmp_path, run=SMALL_RUN + options)
+    run = runs["run"]
     argv = ["planners", "--scene", str(scene_file), "--config", str(run), "--seeds", "1",
             "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path)]  # fmt: skip
     assert experiment.main([*argv, "--name", "file"]) == 0
@@ -604,13 +612,11 @@ def test_cli_usage_errors_exit_2_before_anything_is_written(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from scripts import experiment, plan
-    from uav_env.scenario.io import save_scene
 
-    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
-    small = tmp_path / "small.yaml"
-    small.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n")
-    crowded = tmp_path / "crowded.yaml"
-    crowded.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 13.0}\n")
+    scene_file, runs = _cli_inputs(
+        tmp_path, small=SMALL_RUN, crowded=SMALL_RUN.replace("delta_safe: 0.5", "delta_safe: 13.0")
+    )
+    small, crowded = runs["small"], runs["crowded"]
     (tmp_path / "a_file").write_text("x")
     out = tmp_path / "plan_out"
     base = ["--scene", str(scene_file), "--config", str(small), "--planner", "bit_star"]
@@ -659,13 +665,11 @@ def test_plan_rerun_removes_the_path_file_of_a_planner_that_no_longer_solves(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     from scripts import plan
-    from uav_env.scenario.io import save_scene
 
-    scene_file = save_scene(SCENE, tmp_path / "tiny.yaml")
-    ok = tmp_path / "ok.yaml"
-    ok.write_text("planner: {n_max: 150, eps_goal: 1.0, delta_safe: 0.5}\n")
-    none = tmp_path / "none.yaml"
-    none.write_text("planner: {n_max: 0, eps_goal: 1.0, delta_safe: 0.5}\n")
+    scene_file, runs = _cli_inputs(
+        tmp_path, ok=SMALL_RUN, none=SMALL_RUN.replace("n_max: 150", "n_max: 0")
+    )
+    ok, none = runs["ok"], runs["none"]
     out = tmp_path / "p"
     argv = ["--scene", str(scene_file), "--planner", "bit_star", "--out", str(out)]
     assert plan.main([*argv, "--config", str(ok)]) == 0

@@ -19,6 +19,17 @@ from uav_env.world import World
 ITERS = 1500
 
 
+def _wall_problem(world: World, start: list[float], goal: list[float]) -> PlanningProblem:
+    """A problem on the wall scene's box (40 × 20 × 10 m) between ``start`` and ``goal``."""
+    return PlanningProblem(
+        world=world,
+        bounds_min=np.zeros(3),
+        bounds_max=np.array([40.0, 20.0, 10.0]),
+        start=np.array(start),
+        goal=np.array(goal),
+    )
+
+
 # ------------------------------------------------------------------------------------ tree
 
 
@@ -281,38 +292,20 @@ def test_time_budget_stops_the_search(wall_problem: PlanningProblem) -> None:
 def test_start_within_the_goal_tolerance_is_solved_without_iterations(
     wall_world: World,
 ) -> None:
-    prob = PlanningProblem(
-        world=wall_world,
-        bounds_min=np.zeros(3),
-        bounds_max=np.array([40.0, 20.0, 10.0]),
-        start=np.array([2.0, 10.0, 3.0]),
-        goal=np.array([4.0, 10.0, 3.0]),
-    )
+    prob = _wall_problem(wall_world, [2.0, 10.0, 3.0], [4.0, 10.0, 3.0])
     res = RRTStar(PlannerConfig()).solve(prob, Budget(iterations=0), np.random.default_rng(0))
     assert res.solved and res.cost == pytest.approx(2.0)
     np.testing.assert_array_equal(res.path, [[2.0, 10.0, 3.0], [4.0, 10.0, 3.0]])
 
 
 def test_nan_start_is_a_value_error(wall_world: World) -> None:
-    prob = PlanningProblem(
-        world=wall_world,
-        bounds_min=np.zeros(3),
-        bounds_max=np.array([40.0, 20.0, 10.0]),
-        start=np.array([np.nan, 10.0, 3.0]),
-        goal=np.array([38.0, 10.0, 3.0]),
-    )
+    prob = _wall_problem(wall_world, [np.nan, 10.0, 3.0], [38.0, 10.0, 3.0])
     with pytest.raises(ValueError, match=r"problem\.start"):
         RRTStar(PlannerConfig()).solve(prob, Budget(iterations=10), np.random.default_rng(0))
 
 
 def test_goal_inside_an_obstacle_is_a_value_error(wall_world: World) -> None:
-    prob = PlanningProblem(
-        world=wall_world,
-        bounds_min=np.zeros(3),
-        bounds_max=np.array([40.0, 20.0, 10.0]),
-        start=np.array([2.0, 10.0, 3.0]),
-        goal=np.array([20.0, 5.0, 3.0]),  # inside the wall
-    )
+    prob = _wall_problem(wall_world, [2.0, 10.0, 3.0], [20.0, 5.0, 3.0])  # inside the wall
     with pytest.raises(ValueError, match=r"problem\.goal.*collision"):
         RRTStar(PlannerConfig()).solve(prob, Budget(iterations=10), np.random.default_rng(0))
 
@@ -486,13 +479,7 @@ def test_budget_takes_numpy_numbers_as_plain_ones() -> None:
 def test_start_equal_to_goal_is_a_value_error_for_every_planner(wall_world: World) -> None:
     from uav_env.planning import PLANNERS
 
-    prob = PlanningProblem(
-        world=wall_world,
-        bounds_min=np.zeros(3),
-        bounds_max=np.array([40.0, 20.0, 10.0]),
-        start=np.array([2.0, 10.0, 3.0]),
-        goal=np.array([2.0, 10.0, 3.0]),
-    )
+    prob = _wall_problem(wall_world, [2.0, 10.0, 3.0], [2.0, 10.0, 3.0])
     for name in sorted(n for n in PLANNERS if not n.startswith("ompl_")):
         with pytest.raises(ValueError, match=r"problem\.goal.*coincides"):
             make_planner(name).solve(prob, Budget(iterations=10), np.random.default_rng(0))
@@ -501,13 +488,7 @@ def test_start_equal_to_goal_is_a_value_error_for_every_planner(wall_world: Worl
 def test_every_bad_problem_field_is_a_value_error_naming_it(wall_world: World) -> None:
     import dataclasses
 
-    good = PlanningProblem(
-        world=wall_world,
-        bounds_min=np.zeros(3),
-        bounds_max=np.array([40.0, 20.0, 10.0]),
-        start=np.array([2.0, 10.0, 3.0]),
-        goal=np.array([38.0, 10.0, 3.0]),
-    )
+    good = _wall_problem(wall_world, [2.0, 10.0, 3.0], [38.0, 10.0, 3.0])
     good.validate()
     for change, message in (
         ({"start": np.array([2.0, 10.0])}, r"problem\.start: expected shape \(3,\)"),
