@@ -111,10 +111,6 @@ def _mean(x: FloatArray) -> float:
     return float(np.add.reduce(x)) / len(x)
 
 
-def _as_float_list(v: Any) -> list[float]:
-    return [float(x) for x in np.asarray(v, dtype=np.float64).ravel()]
-
-
 class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     """A formation of N follower UAVs tracking a virtual leader along a global path through a city.
 

@@ -167,7 +167,7 @@ def path_cache(directory: str = "") -> PathCache:
     return cache
 
 
-def validate_path(path: npt.ArrayLike, scene: Scene, *, what: str = "path") -> FloatArray:
+def validate_path(path: npt.ArrayLike, *, what: str = "path") -> FloatArray:
     """Check an injected global path and return it as a float64 (K, 3) array.
 
     Raises:
@@ -228,7 +228,7 @@ def plan_global_path(
         s = seed + attempt
         result = solver.solve(problem, budget, np.random.default_rng(s))
         if result.solved and len(result.path) >= 2:
-            path = validate_path(result.path, scene, what=f"planner {name!r} result")
+            path = validate_path(result.path, what=f"planner {name!r} result")
             key = plan_key(scene, name, planner_config, budget, s)
             cache.put(key, path)
             return path.copy(), key
@@ -289,7 +289,7 @@ class FixedSceneSource:
         self._paths: dict[int, tuple[FloatArray, str]] = {}
         self._injected: FloatArray | None = None
         if path is not None:
-            self._injected = validate_path(path, scene, what="path")
+            self._injected = validate_path(path, what="path")
 
     def sample(self, rng: np.random.Generator) -> Mission:
         """The scene with its (cached) path; draws a planner seed only if ``plan_seed == -1``."""

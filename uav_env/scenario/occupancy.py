@@ -321,14 +321,6 @@ def _neighbour_offsets() -> list[tuple[int, int, int]]:
     return out  # type: ignore[return-value]
 
 
-def _shifted(free: BoolArray, off: Sequence[int]) -> BoolArray:
-    """free[p + off] on the sub-block where both p and p + off lie in the grid (origin p)."""
-    sl = []
-    for o, n in zip(off, free.shape, strict=True):
-        sl.append(slice(o, n + o) if o <= 0 else slice(o, n))
-    return free[tuple(sl)]
-
-
 def _base(free: BoolArray, off: Sequence[int]) -> tuple[slice, ...]:
     """Slices selecting the nodes p for which p + off is inside the grid."""
     return tuple(

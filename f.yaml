@@ -1,2 +1,0 @@
-planner_options:
-  ompl_bit_star: {simplify: 3}

@@ -1,2 +1,0 @@
-planner_options:
-  rrt_star_apf: 

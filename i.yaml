@@ -1,2 +1,0 @@
-planner_options:
-  dasrrt_star: {step_mode: bogus}

@@ -1,1 +1,0 @@
-planner: {step_mode: bogus}

@@ -1,3 +1,0 @@
-planner_options:
-  rrt_star_apf: {k_apf: 2}
-  rrt_star_apf2: {}

@@ -1,1 +1,0 @@
-planner_options: 0

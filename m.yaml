@@ -1,2 +1,0 @@
-planner_options:
-  bit_star: {batch_size: 2.5}
