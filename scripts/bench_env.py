@@ -69,7 +69,7 @@ def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray,
     from uav_env.config import PlannerConfig
     from uav_env.mission import MissionConfig, plan_global_path
     from uav_env.planning import Budget
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
     world = World(scene)
     try:

@@ -32,7 +32,7 @@ from uav_env.config import PlannerConfig, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 DEFAULT_PLANNERS = [
     "rrt_star",

@@ -17,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from uav_env.scenario.io import get_scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 
 def _median_us(fn: Callable[[], object], calls: int, per: int, repeats: int) -> float:

@@ -25,7 +25,7 @@ from uav_env.planning.metrics import path_metrics
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.occupancy import free_fraction
 from uav_env.scenario.plot import draw_scene_3d, draw_scene_top
-from uav_env.world import World
+from uav_env.sim.world import World
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -39,7 +39,7 @@ from uav_env.planning.experiments import (
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 
 def _jsonable(value: object) -> object:

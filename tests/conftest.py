@@ -6,8 +6,8 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from uav_env.geometry import box_signed_distance, cylinder_signed_distance
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Scene
+from uav_env.sim.geometry import box_signed_distance, cylinder_signed_distance
 
 FloatArray = npt.NDArray[np.float64]
 

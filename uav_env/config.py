@@ -89,7 +89,7 @@ class Validated:
 
 @dataclass(frozen=True)
 class WorldConfig(Validated):
-    """Collision world (:class:`uav_env.world.World`) settings."""
+    """Collision world (:class:`uav_env.sim.world.World`) settings."""
 
     probe_radius: float = param(
         1e-3,

@@ -1,8 +1,8 @@
 """``UAVFormationEnv``: the PettingZoo parallel environment of ``urban_formation_v0``.
 
-A thin shell: it wires the scene and its collision world (:mod:`uav_env.world`), the global
+A thin shell: it wires the scene and its collision world (:mod:`uav_env.sim.world`), the global
 path (:mod:`uav_env.mission`), the virtual leader (:mod:`uav_env.leader`), the UAV dynamics
-(:mod:`uav_env.dynamics`), sensing and observations (:mod:`uav_env.perception`), rewards
+(:mod:`uav_env.sim.dynamics`), sensing and observations (:mod:`uav_env.perception`), rewards
 (:mod:`uav_env.rewards`) and metrics (:mod:`uav_env.metrics`) into the PettingZoo
 ``ParallelEnv`` API. It owns no physics and no force law of its own.
 """
@@ -22,7 +22,6 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from uav_env.config import Config, Validated, load_config, param
-from uav_env.dynamics import _integrate_unchecked, _saturate_unchecked
 from uav_env.formation import formation_offsets, initial_positions
 from uav_env.leader import GlobalPath, VirtualLeader
 from uav_env.metrics import Trajectory, formation_summary
@@ -43,10 +42,11 @@ from uav_env.perception import (
 from uav_env.render import HumanViewer, RenderConfig, Renderer, display_available
 from uav_env.rewards import _reward_terms_unchecked, _total_unchecked
 from uav_env.scenario.scene import Scene
+from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
 
 if TYPE_CHECKING:
     from uav_env.planning import Planner
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

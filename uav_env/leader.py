@@ -25,8 +25,8 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from uav_env.config import DynamicsConfig, LeaderConfig, Validated, param
-from uav_env.dynamics import _step_one
 from uav_env.forces import _apf_one, _check_apf_inputs
+from uav_env.sim.dynamics import _step_one
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

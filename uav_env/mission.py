@@ -1,7 +1,7 @@
 """Mission layer of ``urban_formation_v0``: which scene, and the global path through it.
 
 At every reset the environment asks a :class:`MissionSource` for a :class:`Mission` — a scene,
-its collision :class:`~uav_env.world.World` and the global path from the scene's start to its
+its collision :class:`~uav_env.sim.world.World` and the global path from the scene's start to its
 goal. Planning is the expensive part, so paths are cached per (scene, planner, planner
 settings, budget, seed): in memory for the whole process (every environment instance shares
 it) and, when ``MissionConfig.cache_dir`` is set, on disk as ``.npy`` files.
@@ -36,7 +36,7 @@ from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
 
 if TYPE_CHECKING:
     from uav_env.scenario.scene import Scene
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -256,7 +256,7 @@ class MissionSource(Protocol):
 
 
 def _make_world(scene: Scene) -> World:
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
     return World(scene)
 

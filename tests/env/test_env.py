@@ -834,9 +834,9 @@ def test_scenario_from_a_scene_file(as_str: bool) -> None:
 
 def test_step_equals_the_validated_functions_on_the_env_state() -> None:
     from uav_env.config import Config, override
-    from uav_env.dynamics import integrate, saturate_norm
     from uav_env.perception import ObservationScale, encode_observations, lidar_directions
     from uav_env.rewards import reward_terms, total_reward
+    from uav_env.sim.dynamics import integrate, saturate_norm
 
     cfg = override(Config(), {"env": {"n_lidar": 6, "k_neighbours": 2}})
     env = UAVFormationEnv(CRASH_SCENE, 4, path=SMALL_PATH, config=cfg, max_cycles=60)

@@ -9,10 +9,10 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from uav_env.geometry import box_signed_distance
 from uav_env.planning.base import PlanningProblem
 from uav_env.scenario.scene import Box, Formation, Scene
-from uav_env.world import World
+from uav_env.sim.geometry import box_signed_distance
+from uav_env.sim.world import World
 
 FloatArray = npt.NDArray[np.float64]
 Vec3 = tuple[float, float, float]

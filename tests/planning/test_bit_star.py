@@ -15,7 +15,7 @@ from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.bit_star import BITStar, BITStarConfig, _Search
 from uav_env.planning.metrics import check_path, path_length
 from uav_env.scenario.scene import Box, Formation, Scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 MARGIN = 0.5
 

@@ -24,7 +24,7 @@ from uav_env.planning.metrics import resample_path as metrics_resample
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.smoothing import prune_path
 from uav_env.scenario.io import get_scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 OFF = {"module_b": False, "module_c": False, "module_d": False, "module_e": False}
 SEEDS = range(4)

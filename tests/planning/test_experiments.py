@@ -46,7 +46,7 @@ from uav_env.planning.plots import (
     plot_tree_growth,
 )
 from uav_env.scenario.scene import Box, Formation, Scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 matplotlib.use("Agg")
 

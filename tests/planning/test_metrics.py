@@ -22,7 +22,7 @@ from uav_env.planning.metrics import (
     turning_angles_deg,
 )
 from uav_env.scenario.scene import Box, Formation, Scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 L_PATH = np.array([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0], [3.0, 4.0, 0.0]])
 

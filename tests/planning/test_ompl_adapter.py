@@ -15,7 +15,7 @@ from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.planning.metrics import check_path
 from uav_env.planning.ompl_adapter import OMPLConfig, OMPLRRTStar
 from uav_env.scenario.scene import Box, Formation, Scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 pytest.importorskip("ompl")
 pytestmark = pytest.mark.ompl

@@ -14,7 +14,7 @@ from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.metrics import path_length
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.tree import Tree
-from uav_env.world import World
+from uav_env.sim.world import World
 
 ITERS = 1500
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from uav_env.config import PlannerConfig, override
-from uav_env.geometry import box_signed_distance
 from uav_env.planning.metrics import max_turning_angle_deg, path_length
 from uav_env.planning.smoothing import (
     prune_path,
@@ -15,6 +14,7 @@ from uav_env.planning.smoothing import (
     smooth_banded,
     smooth_path,
 )
+from uav_env.sim.geometry import box_signed_distance
 
 # an obstacle square [0.5, 1.9] × [0.3, 1.9] × [-1, 1] (z thick enough to block the plane)
 OBST_C, OBST_S = np.array([1.2, 1.1, 0.0]), np.array([1.4, 1.6, 2.0])

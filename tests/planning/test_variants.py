@@ -230,7 +230,7 @@ def test_a_goal_within_the_goal_connect_radius_is_reached_at_once(name: str) -> 
     # the core already extends to the goal while resetting, before any iteration: every
     # variant's own state must exist by then (Informed RRT*'s radius constant did not)
     from uav_env.scenario.scene import Formation, Scene
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
     start, goal = (2.0, 15.0, 5.0), (9.0, 15.0, 5.0)
     scene = Scene(

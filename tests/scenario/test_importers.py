@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uav_env.geometry import box_aabb
 from uav_env.scenario.importers import boxes_from_csv, meshes_from_folder, scene_from_city_data
 from uav_env.scenario.io import SceneChecks, load_scene, save_scene
 from uav_env.scenario.scene import Box, Formation, Mesh
+from uav_env.sim.geometry import box_aabb
 
 DATA = Path(__file__).resolve().parent / "data"
 CSV = DATA / "buildings.csv"

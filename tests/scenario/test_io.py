@@ -17,7 +17,6 @@ import yaml
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uav_env.geometry import mesh_signed_distance, point_triangle_distances
 from uav_env.scenario import io
 from uav_env.scenario.io import (
     SceneChecks,
@@ -30,6 +29,7 @@ from uav_env.scenario.io import (
     validate_scene,
 )
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Mesh, Scene
+from uav_env.sim.geometry import mesh_signed_distance, point_triangle_distances
 
 DATA = Path(__file__).resolve().parent / "data"
 CUBE = DATA / "unit_cube.obj"
@@ -679,7 +679,7 @@ def test_validate_scene_checks_scenes_built_in_code() -> None:
 
 
 def test_mesh_signed_distance_on_the_unit_cube() -> None:
-    from uav_env.geometry import read_obj_vertices_faces
+    from uav_env.sim.geometry import read_obj_vertices_faces
 
     v, f = read_obj_vertices_faces(str(CUBE))
     tri = v[f]
@@ -837,7 +837,7 @@ def test_mesh_paths_stay_absolute_across_drives(monkeypatch: pytest.MonkeyPatch)
 def test_a_malformed_obj_file_is_an_error_naming_file_and_line(
     tmp_path: Path, text: str, message: str
 ) -> None:
-    from uav_env.geometry import read_obj_vertices_faces
+    from uav_env.sim.geometry import read_obj_vertices_faces
 
     path = tmp_path / "bad.obj"
     path.write_text(text)

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uav_env.geometry import box_signed_distance
 from uav_env.scenario import occupancy as oc
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Mesh, Scene
+from uav_env.sim.geometry import box_signed_distance
 
 SQ2, SQ3 = math.sqrt(2.0), math.sqrt(3.0)
 

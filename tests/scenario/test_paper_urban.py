@@ -11,11 +11,11 @@ import pytest
 from scipy import ndimage
 from scipy.cluster.hierarchy import fcluster, linkage
 
-from uav_env.geometry import box_aabb, cylinder_aabb
 from uav_env.scenario import occupancy as oc
 from uav_env.scenario.io import DATA_DIR, get_scene, load_scene
 from uav_env.scenario.scene import Box, Cylinder, Scene
-from uav_env.world import World
+from uav_env.sim.geometry import box_aabb, cylinder_aabb
+from uav_env.sim.world import World
 
 MARGIN = 0.8  # δ_safe, m
 STRAIGHT = math.dist((2.0, 30.0, 5.0), (145.0, 30.0, 5.0))  # 143 m

@@ -11,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uav_env.geometry import box_aabb, cylinder_aabb
 from uav_env.scenario import occupancy as oc
 from uav_env.scenario.io import scene_from_dict, scene_to_dict
 from uav_env.scenario.random_city import (
@@ -21,7 +20,8 @@ from uav_env.scenario.random_city import (
     v_formation,
 )
 from uav_env.scenario.scene import Box, Cylinder, Formation, Scene
-from uav_env.world import World
+from uav_env.sim.geometry import box_aabb, cylinder_aabb
+from uav_env.sim.world import World
 
 CFG = RandomCityConfig()
 

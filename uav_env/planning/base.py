@@ -21,7 +21,7 @@ import numpy.typing as npt
 COINCIDENT = 1e-6
 
 if TYPE_CHECKING:
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
 FloatArray = npt.NDArray[np.float64]
 

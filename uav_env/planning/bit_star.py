@@ -482,7 +482,7 @@ class _Search:
 
 
 class BITStar(Planner):
-    """Batch Informed Trees (BIT*) over a :class:`~uav_env.world.World`.
+    """Batch Informed Trees (BIT*) over a :class:`~uav_env.sim.world.World`.
 
     Args:
         config: the common planner parameters, kept for the registry's uniform signature and

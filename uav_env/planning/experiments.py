@@ -1,7 +1,7 @@
 """Monte Carlo planner experiments: paper Tables 2–4 (comparison, p-values, ablation).
 
 :func:`run_planner_experiment` runs every (planner, seed) pair in worker processes (each
-worker builds its own :class:`~uav_env.world.World` from the scene: a World owns a PyBullet
+worker builds its own :class:`~uav_env.sim.world.World` from the scene: a World owns a PyBullet
 client and is never shared), checks every reported path against the world, and optionally
 writes under ``out_dir``:
 
@@ -373,7 +373,7 @@ _worker_world: tuple[Scene, WorldConfig, Any] | None = None
 def _world_for(scene: Scene, settings: WorldConfig) -> Any:
     """This process's World of ``scene`` (built once per process, scene and settings)."""
     global _worker_world
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
     if _worker_world is not None and _worker_world[:2] == (scene, settings):
         return _worker_world[2]
@@ -520,7 +520,7 @@ def check_run(
         ValueError: the first thing that is wrong, named (``seeds: …``, ``budget.seconds: …``,
             the scene file and field, ``problem.start: … is in collision …``).
     """
-    from uav_env.world import World
+    from uav_env.sim.world import World
 
     _check_seeds(seeds)
     _check_processes(processes)

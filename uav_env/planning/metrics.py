@@ -26,7 +26,7 @@ DUPLICATE_TOL = 1e-9  # m; consecutive waypoints closer than this are one waypoi
 
 
 class SegmentChecker(Protocol):
-    """What :func:`check_path` needs from a world (:class:`uav_env.world.World` has it)."""
+    """What :func:`check_path` needs from a world (:class:`uav_env.sim.world.World` has it)."""
 
     def segments_free(
         self, a: FloatArray, b: FloatArray, margin: float

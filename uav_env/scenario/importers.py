@@ -19,9 +19,9 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from uav_env.geometry import read_obj_vertices_faces
 from uav_env.scenario.io import SceneChecks, validate_scene
 from uav_env.scenario.scene import Box, Formation, Mesh, Scene, StaticShape, Vec3
+from uav_env.sim.geometry import read_obj_vertices_faces
 
 CSV_COLUMNS = ("x", "y", "z", "hx", "hy", "hz")
 """Required CSV columns: box centre (x, y, z) and half edge lengths (hx, hy, hz), m."""

@@ -44,12 +44,6 @@ import numpy.typing as npt
 import yaml
 
 from uav_env.config import Validated, param, read_mapping
-from uav_env.geometry import (
-    box_signed_distance,
-    cylinder_signed_distance,
-    mesh_signed_distance,
-    read_obj_vertices_faces,
-)
 from uav_env.scenario.scene import (
     Box,
     Cylinder,
@@ -61,6 +55,12 @@ from uav_env.scenario.scene import (
     Scene,
     StaticShape,
     Vec3,
+)
+from uav_env.sim.geometry import (
+    box_signed_distance,
+    cylinder_signed_distance,
+    mesh_signed_distance,
+    read_obj_vertices_faces,
 )
 
 FloatArray = npt.NDArray[np.float64]

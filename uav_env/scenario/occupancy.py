@@ -3,7 +3,7 @@
 Used to check generated scenes (is the goal reachable from the start with the planners'
 safety margin?) and to measure how hard a scene is (free-space fraction, shortest path length
 relative to the straight line). Nothing here touches PyBullet: distances come from the
-analytic signed distances of :mod:`uav_env.geometry`.
+analytic signed distances of :mod:`uav_env.sim.geometry`.
 
 The grid is a lattice over the closed map box: node ``(i, j, k)`` sits at
 ``origin + resolution * (i, j, k)`` with ``origin = scene.bounds_min``, so a box of extent
@@ -11,7 +11,7 @@ The grid is a lattice over the closed map box: node ``(i, j, k)`` sits at
 start and goal are nodes themselves. A node stands for the cell of edge ``resolution`` centred
 on it; the cell is occupied when the node's clearance to the nearest obstacle surface is less
 than ``margin``. The map bounds themselves are no obstacle (as in
-:meth:`uav_env.world.World.is_free`).
+:meth:`uav_env.sim.world.World.is_free`).
 
 Meshes: a node's signed distance to a mesh is its exact distance to the nearest triangle,
 negative where the generalised winding number says the node is inside.
@@ -32,7 +32,8 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from uav_env.geometry import (
+from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
+from uav_env.sim.geometry import (
     box_aabb,
     box_signed_distance,
     cylinder_aabb,
@@ -41,7 +42,6 @@ from uav_env.geometry import (
     read_obj_vertices_faces,
     triangle_distance,
 )
-from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]

@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.geometry import read_obj_vertices_faces, yaw_matrix
 from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
+from uav_env.sim.geometry import read_obj_vertices_faces, yaw_matrix
 
 STATIC_COLOUR = "#8c8c8c"
 DYNAMIC_COLOUR = "#d62728"

@@ -49,10 +49,10 @@ import numpy as np
 import numpy.typing as npt
 
 from uav_env.config import check_fields, param
-from uav_env.geometry import box_signed_distance, cylinder_signed_distance
 from uav_env.scenario import occupancy
 from uav_env.scenario.io import validate_scene
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Scene, Vec3
+from uav_env.sim.geometry import box_signed_distance, cylinder_signed_distance
 
 FloatArray = npt.NDArray[np.float64]
 Rect = tuple[float, float, float, float]  # x0, x1, y0, y1, m

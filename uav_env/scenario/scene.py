@@ -1,7 +1,7 @@
 """Scene data types: the map, the mission and the obstacles, as plain frozen data.
 
 A :class:`Scene` is what a scene file (YAML or JSON, see :mod:`uav_env.scenario.io`) holds
-after validation. It knows nothing of PyBullet: :class:`uav_env.world.World` builds collision
+after validation. It knows nothing of PyBullet: :class:`uav_env.sim.world.World` builds collision
 bodies from it. All coordinates are metres in the world frame (x east, y north, z up).
 """
 

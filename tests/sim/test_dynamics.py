@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from uav_env.config import DynamicsConfig
-from uav_env.dynamics import integrate, saturate_norm, step_double_integrator
+from uav_env.sim.dynamics import integrate, saturate_norm, step_double_integrator
 
 
 def test_saturate_norm_scales_long_rows_and_keeps_direction() -> None:
@@ -124,7 +124,7 @@ def _random_bodies(
 
 
 def test_unchecked_variants_equal_the_validated_functions() -> None:
-    from uav_env.dynamics import _integrate_unchecked, _saturate_unchecked
+    from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
 
     rng = np.random.default_rng(3)
     cfg = DynamicsConfig()
@@ -139,7 +139,7 @@ def test_unchecked_variants_equal_the_validated_functions() -> None:
 
 
 def test_single_body_float_step_equals_the_array_step() -> None:
-    from uav_env.dynamics import _step_one
+    from uav_env.sim.dynamics import _step_one
 
     rng = np.random.default_rng(4)
     for k in range(3000):

@@ -30,7 +30,8 @@ import numpy.typing as npt
 import pybullet as p
 
 from uav_env.config import WorldConfig
-from uav_env.geometry import (
+from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
+from uav_env.sim.geometry import (
     Primitive,
     box_aabb,
     box_primitive,
@@ -40,7 +41,6 @@ from uav_env.geometry import (
     read_obj_vertices_faces,
     winding_number,
 )
-from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

@@ -13,16 +13,16 @@ import pybullet as p
 import pytest
 
 from tests.conftest import analytic_distances, make_block_scene
-from uav_env import world as world_module
-from uav_env.geometry import (
+from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Mesh, Scene
+from uav_env.sim import world as world_module
+from uav_env.sim.geometry import (
     box_primitive,
     box_signed_distance,
     cylinder_primitive,
     cylinder_signed_distance,
     primitive_signed_distance,
 )
-from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Mesh, Scene
-from uav_env.world import World
+from uav_env.sim.world import World
 
 # PyBullet's narrowphase answers within a millimetre of the analytic distance here.
 TOL = 2e-3
