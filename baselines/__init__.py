@@ -2,6 +2,6 @@
 
 Planned here: the paper's hierarchical controller — improved-APF formation control with the
 virtual leader and dual-mode switching — as a policy for ``urban_formation_v0``. Its force
-laws already live in :mod:`uav_env.forces`, shared with the environment's virtual leader.
+laws already live in :mod:`uav_env.control.forces`, shared with the environment's virtual leader.
 Nothing is implemented in this package yet.
 """

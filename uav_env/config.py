@@ -476,7 +476,7 @@ class ControllerConfig(Validated):
 
 @dataclass(frozen=True)
 class RewardConfig(Validated):
-    """Weights of the per-agent reward terms (:mod:`uav_env.rewards`)."""
+    """Weights of the per-agent reward terms (:mod:`uav_env.task.rewards`)."""
 
     w_formation: float = param(0.1, doc="penalty per metre of formation error", lo=0.0)
     w_progress: float = param(1.0, doc="reward per metre of leader progress along the path", lo=0.0)

@@ -1,10 +1,11 @@
 """``UAVFormationEnv``: the PettingZoo parallel environment of ``urban_formation_v0``.
 
-A thin shell: it wires the scene and its collision world (:mod:`uav_env.sim.world`), the global
-path (:mod:`uav_env.mission`), the virtual leader (:mod:`uav_env.leader`), the UAV dynamics
-(:mod:`uav_env.sim.dynamics`), sensing and observations (:mod:`uav_env.perception`), rewards
-(:mod:`uav_env.rewards`) and metrics (:mod:`uav_env.metrics`) into the PettingZoo
-``ParallelEnv`` API. It owns no physics and no force law of its own.
+A thin shell: it wires the scene and its collision world (:mod:`uav_env.sim.world`), the
+global path (:mod:`uav_env.guidance.mission`), the virtual leader
+(:mod:`uav_env.guidance.leader`), the UAV dynamics (:mod:`uav_env.sim.dynamics`), sensing and
+observations (:mod:`uav_env.task.observation`), rewards (:mod:`uav_env.task.rewards`) and
+metrics (:mod:`uav_env.task.metrics`) into the PettingZoo ``ParallelEnv`` API. It owns no
+physics and no force law of its own.
 """
 
 from __future__ import annotations
@@ -22,10 +23,9 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from uav_env.config import Config, Validated, load_config, param
-from uav_env.formation import formation_offsets, initial_positions
-from uav_env.leader import GlobalPath, VirtualLeader
-from uav_env.metrics import Trajectory, formation_summary
-from uav_env.mission import (
+from uav_env.control.formation import formation_offsets, initial_positions
+from uav_env.guidance.leader import GlobalPath, VirtualLeader
+from uav_env.guidance.mission import (
     RANDOM_CITY,
     FixedSceneSource,
     Mission,
@@ -33,16 +33,17 @@ from uav_env.mission import (
     MissionSource,
     RandomCitySource,
 )
-from uav_env.perception import (
+from uav_env.render import HumanViewer, RenderConfig, Renderer, display_available
+from uav_env.scenario.scene import Scene
+from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
+from uav_env.task.metrics import Trajectory, formation_summary
+from uav_env.task.observation import (
     ObservationLayout,
     ObservationScale,
     _encode_unchecked,
     lidar_directions,
 )
-from uav_env.render import HumanViewer, RenderConfig, Renderer, display_available
-from uav_env.rewards import _reward_terms_unchecked, _total_unchecked
-from uav_env.scenario.scene import Scene
-from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
+from uav_env.task.rewards import _reward_terms_unchecked, _total_unchecked
 
 if TYPE_CHECKING:
     from uav_env.planning import Planner
@@ -132,7 +133,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     ## Observation Space
 
     ``Box(low, high, (size,), float32)``, the same size for every N, laid out by
-    :class:`uav_env.perception.ObservationLayout` (defaults: 4 neighbours, 4 obstacles,
+    :class:`uav_env.task.observation.ObservationLayout` (defaults: 4 neighbours, 4 obstacles,
     no lidar; 89 entries). Everything is relative to the agent, in the world frame, and
     normalised: errors and leader/target/path offsets by ``obs_scale`` (10 m), velocities by
     v_max, neighbour positions by the communication range ``safety.r_comm``, obstacle points
@@ -160,7 +161,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     ## Rewards
 
-    Per agent, :func:`uav_env.rewards.reward_terms` (weights in
+    Per agent, :func:`uav_env.task.rewards.reward_terms` (weights in
     :class:`~uav_env.config.RewardConfig`): a formation-error penalty, the leader's progress
     along the path, an obstacle-proximity penalty inside r_u, a collision penalty, a control
     penalty on ‖u‖²/u_max² and a goal bonus when the mission ends at the goal. The last
@@ -188,7 +189,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     Every step's ``infos[agent]`` has ``formation_error`` (m), ``min_obstacle_distance`` (m,
     capped at r_u), ``min_neighbour_distance`` (m, inf when alone) and ``collision``; the
-    last step of an episode adds ``"episode"``, the :func:`uav_env.metrics.formation_summary`
+    last step of an episode adds ``"episode"``, the :func:`uav_env.task.metrics.formation_summary`
     of the recorded trajectory.
 
     ## Arguments
@@ -209,7 +210,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     * ``render_mode``: ``None``, ``"rgb_array"`` (uint8 H×W×3) or ``"human"`` (a window).
     * ``config``: a :class:`~uav_env.config.Config` or a YAML/JSON override file.
     * ``episode``, ``mission``, ``render_config``: :class:`EpisodeConfig`,
-      :class:`~uav_env.mission.MissionConfig`, :class:`~uav_env.render.RenderConfig`.
+      :class:`~uav_env.guidance.mission.MissionConfig`, :class:`~uav_env.render.RenderConfig`.
     * ``path``: an explicit (K, 3) global path (fixed scenes only; skips planning).
     * ``planner``: a planner instance used instead of ``mission.planner``.
 
@@ -781,7 +782,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         tr["alive"].append(alive.copy())
 
     def trajectory(self) -> Trajectory:
-        """The current episode so far as a :class:`uav_env.metrics.Trajectory` (copies).
+        """The current episode so far as a :class:`uav_env.task.metrics.Trajectory` (copies).
 
         Raises:
             RuntimeError: before the first :meth:`reset`.

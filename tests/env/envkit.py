@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from uav_env.env import UAVFormationEnv
-from uav_env.mission import MissionConfig
+from uav_env.guidance.mission import MissionConfig
 from uav_env.planning import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Scene
 

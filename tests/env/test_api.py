@@ -26,7 +26,7 @@ from pettingzoo.utils import parallel_to_aec
 from pettingzoo.utils.wrappers import BlackDeathParallelV4
 
 from uav_env.env import EpisodeConfig, UAVFormationEnv
-from uav_env.mission import MissionConfig
+from uav_env.guidance.mission import MissionConfig
 from uav_env.scenario.scene import Scene
 
 from .envkit import SMALL_PATH, SMALL_SCENE, StraightLinePlanner, env_module
@@ -131,7 +131,7 @@ def test_render(scenario: str, n: int, monkeypatch: pytest.MonkeyPatch) -> None:
 def test_module_max_cycles_with_default_factories(monkeypatch: pytest.MonkeyPatch) -> None:
     """``max_cycles_test(urban_formation_v0)`` itself, with planning replaced by a line."""
     from uav_env import urban_formation_v0
-    from uav_env.mission import path_cache
+    from uav_env.guidance.mission import path_cache
 
     path_cache().clear()
     planner = StraightLinePlanner()

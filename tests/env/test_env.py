@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from uav_env import urban_formation_v0
+from uav_env.control.formation import formation_offsets
 from uav_env.env import EpisodeConfig, UAVFormationEnv
-from uav_env.formation import formation_offsets
 from uav_env.scenario.scene import Box
 
 from .envkit import SMALL_PATH, SMALL_SCENE, make_small_env
@@ -487,14 +487,14 @@ def test_trajectory_records_every_step(small_env: UAVFormationEnv) -> None:
 
 
 def _fresh_caches() -> None:
-    from uav_env import mission
+    from uav_env.guidance import mission
 
     mission.path_cache().clear()
     mission._DISK_CACHES.clear()
 
 
 def test_global_path_is_planned_once_per_scene_and_seed() -> None:
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -515,7 +515,7 @@ def test_global_path_is_planned_once_per_scene_and_seed() -> None:
 
 
 def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -531,7 +531,7 @@ def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
 
 
 def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -552,7 +552,7 @@ def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
 
 
 def test_planning_failure_names_scene_and_planner() -> None:
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -566,7 +566,7 @@ def test_planning_failure_names_scene_and_planner() -> None:
 
 
 def test_scene_key_ignores_source_and_sees_content(tmp_path: Any) -> None:
-    from uav_env.mission import scene_key
+    from uav_env.guidance.mission import scene_key
 
     same = dataclasses.replace(SMALL_SCENE, source=tmp_path / "x.yaml")
     moved = dataclasses.replace(SMALL_SCENE, goal=(35.0, 10.0, 5.0))
@@ -575,8 +575,8 @@ def test_scene_key_ignores_source_and_sees_content(tmp_path: Any) -> None:
 
 
 def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
-    from uav_env import mission
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance import mission
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -603,8 +603,8 @@ def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.MonkeyPatch) -> None:
-    from uav_env import mission
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance import mission
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -626,8 +626,8 @@ def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.Mon
 
 
 def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.MonkeyPatch) -> None:
-    from uav_env import mission
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance import mission
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -660,7 +660,7 @@ def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.Monkey
 @pytest.mark.slow
 def test_registered_planner_gives_a_free_path_on_paper_urban() -> None:
     """Through the registry with a real planner (RRT*, N_max = 7000): a collision-free path."""
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance.mission import MissionConfig
     from uav_env.scenario.io import get_scene
 
     scene = get_scene("paper_urban")
@@ -698,7 +698,7 @@ def test_lidar_sees_the_nearby_building() -> None:
         lidar = env.layout.decode(obs["uav_2"])["lidar"]
         assert lidar.shape == (64,) and np.all((lidar >= 0) & (lidar <= 1))
         # the box face is 0.5 m away along -y: the ray closest to -y hits at ≈ 0.5 / 10 m
-        from uav_env.perception import lidar_directions
+        from uav_env.task.observation import lidar_directions
 
         dirs = lidar_directions(64)
         k = int(np.argmax(dirs @ np.array([0.0, -1.0, 0.0])))
@@ -770,8 +770,8 @@ def test_unknown_reset_option_warns(small_env: UAVFormationEnv) -> None:
 
 
 def test_reset_city_option(monkeypatch: pytest.MonkeyPatch) -> None:
-    from uav_env import mission
-    from uav_env.mission import MissionConfig
+    from uav_env.guidance import mission
+    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -834,9 +834,9 @@ def test_scenario_from_a_scene_file(as_str: bool) -> None:
 
 def test_step_equals_the_validated_functions_on_the_env_state() -> None:
     from uav_env.config import Config, override
-    from uav_env.perception import ObservationScale, encode_observations, lidar_directions
-    from uav_env.rewards import reward_terms, total_reward
     from uav_env.sim.dynamics import integrate, saturate_norm
+    from uav_env.task.observation import ObservationScale, encode_observations, lidar_directions
+    from uav_env.task.rewards import reward_terms, total_reward
 
     cfg = override(Config(), {"env": {"n_lidar": 6, "k_neighbours": 2}})
     env = UAVFormationEnv(CRASH_SCENE, 4, path=SMALL_PATH, config=cfg, max_cycles=60)

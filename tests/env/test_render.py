@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import uav_env.env as env_module
-from uav_env.recording import (
+from uav_env.render import _UAV_COLOURS, RenderConfig, Renderer
+from uav_env.task.recording import (
     CSV_COLUMNS,
     VideoRecorder,
     load_trajectory_npz,
@@ -18,7 +19,6 @@ from uav_env.recording import (
     save_trajectory_npz,
     write_video,
 )
-from uav_env.render import _UAV_COLOURS, RenderConfig, Renderer
 
 from .envkit import SMALL_SCENE, make_small_env
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from uav_env.config import SafetyConfig
-from uav_env.metrics import (
+from uav_env.task.metrics import (
     MetricsConfig,
     Trajectory,
     formation_summary,
@@ -226,7 +226,7 @@ def test_single_uav_and_single_step() -> None:
 
 
 def test_component_norms_equal_linalg_norm() -> None:
-    from uav_env.metrics import _norm3
+    from uav_env.task.metrics import _norm3
 
     rng = np.random.default_rng(0)
     d = rng.normal(size=(50, 30, 3)) * rng.choice([1e-3, 1.0, 1e3], size=(50, 30, 1))

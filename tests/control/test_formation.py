@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from uav_env.formation import (
+from uav_env.control.formation import (
     FORMATION_SHAPES,
     formation_offsets,
     initial_positions,

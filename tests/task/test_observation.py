@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uav_env.config import DynamicsConfig, SafetyConfig
-from uav_env.perception import (
+from uav_env.task.observation import (
     NAMES,
     ObservationLayout,
     ObservationScale,
@@ -269,7 +269,7 @@ def test_layout_rejects_bad_counts(bad: Any) -> None:
 
 @pytest.mark.parametrize("n", [1, 2, 5, 9, 20])
 def test_unchecked_encoder_equals_the_validated_one(n: int) -> None:
-    from uav_env.perception import _encode_unchecked
+    from uav_env.task.observation import _encode_unchecked
 
     rng = np.random.default_rng(n)
     for trial in range(40):

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from uav_env.config import DynamicsConfig, LeaderConfig
-from uav_env.formation import formation_offsets
-from uav_env.leader import GlobalPath, LeaderExtraConfig, VirtualLeader, lookahead_step
+from uav_env.control.formation import formation_offsets
+from uav_env.guidance.leader import GlobalPath, LeaderExtraConfig, VirtualLeader, lookahead_step
 
 L_PATH = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0]])
 NO_OBS = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool))
@@ -325,7 +325,7 @@ def test_windowed_nearest_equals_masking_every_segment() -> None:
 
 
 def test_lookahead_per_vertex_equals_lookahead_step() -> None:
-    from uav_env.leader import _lookahead_steps
+    from uav_env.guidance.leader import _lookahead_steps
 
     theta = np.linspace(0.0, 3.0, 30) ** 2
     path = GlobalPath(np.stack([np.cos(theta), np.sin(theta), theta], axis=1))

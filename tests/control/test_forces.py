@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uav_env.config import ControllerConfig
-from uav_env.forces import (
+from uav_env.control.forces import (
     ForceNumerics,
     apf_gradient_force,
     apf_potential,
@@ -319,7 +319,7 @@ def test_consensus_rejects_bad_adjacency() -> None:
 
 @pytest.mark.parametrize("k", [0, 1, 4, 7, 8, 9, 13])
 def test_single_point_apf_equals_the_general_path(k: int) -> None:
-    from uav_env.forces import _apf_one
+    from uav_env.control.forces import _apf_one
 
     rng = np.random.default_rng(k)
     for trial in range(400):

@@ -4,7 +4,7 @@
   writes them with imageio: ``.gif`` always works (Pillow), ``.mp4`` needs the optional
   ``imageio-ffmpeg`` package.
 * :func:`save_trajectory_npz` / :func:`load_trajectory_npz` store a
-  :class:`uav_env.metrics.Trajectory` losslessly; :func:`save_trajectory_csv` writes one row
+  :class:`uav_env.task.metrics.Trajectory` losslessly; :func:`save_trajectory_csv` writes one row
   per (time step, UAV) for spreadsheets and plotting tools.
 """
 
@@ -19,7 +19,7 @@ from typing import Any, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.metrics import Trajectory
+from uav_env.task.metrics import Trajectory
 
 ImageArray = npt.NDArray[np.uint8]
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uav_env.config import RewardConfig, SafetyConfig
-from uav_env.rewards import TERMS, reward_terms, total_reward
+from uav_env.task.rewards import TERMS, reward_terms, total_reward
 
 CFG = RewardConfig()
 SAFETY = SafetyConfig()  # r_u 5, δ_safe 0.8
@@ -93,7 +93,7 @@ def test_reward_terms_reject_bad_input(change: dict[str, Any], match: str) -> No
 
 
 def test_unchecked_variants_equal_the_validated_functions() -> None:
-    from uav_env.rewards import _reward_terms_unchecked, _total_unchecked
+    from uav_env.task.rewards import _reward_terms_unchecked, _total_unchecked
 
     rng = np.random.default_rng(0)
     for n in (1, 3, 20):

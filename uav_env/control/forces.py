@@ -1,8 +1,8 @@
 """Force laws of the local cooperative controller (SPEC §3, paper §3.2).
 
-Shared by the env's virtual leader (:mod:`uav_env.leader`) and the scripted baseline, so each
-law lives once. All functions are pure and vectorised over the N UAVs; inputs and outputs are
-world frame, SI units; forces are accelerations (m/s², unit mass).
+Shared by the env's virtual leader (:mod:`uav_env.guidance.leader`) and the scripted
+baseline, so each law lives once. All functions are pure and vectorised over the N UAVs;
+inputs and outputs are world frame, SI units; forces are accelerations (m/s², unit mass).
 
 * :func:`obstacle_force` — improved APF with goal-attraction factor and velocity-adaptive gain
   **[reconstruction]** (SPEC §3): for ``0 < ρ_o = ‖p − p_o‖ ≤ r_u``::

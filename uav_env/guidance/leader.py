@@ -6,7 +6,7 @@ nearest point, point at arc length). :func:`lookahead_step` is the curvature-dri
 
     v̇_0 = −γ1 v_0 + F_att + F_rep + F_form
     F_att  = k_att (s_local − p_0)
-    F_rep  = Σ_o −∇U_o  (improved APF of :mod:`uav_env.forces`, gain k_rep)
+    F_rep  = Σ_o −∇U_o  (improved APF of :mod:`uav_env.control.forces`, gain k_rep)
     F_form = k_form (c − p_0),  c = (1/N) Σ_i (p_i − d_i)                      [reconstruction]
     k_form = k_form0 exp(−γ2 / ‖p_0 − p_goal‖) while ‖p_0 − p_goal‖ > δ_goal, else 0
 
@@ -25,7 +25,7 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from uav_env.config import DynamicsConfig, LeaderConfig, Validated, param
-from uav_env.forces import _apf_one, _check_apf_inputs
+from uav_env.control.forces import _apf_one, _check_apf_inputs
 from uav_env.sim.dynamics import _step_one
 
 FloatArray = npt.NDArray[np.float64]
