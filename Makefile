@@ -28,7 +28,7 @@ test-fast: $(VENV)/.stamp-dev
 	$(BIN)/python -m pytest -n 2 -q -m 'not slow'
 
 demo: $(VENV)/.stamp-base
-	$(BIN)/python -m scripts.demo --out runs/demo
+	$(BIN)/uav-formation demo --out runs/demo
 
 lint: $(VENV)/.stamp-dev
 	$(BIN)/ruff check $(SRC)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from scripts import cli, demo
+from uav_env.cli import demo, main
 
 
 def test_demo_writes_pictures_summary_and_config(tmp_path: Path) -> None:
@@ -26,12 +26,20 @@ def test_demo_writes_pictures_summary_and_config(tmp_path: Path) -> None:
 
 
 def test_cli_dispatches_and_rejects_unknown_commands(capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["nope"]) == 2
+    assert main.main(["nope"]) == 2
     assert "unknown command 'nope'" in capsys.readouterr().out
     with pytest.raises(SystemExit) as exc:
-        cli.main(["plan", "--help"])
+        main.main(["plan", "--help"])
     assert exc.value.code == 0
     assert "--planner" in capsys.readouterr().out
+
+
+def test_cli_runs_the_checkout_benchmarks(capsys: pytest.CaptureFixture[str]) -> None:
+    # the benchmarks are scripts of the checkout, not an installed package
+    with pytest.raises(SystemExit) as exc:
+        main.main(["bench-world", "--help"])
+    assert exc.value.code == 0
+    assert "--repeats" in capsys.readouterr().out
 
 
 def test_bench_planners_problem_takes_the_set_margin_and_goal_tolerance() -> None:

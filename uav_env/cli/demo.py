@@ -1,6 +1,6 @@
 """The main job on the shipped defaults: load ``paper_urban``, summarise it, plan it, draw it.
 
-    python -m scripts.demo [--scene paper_urban] [--config overrides.yaml] [--out runs/demo]
+    uav-formation demo [--scene paper_urban] [--config overrides.yaml] [--out runs/demo]
 
 Writes ``scene_top.png``, ``scene_3d.png``, ``path.csv``, ``summary.json`` and the resolved
 ``config.yaml`` to ``--out``.

@@ -179,15 +179,15 @@ def plot_ablation_bars(
     """One bar chart per metric: mean over solved runs of each group, 95 % CI error bars.
 
     Args:
-        records: :class:`~uav_env.planning.experiments.RunRecord` items.
+        records: :class:`~uav_env.experiments.planning.RunRecord` items.
         path: output file.
         groups: bar order (default: labels in order of appearance).
-        metrics: metric fields (keys of :data:`~uav_env.planning.experiments.METRICS`).
+        metrics: metric fields (keys of :data:`~uav_env.experiments.planning.METRICS`).
 
     Raises:
         ValueError: an unknown metric.
     """
-    from uav_env.planning.experiments import METRICS, summarize
+    from uav_env.experiments.planning import METRICS, summarize
 
     for m in metrics:
         if m not in METRICS:

@@ -16,9 +16,7 @@ import pytest
 from scipy import stats
 
 from uav_env.config import PlannerConfig, load_config, read_mapping
-from uav_env.planning import PLANNERS, make_planner
-from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
-from uav_env.planning.experiments import (
+from uav_env.experiments.planning import (
     ABLATION_GROUPS,
     CSV_COLUMNS,
     EXPERIMENT_OUTPUTS,
@@ -39,12 +37,14 @@ from uav_env.planning.experiments import (
     table3_markdown,
     welch_p_value,
 )
-from uav_env.planning.plots import (
+from uav_env.experiments.plots import (
     plot_ablation_bars,
     plot_paths_3d,
     plot_paths_top,
     plot_tree_growth,
 )
+from uav_env.planning import PLANNERS, make_planner
+from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.scenario.scene import Box, Formation, Scene
 from uav_env.sim.world import World
 
@@ -178,7 +178,7 @@ def test_tables_layout() -> None:
 
 
 def test_csv_round_trip_and_bad_header(tmp_path: Path) -> None:
-    from uav_env.planning.experiments import write_runs_csv
+    from uav_env.experiments.planning import write_runs_csv
 
     recs = [_record("a", 0, 10.0), _record("a", 1, 0.0, solved=False)]
     f = write_runs_csv(recs, tmp_path / "runs.csv")
@@ -418,7 +418,7 @@ def _cli_inputs(tmp_path: Path, **runs: str) -> tuple[Path, dict[str, Path]]:
 
 
 def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from scripts import experiment, plan
+    from uav_env.cli import experiment, plan
 
     scene_file, runs = _cli_inputs(tmp_path, small=SMALL_RUN)
     overrides = runs["small"]
@@ -588,7 +588,7 @@ def test_run_files_carry_planner_options(tmp_path: Path) -> None:
 def test_cli_reads_planner_options_from_the_run_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from scripts import experiment
+    from uav_env.cli import experiment
 
     options = "planner_options:\n  bit_star: {batch_size: 7}\n  rrt_star_apf: {k_apf: 2.0}\n"
     scene_file, runs = _cli_inputs(tmp_path, run=SMALL_RUN + options)
@@ -611,7 +611,7 @@ def test_cli_reads_planner_options_from_the_run_file(
 def test_cli_usage_errors_exit_2_before_anything_is_written(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from scripts import experiment, plan
+    from uav_env.cli import experiment, plan
 
     scene_file, runs = _cli_inputs(
         tmp_path, small=SMALL_RUN, crowded=SMALL_RUN.replace("delta_safe: 0.5", "delta_safe: 13.0")
@@ -664,7 +664,7 @@ def test_cli_usage_errors_exit_2_before_anything_is_written(
 def test_plan_rerun_removes_the_path_file_of_a_planner_that_no_longer_solves(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from scripts import plan
+    from uav_env.cli import plan
 
     scene_file, runs = _cli_inputs(
         tmp_path, ok=SMALL_RUN, none=SMALL_RUN.replace("n_max: 150", "n_max: 0")
@@ -691,7 +691,7 @@ def test_an_unguarded_script_fails_with_a_hint_instead_of_hanging(tmp_path: Path
     script = tmp_path / "unguarded.py"
     script.write_text(
         "from uav_env.config import PlannerConfig\n"
-        "from uav_env.planning.experiments import run_planner_experiment\n"
+        "from uav_env.experiments.planning import run_planner_experiment\n"
         "run_planner_experiment('paper_urban', ['rrt_star'], seeds=2, processes=2,\n"
         "                       config=PlannerConfig(n_max=10))\n"
     )

@@ -695,7 +695,7 @@ def run_planner_experiment(
         if reference in planners and len(planners) > 1:
             (out / "table3.md").write_text(table3_markdown(records, reference, planners), "utf-8")
         if plots:
-            from uav_env.planning.plots import plot_paths_3d, plot_paths_top
+            from uav_env.experiments.plots import plot_paths_3d, plot_paths_top
 
             paths = first_paths(records)
             plot_paths_top(scene, paths, out / "paths_top.png")
@@ -911,7 +911,7 @@ def run_ablation_experiment(
         _write_common(out, records, cfg, wcfg, meta)
         (out / "table4.md").write_text(table4_markdown(records, groups), "utf-8")
         if plots:
-            from uav_env.planning.plots import plot_ablation_bars
+            from uav_env.experiments.plots import plot_ablation_bars
 
             plot_ablation_bars(records, out / "ablation.png", groups=groups)
     return records

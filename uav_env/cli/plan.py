@@ -1,10 +1,10 @@
 """Plan one mission with one or more planners and draw the result.
 
-    python -m scripts.plan --scene paper_urban --planner dasrrt_star --seed 0 --out runs/plan
-    python -m scripts.plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
-    python -m scripts.plan --planner rrt_star_apf --option rrt_star_apf.k_apf=2.0
+    uav-formation plan --scene paper_urban --planner dasrrt_star --seed 0 --out runs/plan
+    uav-formation plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
+    uav-formation plan --planner rrt_star_apf --option rrt_star_apf.k_apf=2.0
 
-``--config`` is a run file of :func:`uav_env.planning.experiments.load_run_config` (the
+``--config`` is a run file of :func:`uav_env.experiments.planning.load_run_config` (the
 :class:`uav_env.config.Config` groups and ``planner_options``); ``--option`` overrides one of
 the latter.
 
@@ -29,15 +29,15 @@ import numpy as np
 from tqdm import tqdm
 
 from uav_env.config import save_config
-from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
-from uav_env.planning.experiments import (
+from uav_env.experiments.planning import (
     check_output_dir,
     check_unique,
     prepare_output_dir,
     resolve_run,
 )
+from uav_env.experiments.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
+from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.metrics import check_path, path_metrics
-from uav_env.planning.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.scenario.io import get_scene
 from uav_env.sim.world import World
 

@@ -1,14 +1,14 @@
 """Monte Carlo planner experiments of paper Tables 2–4; results under ``runs/<name>/``.
 
-    python -m scripts.experiment planners --scene paper_urban --seeds 50 --processes 2 --name cmp
-    python -m scripts.experiment planners --planners rrt_star bit_star dasrrt_star --seeds 5
-    python -m scripts.experiment ablation --scene paper_urban --seeds 50 --name ablation
-    python -m scripts.experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
+    uav-formation experiment planners --scene paper_urban --seeds 50 --processes 2 --name cmp
+    uav-formation experiment planners --planners rrt_star bit_star dasrrt_star --seeds 5
+    uav-formation experiment ablation --scene paper_urban --seeds 50 --name ablation
+    uav-formation experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
 
 ``--config`` takes the YAML/JSON overrides of :class:`uav_env.config.Config` (its ``planner``
 group: the common parameters, DASRRT*'s modules and reconstruction choices) and, under
 ``planner_options``, the comparison planners' own parameters by planner name
-(:func:`uav_env.planning.experiments.load_run_config`); ``--option PLANNER.OPTION=VALUE``
+(:func:`uav_env.experiments.planning.load_run_config`); ``--option PLANNER.OPTION=VALUE``
 sets one of those on the command line (Informed RRT*'s ``p_g``, RRT*-APF's ``k_apf``, BIT*'s
 ``batch_size``, OMPL's ``simplify`` ...), repeatable, over the file's.
 
@@ -32,8 +32,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from uav_env.config import Config
-from uav_env.planning import PLANNERS
-from uav_env.planning.experiments import (
+from uav_env.experiments.planning import (
     ABLATION_GROUPS,
     check_output_dir,
     check_run,
@@ -42,6 +41,7 @@ from uav_env.planning.experiments import (
     run_ablation_experiment,
     run_planner_experiment,
 )
+from uav_env.planning import PLANNERS
 
 DEFAULT_PLANNERS = (
     "rrt_star",

@@ -1,0 +1,58 @@
+"""``uav-formation``: one command for the project's entry points.
+
+    uav-formation demo [...]                       # uav_env.cli.demo
+    uav-formation plan [...]                       # uav_env.cli.plan
+    uav-formation experiment planners|ablation ... # uav_env.cli.experiment
+    uav-formation bench-world|bench-planners|bench-env [...]   # scripts/bench_*.py
+
+Each subcommand forwards its remaining arguments to its module's ``main``; ``--help`` works
+on each. The benchmarks are scripts of a source checkout (``scripts/bench_*.py``), run from
+there.
+"""
+
+from __future__ import annotations
+
+import importlib
+import runpy
+import sys
+from pathlib import Path
+
+COMMANDS = {
+    "demo": "uav_env.cli.demo",
+    "plan": "uav_env.cli.plan",
+    "experiment": "uav_env.cli.experiment",
+}
+#: benchmark subcommands -> scripts of the checkout (not installed: they are not a package)
+BENCHMARKS = {
+    "bench-world": "bench_world.py",
+    "bench-planners": "bench_planners.py",
+    "bench-env": "bench_env.py",
+}
+SCRIPTS_DIR = Path(__file__).resolve().parents[2] / "scripts"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Dispatch ``argv[0]`` to its script's ``main``; return the exit status."""
+    args = sys.argv[1:] if argv is None else argv
+    known = [*COMMANDS, *BENCHMARKS]
+    if not args or args[0] in ("-h", "--help") or args[0] not in known:
+        print(__doc__.strip())
+        if args and args[0] not in ("-h", "--help"):
+            print(f"\nunknown command {args[0]!r}; known: {', '.join(known)}")
+            return 2
+        return 0 if args else 2
+    sys.argv = [f"uav-formation {args[0]}", *args[1:]]
+    if args[0] in BENCHMARKS:
+        script = SCRIPTS_DIR / BENCHMARKS[args[0]]
+        if not script.is_file():
+            print(f"uav-formation {args[0]}: needs a source checkout ({script} not found)")
+            return 2
+        globs = runpy.run_path(str(script), run_name="uav_formation_bench")
+        return int(globs["main"]() or 0)
+    module = importlib.import_module(COMMANDS[args[0]])
+    status = module.main()  # each command's argparse reads the sys.argv set above
+    return int(status or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
