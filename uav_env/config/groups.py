@@ -1,90 +1,16 @@
-"""Typed, frozen configuration of every parameter group, with YAML/JSON overrides.
+"""The groups of the configuration tree, each a frozen, validated dataclass, and
+:class:`Config`, the tree itself.
 
-Each field is declared with :func:`param`, which records the paper's symbol, the unit, the
-equation or table it comes from and the admissible range. Defaults are the paper's printed
-values (``../shared/SPEC.md``); the gains the paper does not print are ours, chosen and
-documented here.
-
-Overrides come from a YAML or JSON mapping whose top-level keys are the group names of
-:class:`Config` (``world``, ``planner``, ...)::
-
-    planner:
-      n_max: 3000
-      module_d: false
-    dynamics:
-      dt: 0.02
-
-An unknown key, a wrong type or an out-of-range value raises ``ValueError`` naming the key and
-the file. Use :func:`load_config` to read a file and :func:`save_config` to write the resolved
-configuration next to a run's results.
+Every field records the paper's symbol, unit, equation and admissible range (:func:`param`).
+Defaults are the paper's printed values; the gains the paper does not print are ours,
+chosen and documented here.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-import json
-import math
-import typing
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, TypeVar
 
-import yaml
-
-T = TypeVar("T")
-
-
-def param(
-    default: Any,
-    *,
-    doc: str,
-    symbol: str = "",
-    unit: str = "",
-    eq: str = "",
-    lo: float | None = None,
-    hi: float | None = None,
-    lo_open: bool = False,
-    choices: tuple[str, ...] | None = None,
-) -> Any:
-    """Declare a configuration field with its documentation and admissible range.
-
-    Args:
-        default: default value (the paper's where printed).
-        doc: what the parameter does.
-        symbol: the paper's symbol, e.g. ``"δ_max"``.
-        unit: SI unit, ``""`` for dimensionless.
-        eq: the equation / table / section it belongs to.
-        lo: lower bound (inclusive unless ``lo_open``).
-        hi: upper bound (inclusive).
-        lo_open: whether ``lo`` itself is excluded.
-        choices: the admissible values of a string field.
-    """
-    meta: dict[str, Any] = {"doc": doc, "symbol": symbol, "unit": unit, "eq": eq}
-    meta.update(lo=lo, hi=hi, lo_open=lo_open, choices=choices)
-    if isinstance(default, (list, dict)):
-        raise TypeError("mutable defaults are not allowed; use a tuple")
-    if choices is not None and not isinstance(default, str):
-        raise TypeError("choices apply to string fields only")
-    return field(default=default, metadata=meta)
-
-
-class Validated:
-    """Mixin for frozen config dataclasses: every field is checked on construction.
-
-    A value of the wrong type, a non-finite number or one outside the field's declared range
-    raises ``ValueError`` naming ``ClassName.field``; ints given for float fields become
-    floats. Subclasses with constraints between fields extend :meth:`__post_init__`.
-    """
-
-    def __post_init__(self) -> None:
-        check_fields(self, where=f"{type(self).__name__}.")
-
-
-# --------------------------------------------------------------------------------------------
-# Groups
-# --------------------------------------------------------------------------------------------
+from uav_env.config.schema import Validated, param
 
 
 @dataclass(frozen=True)
@@ -187,6 +113,8 @@ STEP_MODES = ("paper", "fallback")
 @dataclass(frozen=True)
 class PlannerConfig(Validated):
     """Common RRT*-family parameters and the DASRRT* modules (SPEC §2, paper Table 1)."""
+
+    ordered = (("delta_min", "delta_max"),)
 
     n_max: int = param(7000, doc="iterations", symbol="N_max", eq="§5.1.1", lo=0)
     delta_max: float = param(
@@ -350,6 +278,8 @@ class PlannerConfig(Validated):
 class LeaderConfig(Validated):
     """Virtual leader and local-target selection (SPEC §4, paper §3.3)."""
 
+    ordered = (("ds_min", "ds_max"),)
+
     gamma1: float = param(1.2, doc="velocity damping", symbol="γ1", unit="1/s", eq="§3.3.1", lo=0.0)
     k_att: float = param(
         0.8, doc="attraction to the local target", symbol="k_att", unit="1/s²", eq="§3.3.1", lo=0.0
@@ -410,6 +340,8 @@ class LeaderConfig(Validated):
 @dataclass(frozen=True)
 class ControllerConfig(Validated):
     """Improved-APF formation controller and dual-mode switching (SPEC §3–§4)."""
+
+    ordered = (("k1min", "k1max"),)
 
     k1c: float = param(0.02, doc="inter-UAV barrier gain", symbol="k1c", eq="§3.2.1", lo=0.0)
     k2c: float = param(
@@ -514,237 +446,9 @@ class Config:
     env: EnvConfig = field(default_factory=EnvConfig)
 
 
-# --------------------------------------------------------------------------------------------
-# Overrides
-# --------------------------------------------------------------------------------------------
-
-
-@functools.cache
-def _hints(cls: type) -> dict[str, Any]:
-    """The resolved field types of a config class (cached: resolving them is slow)."""
-    return typing.get_type_hints(cls)
-
-
-def _check_value(cls: type, f: dataclasses.Field[Any], value: Any, where: str) -> Any:
-    """Return ``value`` converted to the field's type, or raise ``ValueError``."""
-    hint = _hints(cls)[f.name]
-    key = f"{where}{f.name}"
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ValueError(f"{key}: expected a boolean, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"{key}: expected an integer, got {value!r}")
-    elif hint is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{key}: expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError(f"{key}: expected a finite number, got {value!r}")
-    elif hint is str:
-        if not isinstance(value, str):
-            raise ValueError(f"{key}: expected a string, got {value!r}")
-        choices = f.metadata.get("choices")
-        if choices is not None and value not in choices:
-            raise ValueError(f"{key}: {value!r} is not one of {', '.join(choices)}")
-        return value
-    else:  # pragma: no cover - every field is bool/int/float/str
-        raise ValueError(f"{key}: unsupported field type {hint}")
-    lo, hi, lo_open = f.metadata.get("lo"), f.metadata.get("hi"), f.metadata.get("lo_open")
-    if lo is not None and (value < lo or (lo_open and value == lo)):
-        op = ">" if lo_open else "≥"
-        raise ValueError(f"{key}: {value!r} out of range, must be {op} {lo}")
-    if hi is not None and value > hi:
-        raise ValueError(f"{key}: {value!r} out of range, must be ≤ {hi}")
-    return value
-
-
-def override(obj: T, values: Mapping[str, Any], *, where: str = "") -> T:
-    """Return a copy of the dataclass ``obj`` with ``values`` applied, validated.
-
-    Nested dataclass fields take nested mappings. ``where`` prefixes key names in errors
-    (e.g. ``"run.yaml: planner."``).
-
-    Raises:
-        ValueError: unknown key, wrong type or out-of-range value, naming the key.
-    """
-    if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
-        raise TypeError("override() needs a dataclass instance")
-    if not isinstance(values, Mapping):
-        raise ValueError(f"{where or 'config'}: expected a mapping, got {type(values).__name__}")
-    fields = {f.name: f for f in dataclasses.fields(obj)}
-    changes: dict[str, Any] = {}
-    for key, value in values.items():
-        if key not in fields:
-            known = ", ".join(sorted(fields))
-            raise ValueError(f"{where}{key}: unknown key (known: {known})")
-        current = getattr(obj, key)
-        if dataclasses.is_dataclass(current):
-            if value is None:  # an empty group (``planner:`` alone) changes nothing
-                continue
-            if not isinstance(value, Mapping):
-                raise ValueError(
-                    f"{where}{key}: expected a mapping of its fields, got {type(value).__name__}"
-                )
-            changes[key] = override(current, value, where=f"{where}{key}.")
-        else:
-            changes[key] = _check_value(type(obj), fields[key], value, where)
-    merged = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)} | changes
-    _cross_check(type(obj), merged, where)
-    return dataclasses.replace(obj, **changes)
-
-
-def check_fields(obj: Any, where: str = "") -> None:
-    """Raise ``ValueError`` unless every scalar field of ``obj`` has its type and range.
-
-    Nested config groups are checked when they are built; ints in float fields are
-    converted in place (the dataclass is frozen, so through ``object.__setattr__``).
-    """
-    values = {}
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        if dataclasses.is_dataclass(value):
-            continue
-        checked = _check_value(type(obj), f, value, where)
-        if checked is not value:
-            object.__setattr__(obj, f.name, checked)
-        values[f.name] = checked
-    _cross_check(type(obj), values, where)
-
-
-def _cross_check(cls: type, v: Mapping[str, Any], where: str) -> None:
-    """Constraints between fields of one group (``v``: field values by name)."""
-    pairs = {
-        LeaderConfig: ("ds_min", "ds_max"),
-        PlannerConfig: ("delta_min", "delta_max"),
-        ControllerConfig: ("k1min", "k1max"),
-    }
-    if cls in pairs:
-        small, large = pairs[cls]
-        if v[small] > v[large]:
-            raise ValueError(f"{where}{small}: {v[small]} exceeds {large} {v[large]}")
-
-
-def _check_yaml_duplicate_keys(path: Path, text: str) -> None:
-    """Reject duplicate mapping keys, which a YAML load silently collapses (last one wins).
-
-    Runs the (C, when available) composer only: no Python objects are constructed.
-
-    Raises:
-        ValueError: ``"<file>:<line>: duplicate key '<key>'"``.
-    """
-    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-    root = yaml.compose(text, Loader=loader)
-    stack: list[yaml.Node] = [root] if root is not None else []
-    visited: set[int] = set()  # aliases make the node graph a DAG, or even cyclic
-    while stack:
-        node = stack.pop()
-        if id(node) in visited:
-            continue
-        visited.add(id(node))
-        if isinstance(node, yaml.MappingNode):
-            seen: set[str] = set()
-            for key, value in node.value:
-                if isinstance(key, yaml.ScalarNode):
-                    if key.value in seen:
-                        line = key.start_mark.line + 1
-                        raise ValueError(f"{path}:{line}: duplicate key {key.value!r}")
-                    seen.add(key.value)
-                stack.extend((key, value))
-        elif isinstance(node, yaml.SequenceNode):
-            stack.extend(node.value)
-
-
-def _json_pairs_without_duplicates(path: Path) -> Any:
-    """A ``json.loads`` ``object_pairs_hook`` rejecting duplicate keys (JSON keeps the last).
-
-    Raises:
-        ValueError: ``"<file>: duplicate key '<key>'"``.
-    """
-
-    def pairs(items: list[tuple[str, Any]]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for key, value in items:
-            if key in out:
-                raise ValueError(f"{path}: duplicate key {key!r}")
-            out[key] = value
-        return out
-
-    return pairs
-
-
-def read_mapping(path: str | Path) -> dict[str, Any]:
-    """Read a YAML (``.yaml``/``.yml``) or JSON (``.json``) file holding a mapping.
-
-    Raises:
-        ValueError: unreadable file, bad syntax, a duplicate key (plain parsers silently keep
-            the last one), unknown extension or not a mapping; the message names the file
-            (and the line of a duplicate YAML key).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read file ({exc.strerror})") from exc
-    suffix = path.suffix.lower()
-    try:
-        if suffix in (".yaml", ".yml"):
-            # a safe loader only: the C one when PyYAML has it, else the pure-Python one
-            data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
-            _check_yaml_duplicate_keys(path, text)
-        elif suffix == ".json":
-            data = json.loads(text, object_pairs_hook=_json_pairs_without_duplicates(path))
-        else:
-            raise ValueError(f"{path}: unknown extension {suffix!r} (use .yaml, .yml or .json)")
-    except (yaml.YAMLError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: cannot parse: {exc}") from exc
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: top level must be a mapping, got {type(data).__name__}")
-    return data
-
-
-def load_config(path: str | Path | None = None, base: Config | None = None) -> Config:
-    """Load overrides from a YAML/JSON file on top of ``base`` (default: the paper's values).
-
-    Raises:
-        ValueError: naming the file and the offending key.
-    """
-    cfg = base if base is not None else Config()
-    if path is None:
-        return cfg
-    return override(cfg, read_mapping(path), where=f"{path}: ")
-
-
-def to_dict(obj: Any) -> dict[str, Any]:
-    """The configuration as a plain nested mapping (YAML/JSON serialisable)."""
-    return dataclasses.asdict(obj)
-
-
-def save_config(cfg: Any, path: str | Path) -> Path:
-    """Write the resolved configuration to ``path`` (YAML or JSON by extension)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = to_dict(cfg)
-    if path.suffix.lower() == ".json":
-        path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    else:
-        path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    return path
-
-
-def describe(cls: type) -> list[dict[str, Any]]:
-    """One row per field of the config class ``cls``: name, default, symbol, unit, eq, doc."""
-    rows = []
-    for f in dataclasses.fields(cls):
-        default = f.default if f.default is not dataclasses.MISSING else None
-        rows.append({"name": f.name, "default": default, **dict(f.metadata)})
-    return rows
-
-
 __all__ = [
+    "FOCUS_OUT_OF_BOX",
+    "STEP_MODES",
     "Config",
     "ControllerConfig",
     "DynamicsConfig",
@@ -753,14 +457,5 @@ __all__ = [
     "PlannerConfig",
     "RewardConfig",
     "SafetyConfig",
-    "Validated",
     "WorldConfig",
-    "check_fields",
-    "describe",
-    "load_config",
-    "override",
-    "param",
-    "read_mapping",
-    "save_config",
-    "to_dict",
 ]

@@ -1,0 +1,64 @@
+"""The one configuration tree: typed, frozen, validated groups with YAML/JSON overrides.
+
+Each field is declared with :func:`param`, which records the paper's symbol, the unit, the
+equation or table it comes from and the admissible range. Defaults are the paper's printed
+values; the gains the paper does not print are ours, chosen and documented in the field.
+
+Overrides come from a YAML or JSON mapping whose top-level keys are the group names of
+:class:`Config` (``world``, ``planner``, ...)::
+
+    planner:
+      n_max: 3000
+      module_d: false
+    dynamics:
+      dt: 0.02
+
+An unknown key, a wrong type or an out-of-range value raises ``ValueError`` naming the key and
+the file. Use :func:`load_config` to read a file and :func:`save_config` to write the resolved
+configuration next to a run's results.
+
+Layout: :mod:`uav_env.config.schema` (``param``, ``Validated``, ``override``, ``describe``),
+:mod:`uav_env.config.groups` (the groups and :class:`Config`), :mod:`uav_env.config.files`
+(reading and writing files).
+"""
+
+from __future__ import annotations
+
+from uav_env.config.files import load_config, read_mapping, save_config, to_dict
+from uav_env.config.groups import (
+    FOCUS_OUT_OF_BOX,
+    STEP_MODES,
+    Config,
+    ControllerConfig,
+    DynamicsConfig,
+    EnvConfig,
+    LeaderConfig,
+    PlannerConfig,
+    RewardConfig,
+    SafetyConfig,
+    WorldConfig,
+)
+from uav_env.config.schema import Validated, check_fields, describe, override, param
+
+__all__ = [
+    "FOCUS_OUT_OF_BOX",
+    "STEP_MODES",
+    "Config",
+    "ControllerConfig",
+    "DynamicsConfig",
+    "EnvConfig",
+    "LeaderConfig",
+    "PlannerConfig",
+    "RewardConfig",
+    "SafetyConfig",
+    "Validated",
+    "WorldConfig",
+    "check_fields",
+    "describe",
+    "load_config",
+    "override",
+    "param",
+    "read_mapping",
+    "save_config",
+    "to_dict",
+]

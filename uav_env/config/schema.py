@@ -1,0 +1,182 @@
+"""The schema of the configuration tree: :func:`param` fields, the :class:`Validated` mixin,
+validated :func:`override` and :func:`describe` (the documentation of every field).
+
+Every group of :mod:`uav_env.config.groups` is a frozen dataclass of :func:`param` fields,
+checked on construction the same way: type, finiteness, range, choices and the ordered pairs
+the class declares.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import typing
+from collections.abc import Mapping
+from dataclasses import field
+from typing import Any, ClassVar, TypeVar
+
+T = TypeVar("T")
+
+
+def param(
+    default: Any,
+    *,
+    doc: str,
+    symbol: str = "",
+    unit: str = "",
+    eq: str = "",
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """Declare a configuration field with its documentation and admissible range.
+
+    Args:
+        default: default value (the paper's where printed).
+        doc: what the parameter does.
+        symbol: the paper's symbol, e.g. ``"δ_max"``.
+        unit: SI unit, ``""`` for dimensionless.
+        eq: the equation / table / section it belongs to.
+        lo: lower bound (inclusive unless ``lo_open``).
+        hi: upper bound (inclusive).
+        lo_open: whether ``lo`` itself is excluded.
+        choices: the admissible values of a string field.
+    """
+    meta: dict[str, Any] = {"doc": doc, "symbol": symbol, "unit": unit, "eq": eq}
+    meta.update(lo=lo, hi=hi, lo_open=lo_open, choices=choices)
+    if isinstance(default, (list, dict)):
+        raise TypeError("mutable defaults are not allowed; use a tuple")
+    if choices is not None and not isinstance(default, str):
+        raise TypeError("choices apply to string fields only")
+    return field(default=default, metadata=meta)
+
+
+class Validated:
+    """Mixin for frozen config dataclasses: every field is checked on construction.
+
+    A value of the wrong type, a non-finite number or one outside the field's declared range
+    raises ``ValueError`` naming ``ClassName.field``; ints given for float fields become
+    floats. Pairs of fields that must be ordered (``small ≤ large``) are declared in the
+    class variable ``ordered``; every group is checked this one way.
+    """
+
+    ordered: ClassVar[tuple[tuple[str, str], ...]] = ()
+
+    def __post_init__(self) -> None:
+        check_fields(self, where=f"{type(self).__name__}.")
+
+
+@functools.cache
+def _hints(cls: type) -> dict[str, Any]:
+    """The resolved field types of a config class (cached: resolving them is slow)."""
+    return typing.get_type_hints(cls)
+
+
+def _check_value(cls: type, f: dataclasses.Field[Any], value: Any, where: str) -> Any:
+    """Return ``value`` converted to the field's type, or raise ``ValueError``."""
+    hint = _hints(cls)[f.name]
+    key = f"{where}{f.name}"
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ValueError(f"{key}: expected a boolean, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ValueError(f"{key}: expected an integer, got {value!r}")
+    elif hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{key}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"{key}: expected a finite number, got {value!r}")
+    elif hint is str:
+        if not isinstance(value, str):
+            raise ValueError(f"{key}: expected a string, got {value!r}")
+        choices = f.metadata.get("choices")
+        if choices is not None and value not in choices:
+            raise ValueError(f"{key}: {value!r} is not one of {', '.join(choices)}")
+        return value
+    else:  # pragma: no cover - every field is bool/int/float/str
+        raise ValueError(f"{key}: unsupported field type {hint}")
+    lo, hi, lo_open = f.metadata.get("lo"), f.metadata.get("hi"), f.metadata.get("lo_open")
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        op = ">" if lo_open else "≥"
+        raise ValueError(f"{key}: {value!r} out of range, must be {op} {lo}")
+    if hi is not None and value > hi:
+        raise ValueError(f"{key}: {value!r} out of range, must be ≤ {hi}")
+    return value
+
+
+def override(obj: T, values: Mapping[str, Any], *, where: str = "") -> T:
+    """Return a copy of the dataclass ``obj`` with ``values`` applied, validated.
+
+    Nested dataclass fields take nested mappings. ``where`` prefixes key names in errors
+    (e.g. ``"run.yaml: planner."``).
+
+    Raises:
+        ValueError: unknown key, wrong type or out-of-range value, naming the key.
+    """
+    if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
+        raise TypeError("override() needs a dataclass instance")
+    if not isinstance(values, Mapping):
+        raise ValueError(f"{where or 'config'}: expected a mapping, got {type(values).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(obj)}
+    changes: dict[str, Any] = {}
+    for key, value in values.items():
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise ValueError(f"{where}{key}: unknown key (known: {known})")
+        current = getattr(obj, key)
+        if dataclasses.is_dataclass(current):
+            if value is None:  # an empty group (``planner:`` alone) changes nothing
+                continue
+            if not isinstance(value, Mapping):
+                raise ValueError(
+                    f"{where}{key}: expected a mapping of its fields, got {type(value).__name__}"
+                )
+            changes[key] = override(current, value, where=f"{where}{key}.")
+        else:
+            changes[key] = _check_value(type(obj), fields[key], value, where)
+    merged = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)} | changes
+    _cross_check(type(obj), merged, where)
+    return dataclasses.replace(obj, **changes)
+
+
+def check_fields(obj: Any, where: str = "") -> None:
+    """Raise ``ValueError`` unless every scalar field of ``obj`` has its type and range.
+
+    Nested config groups are checked when they are built; ints in float fields are
+    converted in place (the dataclass is frozen, so through ``object.__setattr__``).
+    """
+    values = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            continue
+        checked = _check_value(type(obj), f, value, where)
+        if checked is not value:
+            object.__setattr__(obj, f.name, checked)
+        values[f.name] = checked
+    _cross_check(type(obj), values, where)
+
+
+def _cross_check(cls: type, v: Mapping[str, Any], where: str) -> None:
+    """Constraints between fields of one group (``v``: field values by name): every pair
+    ``(small, large)`` of the class's ``ordered`` must have ``small ≤ large``."""
+    for small, large in getattr(cls, "ordered", ()):
+        if v[small] > v[large]:
+            raise ValueError(f"{where}{small}: {v[small]} exceeds {large} {v[large]}")
+
+
+def describe(cls: type) -> list[dict[str, Any]]:
+    """One row per field of the config class ``cls``: name, default, symbol, unit, eq, doc."""
+    rows = []
+    for f in dataclasses.fields(cls):
+        default = f.default if f.default is not dataclasses.MISSING else None
+        rows.append({"name": f.name, "default": default, **dict(f.metadata)})
+    return rows
+
+
+__all__ = ["Validated", "check_fields", "describe", "override", "param"]
