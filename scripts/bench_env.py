@@ -66,8 +66,8 @@ def _mpe(n: int, max_cycles: int) -> Any:
 
 def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray, str]:
     """The scene's global path from ``planner``, or the straight line if planning fails."""
-    from uav_env.config import PlannerConfig
-    from uav_env.guidance.mission import MissionConfig, plan_global_path
+    from uav_env.config import MissionConfig, PlannerConfig
+    from uav_env.guidance.mission import plan_global_path
     from uav_env.planning import Budget
     from uav_env.sim.world import World
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from dataclasses import dataclass
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -22,21 +22,20 @@ from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from uav_env.config import Config, Validated, load_config, param
+from uav_env.config import Config, load_config, override
 from uav_env.control.formation import formation_offsets, initial_positions
 from uav_env.guidance.leader import GlobalPath, VirtualLeader
 from uav_env.guidance.mission import (
     RANDOM_CITY,
     FixedSceneSource,
     Mission,
-    MissionConfig,
     MissionSource,
     RandomCitySource,
 )
-from uav_env.render import HumanViewer, RenderConfig, Renderer, display_available
+from uav_env.render import HumanViewer, Renderer, display_available
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
-from uav_env.task.metrics import Trajectory, formation_summary
+from uav_env.task.metrics import Trajectory, formation_summary, summary_kwargs
 from uav_env.task.observation import (
     ObservationLayout,
     ObservationScale,
@@ -54,56 +53,6 @@ BoolArray = npt.NDArray[np.bool_]
 ObsArray = npt.NDArray[np.float32]
 
 AGENT_PREFIX = "uav_"
-
-
-@dataclass(frozen=True)
-class EpisodeConfig(Validated):
-    """Episode settings of ``urban_formation_v0`` beyond :class:`~uav_env.config.EnvConfig`."""
-
-    lidar_range: float = param(10.0, doc="length of each lidar ray", unit="m", lo=0.0, lo_open=True)
-    obs_scale: float = param(
-        10.0,
-        doc="length that normalises relative positions in observations",
-        unit="m",
-        lo=0.0,
-        lo_open=True,
-    )
-    goal_tolerance: float = param(
-        3.0,
-        doc="leader distance to the goal counted as reached",
-        symbol="ε_goal",
-        unit="m",
-        eq="§5.1.1",
-        lo=0.0,
-        lo_open=True,
-    )
-    settle_steps: int = param(
-        20,
-        doc="consecutive steps with mean formation error below "
-        "EnvConfig.settle_error that end a successful episode",
-        lo=1,
-    )
-    init_noise: float = param(
-        0.0, doc="std of Gaussian noise added to the initial positions", unit="m", lo=0.0
-    )
-    lost_margin: float = param(
-        20.0,
-        doc="a UAV farther than this outside the map box is lost (terminated)",
-        unit="m",
-        lo=0.0,
-        lo_open=True,
-    )
-    trap_window: float = param(
-        10.0,
-        doc="summary: window without progress counted as trapped",
-        unit="s",
-        eq="Table 7",
-        lo=0.0,
-        lo_open=True,
-    )
-    trap_progress: float = param(
-        0.5, doc="summary: progress below which a window is trapped", unit="m", eq="Table 7", lo=0.0
-    )
 
 
 def _mean(x: FloatArray) -> float:
@@ -135,7 +84,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     ``Box(low, high, (size,), float32)``, the same size for every N, laid out by
     :class:`uav_env.task.observation.ObservationLayout` (defaults: 4 neighbours, 4 obstacles,
     no lidar; 89 entries). Everything is relative to the agent, in the world frame, and
-    normalised: errors and leader/target/path offsets by ``obs_scale`` (10 m), velocities by
+    normalised: errors and leader/target/path offsets by ``env.obs_scale`` (10 m), velocities by
     v_max, neighbour positions by the communication range ``safety.r_comm``, obstacle points
     by r_u; every entry is clipped into the finite bounds ([-1, 1], masks and lidar [0, 1]).
 
@@ -157,7 +106,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     ``state()`` is the global state (``state_space``, float32): all UAV positions (N·3),
     velocities (N·3), alive flags (N), leader position (3), leader velocity (3) and the
     leader's local target (3); positions are clipped to the map box enlarged by
-    ``lost_margin``.
+    ``env.lost_margin``.
 
     ## Rewards
 
@@ -172,7 +121,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     The leader starts at the scene's lead position; the followers at their formation slots
     (the scene's own positions when its formation has ``num_uavs`` UAVs and no shape is asked
     for, else ``formation_offsets(num_uavs, shape)`` around the lead position), plus optional
-    Gaussian noise ``init_noise``; all velocities are zero. ``"random_city"`` draws a city
+    Gaussian noise ``env.init_noise``; all velocities are zero. ``"random_city"`` draws a city
     from the mission pool with the reset generator. ``reset(options=...)`` takes
     ``{"positions": (N, 3)}`` (explicit initial positions, e.g. the paper's disturbed starts)
     and ``{"city": k}`` (pool city k).
@@ -180,11 +129,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     ## Episode End
 
     * Termination of one agent: it collides (obstacle clearance < δ_safe, or closer than r_s
-      to another UAV) when ``terminate_on_collision`` (else it is penalised and flies on), or
-      it leaves the map box by more than ``lost_margin``.
-    * Termination of all agents (success): the leader is within ``goal_tolerance`` of the
-      goal and the mean formation error has stayed below ``settle_error`` for
-      ``settle_steps`` steps.
+      to another UAV) when ``env.terminate_on_collision`` (else it is penalised and flies
+      on), or it leaves the map box by more than ``env.lost_margin``.
+    * Termination of all agents (success): the leader is within ``planner.eps_goal`` of the
+      goal and the mean formation error has stayed below ``metrics.settle_error`` for
+      ``metrics.settle_steps`` steps.
     * Truncation: after ``max_cycles`` steps; ``infos[agent]["TimeLimit.truncated"]`` is True.
 
     Every step's ``infos[agent]`` has ``formation_error`` (m), ``min_obstacle_distance`` (m,
@@ -201,16 +150,16 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     ```
 
     * ``scenario``: a shipped scene name, a scene file path, a :class:`Scene`, or
-      ``"random_city"`` (a seeded city per reset, from a pool, see :class:`MissionConfig`).
+      ``"random_city"`` (a seeded city per reset, from a pool: the ``mission`` group).
     * ``num_uavs``: number of follower UAVs N ≥ 1 (default 5).
     * ``formation``: ``"v"``, ``"line"``, ``"wedge"`` or ``"diamond"``; ``None`` keeps the
       scene's formation when its N matches, else ``"v"``. ``spacing``: slot spacing, m.
     * ``max_cycles``: steps before truncation (default ``EnvConfig.max_cycles``).
     * ``dt``: control step, s (default ``DynamicsConfig.dt`` = 0.05).
     * ``render_mode``: ``None``, ``"rgb_array"`` (uint8 H×W×3) or ``"human"`` (a window).
-    * ``config``: a :class:`~uav_env.config.Config` or a YAML/JSON override file.
-    * ``episode``, ``mission``, ``render_config``: :class:`EpisodeConfig`,
-      :class:`~uav_env.guidance.mission.MissionConfig`, :class:`~uav_env.render.RenderConfig`.
+    * ``config``: a :class:`~uav_env.config.Config`, a YAML/JSON override file, or a mapping
+      of overrides (``{"env": {"init_noise": 0.2}, "mission": {"pool_size": 3}}``): every
+      parameter of the env, its mission, its planner and its rendering is in this one tree.
     * ``path``: an explicit (K, 3) global path (fixed scenes only; skips planning).
     * ``planner``: a planner instance used instead of ``mission.planner``.
 
@@ -238,10 +187,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         max_cycles: int | None = None,
         dt: float | None = None,
         render_mode: str | None = None,
-        config: Config | str | os.PathLike[str] | None = None,
-        episode: EpisodeConfig | None = None,
-        mission: MissionConfig | None = None,
-        render_config: RenderConfig | None = None,
+        config: Config | str | os.PathLike[str] | Mapping[str, Any] | None = None,
         path: npt.ArrayLike | None = None,
         planner: Planner | None = None,
     ) -> None:
@@ -252,14 +198,13 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             raise ValueError(f"num_uavs: expected an integer, got {num_uavs!r}")
         if num_uavs < 1:
             raise ValueError(f"num_uavs: must be ≥ 1, got {num_uavs}")
-        cfg = (
-            config
-            if isinstance(config, Config)
-            else load_config(None if config is None else os.fspath(config))
-        )
+        if isinstance(config, Config):
+            cfg = config
+        elif isinstance(config, Mapping):
+            cfg = override(Config(), config, where="config: ")
+        else:
+            cfg = load_config(None if config is None else os.fspath(config))
         if dt is not None:
-            from uav_env.config import override
-
             cfg = override(cfg, {"dynamics": {"dt": dt}}, where="dt: ")
         if max_cycles is not None:
             if isinstance(max_cycles, bool) or not isinstance(max_cycles, (int, np.integer)):
@@ -267,9 +212,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             if max_cycles < 1:
                 raise ValueError(f"max_cycles: must be ≥ 1, got {max_cycles}")
         self.config = cfg
-        self.episode_config = episode if episode is not None else EpisodeConfig()
-        self.mission_config = mission if mission is not None else MissionConfig()
-        self.render_config = render_config if render_config is not None else RenderConfig()
         self.render_mode = render_mode
         self.max_cycles = int(max_cycles) if max_cycles is not None else cfg.env.max_cycles
         self.num_uavs = int(num_uavs)
@@ -298,13 +240,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             a: spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32) for a in self.possible_agents
         }
         self._lidar_dirs = (
-            lidar_directions(ecfg.n_lidar) * self.episode_config.lidar_range
-            if ecfg.n_lidar > 0
-            else None
+            lidar_directions(ecfg.n_lidar) * ecfg.lidar_range if ecfg.n_lidar > 0 else None
         )
-        self._obs_scale = ObservationScale.from_configs(
-            cfg.dynamics, cfg.safety, position=self.episode_config.obs_scale
-        )
+        self._obs_scale = ObservationScale.from_config(cfg)
         self._state_space: spaces.Box | None = None
         self._state_box: tuple[FloatArray, FloatArray] | None = None
 
@@ -341,11 +279,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         path: npt.ArrayLike | None,
         planner: Planner | None,
     ) -> MissionSource:
-        pcfg = self.config.planner
         if isinstance(scenario, str) and scenario == RANDOM_CITY:
             if path is not None:
                 raise ValueError("path: an explicit path needs a fixed scene, not 'random_city'")
-            return RandomCitySource(self.mission_config, pcfg, planner=planner)
+            return RandomCitySource(self.config, planner=planner)
         if isinstance(scenario, Scene):
             scene = scenario
         elif isinstance(scenario, (str, os.PathLike)):
@@ -357,7 +294,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 f"scenario: expected a scene name, a file path, a Scene or 'random_city', "
                 f"got {type(scenario).__name__}"
             )
-        return FixedSceneSource(scene, self.mission_config, pcfg, path=path, planner=planner)
+        return FixedSceneSource(scene, self.config, path=path, planner=planner)
 
     def _formation_for(self, scene: Scene) -> tuple[FloatArray, FloatArray]:
         """(initial positions, offsets), each (N, 3), for ``scene`` and ``num_uavs``."""
@@ -370,7 +307,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     def _state_bounds(self, scene: Scene) -> tuple[FloatArray, FloatArray]:
         n = self.num_uavs
-        m = self.episode_config.lost_margin
+        m = self.config.env.lost_margin
         lo = np.asarray(scene.bounds_min, dtype=np.float64) - m
         hi = np.asarray(scene.bounds_max, dtype=np.float64) + m
         vmax = self.config.dynamics.v_max * 1.001
@@ -446,7 +383,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         else:
             mission = self._source.sample(rng)
         self._mission = mission
-        m = self.episode_config.lost_margin
+        m = self.config.env.lost_margin
         self._lost_box = (
             np.asarray(mission.scene.bounds_min, dtype=np.float64) - m,
             np.asarray(mission.scene.bounds_max, dtype=np.float64) + m,
@@ -455,7 +392,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         world.reset(0.0)
         p0, offsets = self._formation_for(mission.scene)
         self._offsets = offsets
-        ecfg = self.episode_config
+        ecfg = self.config.env
         if positions is not None:
             p0 = positions
         elif ecfg.init_noise > 0:
@@ -470,6 +407,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 np.asarray(mission.scene.goal, dtype=np.float64),
                 self.config.leader,
                 self.config.dynamics,
+                self.config.controller.rho_min,
             )
             self._leaders[mission.key] = leader
         leader.reset(np.asarray(mission.scene.formation.positions[0], dtype=np.float64))
@@ -520,7 +458,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         if city is not None:
             if not isinstance(self._source, RandomCitySource):
                 raise ValueError("options['city']: only for scenario='random_city'")
-            size = self._source.config.pool_size
+            size = self._source.config.mission.pool_size
             if isinstance(city, bool) or not isinstance(city, (int, np.integer)):
                 raise ValueError(f"options['city']: expected an integer, got {city!r}")
             if not 0 <= city < size:
@@ -628,11 +566,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._arc = arc
         e_norm: FloatArray = info["e_norm"]
         mean_err = _mean(e_norm if every else e_norm[alive]) if live_agents else math.inf
-        reached = bool(leader.reached_goal(self.episode_config.goal_tolerance))
-        self._settled = (
-            self._settled + 1 if (reached and mean_err < self.config.env.settle_error) else 0
-        )
-        success = self._settled >= self.episode_config.settle_steps
+        reached = bool(leader.reached_goal(self.config.planner.eps_goal))
+        mcfg = self.config.metrics
+        self._settled = self._settled + 1 if (reached and mean_err < mcfg.settle_error) else 0
+        success = self._settled >= mcfg.settle_steps
         terms = _reward_terms_unchecked(
             e_norm,
             progress,
@@ -805,17 +742,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     def _summary(self) -> dict[str, Any]:
         """The metrics summary, NaN entries replaced by ``None`` (undefined; JSON-friendly,
         and equal to itself, so seeded runs compare equal)."""
-        ecfg = self.episode_config
-        summary = formation_summary(
-            self.trajectory(),
-            goal_tolerance=ecfg.goal_tolerance,
-            r_s=self.config.safety.r_s,
-            delta_safe=self.config.safety.delta_safe,
-            settle_threshold=self.config.env.settle_error,
-            settle_steps=ecfg.settle_steps,
-            trap_window=ecfg.trap_window,
-            trap_progress=ecfg.trap_progress,
-        )
+        summary = formation_summary(self.trajectory(), **summary_kwargs(self.config))
         return {
             k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()
         }
@@ -900,7 +827,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             n_static = len(mission.scene.static)
             self._renderer = Renderer(
                 mission.scene, mission.path, mission.world.obstacle_aabbs()[:n_static],
-                self.render_config,
+                self.config.render,
             )  # fmt: skip
             self._renderer_key = mission.key
         n_static = len(mission.scene.static)
@@ -977,4 +904,4 @@ def env(**kwargs: Any) -> AECEnv[str, ObsArray, ObsArray | None]:
     return parallel_to_aec(UAVFormationEnv(**kwargs))
 
 
-__all__ = ["AGENT_PREFIX", "EpisodeConfig", "UAVFormationEnv", "env", "parallel_env", "raw_env"]
+__all__ = ["AGENT_PREFIX", "UAVFormationEnv", "env", "parallel_env", "raw_env"]

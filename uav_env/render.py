@@ -16,13 +16,12 @@ from __future__ import annotations
 import math
 import os
 import sys
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import Validated, param
+from uav_env.config import RenderConfig
 
 if TYPE_CHECKING:
     from uav_env.scenario.scene import Scene
@@ -49,19 +48,6 @@ _UAV_COLOURS = (
     (31, 119, 180), (255, 127, 14), (44, 160, 44), (148, 103, 189), (140, 86, 75),
     (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (214, 39, 40),
 )  # fmt: skip
-
-
-@dataclass(frozen=True)
-class RenderConfig(Validated):
-    """Size and content of the rendered image."""
-
-    width: int = param(720, doc="image width", unit="px", lo=64, hi=4096)
-    side_view: bool = param(True, doc="add an x–z side view under the top view")
-    uav_radius: float = param(
-        0.8, doc="drawn radius of a UAV marker", unit="m", lo=0.0, lo_open=True
-    )
-    min_marker_px: int = param(3, doc="smallest marker radius", unit="px", lo=1)
-    path_px: int = param(1, doc="half-width of the drawn global path", unit="px", lo=0)
 
 
 class _Panel:
@@ -374,4 +360,4 @@ class HumanViewer:
             self._fig = None
 
 
-__all__ = ["HumanViewer", "RenderConfig", "Renderer", "display_available"]
+__all__ = ["HumanViewer", "Renderer", "display_available"]

@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from uav_env.env import UAVFormationEnv
-from uav_env.guidance.mission import MissionConfig
 from uav_env.planning import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Scene
 
@@ -40,10 +39,6 @@ SMALL_SCENE = Scene(
 )
 SMALL_PATH = np.array([[4.0, 10.0, 5.0], [20.0, 10.0, 5.0], [36.0, 10.0, 5.0]])
 """A collision-free global path of SMALL_SCENE (straight along y = 10)."""
-
-# The planner budget used wherever the tests plan (they must stay fast).
-FAST_MISSION = MissionConfig(planner="rrt_star", plan_iterations=300, pool_size=2)
-
 
 def make_small_env(**kwargs: Any) -> UAVFormationEnv:
     """An env on SMALL_SCENE with the injected straight path (no planning)."""

@@ -25,8 +25,7 @@ from pettingzoo.test import (
 from pettingzoo.utils import parallel_to_aec
 from pettingzoo.utils.wrappers import BlackDeathParallelV4
 
-from uav_env.env import EpisodeConfig, UAVFormationEnv
-from uav_env.guidance.mission import MissionConfig
+from uav_env.env import UAVFormationEnv
 from uav_env.scenario.scene import Scene
 
 from .envkit import SMALL_PATH, SMALL_SCENE, StraightLinePlanner, env_module
@@ -57,14 +56,14 @@ SCENARIOS = ["small", "paper_urban", pytest.param("random_city", marks=needs_ran
 def make_env(scenario: str, num_uavs: int = 5, **kwargs: Any) -> UAVFormationEnv:
     """An env on one of the test scenarios; the path is a straight line (no planning)."""
     kwargs.setdefault("max_cycles", 25)
-    kwargs.setdefault("episode", EpisodeConfig(init_noise=0.2))
+    kwargs.setdefault("config", {"env": {"init_noise": 0.2}})
     if scenario == "small":
         return UAVFormationEnv(SMALL_SCENE, num_uavs, path=SMALL_PATH, **kwargs)
     if scenario == "paper_urban":
         return UAVFormationEnv(paper_scene(), num_uavs, planner=StraightLinePlanner(), **kwargs)
-    mission = MissionConfig(pool_size=3)
+    config = {**kwargs.pop("config"), "mission": {"pool_size": 3}}
     return UAVFormationEnv(
-        "random_city", num_uavs, planner=StraightLinePlanner(), mission=mission, **kwargs
+        "random_city", num_uavs, planner=StraightLinePlanner(), config=config, **kwargs
     )
 
 

@@ -13,7 +13,7 @@ import pytest
 
 from uav_env import urban_formation_v0
 from uav_env.control.formation import formation_offsets
-from uav_env.env import EpisodeConfig, UAVFormationEnv
+from uav_env.env import UAVFormationEnv
 from uav_env.scenario.scene import Box
 
 from .envkit import SMALL_PATH, SMALL_SCENE, make_small_env
@@ -191,7 +191,7 @@ def test_success_ends_episode_for_all() -> None:
     path = np.array([[4.0, 10.0, 5.0], [6.0, 10.0, 5.0]])
     scene = dataclasses.replace(SMALL_SCENE, goal=(6.0, 10.0, 5.0))
     env = UAVFormationEnv(
-        scene, 3, path=path, max_cycles=100, episode=EpisodeConfig(settle_steps=5)
+        scene, 3, path=path, max_cycles=100, config={"metrics": {"settle_steps": 5}}
     )
     try:
         env.reset(seed=0)
@@ -414,7 +414,7 @@ def test_observations_do_not_share_buffers(small_env: UAVFormationEnv) -> None:
 
 
 def _rollout(seed: int, steps: int = 30) -> list[Any]:
-    env = make_small_env(num_uavs=5, max_cycles=steps, episode=EpisodeConfig(init_noise=0.3))
+    env = make_small_env(num_uavs=5, max_cycles=steps, config={"env": {"init_noise": 0.3}})
     try:
         obs, _ = env.reset(seed=seed)
         for a in env.possible_agents:
@@ -440,7 +440,7 @@ def test_same_seed_same_trajectory_different_seed_differs() -> None:
 
 
 def test_reset_without_seed_continues_generator() -> None:
-    env = make_small_env(episode=EpisodeConfig(init_noise=0.5))
+    env = make_small_env(config={"env": {"init_noise": 0.5}})
     try:
         env.reset(seed=1)
         p1 = env.positions
@@ -494,7 +494,6 @@ def _fresh_caches() -> None:
 
 
 def test_global_path_is_planned_once_per_scene_and_seed() -> None:
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -507,7 +506,7 @@ def test_global_path_is_planned_once_per_scene_and_seed() -> None:
     assert planner.calls == 1
     np.testing.assert_allclose(envs[0].mission.path[0], SMALL_SCENE.start)
     np.testing.assert_allclose(envs[0].mission.path[-1], SMALL_SCENE.goal)
-    other = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=MissionConfig(plan_seed=5))
+    other = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, config={"mission": {"plan_seed": 5}})
     other.reset(seed=0)
     assert planner.calls == 2  # another planner seed is another plan
     for env in (*envs, other):
@@ -515,13 +514,12 @@ def test_global_path_is_planned_once_per_scene_and_seed() -> None:
 
 
 def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner()
-    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=MissionConfig(plan_seed=-1))
+    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, config={"mission": {"plan_seed": -1}})
     env.reset(seed=0)
     env.reset(seed=0)
     assert planner.calls == 1
@@ -531,19 +529,18 @@ def test_plan_seed_minus_one_draws_from_reset_generator() -> None:
 
 
 def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner()
-    mcfg = MissionConfig(cache_dir=str(tmp_path))
-    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=mcfg)
+    mcfg = {"mission": {"cache_dir": str(tmp_path)}}
+    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, config=mcfg)
     env.reset(seed=0)
     files = list(tmp_path.glob("*.npy"))
     assert len(files) == 1
     _fresh_caches()  # as in a new process
-    env2 = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=mcfg)
+    env2 = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, config=mcfg)
     env2.reset(seed=0)
     assert planner.calls == 1
     np.testing.assert_array_equal(env2.mission.path, np.load(files[0]))
@@ -552,13 +549,12 @@ def test_disk_cache_survives_the_memory_cache(tmp_path: Any) -> None:
 
 
 def test_planning_failure_names_scene_and_planner() -> None:
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
     _fresh_caches()
     planner = StraightLinePlanner(solved=False)
-    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, mission=MissionConfig(plan_attempts=3))
+    env = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, config={"mission": {"plan_attempts": 3}})
     with pytest.raises(RuntimeError, match=r"small_test.*straight_line_test.*0\.\.2"):
         env.reset(seed=0)
     assert planner.calls == 3
@@ -576,7 +572,6 @@ def test_scene_key_ignores_source_and_sees_content(tmp_path: Any) -> None:
 
 def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
     from uav_env.guidance import mission
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -590,7 +585,7 @@ def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(mission, "random_city_scene", fake_city)
     planner = StraightLinePlanner()
     env = UAVFormationEnv(
-        "random_city", 3, planner=planner, mission=MissionConfig(pool_size=3, pool_seed=10)
+        "random_city", 3, planner=planner, config={"mission": {"pool_size": 3, "pool_seed": 10}}
     )
     goals = set()
     for k in range(30):
@@ -604,7 +599,6 @@ def test_random_city_pool(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.MonkeyPatch) -> None:
     from uav_env.guidance import mission
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -617,7 +611,7 @@ def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.Mon
 
     monkeypatch.setattr(mission, "random_city_scene", fake_city)
     env = UAVFormationEnv(
-        "random_city", 3, planner=StraightLinePlanner(), mission=MissionConfig(pool_size=0)
+        "random_city", 3, planner=StraightLinePlanner(), config={"mission": {"pool_size": 0}}
     )
     for k in range(4):
         env.reset(seed=k)
@@ -627,7 +621,6 @@ def test_random_city_without_pool_makes_a_city_per_reset(monkeypatch: pytest.Mon
 
 def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.MonkeyPatch) -> None:
     from uav_env.guidance import mission
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -647,7 +640,7 @@ def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.Monkey
     )
     env = UAVFormationEnv(
         "random_city", 3, planner=PickyPlanner(),
-        mission=MissionConfig(pool_size=2, plan_attempts=1),
+        config={"mission": {"pool_size": 2, "plan_attempts": 1}},
     )  # fmt: skip
     goals = set()
     for k in range(20):
@@ -660,11 +653,10 @@ def test_random_city_pool_replaces_unplannable_cities(monkeypatch: pytest.Monkey
 @pytest.mark.slow
 def test_registered_planner_gives_a_free_path_on_paper_urban() -> None:
     """Through the registry with a real planner (RRT*, N_max = 7000): a collision-free path."""
-    from uav_env.guidance.mission import MissionConfig
     from uav_env.scenario.io import get_scene
 
     scene = get_scene("paper_urban")
-    env = UAVFormationEnv(scene, 5, mission=MissionConfig(planner="rrt_star"), max_cycles=5)
+    env = UAVFormationEnv(scene, 5, config={"mission": {"planner": "rrt_star"}}, max_cycles=5)
     try:
         env.reset(seed=0)
         path = env.mission.path
@@ -771,7 +763,6 @@ def test_unknown_reset_option_warns(small_env: UAVFormationEnv) -> None:
 
 def test_reset_city_option(monkeypatch: pytest.MonkeyPatch) -> None:
     from uav_env.guidance import mission
-    from uav_env.guidance.mission import MissionConfig
 
     from .envkit import StraightLinePlanner
 
@@ -782,7 +773,7 @@ def test_reset_city_option(monkeypatch: pytest.MonkeyPatch) -> None:
         lambda seed: dataclasses.replace(SMALL_SCENE, name=f"c{seed}", goal=(30.0 + seed, 10, 5)),
     )
     env = UAVFormationEnv(
-        "random_city", 3, planner=StraightLinePlanner(), mission=MissionConfig(pool_size=3)
+        "random_city", 3, planner=StraightLinePlanner(), config={"mission": {"pool_size": 3}}
     )
     try:
         for k in (2, 0, 1, 2):
@@ -840,9 +831,8 @@ def test_step_equals_the_validated_functions_on_the_env_state() -> None:
 
     cfg = override(Config(), {"env": {"n_lidar": 6, "k_neighbours": 2}})
     env = UAVFormationEnv(CRASH_SCENE, 4, path=SMALL_PATH, config=cfg, max_cycles=60)
-    ecfg = env.episode_config
-    scale = ObservationScale.from_configs(cfg.dynamics, cfg.safety, position=ecfg.obs_scale)
-    dirs = lidar_directions(6) * ecfg.lidar_range
+    scale = ObservationScale.from_config(cfg)
+    dirs = lidar_directions(6) * cfg.env.lidar_range
     rng = np.random.default_rng(0)
     try:
         env.reset(seed=0)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import uav_env.env as env_module
-from uav_env.render import _UAV_COLOURS, RenderConfig, Renderer
+from uav_env.config import RenderConfig
+from uav_env.render import _UAV_COLOURS, Renderer
 from uav_env.task.recording import (
     CSV_COLUMNS,
     VideoRecorder,

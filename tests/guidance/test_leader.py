@@ -11,7 +11,7 @@ import pytest
 
 from uav_env.config import DynamicsConfig, LeaderConfig
 from uav_env.control.formation import formation_offsets
-from uav_env.guidance.leader import GlobalPath, LeaderExtraConfig, VirtualLeader, lookahead_step
+from uav_env.guidance.leader import GlobalPath, VirtualLeader, lookahead_step
 
 L_PATH = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0]])
 NO_OBS = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool))
@@ -237,9 +237,8 @@ def test_search_window_stops_the_target_jumping_across_a_u(window: float, jumps:
     leader = VirtualLeader(
         GlobalPath(u_path),
         u_path[-1],
-        LeaderConfig(),
+        LeaderConfig(search_window=window),
         DynamicsConfig(),
-        LeaderExtraConfig(search_window=window),
     )
     leader.reset(u_path[0])
     pts = np.array([[8.0, -0.3, 0.0]])

@@ -13,7 +13,8 @@ from uav_env.config import PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.planning.metrics import check_path
-from uav_env.planning.ompl_adapter import OMPLConfig, OMPLRRTStar
+from uav_env.config import OMPLConfig
+from uav_env.planning.ompl_adapter import OMPLRRTStar
 from uav_env.scenario.scene import Box, Formation, Scene
 from uav_env.sim.world import World
 

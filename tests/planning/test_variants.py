@@ -8,16 +8,13 @@ import numpy as np
 import pytest
 
 from tests.planning.conftest import analytic_path_clearance, wall_scene
-from uav_env.config import PlannerConfig
+from uav_env.config import APFParams, InformedParams, PlannerConfig, PRIMEParams
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.sampling import sample_box
 from uav_env.planning.variants import (
-    APFParams,
-    InformedParams,
     InformedRRTStar,
-    PRIMEParams,
     RRTStarAPF,
     RRTStarPRIME,
     apf_correction,

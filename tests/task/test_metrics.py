@@ -8,9 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uav_env.config import SafetyConfig
+from uav_env.config import Config, MetricsConfig, PlannerConfig, SafetyConfig
 from uav_env.task.metrics import (
-    MetricsConfig,
     Trajectory,
     formation_summary,
     min_pairwise_distance,
@@ -170,9 +169,11 @@ def test_collision_onsets_and_dead_uavs() -> None:
     assert s["min_uav_distance"] == pytest.approx(0.1)
 
 
-def test_summary_kwargs_from_configs() -> None:
-    kw = summary_kwargs(MetricsConfig(), SafetyConfig())
+def test_summary_kwargs_from_the_config_tree() -> None:
+    cfg = Config(planner=PlannerConfig(eps_goal=2.5), metrics=MetricsConfig(trap_window=7.0))
+    kw = summary_kwargs(cfg)
     assert kw["r_s"] == SafetyConfig().r_s and kw["delta_safe"] == 0.8
+    assert kw["goal_tolerance"] == 2.5 and kw["trap_window"] == 7.0
     s = formation_summary(_straight(), **kw)
     assert s["target_reached"]
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uav_env.config import DynamicsConfig, SafetyConfig
+from uav_env.config import Config, DynamicsConfig, SafetyConfig
 from uav_env.task.observation import (
     NAMES,
     ObservationLayout,
@@ -200,8 +200,10 @@ def test_layout_pickles_and_compares() -> None:
     assert ObservationLayout(2, 3, 0) != layout
 
 
-def test_scale_from_configs() -> None:
-    s = ObservationScale.from_configs(DynamicsConfig(v_max=2.0), SafetyConfig(r_u=6.0))
+def test_scale_from_config() -> None:
+    s = ObservationScale.from_config(
+        Config(dynamics=DynamicsConfig(v_max=2.0), safety=SafetyConfig(r_u=6.0))
+    )
     assert (s.velocity, s.sensing_radius, s.obstacle_speed) == (2.0, 6.0, 2.0)
 
 

@@ -1,5 +1,6 @@
 """``uav-formation``: one command for the project's entry points.
 
+    uav-formation config --dump [...]              # uav_env.cli.config
     uav-formation demo [...]                       # uav_env.cli.demo
     uav-formation plan [...]                       # uav_env.cli.plan
     uav-formation experiment planners|ablation ... # uav_env.cli.experiment
@@ -18,6 +19,7 @@ import sys
 from pathlib import Path
 
 COMMANDS = {
+    "config": "uav_env.cli.config",
     "demo": "uav_env.cli.demo",
     "plan": "uav_env.cli.plan",
     "experiment": "uav_env.cli.experiment",

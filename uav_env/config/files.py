@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from uav_env.config.groups import Config
-from uav_env.config.schema import override
+from uav_env.config.schema import dump_config, override
 
 
 def _check_yaml_duplicate_keys(path: Path, text: str) -> None:
@@ -114,14 +114,15 @@ def to_dict(obj: Any) -> dict[str, Any]:
 
 
 def save_config(cfg: Any, path: str | Path) -> Path:
-    """Write the resolved configuration to ``path`` (YAML or JSON by extension)."""
+    """Write the resolved configuration to ``path``: JSON by a ``.json`` extension, else the
+    commented YAML of :func:`~uav_env.config.schema.dump_config` (every field with its doc,
+    unit and paper reference). Loading the file back gives ``cfg`` exactly."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    data = to_dict(cfg)
     if path.suffix.lower() == ".json":
-        path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        path.write_text(json.dumps(to_dict(cfg), indent=2) + "\n", encoding="utf-8")
     else:
-        path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+        path.write_text(dump_config(cfg), encoding="utf-8")
     return path
 
 

@@ -8,6 +8,7 @@ chosen and documented here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from uav_env.config.schema import Validated, param
@@ -218,9 +219,7 @@ class PlannerConfig(Validated):
         2.0,
         doc="factor raising w of colliding points (ours). A gentle factor finds nearly the "
         "smallest weights that clear the obstacles, so the path is pinned to the pruned "
-        "polyline only where it must be: against 10 (with 20 iterations) it lowered the mean "
-        "max turn on the 1 m path from 10.2 to 8.6 deg on held-out seeds 150-199 "
-        "(paper_urban; tuned on seeds 100-129)",
+        "polyline only where it must be (how it was chosen: docs/results/dasrrt_notes.md)",
         eq="§3.1.4",
         lo=1.0,
         lo_open=True,
@@ -272,6 +271,213 @@ class PlannerConfig(Validated):
         "the node really has) instead of the raw distance to the closest obstacle",
         eq="§3.1.2 (reconstruction)",
     )
+
+
+@dataclass(frozen=True)
+class InformedParams(Validated):
+    """Informed RRT* parameters (paper Table 1)."""
+
+    p_g: float = param(
+        0.3,
+        doc="goal-bias probability before the first solution",
+        symbol="P_g",
+        eq="Table 1",
+        lo=0.0,
+        hi=1.0,
+    )
+    gamma_irrt: float = param(
+        1.1,
+        doc="factor on the RRT* lower-bound radius constant γ*",
+        symbol="γ_IRRT",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class APFParams(Validated):
+    """RRT*-APF parameters (paper Table 1)."""
+
+    k_apf: float = param(1.5, doc="repulsive gain", symbol="k_APF", eq="Table 1", lo=0.0)
+    r_u: float = param(
+        8.0,
+        doc="obstacle influence radius",
+        symbol="r_u",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    alpha_apf: float = param(
+        0.3, doc="sample correction step (fraction of r_u)", symbol="α_APF", eq="Table 1", lo=0.0
+    )
+
+
+@dataclass(frozen=True)
+class PRIMEParams(Validated):
+    """RRT*-PRIME parameters (paper Table 1; their roles are our reconstruction)."""
+
+    w1: float = param(
+        0.5,
+        doc="candidate score weight: progress toward the goal",
+        symbol="w1",
+        eq="Table 1",
+        lo=0.0,
+    )
+    w2: float = param(
+        0.2, doc="candidate score weight: direction consistency", symbol="w2", eq="Table 1", lo=0.0
+    )
+    w3: float = param(
+        0.3, doc="candidate score weight: obstacle clearance", symbol="w3", eq="Table 1", lo=0.0
+    )
+    p_tar: float = param(
+        0.6,
+        doc="probability of a heuristic (goal-cone) extension in open space",
+        symbol="P_tar",
+        eq="Table 1",
+        lo=0.0,
+        hi=1.0,
+    )
+    k_cand: int = param(
+        10, doc="candidate directions per heuristic extension", symbol="K_cand", eq="Table 1", lo=1
+    )
+    theta_bias: float = param(
+        math.pi / 3,
+        doc="half-angle of the goal cone",
+        symbol="θ_bias",
+        unit="rad",
+        eq="Table 1",
+        lo=0.0,
+        hi=math.pi,
+    )
+    w4: float = param(2.0, doc="path score weight: length", symbol="w4", eq="Table 1", lo=0.0)
+    w5: float = param(
+        3.0, doc="path score weight: obstacle safety", symbol="w5", eq="Table 1", lo=0.0
+    )
+    w6: float = param(1.0, doc="path score weight: smoothness", symbol="w6", eq="Table 1", lo=0.0)
+    c_th: float = param(
+        20.0,
+        doc="cost-growth threshold above the straight line for heuristic extension",
+        symbol="C_th",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+    )
+    e_th: int = param(
+        60,
+        doc="consecutive failed extensions that trigger the emergency mode",
+        symbol="E_th",
+        eq="Table 1",
+        lo=1,
+    )
+    gamma1: float = param(
+        0.6, doc="density weight of obstacle proximity", symbol="γ1", eq="Table 1", lo=0.0
+    )
+    gamma2: float = param(
+        0.4, doc="density weight of the recent failure rate", symbol="γ2", eq="Table 1", lo=0.0
+    )
+    kappa: float = param(
+        5.0,
+        doc="length scale of the obstacle-density estimate",
+        symbol="κ",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class BITStarConfig(Validated):
+    """BIT* parameters (paper Table 1) and our implementation limits."""
+
+    ordered = (("r_min", "r_max"),)
+
+    n_samples: int = param(
+        7000,
+        doc="total samples; a smaller iteration cap of the budget wins",
+        symbol="N_s",
+        eq="Table 1",
+        lo=0,
+    )
+    batch_size: int = param(150, doc="samples per batch", symbol="N_b", eq="Table 1", lo=1)
+    eta: float = param(1.3, doc="connection-radius factor", symbol="η_BIT", eq="Table 1", lo=1.0)
+    r_min: float = param(
+        2.0,
+        doc="smallest connection radius",
+        symbol="r_min",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    r_max: float = param(
+        20.0,
+        doc="largest connection radius",
+        symbol="r_max",
+        unit="m",
+        eq="Table 1",
+        lo=0.0,
+        lo_open=True,
+    )
+    oversample: float = param(
+        2.0, doc="candidates drawn per wanted sample in one rejection round (ours)", lo=1.0
+    )
+    check_batch: int = param(
+        8,
+        doc="edges checked per segments_free call: the popped edge plus promising ones from "
+        "the top of the queue (ours; 1 = strictly lazy)",
+        lo=1,
+    )
+    max_rejection_rounds: int = param(
+        50, doc="rejection rounds per batch before the batch is accepted short (ours)", lo=1
+    )
+
+
+@dataclass(frozen=True)
+class OMPLConfig(Validated):
+    """OMPL adapter settings, shared by the ``ompl_*`` planners (ours; OMPL's own defaults
+    otherwise)."""
+
+    resolution_m: float = param(
+        0.2, doc="distance between discrete motion-validity checks", unit="m", lo=0.0, lo_open=True
+    )
+    batch_size: int = param(150, doc="BIT* samples per batch", symbol="N_b", eq="Table 1", lo=1)
+    eta: float = param(1.3, doc="BIT* rewire factor", symbol="η_BIT", eq="Table 1", lo=1.0)
+    simplify: bool = param(False, doc="run OMPL's path simplifier (shortcut + B-spline)")
+    connect_goal: bool = param(
+        True, doc="append the exact goal when the last segment to it is collision-free"
+    )
+    snapshots: bool = param(True, doc="record the tree at 1/3 and 2/3 of the iterations")
+    k_nearest: bool = param(
+        True,
+        doc="RRT*: k-nearest neighbourhoods (OMPL's default; "
+        "an r-disc is capped by the range δ_max)",
+    )
+    fallback_seconds: float = param(
+        10.0,
+        doc="time budget for planners without an iteration "
+        "counter when the budget gives no seconds",
+        unit="s",
+        lo=0.0,
+        lo_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """The comparison planners' own parameters (paper Table 1), one group per planner.
+
+    The RRT*-family parameters they share with DASRRT* are the ``planner`` group. The four
+    ``ompl_*`` planners share the ``ompl`` group.
+    """
+
+    informed_rrt_star: InformedParams = field(default_factory=InformedParams)
+    rrt_star_apf: APFParams = field(default_factory=APFParams)
+    rrt_star_prime: PRIMEParams = field(default_factory=PRIMEParams)
+    bit_star: BITStarConfig = field(default_factory=BITStarConfig)
+    ompl: OMPLConfig = field(default_factory=OMPLConfig)
 
 
 @dataclass(frozen=True)
@@ -335,6 +541,38 @@ class LeaderConfig(Validated):
         eq="§3.3.2",
         lo=0.0,
     )
+    r_rep: float = param(
+        5.0,
+        doc="influence radius of the leader's obstacle repulsion F_rep",
+        symbol="r_u",
+        unit="m",
+        eq="§3.3.1",
+        lo=0.0,
+        lo_open=True,
+    )
+    k3_rep: float = param(
+        1.0,
+        doc="obstacle-speed gain factor of the leader's repulsion (k3o of its APF)",
+        symbol="k3o",
+        eq="§3.2.2",
+        lo=0.0,
+    )
+    n_rep: float = param(
+        0.0,
+        doc="goal-distance exponent of the leader's repulsion (n of its APF; 0: none)",
+        symbol="n",
+        eq="§3.2.2",
+        lo=0.0,
+    )
+    search_window: float = param(
+        10.0,
+        doc="the nearest path point is searched within ± this arc length of the previous one, "
+        "so the target cannot jump across a thin wall to a later part of the path",
+        unit="m",
+        eq="§3.3.2",
+        lo=0.0,
+        lo_open=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -377,7 +615,11 @@ class ControllerConfig(Validated):
         lo_open=True,
     )
     eta_hyst: float = param(
-        0.1, doc="hysteresis band on η (fraction of η1)", eq="§3.3.3", lo=0.0, hi=1.0
+        0.0,
+        doc="hysteresis band on η, a fraction of η1 (0: the paper's rule, which its runs use)",
+        eq="§3.3.3",
+        lo=0.0,
+        hi=1.0,
     )
     delta_f: float = param(
         3.0,
@@ -404,6 +646,16 @@ class ControllerConfig(Validated):
     k_att2: float = param(
         0.4, doc="Mode 2 attraction to the nearest path point", symbol="k_att2", eq="§3.3.3", lo=0.0
     )
+    rho_min: float = param(
+        0.05,
+        doc="obstacle distances below this are clamped to it so −∇U_o stays finite (every APF: "
+        "the followers' and the virtual leader's)",
+        symbol="ρ_min",
+        unit="m",
+        eq="§3.2.2",
+        lo=0.0,
+        lo_open=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -420,16 +672,108 @@ class RewardConfig(Validated):
 
 @dataclass(frozen=True)
 class EnvConfig(Validated):
-    """Episode settings of ``urban_formation_v0``."""
+    """Episode and observation settings of ``urban_formation_v0``.
+
+    The goal tolerance is ``planner.eps_goal`` (one ε_goal for the plan and the flight); the
+    settling rule that ends a successful episode is the ``metrics`` group's.
+    """
 
     max_cycles: int = param(4000, doc="steps before truncation", lo=1)
     k_neighbours: int = param(4, doc="neighbours in each observation", lo=0)
     k_obstacles: int = param(4, doc="obstacle points in each observation", lo=0)
     n_lidar: int = param(0, doc="lidar rays per UAV (0 disables)", lo=0)
-    terminate_on_collision: bool = param(True, doc="a colliding UAV leaves the episode")
-    settle_error: float = param(
-        1.0, doc="mean formation error counted as settled", unit="m", lo=0.0, lo_open=True
+    lidar_range: float = param(10.0, doc="length of each lidar ray", unit="m", lo=0.0, lo_open=True)
+    obs_scale: float = param(
+        10.0,
+        doc="length that normalises formation errors and relative positions to the leader, "
+        "the local target and the path in observations",
+        unit="m",
+        lo=0.0,
+        lo_open=True,
     )
+    terminate_on_collision: bool = param(True, doc="a colliding UAV leaves the episode")
+    init_noise: float = param(
+        0.0, doc="std of Gaussian noise added to the initial positions", unit="m", lo=0.0
+    )
+    lost_margin: float = param(
+        20.0,
+        doc="a UAV farther than this outside the map box is lost (terminated)",
+        unit="m",
+        lo=0.0,
+        lo_open=True,
+    )
+
+
+@dataclass(frozen=True)
+class MetricsConfig(Validated):
+    """Thresholds of the formation metrics (paper Tables 7–8) and of the env's success rule."""
+
+    settle_error: float = param(
+        1.0,
+        doc="mean formation error counted as settled (recovery time, oscillation, and the "
+        "env's success: the leader at the goal and the formation settled)",
+        unit="m",
+        eq="Table 8",
+        lo=0.0,
+        lo_open=True,
+    )
+    settle_steps: int = param(
+        20, doc="consecutive steps the mean error must stay below settle_error", lo=1
+    )
+    trap_window: float = param(
+        20.0,
+        doc="window without progress toward the goal that counts as trapped",
+        unit="s",
+        eq="Table 7",
+        lo=0.0,
+        lo_open=True,
+    )
+    trap_progress: float = param(
+        1.0,
+        doc="least progress toward the goal slots within trap_window",
+        unit="m",
+        eq="Table 7",
+        lo=0.0,
+    )
+
+
+@dataclass(frozen=True)
+class MissionConfig(Validated):
+    """How the environment obtains its global path (paper §3.1) and, for random cities, scenes.
+
+    The planner's parameters, iteration budget ``n_max`` included, are the ``planner`` group
+    (and ``planner_options`` for the comparison planners); these fields say which planner
+    runs, with which seed and wall-time cap, and where results are cached.
+    """
+
+    planner: str = param("dasrrt_star", doc="registered planner name (uav_env.planning)")
+    plan_seconds: float = param(
+        0.0, doc="wall-time budget of one plan; 0 = no cap", unit="s", lo=0.0
+    )
+    plan_seed: int = param(
+        0, doc="seed of the planner's generator; -1 draws one from the reset generator", lo=-1
+    )
+    plan_attempts: int = param(
+        3, doc="plans tried (seeds plan_seed, plan_seed+1, ...) before a scene is given up", lo=1
+    )
+    cache_dir: str = param("", doc="directory of the on-disk path cache; empty disables it")
+    pool_size: int = param(
+        8, doc="random_city: cities in the pool; 0 generates a new city every reset", lo=0
+    )
+    pool_seed: int = param(0, doc="random_city: generator seed of the first pooled city", lo=0)
+
+
+@dataclass(frozen=True)
+class RenderConfig(Validated):
+    """Size and content of the env's rendered image."""
+
+    width: int = param(720, doc="image width", unit="px", lo=64, hi=4096)
+    side_view: bool = param(True, doc="add an x–z side view under the top view")
+    uav_radius: float = param(
+        0.8, doc="drawn radius of a UAV marker", unit="m", lo=0.0, lo_open=True
+    )
+    min_marker_px: int = param(3, doc="smallest marker radius", unit="px", lo=1)
+    path_px: int = param(1, doc="half-width of the drawn global path", unit="px", lo=0)
 
 
 @dataclass(frozen=True)
@@ -440,21 +784,34 @@ class Config:
     dynamics: DynamicsConfig = field(default_factory=DynamicsConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     planner: PlannerConfig = field(default_factory=PlannerConfig)
+    planner_options: PlannerOptions = field(default_factory=PlannerOptions)
     leader: LeaderConfig = field(default_factory=LeaderConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    mission: MissionConfig = field(default_factory=MissionConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
 
 
 __all__ = [
     "FOCUS_OUT_OF_BOX",
     "STEP_MODES",
+    "APFParams",
+    "BITStarConfig",
     "Config",
     "ControllerConfig",
     "DynamicsConfig",
     "EnvConfig",
+    "InformedParams",
     "LeaderConfig",
+    "MetricsConfig",
+    "MissionConfig",
+    "OMPLConfig",
+    "PRIMEParams",
     "PlannerConfig",
+    "PlannerOptions",
+    "RenderConfig",
     "RewardConfig",
     "SafetyConfig",
     "WorldConfig",

@@ -1,5 +1,6 @@
 """The schema of the configuration tree: :func:`param` fields, the :class:`Validated` mixin,
-validated :func:`override` and :func:`describe` (the documentation of every field).
+validated :func:`override`, :func:`describe` and :func:`dump_config` (the documentation of
+every field).
 
 Every group of :mod:`uav_env.config.groups` is a frozen dataclass of :func:`param` fields,
 checked on construction the same way: type, finiteness, range, choices and the ordered pairs
@@ -15,6 +16,8 @@ import typing
 from collections.abc import Mapping
 from dataclasses import field
 from typing import Any, ClassVar, TypeVar
+
+import yaml
 
 T = TypeVar("T")
 
@@ -170,13 +173,104 @@ def _cross_check(cls: type, v: Mapping[str, Any], where: str) -> None:
             raise ValueError(f"{where}{small}: {v[small]} exceeds {large} {v[large]}")
 
 
-def describe(cls: type) -> list[dict[str, Any]]:
-    """One row per field of the config class ``cls``: name, default, symbol, unit, eq, doc."""
+def describe(cls: type, prefix: str = "") -> list[dict[str, Any]]:
+    """One row per field of the config class ``cls``: name, default, symbol, unit, eq, doc,
+    range. Fields that are groups themselves are described field by field, with dotted
+    names (``"bit_star.batch_size"``)."""
     rows = []
+    hints = _hints(cls)
     for f in dataclasses.fields(cls):
+        sub = hints[f.name]
+        if dataclasses.is_dataclass(sub) and isinstance(sub, type):
+            rows.extend(describe(sub, prefix=f"{prefix}{f.name}."))
+            continue
         default = f.default if f.default is not dataclasses.MISSING else None
-        rows.append({"name": f.name, "default": default, **dict(f.metadata)})
+        rows.append({**dict(f.metadata), "name": f"{prefix}{f.name}", "default": default})
     return rows
 
 
-__all__ = ["Validated", "check_fields", "describe", "override", "param"]
+def parse_set_items(items: typing.Iterable[str]) -> dict[str, Any]:
+    """Command-line overrides ``["planner.n_max=3000", "env.init_noise=0.2"]`` as the nested
+    mapping :func:`override` takes; values are read as YAML scalars (``3000`` an int,
+    ``1e3`` a number, ``true`` a boolean, ``fallback`` a string).
+
+    Raises:
+        ValueError: an item without ``=`` or without a ``group.field`` key, naming it.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or len(parts) < 2 or not all(parts):
+            raise ValueError(
+                f"--set {item!r}: expected GROUP.FIELD=VALUE (e.g. planner.n_max=3000)"
+            )
+        value = yaml.safe_load(raw)
+        if isinstance(value, str) and _looks_like_float(value):
+            value = float(value)  # YAML 1.1 reads "1e3" as a string
+        node = out
+        for part in parts[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ValueError(f"--set {item!r}: {part} is set both as a value and a group")
+            node = child
+        node[parts[-1]] = value
+    return out
+
+
+def _looks_like_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return not text.strip().lower().lstrip("+-").isalpha()  # not "inf" / "nan" words
+
+
+def _scalar_yaml(value: Any) -> str:
+    """``value`` as a YAML scalar that reads back as the same value."""
+    text = yaml.safe_dump(value, default_flow_style=True, allow_unicode=True)
+    return text.removesuffix("\n...\n").strip()
+
+
+def _field_note(meta: Mapping[str, Any]) -> str:
+    """The comment of a field in :func:`dump_config`: doc [symbol; unit; paper; range]."""
+    tags = [t for t in (meta.get("symbol"), meta.get("unit"), meta.get("eq")) if t]
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is not None or hi is not None:
+        left = "" if lo is None else f"{lo} {'<' if meta.get('lo_open') else '≤'} "
+        right = "" if hi is None else f" ≤ {hi}"
+        tags.append(f"{left}x{right}")
+    if meta.get("choices"):
+        tags.append(" | ".join(meta["choices"]))
+    note = meta.get("doc", "")
+    return f"{note} [{'; '.join(tags)}]" if tags else note
+
+
+def dump_config(cfg: Any, *, indent: int = 0) -> str:
+    """The whole configuration tree as commented YAML: every field with its value, its doc,
+    the paper's symbol, unit, section and admissible range.
+
+    Reading the text back (:func:`uav_env.config.load_config`) gives ``cfg`` again exactly.
+    """
+    lines: list[str] = []
+    pad = "  " * indent
+    for f in dataclasses.fields(cfg):
+        value = getattr(cfg, f.name)
+        if dataclasses.is_dataclass(value):
+            doc = (type(value).__doc__ or "").strip().splitlines()
+            lines.append(f"{pad}{f.name}:" + (f"  # {doc[0]}" if doc else ""))
+            lines.append(dump_config(value, indent=indent + 1).rstrip("\n"))
+        else:
+            lines.append(f"{pad}{f.name}: {_scalar_yaml(value)}  # {_field_note(f.metadata)}")
+    return "\n".join(lines) + "\n"
+
+
+__all__ = [
+    "Validated",
+    "check_fields",
+    "describe",
+    "dump_config",
+    "override",
+    "param",
+    "parse_set_items",
+]

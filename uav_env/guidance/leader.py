@@ -18,58 +18,17 @@ followers lag, so the leader waits for them (the paper's "waiting stage").
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 from scipy.special import expit
 
-from uav_env.config import DynamicsConfig, LeaderConfig, Validated, param
+from uav_env.config import ControllerConfig, DynamicsConfig, LeaderConfig
 from uav_env.control.forces import _apf_one, _check_apf_inputs
 from uav_env.sim.dynamics import _step_one
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
-
-
-@dataclass(frozen=True)
-class LeaderExtraConfig(Validated):
-    """Leader parameters not in :class:`LeaderConfig` (to move into ``config.py``)."""
-
-    r_rep: float = param(
-        5.0,
-        doc="influence radius of the leader's obstacle repulsion",
-        symbol="r_u",
-        unit="m",
-        eq="§3.3.1",
-        lo=0.0,
-        lo_open=True,
-    )
-    k3_rep: float = param(
-        1.0,
-        doc="obstacle-speed gain factor of the leader's repulsion",
-        symbol="k3o",
-        eq="§3.2.2",
-        lo=0.0,
-    )
-    n_rep: float = param(
-        0.0,
-        doc="goal-distance exponent of the leader's repulsion (0: none)",
-        symbol="n",
-        eq="§3.2.2",
-        lo=0.0,
-    )
-    rho_min: float = param(
-        0.05, doc="obstacle distance clamp of the repulsion", unit="m", lo=0.0, lo_open=True
-    )
-    search_window: float = param(
-        10.0,
-        doc="the nearest path point is searched within ± this arc length of the previous one, "
-        "so the target cannot jump across a thin wall to a later part of the path",
-        unit="m",
-        lo=0.0,
-        lo_open=True,
-    )
 
 
 def _vec3(x: npt.ArrayLike, name: str) -> FloatArray:
@@ -242,7 +201,8 @@ class VirtualLeader:
         cfg: leader gains.
         dyn: ``u_max`` and ``v_max`` (``γ`` and ``Δt`` are not used: γ1 and the step's ``dt``
             are).
-        extra: parameters not yet in :class:`LeaderConfig`.
+        rho_min: obstacle distance clamp of the repulsion, m (default ``controller.rho_min``,
+            the one clamp of every APF).
     """
 
     def __init__(
@@ -251,13 +211,17 @@ class VirtualLeader:
         goal: npt.ArrayLike,
         cfg: LeaderConfig,
         dyn: DynamicsConfig,
-        extra: LeaderExtraConfig | None = None,
+        rho_min: float | None = None,
     ) -> None:
         self.path = path
         self.goal = _vec3(goal, "goal")
         self.cfg = cfg
         self.dyn = dyn
-        self.extra = extra if extra is not None else LeaderExtraConfig()
+        if rho_min is None:
+            rho_min = ControllerConfig().rho_min
+        if not (math.isfinite(rho_min) and rho_min > 0.0):
+            raise ValueError(f"rho_min: must be a finite number > 0, got {rho_min!r}")
+        self.rho_min = float(rho_min)
         self._p = np.zeros(3)
         self._v = np.zeros(3)
         self._s = 0.0
@@ -415,10 +379,10 @@ class VirtualLeader:
             obs_mask: (K,) bool.
             dt: step, s, finite and > 0.
         """
-        ex = self.extra
+        cfg = self.cfg
         f_rep, _ = _apf_one(
             self._p, obs_points, obs_vel, obs_mask, self.goal,
-            self.cfg.k_rep, ex.k3_rep, ex.n_rep, ex.r_rep, ex.rho_min,
+            cfg.k_rep, cfg.k3_rep, cfg.n_rep, cfg.r_rep, self.rho_min,
         )  # fmt: skip
         k_form = self.k_form()
         # 3-vector sums in Python floats (NumPy's per-call overhead dominates at this size);
@@ -441,11 +405,11 @@ class VirtualLeader:
         self._p, self._v = _step_one(
             self._p, self._v, u, dt, self.cfg.gamma1, self.dyn.u_max, self.dyn.v_max
         )
-        w = ex.search_window
+        w = cfg.search_window
         self._index, self._nearest, self._s = self.path._nearest(
             self._p, (self._s - w, self._s + w)
         )
         self._target = self._select_target()
 
 
-__all__ = ["GlobalPath", "LeaderExtraConfig", "VirtualLeader", "lookahead_step"]
+__all__ = ["GlobalPath", "VirtualLeader", "lookahead_step"]

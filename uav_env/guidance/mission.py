@@ -4,7 +4,7 @@ At every reset the environment asks a :class:`MissionSource` for a :class:`Missi
 its collision :class:`~uav_env.sim.world.World` and the global path from the scene's start to its
 goal. Planning is the expensive part, so paths are cached per (scene, planner, planner
 settings, budget, seed): in memory for the whole process (every environment instance shares
-it) and, when ``MissionConfig.cache_dir`` is set, on disk as ``.npy`` files.
+it) and, when ``mission.cache_dir`` is set, on disk as ``.npy`` files.
 
 Two sources exist:
 
@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, Validated, param
+from uav_env.config import Config, PlannerConfig, PlannerOptions
 from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
 
 if TYPE_CHECKING:
@@ -41,41 +41,6 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 
 RANDOM_CITY = "random_city"
-
-
-@dataclass(frozen=True)
-class MissionConfig(Validated):
-    """How the environment obtains its global path (paper §3.1) and, for random cities, scenes.
-
-    The planner's own parameters are :class:`uav_env.config.PlannerConfig`; these fields say
-    which planner runs, with what budget and seed, and where results are cached.
-    """
-
-    planner: str = param("dasrrt_star", doc="registered planner name (uav_env.planning)")
-    plan_iterations: int = param(
-        7000, doc="iteration budget of one plan (N_max)", symbol="N_max", eq="§5.1.1", lo=0
-    )
-    plan_seconds: float = param(
-        0.0, doc="wall-time budget of one plan; 0 = no cap", unit="s", lo=0.0
-    )
-    plan_seed: int = param(
-        0, doc="seed of the planner's generator; -1 draws one from the reset generator", lo=-1
-    )
-    plan_attempts: int = param(
-        3, doc="plans tried (seeds plan_seed, plan_seed+1, ...) before a scene is given up", lo=1
-    )
-    cache_dir: str = param("", doc="directory of the on-disk path cache; empty disables it")
-    pool_size: int = param(
-        8, doc="random_city: cities in the pool; 0 generates a new city every reset", lo=0
-    )
-    pool_seed: int = param(0, doc="random_city: generator seed of the first pooled city", lo=0)
-
-    def budget(self) -> Budget:
-        """The :class:`~uav_env.planning.Budget` of one plan."""
-        return Budget(
-            iterations=self.plan_iterations,
-            seconds=self.plan_seconds if self.plan_seconds > 0 else None,
-        )
 
 
 @dataclass(frozen=True)
@@ -106,9 +71,16 @@ def scene_key(scene: Scene) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
 
 
-def plan_key(scene: Scene, planner: str, config: PlannerConfig, budget: Budget, seed: int) -> str:
+def plan_key(
+    scene: Scene,
+    planner: str,
+    config: PlannerConfig,
+    options: PlannerOptions,
+    budget: Budget,
+    seed: int,
+) -> str:
     """Cache key of one plan: scene content, planner name and settings, budget, seed."""
-    text = f"{scene_key(scene)}|{planner}|{config!r}|{budget!r}|{seed}"
+    text = f"{scene_key(scene)}|{planner}|{config!r}|{options!r}|{budget!r}|{seed}"
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
 
 
@@ -187,6 +159,7 @@ def plan_global_path(
     *,
     planner: str | Planner,
     planner_config: PlannerConfig,
+    options: PlannerOptions | None = None,
     budget: Budget,
     seed: int,
     attempts: int = 1,
@@ -200,6 +173,7 @@ def plan_global_path(
         world: the scene's collision world.
         planner: a registered planner name, or a planner instance (keyed by its ``name``).
         planner_config: the planner's parameters (ε_goal and δ_safe set the problem too).
+        options: the comparison planners' own parameters (default: the paper's).
         budget: iterations / seconds of one plan.
         seed: seed of the first attempt's ``numpy.random.Generator``.
         attempts: number of seeds tried.
@@ -213,14 +187,19 @@ def plan_global_path(
         ValueError: the scene's start or goal is invalid (from the planning problem).
     """
     cache = cache if cache is not None else _MEMORY_CACHE
+    options = options if options is not None else PlannerOptions()
     name = planner if isinstance(planner, str) else planner.name
     scene = world.scene
     for attempt in range(attempts):
-        key = plan_key(scene, name, planner_config, budget, seed + attempt)
+        key = plan_key(scene, name, planner_config, options, budget, seed + attempt)
         hit = cache.get(key)
         if hit is not None:
             return hit, key
-    solver = make_planner(planner, planner_config) if isinstance(planner, str) else planner
+    solver = (
+        make_planner(planner, planner_config, options=options)
+        if isinstance(planner, str)
+        else planner
+    )
     problem = PlanningProblem.from_world(
         world, goal_tolerance=planner_config.eps_goal, margin=planner_config.delta_safe
     )
@@ -229,7 +208,7 @@ def plan_global_path(
         result = solver.solve(problem, budget, np.random.default_rng(s))
         if result.solved and len(result.path) >= 2:
             path = validate_path(result.path, what=f"planner {name!r} result")
-            key = plan_key(scene, name, planner_config, budget, s)
+            key = plan_key(scene, name, planner_config, options, budget, s)
             cache.put(key, path)
             return path.copy(), key
     raise RuntimeError(
@@ -255,6 +234,29 @@ class MissionSource(Protocol):
         ...
 
 
+def mission_budget(config: Config) -> Budget:
+    """The :class:`~uav_env.planning.Budget` of one mission plan: ``planner.n_max``
+    iterations, capped at ``mission.plan_seconds`` when that is > 0."""
+    seconds = config.mission.plan_seconds
+    return Budget(iterations=config.planner.n_max, seconds=seconds if seconds > 0 else None)
+
+
+def _plan(
+    world: World, planner: str | Planner, config: Config, seed: int
+) -> tuple[FloatArray, str]:
+    """:func:`plan_global_path` with the run's settings."""
+    return plan_global_path(
+        world,
+        planner=planner,
+        planner_config=config.planner,
+        options=config.planner_options,
+        budget=mission_budget(config),
+        seed=seed,
+        attempts=config.mission.plan_attempts,
+        cache=path_cache(config.mission.cache_dir),
+    )
+
+
 def _make_world(scene: Scene) -> World:
     from uav_env.sim.world import World
 
@@ -266,25 +268,23 @@ class FixedSceneSource:
 
     Args:
         scene: the scene.
-        config: planner choice, budget, seed and cache.
-        planner_config: the planner's parameters.
+        config: the run's configuration: its ``mission`` group (planner choice, seed, cache),
+            ``planner`` and ``planner_options`` (the planner's parameters and budget).
         path: an explicit (K, 3) global path; skips planning.
-        planner: a planner instance overriding ``config.planner``.
+        planner: a planner instance overriding ``mission.planner``.
     """
 
     def __init__(
         self,
         scene: Scene,
-        config: MissionConfig,
-        planner_config: PlannerConfig,
+        config: Config,
         *,
         path: npt.ArrayLike | None = None,
         planner: Planner | None = None,
     ) -> None:
         self.scene = scene
         self.config = config
-        self.planner_config = planner_config
-        self._planner: str | Planner = planner if planner is not None else config.planner
+        self._planner: str | Planner = planner if planner is not None else config.mission.planner
         self.world = _make_world(scene)
         self._paths: dict[int, tuple[FloatArray, str]] = {}
         self._injected: FloatArray | None = None
@@ -295,20 +295,12 @@ class FixedSceneSource:
         """The scene with its (cached) path; draws a planner seed only if ``plan_seed == -1``."""
         if self._injected is not None:
             return Mission(self.scene, self.world, self._injected, "injected")
-        seed = self.config.plan_seed
+        seed = self.config.mission.plan_seed
         if seed < 0:
             seed = int(rng.integers(0, 2**31 - 1))
         entry = self._paths.get(seed)
         if entry is None:
-            entry = plan_global_path(
-                self.world,
-                planner=self._planner,
-                planner_config=self.planner_config,
-                budget=self.config.budget(),
-                seed=seed,
-                attempts=self.config.plan_attempts,
-                cache=path_cache(self.config.cache_dir),
-            )
+            entry = _plan(self.world, self._planner, self.config, seed)
             self._paths[seed] = entry
         return Mission(self.scene, self.world, entry[0], entry[1])
 
@@ -339,38 +331,26 @@ class RandomCitySource:
     from the reset generator.
 
     Args:
-        config: pool size / seed, planner choice, budget and cache.
-        planner_config: the planner's parameters.
-        planner: a planner instance overriding ``config.planner``.
+        config: the run's configuration: its ``mission`` group (pool size and seed, planner
+            choice, seed, cache), ``planner`` and ``planner_options``.
+        planner: a planner instance overriding ``mission.planner``.
     """
 
-    def __init__(
-        self,
-        config: MissionConfig,
-        planner_config: PlannerConfig,
-        *,
-        planner: Planner | None = None,
-    ) -> None:
+    def __init__(self, config: Config, *, planner: Planner | None = None) -> None:
         self.config = config
-        self.planner_config = planner_config
-        self._planner: str | Planner = planner if planner is not None else config.planner
+        mcfg = config.mission
+        self._planner: str | Planner = planner if planner is not None else mcfg.planner
         self._pool: dict[int, Mission] = {}
-        self._next_spare = config.pool_seed + config.pool_size
+        self._next_spare = mcfg.pool_seed + mcfg.pool_size
         self._fresh: Mission | None = None
 
     def _build(self, city_seed: int) -> Mission:
         scene = random_city_scene(city_seed)
         world = _make_world(scene)
         try:
-            plan_seed = self.config.plan_seed if self.config.plan_seed >= 0 else city_seed
-            path, key = plan_global_path(
-                world,
-                planner=self._planner,
-                planner_config=self.planner_config,
-                budget=self.config.budget(),
-                seed=plan_seed,
-                attempts=self.config.plan_attempts,
-                cache=path_cache(self.config.cache_dir),
+            plan_seed = self.config.mission.plan_seed
+            path, key = _plan(
+                world, self._planner, self.config, plan_seed if plan_seed >= 0 else city_seed
             )
         except (RuntimeError, ValueError):
             world.close()
@@ -381,9 +361,9 @@ class RandomCitySource:
         mission = self._pool.get(slot)
         if mission is not None:
             return mission
-        seed = self.config.pool_seed + slot
+        seed = self.config.mission.pool_seed + slot
         last_error: Exception | None = None
-        for _ in range(max(self.config.pool_size, 1) * 2 + 1):
+        for _ in range(max(self.config.mission.pool_size, 1) * 2 + 1):
             try:
                 mission = self._build(seed)
             except (RuntimeError, ValueError) as exc:
@@ -403,19 +383,19 @@ class RandomCitySource:
         Raises:
             ValueError: ``slot`` outside the pool.
         """
-        if not 0 <= slot < self.config.pool_size:
-            raise ValueError(f"slot: {slot} not in the pool 0..{self.config.pool_size - 1}")
+        if not 0 <= slot < self.config.mission.pool_size:
+            raise ValueError(f"slot: {slot} not in the pool 0..{self.config.mission.pool_size - 1}")
         return self._pool_entry(slot)
 
     def sample(self, rng: np.random.Generator) -> Mission:
         """A pooled city (uniform over the pool) or, with ``pool_size == 0``, a new one."""
-        if self.config.pool_size > 0:
-            return self._pool_entry(int(rng.integers(self.config.pool_size)))
+        if self.config.mission.pool_size > 0:
+            return self._pool_entry(int(rng.integers(self.config.mission.pool_size)))
         if self._fresh is not None:
             self._fresh.world.close()
             self._fresh = None
         last_error: Exception | None = None
-        for _ in range(2 * self.config.plan_attempts + 1):
+        for _ in range(2 * self.config.mission.plan_attempts + 1):
             try:
                 self._fresh = self._build(int(rng.integers(0, 2**31 - 1)))
                 return self._fresh
@@ -435,10 +415,10 @@ __all__ = [
     "RANDOM_CITY",
     "FixedSceneSource",
     "Mission",
-    "MissionConfig",
     "MissionSource",
     "PathCache",
     "RandomCitySource",
+    "mission_budget",
     "path_cache",
     "plan_global_path",
     "plan_key",

@@ -34,14 +34,14 @@ import heapq
 import math
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from scipy.spatial import cKDTree
 
-from uav_env.config import PlannerConfig, Validated, override, param
+from uav_env.config import BITStarConfig, PlannerConfig, override
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 
 FloatArray = npt.NDArray[np.float64]
@@ -51,56 +51,6 @@ SAMPLE, VERTEX, DELETED = 0, 1, 2  # state status codes
 START, GOAL = 0, 1  # indices of the start and goal states
 PRUNE_TOL = 1e-9  # relative tolerance of the vertex pruning test f̂(v) > c_best
 SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3, 1.0)  # tree snapshots for growth pictures (paper Fig. 15)
-
-
-@dataclass(frozen=True)
-class BITStarConfig(Validated):
-    """BIT* parameters (paper Table 1) and our implementation limits."""
-
-    n_samples: int = param(
-        7000,
-        doc="total samples; a smaller iteration cap of the budget wins",
-        symbol="N_s",
-        eq="Table 1",
-        lo=0,
-    )
-    batch_size: int = param(150, doc="samples per batch", symbol="N_b", eq="Table 1", lo=1)
-    eta: float = param(1.3, doc="connection-radius factor", symbol="η_BIT", eq="Table 1", lo=1.0)
-    r_min: float = param(
-        2.0,
-        doc="smallest connection radius",
-        symbol="r_min",
-        unit="m",
-        eq="Table 1",
-        lo=0.0,
-        lo_open=True,
-    )
-    r_max: float = param(
-        20.0,
-        doc="largest connection radius",
-        symbol="r_max",
-        unit="m",
-        eq="Table 1",
-        lo=0.0,
-        lo_open=True,
-    )
-    oversample: float = param(
-        2.0, doc="candidates drawn per wanted sample in one rejection round (ours)", lo=1.0
-    )
-    check_batch: int = param(
-        8,
-        doc="edges checked per segments_free call: the popped edge plus promising ones from "
-        "the top of the queue (ours; 1 = strictly lazy)",
-        lo=1,
-    )
-    max_rejection_rounds: int = param(
-        50, doc="rejection rounds per batch before the batch is accepted short (ours)", lo=1
-    )
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if self.r_min > self.r_max:
-            raise ValueError(f"bit_star.r_min: {self.r_min} exceeds r_max {self.r_max}")
 
 
 class _Search:
@@ -585,4 +535,4 @@ def _batch_ends(total: int, batch: int) -> Iterator[int]:
         yield end
 
 
-__all__ = ["BITStar", "BITStarConfig"]
+__all__ = ["BITStar"]

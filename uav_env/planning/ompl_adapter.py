@@ -37,13 +37,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, Validated, override, param
+from uav_env.config import OMPLConfig, PlannerConfig, override
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.planning.metrics import check_path, path_length
 
@@ -53,35 +53,6 @@ IntArray = npt.NDArray[np.int64]
 SNAPSHOT_FRACTIONS = (1 / 3, 2 / 3)  # mid-run tree snapshots; the final tree is the third
 _SEED_MAX = 2**31 - 1
 _process_seed: int | None = None  # the OMPL seed of this process, once set
-
-
-@dataclass(frozen=True)
-class OMPLConfig(Validated):
-    """Adapter settings (ours; OMPL's own defaults otherwise)."""
-
-    resolution_m: float = param(
-        0.2, doc="distance between discrete motion-validity checks", unit="m", lo=0.0, lo_open=True
-    )
-    batch_size: int = param(150, doc="BIT* samples per batch", symbol="N_b", eq="Table 1", lo=1)
-    eta: float = param(1.3, doc="BIT* rewire factor", symbol="η_BIT", eq="Table 1", lo=1.0)
-    simplify: bool = param(False, doc="run OMPL's path simplifier (shortcut + B-spline)")
-    connect_goal: bool = param(
-        True, doc="append the exact goal when the last segment to it is collision-free"
-    )
-    snapshots: bool = param(True, doc="record the tree at 1/3 and 2/3 of the iterations")
-    k_nearest: bool = param(
-        True,
-        doc="RRT*: k-nearest neighbourhoods (OMPL's default; "
-        "an r-disc is capped by the range δ_max)",
-    )
-    fallback_seconds: float = param(
-        10.0,
-        doc="time budget for planners without an iteration "
-        "counter when the budget gives no seconds",
-        unit="s",
-        lo=0.0,
-        lo_open=True,
-    )
 
 
 def _import_ompl() -> tuple[Any, Any, Any]:
@@ -397,7 +368,6 @@ __all__ = [
     "OMPLAORRTC",
     "OMPL_PLANNERS",
     "OMPLBITStar",
-    "OMPLConfig",
     "OMPLInformedRRTStar",
     "OMPLPlanner",
     "OMPLRRTStar",

@@ -12,13 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import PlannerConfig, override, param
+from uav_env.config import APFParams, InformedParams, PlannerConfig, PRIMEParams, override
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.sampling import informed_frame, sample_box, sample_informed
 
@@ -38,28 +37,6 @@ def _resolve(cls: type[P], params: P | None, overrides: dict[str, Any], who: str
 # ============================================================================================
 # Informed RRT*
 # ============================================================================================
-
-
-@dataclass(frozen=True)
-class InformedParams:
-    """Informed RRT* parameters (paper Table 1)."""
-
-    p_g: float = param(
-        0.3,
-        doc="goal-bias probability before the first solution",
-        symbol="P_g",
-        eq="Table 1",
-        lo=0.0,
-        hi=1.0,
-    )
-    gamma_irrt: float = param(
-        1.1,
-        doc="factor on the RRT* lower-bound radius constant γ*",
-        symbol="γ_IRRT",
-        eq="Table 1",
-        lo=0.0,
-        lo_open=True,
-    )
 
 
 def rrt_star_radius_constant(volume: float, dim: int = 3) -> float:
@@ -133,25 +110,6 @@ class InformedRRTStar(RRTStar):
 # ============================================================================================
 # RRT*-APF
 # ============================================================================================
-
-
-@dataclass(frozen=True)
-class APFParams:
-    """RRT*-APF parameters (paper Table 1)."""
-
-    k_apf: float = param(1.5, doc="repulsive gain", symbol="k_APF", eq="Table 1", lo=0.0)
-    r_u: float = param(
-        8.0,
-        doc="obstacle influence radius",
-        symbol="r_u",
-        unit="m",
-        eq="Table 1",
-        lo=0.0,
-        lo_open=True,
-    )
-    alpha_apf: float = param(
-        0.3, doc="sample correction step (fraction of r_u)", symbol="α_APF", eq="Table 1", lo=0.0
-    )
 
 
 def apf_correction(
@@ -232,80 +190,6 @@ class RRTStarAPF(RRTStar):
 # ============================================================================================
 # RRT*-PRIME
 # ============================================================================================
-
-
-@dataclass(frozen=True)
-class PRIMEParams:
-    """RRT*-PRIME parameters (paper Table 1; their roles are our reconstruction)."""
-
-    w1: float = param(
-        0.5,
-        doc="candidate score weight: progress toward the goal",
-        symbol="w1",
-        eq="Table 1",
-        lo=0.0,
-    )
-    w2: float = param(
-        0.2, doc="candidate score weight: direction consistency", symbol="w2", eq="Table 1", lo=0.0
-    )
-    w3: float = param(
-        0.3, doc="candidate score weight: obstacle clearance", symbol="w3", eq="Table 1", lo=0.0
-    )
-    p_tar: float = param(
-        0.6,
-        doc="probability of a heuristic (goal-cone) extension in open space",
-        symbol="P_tar",
-        eq="Table 1",
-        lo=0.0,
-        hi=1.0,
-    )
-    k_cand: int = param(
-        10, doc="candidate directions per heuristic extension", symbol="K_cand", eq="Table 1", lo=1
-    )
-    theta_bias: float = param(
-        math.pi / 3,
-        doc="half-angle of the goal cone",
-        symbol="θ_bias",
-        unit="rad",
-        eq="Table 1",
-        lo=0.0,
-        hi=math.pi,
-    )
-    w4: float = param(2.0, doc="path score weight: length", symbol="w4", eq="Table 1", lo=0.0)
-    w5: float = param(
-        3.0, doc="path score weight: obstacle safety", symbol="w5", eq="Table 1", lo=0.0
-    )
-    w6: float = param(1.0, doc="path score weight: smoothness", symbol="w6", eq="Table 1", lo=0.0)
-    c_th: float = param(
-        20.0,
-        doc="cost-growth threshold above the straight line for heuristic extension",
-        symbol="C_th",
-        unit="m",
-        eq="Table 1",
-        lo=0.0,
-    )
-    e_th: int = param(
-        60,
-        doc="consecutive failed extensions that trigger the emergency mode",
-        symbol="E_th",
-        eq="Table 1",
-        lo=1,
-    )
-    gamma1: float = param(
-        0.6, doc="density weight of obstacle proximity", symbol="γ1", eq="Table 1", lo=0.0
-    )
-    gamma2: float = param(
-        0.4, doc="density weight of the recent failure rate", symbol="γ2", eq="Table 1", lo=0.0
-    )
-    kappa: float = param(
-        5.0,
-        doc="length scale of the obstacle-density estimate",
-        symbol="κ",
-        unit="m",
-        eq="Table 1",
-        lo=0.0,
-        lo_open=True,
-    )
 
 
 def cone_directions(

@@ -41,46 +41,24 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import SafetyConfig, Validated, param
+from uav_env.config import Config
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-@dataclass(frozen=True)
-class MetricsConfig(Validated):
-    """Thresholds of the episode summary (to move into ``config.py``)."""
-
-    goal_tolerance: float = param(
-        3.0,
-        doc="distance of leader and slots to the goal counted as reached",
-        symbol="ε_goal",
-        unit="m",
-        lo=0.0,
-        lo_open=True,
-    )
-    settle_threshold: float = param(
-        1.0, doc="mean formation error counted as settled", unit="m", lo=0.0, lo_open=True
-    )
-    settle_steps: int = param(20, doc="steps the error must stay settled", lo=1)
-    trap_window: float = param(
-        20.0, doc="window without progress that counts as trapped", unit="s", lo=0.0, lo_open=True
-    )
-    trap_progress: float = param(
-        1.0, doc="least progress toward the goal within the window", unit="m", lo=0.0
-    )
-
-
-def summary_kwargs(cfg: MetricsConfig, safety: SafetyConfig) -> dict[str, Any]:
-    """Keyword arguments of :func:`formation_summary` from the configuration."""
+def summary_kwargs(cfg: Config) -> dict[str, Any]:
+    """Keyword arguments of :func:`formation_summary` from the run's configuration: the
+    goal tolerance ``planner.eps_goal``, the safety distances and the ``metrics`` group."""
+    m = cfg.metrics
     return {
-        "goal_tolerance": cfg.goal_tolerance,
-        "r_s": safety.r_s,
-        "delta_safe": safety.delta_safe,
-        "settle_threshold": cfg.settle_threshold,
-        "settle_steps": cfg.settle_steps,
-        "trap_window": cfg.trap_window,
-        "trap_progress": cfg.trap_progress,
+        "goal_tolerance": cfg.planner.eps_goal,
+        "r_s": cfg.safety.r_s,
+        "delta_safe": cfg.safety.delta_safe,
+        "settle_threshold": m.settle_error,
+        "settle_steps": m.settle_steps,
+        "trap_window": m.trap_window,
+        "trap_progress": m.trap_progress,
     }
 
 
@@ -440,7 +418,6 @@ def formation_summary(
 
 
 __all__ = [
-    "MetricsConfig",
     "Trajectory",
     "formation_summary",
     "min_pairwise_distance",

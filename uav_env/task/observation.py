@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from uav_env.config import DynamicsConfig, SafetyConfig, Validated, param
+from uav_env.config import Config
 
 FloatArray = npt.NDArray[np.float64]
 Float32Array = npt.NDArray[np.float32]
@@ -54,34 +54,39 @@ NAMES: tuple[str, ...] = (*_FIXED, "neighbours", "obstacles", "lidar")
 
 
 @dataclass(frozen=True)
-class ObservationScale(Validated):
-    """Normalisation of the observation entries (to move into ``config.py``)."""
+class ObservationScale:
+    """Normalisation of the observation entries, derived from the run's configuration.
 
-    position: float = param(
-        10.0,
-        doc="scale of errors and relative positions to leader, target and path",
-        unit="m",
-        lo=0.0,
-        lo_open=True,
-    )
-    velocity: float = param(3.5, doc="velocity scale (v_max)", unit="m/s", lo=0.0, lo_open=True)
-    sensing_radius: float = param(
-        5.0, doc="obstacle sensing radius r_u", symbol="r_u", unit="m", lo=0.0, lo_open=True
-    )
-    obstacle_speed: float = param(
-        3.5, doc="scale of obstacle velocities", unit="m/s", lo=0.0, lo_open=True
-    )
+    Attributes:
+        position: scale of errors and relative positions to leader, target and path, m
+            (``env.obs_scale``).
+        velocity: velocity scale, m/s (``dynamics.v_max``).
+        sensing_radius: scale of obstacle positions, m (``safety.r_u``).
+        obstacle_speed: scale of obstacle velocities, m/s (``dynamics.v_max``).
+    """
+
+    position: float = 10.0
+    velocity: float = 3.5
+    sensing_radius: float = 5.0
+    obstacle_speed: float = 3.5
+
+    def __post_init__(self) -> None:
+        for name in ("position", "velocity", "sensing_radius", "obstacle_speed"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(
+                    f"ObservationScale.{name}: must be a finite number > 0, got {value!r}"
+                )
 
     @classmethod
-    def from_configs(
-        cls, dyn: DynamicsConfig, safety: SafetyConfig, position: float = 10.0
-    ) -> ObservationScale:
-        """Scales tied to ``v_max`` and ``r_u`` of the run's configuration."""
+    def from_config(cls, cfg: Config) -> ObservationScale:
+        """The scales of ``cfg``: ``env.obs_scale``, ``dynamics.v_max``, ``safety.r_u``."""
+        v_max = cfg.dynamics.v_max
         return cls(
-            position=position,
-            velocity=dyn.v_max,
-            sensing_radius=safety.r_u,
-            obstacle_speed=dyn.v_max,
+            position=cfg.env.obs_scale,
+            velocity=v_max,
+            sensing_radius=cfg.safety.r_u,
+            obstacle_speed=v_max,
         )
 
 
