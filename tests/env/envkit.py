@@ -40,6 +40,7 @@ SMALL_SCENE = Scene(
 SMALL_PATH = np.array([[4.0, 10.0, 5.0], [20.0, 10.0, 5.0], [36.0, 10.0, 5.0]])
 """A collision-free global path of SMALL_SCENE (straight along y = 10)."""
 
+
 def make_small_env(**kwargs: Any) -> UAVFormationEnv:
     """An env on SMALL_SCENE with the injected straight path (no planning)."""
     kwargs.setdefault("scenario", SMALL_SCENE)
