@@ -1,4 +1,4 @@
-"""Benchmark ``urban_formation_v0`` env steps per second beside PettingZoo MPE2 simple_spread.
+"""Benchmark ``urban_formation_v1`` env steps per second beside PettingZoo MPE2 simple_spread.
 
 Random actions (pre-drawn, so action sampling is not timed), no rendering; the timed part is
 ``env.step`` only (resets happen outside the clock). For each N the median over ``--repeats``

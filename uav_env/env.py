@@ -1,4 +1,4 @@
-"""``UAVFormationEnv``: the PettingZoo parallel environment of ``urban_formation_v0``.
+"""``UAVFormationEnv``: the PettingZoo parallel environment of ``urban_formation_v1``.
 
 A thin shell: it wires the scene and its collision world (:mod:`uav_env.sim.world`), the
 global path (:mod:`uav_env.guidance.mission`), the virtual leader
@@ -32,21 +32,17 @@ from uav_env.guidance.mission import (
     MissionSource,
     RandomCitySource,
 )
-from uav_env.render import HumanViewer, Renderer, display_available
+from uav_env.render import EnvView
 from uav_env.scenario.scene import Scene
-from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
+from uav_env.sim.dynamics import integrate, saturate_norm
+from uav_env.sim.sensing import Sensing, lidar_directions, sense
 from uav_env.task.metrics import Trajectory, formation_summary, summary_kwargs
-from uav_env.task.observation import (
-    ObservationLayout,
-    ObservationScale,
-    _encode_unchecked,
-    lidar_directions,
-)
-from uav_env.task.rewards import _reward_terms_unchecked, _total_unchecked
+from uav_env.task.observation import ObservationLayout, ObservationScale, encode_observations
+from uav_env.task.recording import TrajectoryRecorder
+from uav_env.task.rewards import reward_terms, total_reward
 
 if TYPE_CHECKING:
     from uav_env.planning import Planner
-    from uav_env.sim.world import World
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -83,10 +79,13 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     ``Box(low, high, (size,), float32)``, the same size for every N, laid out by
     :class:`uav_env.task.observation.ObservationLayout` (defaults: 4 neighbours, 4 obstacles,
-    no lidar; 89 entries). Everything is relative to the agent, in the world frame, and
-    normalised: errors and leader/target/path offsets by ``env.obs_scale`` (10 m), velocities by
-    v_max, neighbour positions by the communication range ``safety.r_comm``, obstacle points
-    by r_u; every entry is clipped into the finite bounds ([-1, 1], masks and lidar [0, 1]).
+    16 obstacle ranges, no lidar; 119 entries), decoded by its ``decode`` (in SI units with
+    the env's :attr:`observation_scale`). Everything is relative to the agent, in the world
+    frame, and normalised: errors and leader/target/path offsets by ``env.obs_scale``
+    (10 m), velocities by v_max, neighbour positions by the communication range
+    ``safety.r_comm``, obstacle points and ranges by r_u, the goal distance by
+    ``env.goal_scale``; every entry is clipped into the finite bounds ([-1, 1]; masks,
+    distances and lidar [0, 1]).
 
     | Slice               | Size        | Content                                              |
     |---------------------|-------------|------------------------------------------------------|
@@ -96,11 +95,17 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     | leader_rel_pos      | 3           | p_0 − p_i                                            |
     | leader_rel_vel      | 3           | v_0 − v_i                                            |
     | local_target_rel    | 3           | leader's local target − p_i                          |
-    | path_point_rel      | 3           | nearest global-path point − p_i                      |
+    | path_point_rel      | 3           | path point nearest the leader − p_i                  |
+    | goal_dir            | 3           | unit vector to the mission goal                      |
+    | goal_dist           | 1           | distance to the goal                                 |
+    | anchor              | 10          | U1 (``uav_0``), as a neighbour slot (mask 0 for U1   |
+    |                     |             | itself, or out of comm range, or dead)               |
     | neighbours          | k_n · 10    | k_n nearest alive UAVs in comm range: rel. position, |
     |                     |             | rel. velocity, their e_p, mask                       |
     | obstacles           | k_o · 7     | k_o nearest obstacle points within r_u: rel. position|
     |                     |             | obstacle velocity, mask                              |
+    | obstacle_ranges     | k_r         | distances of the k_r nearest obstacles within r_u    |
+    |                     |             | (1 = none): the inputs of the complexity η           |
     | lidar               | n_lidar     | normalised ray ranges (0 = touching, 1 = free)       |
 
     ``state()`` is the global state (``state_space``, float32): all UAV positions (N·3),
@@ -112,9 +117,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     Per agent, :func:`uav_env.task.rewards.reward_terms` (weights in
     :class:`~uav_env.config.RewardConfig`): a formation-error penalty, the leader's progress
-    along the path, an obstacle-proximity penalty inside r_u, a collision penalty, a control
-    penalty on ‖u‖²/u_max² and a goal bonus when the mission ends at the goal. The last
-    step's terms are in :attr:`reward_terms`.
+    along the path, an obstacle-proximity penalty inside r_u, a collision penalty (also for
+    leaving the map, so that leaving never pays), a control penalty on ‖u‖²/u_max² and a
+    goal bonus when the mission ends at the goal. The last step's terms are in
+    :attr:`reward_terms`.
 
     ## Starting State
 
@@ -136,16 +142,17 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
       ``metrics.settle_steps`` steps.
     * Truncation: after ``max_cycles`` steps; ``infos[agent]["TimeLimit.truncated"]`` is True.
 
-    Every step's ``infos[agent]`` has ``formation_error`` (m), ``min_obstacle_distance`` (m,
-    capped at r_u), ``min_neighbour_distance`` (m, inf when alone) and ``collision``; the
-    last step of an episode adds ``"episode"``, the :func:`uav_env.task.metrics.formation_summary`
-    of the recorded trajectory.
+    Every step's ``infos[agent]`` has the same keys (RL clients such as TorchRL need fixed
+    keys): ``formation_error`` (m), ``min_obstacle_distance`` (m, capped at r_u),
+    ``min_neighbour_distance`` (m, inf when alone), ``collision``, ``lost`` and
+    ``TimeLimit.truncated``. When an episode ends, :attr:`episode_summary` holds the
+    :func:`uav_env.task.metrics.formation_summary` of :meth:`trajectory`.
 
     ## Arguments
 
     ```python
-    from uav_env import urban_formation_v0
-    env = urban_formation_v0.parallel_env(scenario="paper_urban", num_uavs=5,
+    from uav_env import urban_formation_v1
+    env = urban_formation_v1.parallel_env(scenario="paper_urban", num_uavs=5,
                                           render_mode="rgb_array")
     ```
 
@@ -167,11 +174,15 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     ## Version History
 
+    * v1: observations gain ``goal_dir``, ``goal_dist``, the ``anchor`` slot (U1) and
+      ``obstacle_ranges`` (what the paper's controller needs, for every policy); leaving the
+      map is penalised like a collision; every step's infos have the same keys (the episode
+      summary moved to :attr:`episode_summary`).
     * v0: initial version.
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 - PettingZoo convention
-        "name": "urban_formation_v0",
+        "name": "urban_formation_v1",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 20,
         "is_parallelizable": True,
@@ -229,7 +240,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._all_rows = list(range(n))
         ecfg = cfg.env
         self.layout = ObservationLayout(
-            k_neighbours=ecfg.k_neighbours, k_obstacles=ecfg.k_obstacles, n_lidar=ecfg.n_lidar
+            k_neighbours=ecfg.k_neighbours,
+            k_obstacles=ecfg.k_obstacles,
+            n_lidar=ecfg.n_lidar,
+            k_ranges=ecfg.k_ranges,
         )
         low = np.asarray(self.layout.low, dtype=np.float32)
         high = np.asarray(self.layout.high, dtype=np.float32)
@@ -242,7 +256,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._lidar_dirs = (
             lidar_directions(ecfg.n_lidar) * ecfg.lidar_range if ecfg.n_lidar > 0 else None
         )
-        self._obs_scale = ObservationScale.from_config(cfg)
+        self.observation_scale = ObservationScale.from_config(cfg)
+        self._k_sensed = max(ecfg.k_obstacles, ecfg.k_ranges, 1)
         self._state_space: spaces.Box | None = None
         self._state_box: tuple[FloatArray, FloatArray] | None = None
 
@@ -261,11 +276,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._done = True
         self._lost_box = (np.zeros(3), np.zeros(3))
         self._off_diagonal = ~np.eye(n, dtype=bool)
-        self._renderer: Renderer | None = None
-        self._renderer_key = ""
-        self._viewer: HumanViewer | None = None
-        self._warned_display = False
-        self._traj: dict[str, list[Any]] = {}
+        self._recorder = TrajectoryRecorder()
+        self._view = EnvView(cfg.render, title=str(self.metadata["name"]))
         self._last_summary: dict[str, Any] | None = None
         self._terms: dict[str, FloatArray] = {}
 
@@ -419,15 +431,17 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._last_summary = None
         self._terms = {}
         self.agents = self.possible_agents[:]
-        obs, info = self._sense_and_observe()
-        self._traj = {k: [] for k in ("t", "p", "v", "e_p", "leader_p", "min_obs", "alive")}
-        self._record(world.time, self._alive)
+        sensed = self._sense()
+        e_p, e_norm = self._errors()
+        obs = self._observe(sensed, e_p)
+        infos = self._infos(e_norm, sensed, truncated=False)
+        self._recorder.clear(mission.scene.goal)
+        self._recorder.record(
+            world.time, self._p, self._v, e_p, leader.p, sensed.min_obstacle, self._alive.copy()
+        )
         if self.render_mode == "human":
             self.render()
-        return (
-            {a: obs[i] for i, a in enumerate(self.agents)},
-            {a: info["infos"][i] for i, a in enumerate(self.agents)},
-        )
+        return dict(zip(self.agents, obs, strict=True)), dict(zip(self.agents, infos, strict=True))
 
     def _check_options(
         self, options: dict[str, Any] | None
@@ -513,7 +527,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             if rows:
                 a[rows] = stacked
         u_max = self.config.dynamics.u_max
-        return _saturate_unchecked(a.clip(-1.0, 1.0) * u_max, u_max)
+        return saturate_norm(a.clip(-1.0, 1.0) * u_max, u_max, check=False)
 
     def step(
         self, actions: dict[str, Any]
@@ -543,10 +557,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         # Validated once here; the pure modules below get checked arrays and run their
         # unchecked variants (same arithmetic, no per-call validation).
         u = self._validate_actions(actions)
-        dyn = self.config.dynamics
+        cfg = self.config
+        dyn = cfg.dynamics
         alive = self._alive
         live_agents = self.agents
-        p_new, v_new = _integrate_unchecked(self._p, self._v, u, dyn)
+        p_new, v_new = integrate(self._p, self._v, u, dyn, check=False)
         every = len(live_agents) == self.num_uavs
         if every:
             self._p, self._v = p_new, v_new
@@ -557,47 +572,49 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         world.step(dyn.dt)
         self._steps += 1
 
-        obs, info = self._sense_and_observe(step_leader=True)
-        collided: BoolArray = info["collided"]
-        lost: BoolArray = info["lost"]
+        # sense at the new UAV positions and the leader's current one, then move the leader
+        sensed = self._sense()
         leader = self._leader
+        n = self.num_uavs
+        flying_p = self._p if every else self._p[alive]
+        flying_d = self._offsets if every else self._offsets[alive]
+        leader.step(
+            flying_p, flying_d, sensed.points[n], sensed.velocity[n], sensed.mask[n], dyn.dt,
+            check=False,
+        )  # fmt: skip
+        e_p, e_norm = self._errors()
+        obs = self._observe(sensed, e_p)
+
         arc = leader.arc_position
         progress = arc - self._arc
         self._arc = arc
-        e_norm: FloatArray = info["e_norm"]
         mean_err = _mean(e_norm if every else e_norm[alive]) if live_agents else math.inf
-        reached = bool(leader.reached_goal(self.config.planner.eps_goal))
-        mcfg = self.config.metrics
+        reached = bool(leader.reached_goal(cfg.planner.eps_goal))
+        mcfg = cfg.metrics
         self._settled = self._settled + 1 if (reached and mean_err < mcfg.settle_error) else 0
         success = self._settled >= mcfg.settle_steps
-        terms = _reward_terms_unchecked(
-            e_norm,
-            progress,
-            info["min_obs"],
-            collided,
-            u,
-            success,
-            self.config.reward,
-            self.config.safety,
-            dyn.u_max,
-        )
-        reward = _total_unchecked(terms)
+        collided, lost = sensed.collided, sensed.lost
+        terms = reward_terms(
+            e_norm, progress, sensed.min_obstacle, collided | lost, u, success,
+            cfg.reward, cfg.safety, dyn.u_max, check=False,
+        )  # fmt: skip
+        reward = total_reward(terms, check=False)
         self._terms = terms
 
-        dies = lost | (collided if self.config.env.terminate_on_collision else False)
+        dies = lost | (collided if cfg.env.terminate_on_collision else False)
         dies = dies & alive
         term = dies | success
         trunc = self._steps >= self.max_cycles
-        infos: list[dict[str, Any]] = info["infos"]
+        infos = self._infos(e_norm, sensed, truncated=trunc)
 
         # recorded as flying in the step they end in, so metrics see the collision itself
-        self._record(world.time, alive)
+        self._recorder.record(
+            world.time, self._p, self._v, e_p, leader.p, sensed.min_obstacle, alive.copy()
+        )
         self._alive = alive & ~dies
-        ended = success or trunc or not self._alive.any()
-        if ended:
+        if success or trunc or not self._alive.any():
             self._done = True
-            summary = self._summary()
-            self._last_summary = summary
+            self._last_summary = self._summary()
         index = self._index
         # per-agent values of the live agents, in their order (rows 0..N-1 while all fly)
         obs_l: list[ObsArray] = list(obs)
@@ -612,137 +629,91 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         term_d = dict(zip(live_agents, term_l, strict=True))
         trunc_d = {a: trunc and not t for a, t in zip(live_agents, term_l, strict=True)}
         info_d = dict(zip(live_agents, infos, strict=True))
-        if trunc or ended:
+        if trunc:
             for a in live_agents:
-                if trunc_d[a]:
-                    info_d[a]["TimeLimit.truncated"] = True
-                if ended:
-                    info_d[a]["episode"] = self._last_summary
+                info_d[a]["TimeLimit.truncated"] = trunc_d[a]
         self.agents = [a for a in live_agents if not (term_d[a] or trunc_d[a])]
         if self.render_mode == "human":
             self.render()
         return obs_d, rew_d, term_d, trunc_d, info_d
 
     # ---------------------------------------------------------------------------------------
-    # sensing
+    # sensing and observations
     # ---------------------------------------------------------------------------------------
 
-    def _sense_and_observe(self, *, step_leader: bool = False) -> tuple[ObsArray, dict[str, Any]]:
-        """Sense obstacles, (optionally) step the leader, check collisions, encode observations."""
+    def _sense(self) -> Sensing:
+        """The :func:`uav_env.sim.sensing.sense` result at the current state."""
         assert self._mission is not None and self._leader is not None
-        mission, leader = self._mission, self._leader
-        world: World = mission.world
-        scfg = self.config.safety
-        ecfg = self.config.env
-        n = self.num_uavs
-        k = max(ecfg.k_obstacles, 1)
-        alive = self._alive
-        every = bool(alive.all())
-        p, v = self._p, self._v
-        points = np.concatenate([p, leader.p[None, :]])
-        hits = world.nearby_obstacles(points, scfg.r_u, k)
-        dist = hits.distance
-        mask = np.isfinite(dist)
-        obs_pts = np.where(mask[..., None], hits.point, 0.0)  # finite: 0 where nothing sensed
-        obs_vel = hits.velocity  # finite: 0 where nothing sensed
-        if step_leader:
-            leader._step_unchecked(
-                p if every else p[alive], self._offsets if every else self._offsets[alive],
-                obs_pts[n], obs_vel[n], mask[n], self.config.dynamics.dt,
-            )  # fmt: skip
-        lp, lv = leader.p, leader.v
-        target = leader.local_target
-        e_p = p - (lp + self._offsets)
-        e_v = v - lv
-        e_norm = np.sqrt(np.einsum("ij,ij->i", e_p, e_p))
-        min_obs = np.minimum(dist[:n, 0], scfg.r_u)
-
-        # inter-UAV distances among the UAVs still flying
-        diff = p[:, None, :] - p[None, :, :]
-        dmat = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-        pair_ok = self._off_diagonal if every else self._off_diagonal & alive & alive[:, None]
-        min_nb = np.where(pair_ok, dmat, np.inf).min(axis=1)
-        collided = alive & ((min_obs < scfg.delta_safe) | (min_nb < scfg.r_s))
-        lo, hi = self._lost_box
-        lost = alive & ((p < lo) | (p > hi)).any(axis=1)
-
-        lidar = None
-        if self._lidar_dirs is not None:
-            nl = len(self._lidar_dirs)
-            origins = np.repeat(p, nl, axis=0)
-            ends = origins + np.tile(self._lidar_dirs, (n, 1))
-            lidar = world.ray_cast(origins, ends).fraction.reshape(n, nl)
-        path_point = leader.nearest_point
-        obs = _encode_unchecked(
-            self.layout,
-            p, v, e_p, e_v, lp, lv, target, path_point,
-            self.config.safety.r_comm,
-            obs_pts[:n, : ecfg.k_obstacles], obs_vel[:n, : ecfg.k_obstacles],
-            mask[:n, : ecfg.k_obstacles], alive, lidar, self._obs_scale, self._off_diagonal,
+        safety = self.config.safety
+        return sense(
+            self._mission.world, self._p, self._leader.p, self._alive,
+            r_u=safety.r_u, k=self._k_sensed, delta_safe=safety.delta_safe, r_s=safety.r_s,
+            lost_box=self._lost_box, lidar_rays=self._lidar_dirs,
+            off_diagonal=self._off_diagonal,
         )  # fmt: skip
-        infos = [
+
+    def _errors(self) -> tuple[FloatArray, FloatArray]:
+        """(N, 3) formation errors e_p = p − (p_0 + d), m, and their (N,) norms."""
+        assert self._leader is not None
+        e_p = self._p - (self._leader.p + self._offsets)
+        return e_p, np.sqrt(np.einsum("ij,ij->i", e_p, e_p))
+
+    def _observe(self, sensed: Sensing, e_p: FloatArray) -> ObsArray:
+        """(N, size) observations of every UAV (rows of finished UAVs included)."""
+        assert self._mission is not None and self._leader is not None
+        leader, n, k = self._leader, self.num_uavs, self._k_sensed
+        goal = np.asarray(self._mission.scene.goal, dtype=np.float64)
+        return encode_observations(
+            self.layout, self._p, self._v, e_p, self._v - leader.v, leader.p, leader.v,
+            leader.local_target, leader.nearest_point, goal,
+            sensed.points[:n, :k], sensed.velocity[:n, :k], sensed.mask[:n, :k], self._alive,
+            sensed.lidar, self.observation_scale, off_diagonal=self._off_diagonal, check=False,
+        )  # fmt: skip
+
+    @staticmethod
+    def _infos(e_norm: FloatArray, sensed: Sensing, *, truncated: bool) -> list[dict[str, Any]]:
+        """Per-UAV info dicts, the same keys every step."""
+        return [
             {
                 "formation_error": e,
                 "min_obstacle_distance": d,
                 "min_neighbour_distance": nb,
                 "collision": c,
+                "lost": lost,
+                "TimeLimit.truncated": truncated,
             }
-            for e, d, nb, c in zip(
+            for e, d, nb, c, lost in zip(
                 e_norm.tolist(),
-                min_obs.tolist(),
-                min_nb.tolist(),
-                collided.tolist(),
+                sensed.min_obstacle.tolist(),
+                sensed.min_neighbour.tolist(),
+                sensed.collided.tolist(),
+                sensed.lost.tolist(),
                 strict=True,
             )
         ]
-        self._e_p = e_p
-        self._min_obs = min_obs
-        return obs, {
-            "infos": infos, "collided": collided, "lost": lost, "e_norm": e_norm,
-            "min_obs": min_obs,
-        }  # fmt: skip
 
     # ---------------------------------------------------------------------------------------
     # recording and metrics
     # ---------------------------------------------------------------------------------------
 
-    def _record(self, t: float, alive: BoolArray) -> None:
-        """Append the current step; ``alive`` are the UAVs that flew during it."""
-        tr = self._traj
-        assert self._leader is not None
-        tr["t"].append(t)
-        tr["p"].append(self._p)
-        tr["v"].append(self._v)
-        tr["e_p"].append(self._e_p)
-        tr["leader_p"].append(self._leader.p)  # .p is a copy
-        tr["min_obs"].append(self._min_obs)
-        tr["alive"].append(alive.copy())
-
-    def trajectory(self) -> Trajectory:
+    def trajectory(self, modes: npt.ArrayLike | None = None) -> Trajectory:
         """The current episode so far as a :class:`uav_env.task.metrics.Trajectory` (copies).
+
+        Args:
+            modes: optional (T, N) controller modes of the same T steps (a policy's
+                diagnostics), for the mode-switch and recovery metrics.
 
         Raises:
             RuntimeError: before the first :meth:`reset`.
         """
         if self._mission is None:
             raise RuntimeError("trajectory() called before reset()")
-        tr = self._traj
-        return Trajectory(
-            t=np.asarray(tr["t"], dtype=np.float64),
-            p=np.stack(tr["p"]),
-            v=np.stack(tr["v"]),
-            e_p=np.stack(tr["e_p"]),
-            leader_p=np.stack(tr["leader_p"]),
-            min_obs_dist=np.stack(tr["min_obs"]),
-            modes=None,
-            alive=np.stack(tr["alive"]),
-            goal=np.asarray(self._mission.scene.goal, dtype=np.float64),
-        )
+        return self._recorder.trajectory(modes)
 
     def _summary(self) -> dict[str, Any]:
         """The metrics summary, NaN entries replaced by ``None`` (undefined; JSON-friendly,
         and equal to itself, so seeded runs compare equal)."""
-        summary = formation_summary(self.trajectory(), **summary_kwargs(self.config))
+        summary = formation_summary(self._recorder.trajectory(), **summary_kwargs(self.config))
         return {
             k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()
         }
@@ -822,19 +793,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     def _frame(self) -> npt.NDArray[np.uint8]:
         assert self._mission is not None and self._leader is not None
-        mission = self._mission
-        if self._renderer is None or self._renderer_key != mission.key:
-            n_static = len(mission.scene.static)
-            self._renderer = Renderer(
-                mission.scene, mission.path, mission.world.obstacle_aabbs()[:n_static],
-                self.config.render,
-            )  # fmt: skip
-            self._renderer_key = mission.key
-        n_static = len(mission.scene.static)
-        return self._renderer.frame(
-            self._p, self._alive, self._leader.p, self._leader.local_target,
-            mission.world.obstacle_aabbs()[n_static:],
-        )  # fmt: skip
+        leader = self._leader
+        return self._view.frame(self._mission, self._p, self._alive, leader.p, leader.local_target)
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         """Render the current state.
@@ -859,35 +819,17 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             raise RuntimeError("render() called before reset()")
         if self.render_mode == "rgb_array":
             return self._frame()
-        if not display_available():
-            if not self._warned_display:
-                warnings.warn(
-                    "render_mode='human' needs a display (DISPLAY is not set); nothing is "
-                    "shown — use render_mode='rgb_array' headless",
-                    stacklevel=2,
-                )
-                self._warned_display = True
-            return None
-        if self._viewer is None:
-            self._viewer = HumanViewer()
-        self._viewer.show(self._frame(), float(self.metadata["render_fps"]))
+        self._view.show(self._frame(), float(self.metadata["render_fps"]))
         return None
 
     def close(self) -> None:
         """Close the window and disconnect every PyBullet client (idempotent)."""
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._view.close()
         self._source.close()
-
-    def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        state["_viewer"] = None
-        return state
 
 
 # --------------------------------------------------------------------------------------------
-# Factories (re-exported by uav_env.urban_formation_v0, PettingZoo's pistonball_v6 pattern)
+# Factories (re-exported by uav_env.urban_formation_v1, PettingZoo's pistonball_v6 pattern)
 # --------------------------------------------------------------------------------------------
 
 raw_env = UAVFormationEnv

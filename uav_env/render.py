@@ -1,4 +1,4 @@
-"""Headless rendering of ``urban_formation_v0``: a top view (x–y) above a side view (x–z).
+"""Headless rendering of ``urban_formation_v1``: a top view (x–y) above a side view (x–z).
 
 Everything is rasterised with numpy into a ``uint8`` (H, W, 3) image, so ``rgb_array`` works
 with no display, no X server and no OpenGL. The static part of the picture — map, buildings,
@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 import sys
+import warnings
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -24,6 +25,7 @@ import numpy.typing as npt
 from uav_env.config import RenderConfig
 
 if TYPE_CHECKING:
+    from uav_env.guidance.mission import Mission
     from uav_env.scenario.scene import Scene
 
 FloatArray = npt.NDArray[np.float64]
@@ -329,7 +331,7 @@ class HumanViewer:
         RuntimeError: no display is available (see :func:`display_available`).
     """
 
-    def __init__(self, title: str = "urban_formation_v0") -> None:
+    def __init__(self, title: str = "urban_formation_v1") -> None:
         if not display_available():
             raise RuntimeError("render_mode='human' needs a display (DISPLAY is not set)")
         import matplotlib.pyplot as plt
@@ -360,4 +362,65 @@ class HumanViewer:
             self._fig = None
 
 
-__all__ = ["HumanViewer", "Renderer", "display_available"]
+class EnvView:
+    """The env's view: a :class:`Renderer` per mission (rebuilt when the mission changes) and,
+    for ``render_mode="human"``, the window.
+
+    Args:
+        config: image size and markers.
+        title: the window title.
+    """
+
+    def __init__(self, config: RenderConfig, title: str) -> None:
+        self.config = config
+        self.title = title
+        self._renderer: Renderer | None = None
+        self._key = ""
+        self._viewer: HumanViewer | None = None
+        self._warned_display = False
+
+    def frame(
+        self,
+        mission: Mission,
+        p: FloatArray,
+        alive: npt.NDArray[np.bool_],
+        leader_p: FloatArray,
+        local_target: FloatArray,
+    ) -> ImageArray:
+        """The (H, W, 3) uint8 image of the current state of ``mission``."""
+        n_static = len(mission.scene.static)
+        aabbs = mission.world.obstacle_aabbs()
+        if self._renderer is None or self._key != mission.key:
+            self._renderer = Renderer(mission.scene, mission.path, aabbs[:n_static], self.config)
+            self._key = mission.key
+        return self._renderer.frame(p, alive, leader_p, local_target, aabbs[n_static:])
+
+    def show(self, frame: ImageArray, fps: float) -> bool:
+        """Show ``frame`` in the window; without a display, warn once and return False."""
+        if not display_available():
+            if not self._warned_display:
+                warnings.warn(
+                    "render_mode='human' needs a display (DISPLAY is not set); nothing is "
+                    "shown — use render_mode='rgb_array' headless",
+                    stacklevel=3,
+                )
+                self._warned_display = True
+            return False
+        if self._viewer is None:
+            self._viewer = HumanViewer(self.title)
+        self._viewer.show(frame, fps)
+        return True
+
+    def close(self) -> None:
+        """Close the window (idempotent)."""
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        state["_viewer"] = None  # a window does not travel to another process
+        return state
+
+
+__all__ = ["EnvView", "HumanViewer", "Renderer", "display_available"]

@@ -1,4 +1,4 @@
-"""The ecosystem's own test suites (PettingZoo, SuperSuit) on urban_formation_v0.
+"""The ecosystem's own test suites (PettingZoo, SuperSuit) on urban_formation_v1.
 
 The suites test the environment shell, so the global path comes from the obstacle-blind
 ``StraightLinePlanner`` (fast, independent of the planners' state); planning through the
@@ -128,8 +128,8 @@ def test_render(scenario: str, n: int, monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_module_max_cycles_with_default_factories(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``max_cycles_test(urban_formation_v0)`` itself, with planning replaced by a line."""
-    from uav_env import urban_formation_v0
+    """``max_cycles_test(urban_formation_v1)`` itself, with planning replaced by a line."""
+    from uav_env import urban_formation_v1
     from uav_env.guidance.mission import path_cache
 
     path_cache().clear()
@@ -141,7 +141,7 @@ def test_module_max_cycles_with_default_factories(monkeypatch: pytest.MonkeyPatc
         real(self, *args, **kwargs)
 
     monkeypatch.setattr(UAVFormationEnv, "__init__", init)
-    max_cycles_test(urban_formation_v0)
+    max_cycles_test(urban_formation_v1)
     assert planner.calls == 1  # the second env reused the cached path
 
 
@@ -176,13 +176,13 @@ def test_supersuit_vector_env() -> None:
     venv = ss.pettingzoo_env_to_vec_env_v1(BlackDeathParallelV4(_crash_env()))
     venv = ss.concat_vec_envs_v1(venv, 2, num_cpus=0, base_class="gymnasium")
     obs, _ = venv.reset(seed=0)
-    assert obs.shape == (6, 89) and obs.dtype == np.float32
+    assert obs.shape == (6, 119) and obs.dtype == np.float32
     steps = 0
     done_seen = False
     while steps < 25:
         actions = np.zeros((6, 3), np.float32)
         obs, _rew, term, trunc, _infos = venv.step(actions)
-        assert obs.shape == (6, 89)
+        assert obs.shape == (6, 119)
         done_seen |= bool(np.all(np.asarray(term) | np.asarray(trunc)))
         steps += 1
     assert done_seen  # episodes end (max_cycles = 10) and the vector env auto-resets
@@ -195,10 +195,10 @@ Factory = Callable[..., UAVFormationEnv]
 @pytest.mark.slow
 def test_module_defaults_plan_with_dasrrt_star() -> None:
     """The factories' defaults: paper_urban, 5 UAVs, DASRRT* global path (planned once)."""
-    from uav_env import urban_formation_v0
+    from uav_env import urban_formation_v1
 
-    max_cycles_test(urban_formation_v0)
-    env = urban_formation_v0.parallel_env(max_cycles=20)
+    max_cycles_test(urban_formation_v1)
+    env = urban_formation_v1.parallel_env(max_cycles=20)
     parallel_api_test(env, num_cycles=20)
     path = env.mission.path
     np.testing.assert_allclose(path[0], env.mission.scene.start)

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uav_env import urban_formation_v0
+from uav_env import urban_formation_v1
 from uav_env.control.formation import formation_offsets
 from uav_env.env import UAVFormationEnv
 from uav_env.scenario.scene import Box
@@ -46,7 +46,8 @@ def test_observation_size_is_independent_of_n(n: int) -> None:
         assert env.agents == [f"uav_{i}" for i in range(n)]
         assert set(obs) == set(infos) == set(env.agents)
         size = env.layout.size
-        assert size == 7 * 3 + 4 * 10 + 4 * 7  # fixed part, 4 neighbours, 4 obstacles
+        # fixed part, goal distance, anchor, 4 neighbours, 4 obstacles, 16 ranges
+        assert size == 8 * 3 + 1 + 10 + 4 * 10 + 4 * 7 + 16 == 119
         for a in env.agents:
             assert obs[a].shape == (size,) and obs[a].dtype == np.float32
             assert env.observation_space(a).contains(obs[a])
@@ -176,9 +177,8 @@ def test_truncation_at_max_cycles() -> None:
         assert all(trunc.values()) and not any(term.values())
         assert all(infos[a]["TimeLimit.truncated"] for a in infos)
         assert env.agents == []
-        summary = infos["uav_0"]["episode"]
-        assert summary is env.episode_summary
-        assert summary["target_reached"] is False
+        summary = env.episode_summary
+        assert summary is not None and summary["target_reached"] is False
         assert summary["collisions"] == 0
         with pytest.raises(RuntimeError, match="ended"):
             env.step({})
@@ -203,8 +203,9 @@ def test_success_ends_episode_for_all() -> None:
         assert env.agents == []
         # the goal bonus (w_goal = 10) is in the last reward
         assert all(r > 5.0 for r in rew.values())
-        assert infos["uav_1"]["episode"]["target_reached"] is True
-        assert "TimeLimit.truncated" not in infos["uav_1"]
+        assert env.episode_summary is not None
+        assert env.episode_summary["target_reached"] is True
+        assert infos["uav_1"]["TimeLimit.truncated"] is False
     finally:
         env.close()
 
@@ -368,9 +369,9 @@ def test_bad_constructor_arguments(kwargs: dict[str, Any], exc: type, match: str
 
 def test_module_factories_reject_unknown_keywords() -> None:
     with pytest.raises(TypeError, match="colour"):
-        urban_formation_v0.parallel_env(colour="red")
+        urban_formation_v1.parallel_env(colour="red")
     with pytest.raises(TypeError, match="colour"):
-        urban_formation_v0.env(colour="red")
+        urban_formation_v1.env(colour="red")
 
 
 def test_render_without_mode_warns(small_env: UAVFormationEnv) -> None:
@@ -686,11 +687,11 @@ def test_lidar_sees_the_nearby_building() -> None:
     env = UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, config=cfg)
     try:
         obs, _ = env.reset(seed=0)
-        assert env.layout.size == 89 + 64
+        assert env.layout.size == 119 + 64
         lidar = env.layout.decode(obs["uav_2"])["lidar"]
         assert lidar.shape == (64,) and np.all((lidar >= 0) & (lidar <= 1))
         # the box face is 0.5 m away along -y: the ray closest to -y hits at ≈ 0.5 / 10 m
-        from uav_env.task.observation import lidar_directions
+        from uav_env.sim.sensing import lidar_directions
 
         dirs = lidar_directions(64)
         k = int(np.argmax(dirs @ np.array([0.0, -1.0, 0.0])))
@@ -710,7 +711,7 @@ def test_config_file_overrides(tmp_path: Any) -> None:
     env = make_small_env(config=file)
     try:
         obs, _ = env.reset(seed=0)
-        assert env.layout.size == 21 + 2 * 10 + 1 * 7
+        assert env.layout.size == 24 + 1 + 10 + 2 * 10 + 1 * 7 + 16
         assert obs["uav_0"].shape == (env.layout.size,)
         env.step({a: np.array([1.0, 0, 0], np.float32) for a in env.agents})
         np.testing.assert_allclose(env.velocities[0], [3.0 * 0.05, 0, 0], atol=1e-12)
@@ -826,7 +827,8 @@ def test_scenario_from_a_scene_file(as_str: bool) -> None:
 def test_step_equals_the_validated_functions_on_the_env_state() -> None:
     from uav_env.config import Config, override
     from uav_env.sim.dynamics import integrate, saturate_norm
-    from uav_env.task.observation import ObservationScale, encode_observations, lidar_directions
+    from uav_env.sim.sensing import lidar_directions
+    from uav_env.task.observation import ObservationScale, encode_observations
     from uav_env.task.rewards import reward_terms, total_reward
 
     cfg = override(Config(), {"env": {"n_lidar": 6, "k_neighbours": 2}})
@@ -852,14 +854,14 @@ def test_step_equals_the_validated_functions_on_the_env_state() -> None:
             # observations: the validated encoder on the env's state and fresh world queries
             leader, world = env.leader, env.mission.world
             p, v = env.positions, env.velocities
-            hits = world.nearby_obstacles(p, cfg.safety.r_u, cfg.env.k_obstacles)
+            hits = world.nearby_obstacles(p, cfg.safety.r_u, cfg.env.k_ranges)
             origins = np.repeat(p, 6, axis=0)
             lidar = world.ray_cast(origins, origins + np.tile(dirs, (4, 1))).fraction
             e_p = p - (leader.p + env.offsets)
             want = encode_observations(
                 env.layout, p, v, e_p, v - leader.v, leader.p, leader.v, leader.local_target,
-                leader.nearest_point, cfg.safety.r_comm, hits.point, hits.velocity,
-                np.isfinite(hits.distance), alive0, lidar.reshape(4, 6), scale,
+                leader.nearest_point, np.asarray(env.mission.scene.goal), hits.point,
+                hits.velocity, np.isfinite(hits.distance), alive0, lidar.reshape(4, 6), scale,
             )  # fmt: skip
             # rewards: the validated reward terms of the same quantities
             terms = env.reward_terms

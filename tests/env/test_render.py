@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-import uav_env.env as env_module
+import uav_env.render as render_module
 from uav_env.config import RenderConfig
 from uav_env.render import _UAV_COLOURS, Renderer
 from uav_env.task.recording import (
@@ -27,7 +27,7 @@ ZERO = np.zeros(3, np.float32)
 
 
 def _pixel(env: Any, point: np.ndarray, panel: int = 0) -> tuple[int, int]:
-    c, r = env._renderer.panels[panel].to_px(np.asarray([point], dtype=np.float64))[0]
+    c, r = env._view._renderer.panels[panel].to_px(np.asarray([point], dtype=np.float64))[0]
     return round(r), round(c)
 
 
@@ -44,14 +44,14 @@ def test_rgb_array_frame_shows_uavs_leader_and_moving_obstacle() -> None:
             r, c = _pixel(env, env.positions[i])
             assert tuple(f0[r, c]) == _UAV_COLOURS[i]
         # the leader's diamond (1.6 marker radii) sticks out around uav_0, which it carries
-        rad = env._renderer.panels[0].metres_to_px(0.8)
+        rad = env._view._renderer.panels[0].metres_to_px(0.8)
         r, c = _pixel(env, env.leader.p)
         assert tuple(f0[r - int(1.3 * rad), c]) == (220, 30, 30)
-        bg = env._renderer.background()
+        bg = env._view._renderer.background()
         for _ in range(20):
             env.step({a: ZERO for a in env.agents})
         f1 = env.render()
-        assert env._renderer.background() is bg  # the static background is drawn once
+        assert env._view._renderer.background() is bg  # the static background is drawn once
         # the dynamic cylinder moved +y by 0.5 m/s × 1 s: its new centre is orange
         centre = np.array([30.0, 0.5, 5.0])
         r, c = _pixel(env, centre)
@@ -66,7 +66,7 @@ def test_background_has_buildings_and_path() -> None:
     try:
         env.reset(seed=0)
         env.render()
-        bg = env._renderer.background()
+        bg = env._view._renderer.background()
         r, c = _pixel(env, np.array([15.0, 2.5, 5.0]))  # inside the first building
         assert tuple(bg[r, c]) not in ((250, 250, 247),)
         assert bg[r, c, 0] == bg[r, c, 1] or abs(int(bg[r, c, 0]) - int(bg[r, c, 2])) < 20
@@ -107,7 +107,7 @@ def test_renderer_without_side_view() -> None:
 
 
 def test_human_mode_without_display_warns_once(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(env_module, "display_available", lambda: False)
+    monkeypatch.setattr(render_module, "display_available", lambda: False)
     env = make_small_env(render_mode="human")
     try:
         with pytest.warns(UserWarning, match="needs a display"):
@@ -126,14 +126,17 @@ def test_human_mode_with_display_shows_frames(monkeypatch: pytest.MonkeyPatch) -
     shown: list[np.ndarray] = []
 
     class FakeViewer:
+        def __init__(self, title: str) -> None:
+            assert title == "urban_formation_v1"
+
         def show(self, frame: np.ndarray, fps: float) -> None:
             shown.append(frame)
 
         def close(self) -> None:
             shown.append(np.zeros(0, np.uint8))
 
-    monkeypatch.setattr(env_module, "display_available", lambda: True)
-    monkeypatch.setattr(env_module, "HumanViewer", FakeViewer)
+    monkeypatch.setattr(render_module, "display_available", lambda: True)
+    monkeypatch.setattr(render_module, "HumanViewer", FakeViewer)
     env = make_small_env(render_mode="human")
     env.reset(seed=0)
     env.step({a: ZERO for a in env.agents})

@@ -9,10 +9,9 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from uav_env.config import PlannerConfig
+from uav_env.config import BITStarConfig, PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem, PlanResult
-from uav_env.config import BITStarConfig
 from uav_env.planning.bit_star import BITStar, _Search
 from uav_env.planning.metrics import check_path, path_length
 from uav_env.scenario.scene import Box, Formation, Scene

@@ -9,11 +9,10 @@ import numpy as np
 import numpy.typing as npt
 import pytest
 
-from uav_env.config import PlannerConfig
+from uav_env.config import OMPLConfig, PlannerConfig
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.planning.metrics import check_path
-from uav_env.config import OMPLConfig
 from uav_env.planning.ompl_adapter import OMPLRRTStar
 from uav_env.scenario.scene import Box, Formation, Scene
 from uav_env.sim.world import World

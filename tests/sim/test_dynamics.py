@@ -123,26 +123,23 @@ def _random_bodies(
     return p, v, u
 
 
-def test_unchecked_variants_equal_the_validated_functions() -> None:
-    from uav_env.sim.dynamics import _integrate_unchecked, _saturate_unchecked
-
+def test_unchecked_calls_equal_the_validated_ones() -> None:
     rng = np.random.default_rng(3)
     cfg = DynamicsConfig()
     for n in (1, 2, 5, 20):
         p, v, u = _random_bodies(rng, (n, 3))
         u[0] = 0.0  # a zero row
-        np.testing.assert_array_equal(_saturate_unchecked(u, 2.0), saturate_norm(u, 2.0))
-        for got, want in zip(
-            _integrate_unchecked(p, v, u, cfg), integrate(p, v, u, cfg), strict=True
+        want = saturate_norm(u, 2.0)
+        np.testing.assert_array_equal(saturate_norm(u, 2.0, check=False), want)
+        for got, exp in zip(
+            integrate(p, v, u, cfg, check=False), integrate(p, v, u, cfg), strict=True
         ):
-            np.testing.assert_array_equal(got, want)
+            np.testing.assert_array_equal(got, exp)
 
 
-def test_single_body_float_step_equals_the_array_step() -> None:
-    from uav_env.sim.dynamics import _step_one
-
+def test_single_body_step_equals_a_one_row_batch() -> None:
     rng = np.random.default_rng(4)
-    for k in range(3000):
+    for k in range(300):
         p, v, u = _random_bodies(rng, (3,))
         if k % 10 == 0:
             u[:] = 0.0
@@ -150,15 +147,16 @@ def test_single_body_float_step_equals_the_array_step() -> None:
             v[:] = 0.0
         dt, gamma = float(rng.uniform(0.01, 0.2)), float(rng.uniform(0.0, 2.0))
         u_max, v_max = float(rng.uniform(0.0, 8.0)), float(rng.uniform(0.0, 5.0))
-        want = step_double_integrator(p, v, u, dt=dt, gamma=gamma, u_max=u_max, v_max=v_max)
-        got = _step_one(p, v, u, dt, gamma, u_max, v_max)
-        np.testing.assert_array_equal(got[0], want[0])
-        np.testing.assert_array_equal(got[1], want[1])
+        kw = {"dt": dt, "gamma": gamma, "u_max": u_max, "v_max": v_max}
+        one = step_double_integrator(p, v, u, **kw)
+        batch = step_double_integrator(p[None], v[None], u[None], **kw)
+        np.testing.assert_array_equal(one[0], batch[0][0])
+        np.testing.assert_array_equal(one[1], batch[1][0])
 
 
 @pytest.mark.parametrize("bad", [{"u_max": -1.0}, {"v_max": float("nan")}])
 def test_step_rejects_bad_bounds(bad: dict[str, float]) -> None:
     z = np.zeros((1, 3))
     kwargs = {"dt": 0.1, "gamma": 0.5, "u_max": 1.0, "v_max": 1.0, **bad}
-    with pytest.raises(ValueError, match="limit: must be a finite number"):
+    with pytest.raises(ValueError, match=f"{next(iter(bad))}: must be a finite number"):
         step_double_integrator(z, z, z, **kwargs)

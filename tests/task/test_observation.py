@@ -1,4 +1,4 @@
-"""Observation layout, encoding and sensing (SPEC §1; issue 4)."""
+"""Observation layout, encoding and decoding (docs/model.md §7)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uav_env.config import Config, DynamicsConfig, SafetyConfig
+from uav_env.sim.sensing import lidar_directions
 from uav_env.task.observation import (
     NAMES,
     ObservationLayout,
     ObservationScale,
     encode_observations,
-    lidar_directions,
     nearest_neighbours,
 )
 
@@ -36,7 +36,7 @@ def _inputs(n: int, k: int = 2, seed: int = 0, spread: float = 3.0) -> dict[str,
         "leader_v": np.array([0.5, 0.0, 0.0]),
         "local_target": np.array([4.0, 2.0, 3.0]),
         "path_point": np.array([1.0, 2.5, 3.0]),
-        "neighbour_range": 10.0,
+        "goal": np.array([100.0, 2.0, 3.0]),
         "obs_points": pts,
         "obs_vel": np.zeros((n, k, 3)),
         "obs_mask": np.ones((n, k), dtype=bool),
@@ -47,11 +47,15 @@ def _inputs(n: int, k: int = 2, seed: int = 0, spread: float = 3.0) -> dict[str,
 
 
 def test_layout_size_and_slices() -> None:
-    layout = ObservationLayout(k_neighbours=4, k_obstacles=3, n_lidar=5)
-    assert layout.size == 7 * 3 + 4 * 10 + 3 * 7 + 5
+    layout = ObservationLayout(k_neighbours=4, k_obstacles=3, n_lidar=5, k_ranges=6)
+    assert layout.size == 8 * 3 + 1 + 10 + 4 * 10 + 3 * 7 + 6 + 5
     assert list(layout.slices) == list(NAMES)
     assert layout.slices["velocity"] == slice(0, 3)
-    assert layout.slices["neighbours"] == slice(21, 61)
+    assert layout.slices["goal_dir"] == slice(21, 24)
+    assert layout.slices["goal_dist"] == slice(24, 25)
+    assert layout.slices["anchor"] == slice(25, 35)
+    assert layout.slices["neighbours"] == slice(35, 75)
+    assert layout.slices["obstacle_ranges"] == slice(96, 102)
     assert layout.slices["lidar"] == slice(layout.size - 5, layout.size)
     assert layout.low.dtype == np.float32 and layout.high.dtype == np.float32
     assert np.all(np.isfinite(layout.low)) and np.all(layout.low < layout.high)
@@ -67,10 +71,12 @@ def test_observation_size_is_the_same_for_every_n(n: int) -> None:
 
 
 def test_decode_round_trip() -> None:
-    layout = ObservationLayout(3, 2, 4)
+    layout = ObservationLayout(3, 2, 4, k_ranges=3)
     flat = np.arange(2 * layout.size, dtype=np.float32).reshape(2, layout.size)
     parts = layout.decode(flat)
     rebuilt = np.concatenate([parts[n].reshape(2, -1) for n in NAMES], axis=1)
+    np.testing.assert_array_equal(parts["anchor_mask"], parts["anchor"][..., 9])
+    assert parts["goal_dist"].shape == (2,) and parts["obstacle_ranges"].shape == (2, 3)
     np.testing.assert_array_equal(rebuilt, flat)
     assert parts["neighbours"].shape == (2, 3, 10)
     assert parts["obstacles"].shape == (2, 2, 7)
@@ -103,6 +109,54 @@ def test_encoded_values_by_hand() -> None:
     )
     np.testing.assert_allclose(d["obstacles"][0, 0], [0, 0, 0.4, 0.1, 0, 0, 1], rtol=1e-6)
     np.testing.assert_array_equal(d["obstacles"][1, 0], 0.0)  # beyond r_u: not perceived
+    # goal (100, 2, 3): from UAV 1 at (3, 4, 0) the vector (97, -2, 3)
+    to_goal = np.array([97.0, -2.0, 3.0])
+    np.testing.assert_allclose(d["goal_dir"][1], to_goal / np.linalg.norm(to_goal), rtol=1e-6)
+    np.testing.assert_allclose(d["goal_dist"][1], np.linalg.norm(to_goal) / 250.0, rtol=1e-6)
+    # the anchor is UAV 0: UAV 1 sees it 5 m away; UAV 0 does not see itself
+    np.testing.assert_allclose(
+        d["anchor"][1], [-0.3, -0.4, 0, 0.1, -0.1, 0, 0.1, 0, 0, 1], rtol=1e-6, atol=1e-7
+    )
+    np.testing.assert_array_equal(d["anchor"][0], 0.0)
+
+
+def test_decode_in_si_units_inverts_the_scaling() -> None:
+    layout = ObservationLayout(2, 2, 0, k_ranges=3)
+    inp = _inputs(3, k=3, seed=4, spread=1.0)
+    inp["obs_points"] = inp["p"][:, None, :] + np.array([[1.0, 0, 0], [0, 2.0, 0], [0, 0, 9.0]])
+    si = layout.decode(encode_observations(layout, **inp), scale=SCALE)
+    np.testing.assert_allclose(si["velocity"], inp["v"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(si["e_p"], inp["e_p"], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(
+        si["leader_rel_pos"], inp["leader_p"] - inp["p"], rtol=1e-5, atol=1e-6
+    )
+    np.testing.assert_allclose(
+        si["goal_dist"], np.linalg.norm(inp["goal"] - inp["p"], axis=1), rtol=1e-5
+    )
+    # ranges: 1 m and 2 m sensed, the 9 m one is beyond r_u (reads r_u, i.e. none)
+    np.testing.assert_allclose(si["obstacle_ranges"], [[1.0, 2.0, 5.0]] * 3, rtol=1e-5)
+    np.testing.assert_allclose(si["obstacle_rel_pos"][:, 1], [[0, 2.0, 0]] * 3, atol=1e-6)
+    np.testing.assert_array_equal(si["obstacle_mask"], [[1, 1]] * 3)
+    nb = si["neighbour_rel_pos"][0, 0]
+    assert np.linalg.norm(nb) == pytest.approx(
+        np.sort(np.linalg.norm(inp["p"][1:] - inp["p"][0], axis=1))[0], rel=1e-5
+    )
+
+
+def test_anchor_is_masked_when_dead_or_out_of_range() -> None:
+    layout = ObservationLayout(0, 0, 0)
+    inp = _inputs(3, k=0)
+    inp.update(
+        p=np.array([[0.0, 0, 0], [4.0, 0, 0], [30.0, 0, 0]]),
+        obs_points=np.zeros((3, 0, 3)),
+        obs_vel=np.zeros((3, 0, 3)),
+        obs_mask=np.zeros((3, 0), bool),
+    )
+    mask = layout.decode(encode_observations(layout, **inp))["anchor_mask"]
+    np.testing.assert_array_equal(mask, [0, 1, 0])  # itself, 4 m, 30 m > r_comm
+    inp["alive"] = np.array([False, True, True])
+    mask = layout.decode(encode_observations(layout, **inp))["anchor_mask"]
+    np.testing.assert_array_equal(mask, [0, 0, 0])
 
 
 def test_neighbours_exclude_far_and_dead_uavs_and_pad() -> None:
@@ -158,7 +212,7 @@ def test_observations_always_within_bounds(
     n: int, k: int, seed: int, big: float, mask_p: float
 ) -> None:
     rng = np.random.default_rng(seed)
-    layout = ObservationLayout(3, 3, 4)
+    layout = ObservationLayout(3, 3, 4, k_ranges=4)
 
     def arr(*shape: int) -> np.ndarray:
         scale = rng.choice([1.0, 100.0, abs(big) + 1.0])
@@ -177,7 +231,7 @@ def test_observations_always_within_bounds(
         arr(3),
         arr(n, 3),
         arr(3),
-        float(rng.uniform(0.5, 50.0)),
+        arr(3),
         obs_points,
         arr(n, k, 3),
         obs_mask,
@@ -205,6 +259,9 @@ def test_scale_from_config() -> None:
         Config(dynamics=DynamicsConfig(v_max=2.0), safety=SafetyConfig(r_u=6.0))
     )
     assert (s.velocity, s.sensing_radius, s.obstacle_speed) == (2.0, 6.0, 2.0)
+    assert (s.comm_range, s.goal, s.position) == (10.0, 250.0, 10.0)
+    with pytest.raises(ValueError, match=r"ObservationScale\.goal: must be a finite number > 0"):
+        ObservationScale(goal=0.0)
 
 
 def test_lidar_directions() -> None:
@@ -240,7 +297,7 @@ def test_lidar_values_copied_and_clipped() -> None:
         ({"obs_points": np.zeros((3, 2, 2))}, "obs_points"),
         ({"obs_vel": np.zeros((3, 1, 3))}, "obs_vel"),
         ({"obs_mask": np.ones((3, 2))}, "obs_mask"),
-        ({"neighbour_range": 0.0}, "neighbour_range"),
+        ({"goal": np.zeros(2)}, "goal: expected a finite"),
         ({"lidar": np.zeros((3, 2))}, "lidar: given but"),
     ],
 )
@@ -270,12 +327,12 @@ def test_layout_rejects_bad_counts(bad: Any) -> None:
 
 
 @pytest.mark.parametrize("n", [1, 2, 5, 9, 20])
-def test_unchecked_encoder_equals_the_validated_one(n: int) -> None:
-    from uav_env.task.observation import _encode_unchecked
-
+def test_unchecked_encoding_equals_the_validated_one(n: int) -> None:
     rng = np.random.default_rng(n)
     for trial in range(40):
-        layout = ObservationLayout(int(rng.integers(0, 6)), int(rng.integers(0, 5)), trial % 3)
+        layout = ObservationLayout(
+            int(rng.integers(0, 6)), int(rng.integers(0, 5)), trial % 3, int(rng.integers(0, 6))
+        )
         k = int(rng.integers(0, 6))
         args = _inputs(n, k, seed=trial, spread=float(rng.choice([1.0, 5.0, 30.0])))
         args["alive"] = rng.uniform(size=n) < 0.8
@@ -285,7 +342,7 @@ def test_unchecked_encoder_equals_the_validated_one(n: int) -> None:
         if trial % 2:
             args["local_target"] = rng.normal(size=(n, 3))
         want = encode_observations(layout, **args)
-        got = _encode_unchecked(layout, *args.values(), ~np.eye(n, dtype=bool))
+        got = encode_observations(layout, **args, off_diagonal=~np.eye(n, dtype=bool), check=False)
         assert got.dtype == np.float32
         np.testing.assert_array_equal(got, want)
         # the validated encoder drops non-finite obstacle entries; the same points masked

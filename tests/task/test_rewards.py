@@ -92,9 +92,7 @@ def test_reward_terms_reject_bad_input(change: dict[str, Any], match: str) -> No
         reward_terms(**_args(**change))
 
 
-def test_unchecked_variants_equal_the_validated_functions() -> None:
-    from uav_env.task.rewards import _reward_terms_unchecked, _total_unchecked
-
+def test_unchecked_calls_equal_the_validated_ones() -> None:
     rng = np.random.default_rng(0)
     for n in (1, 3, 20):
         args = _args(
@@ -106,8 +104,9 @@ def test_unchecked_variants_equal_the_validated_functions() -> None:
             reached_goal=bool(rng.uniform() < 0.5),
         )
         want = reward_terms(**args)
-        got = _reward_terms_unchecked(*args.values())
+        got = reward_terms(**args, check=False)
         assert list(got) == list(want) == list(TERMS)
         for name in TERMS:
             np.testing.assert_array_equal(got[name], want[name])
-        np.testing.assert_array_equal(_total_unchecked(got), total_reward(want))
+        np.testing.assert_array_equal(total_reward(got, check=False), total_reward(want))
+        np.testing.assert_array_equal(total_reward(want), np.sum(list(want.values()), axis=0))

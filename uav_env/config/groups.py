@@ -672,7 +672,7 @@ class RewardConfig(Validated):
 
 @dataclass(frozen=True)
 class EnvConfig(Validated):
-    """Episode and observation settings of ``urban_formation_v0``.
+    """Episode and observation settings of ``urban_formation_v1``.
 
     The goal tolerance is ``planner.eps_goal`` (one ε_goal for the plan and the flight); the
     settling rule that ends a successful episode is the ``metrics`` group's.
@@ -681,12 +681,26 @@ class EnvConfig(Validated):
     max_cycles: int = param(4000, doc="steps before truncation", lo=1)
     k_neighbours: int = param(4, doc="neighbours in each observation", lo=0)
     k_obstacles: int = param(4, doc="obstacle points in each observation", lo=0)
+    k_ranges: int = param(
+        16,
+        doc="obstacle distances in each observation: the k nearest obstacles within r_u, "
+        "from which a policy computes the paper's environmental complexity η",
+        eq="§3.3.3",
+        lo=0,
+    )
     n_lidar: int = param(0, doc="lidar rays per UAV (0 disables)", lo=0)
     lidar_range: float = param(10.0, doc="length of each lidar ray", unit="m", lo=0.0, lo_open=True)
     obs_scale: float = param(
         10.0,
         doc="length that normalises formation errors and relative positions to the leader, "
         "the local target and the path in observations",
+        unit="m",
+        lo=0.0,
+        lo_open=True,
+    )
+    goal_scale: float = param(
+        250.0,
+        doc="length that normalises the goal distance in observations (farther reads 1)",
         unit="m",
         lo=0.0,
         lo_open=True,

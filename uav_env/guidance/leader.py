@@ -25,7 +25,7 @@ from scipy.special import expit
 
 from uav_env.config import ControllerConfig, DynamicsConfig, LeaderConfig
 from uav_env.control.forces import _apf_one, _check_apf_inputs
-from uav_env.sim.dynamics import _step_one
+from uav_env.sim.dynamics import step_double_integrator
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -312,6 +312,8 @@ class VirtualLeader:
         obs_vel: npt.ArrayLike,
         obs_mask: npt.ArrayLike,
         dt: float,
+        *,
+        check: bool = True,
     ) -> None:
         """Advance the leader by ``dt`` s.
 
@@ -322,6 +324,9 @@ class VirtualLeader:
             obs_vel: (K, 3) their velocities, m/s.
             obs_mask: (K,) bool, True where valid.
             dt: step, s.
+            check: validate the inputs; ``False`` for finite float64 arrays of the shapes
+                above — masked obstacle entries finite too — and a finite ``dt > 0`` (the
+                env's step).
 
         Raises:
             RuntimeError: :meth:`reset` was not called.
@@ -329,6 +334,26 @@ class VirtualLeader:
         """
         if not self._ready:
             raise RuntimeError("VirtualLeader.step: call reset() first")
+        if check:
+            follower_p, offsets, obs_points, obs_vel, obs_mask = self._checked(
+                follower_p, offsets, obs_points, obs_vel, obs_mask, dt
+            )
+        self._advance(
+            np.asarray(follower_p), np.asarray(offsets), np.asarray(obs_points),
+            np.asarray(obs_vel), np.asarray(obs_mask), dt,
+        )  # fmt: skip
+
+    def _checked(
+        self,
+        follower_p: npt.ArrayLike,
+        offsets: npt.ArrayLike,
+        obs_points: npt.ArrayLike,
+        obs_vel: npt.ArrayLike,
+        obs_mask: npt.ArrayLike,
+        dt: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, BoolArray]:
+        """The inputs of :meth:`step` checked (``ValueError`` naming them); non-finite
+        obstacle entries become masked, finite ones."""
         fp = np.asarray(follower_p, dtype=np.float64)
         d = np.asarray(offsets, dtype=np.float64)
         fp = fp.reshape(0, 3) if fp.size == 0 else fp
@@ -357,9 +382,9 @@ class VirtualLeader:
         )
         pts_ok = np.where(valid[:, None], pts3[0], 0.0)
         vel_ok = np.where(valid[:, None], vel3[0], 0.0)
-        self._step_unchecked(fp, d, pts_ok, vel_ok, valid, dt)
+        return fp, d, pts_ok, vel_ok, valid
 
-    def _step_unchecked(
+    def _advance(
         self,
         follower_p: FloatArray,
         offsets: FloatArray,
@@ -368,17 +393,7 @@ class VirtualLeader:
         obs_mask: BoolArray,
         dt: float,
     ) -> None:
-        """:meth:`step` for inputs the caller has checked (the env, once per step).
-
-        Args:
-            follower_p: (N, 3) finite float64 follower positions, m (N may be 0).
-            offsets: (N, 3) finite float64 offsets, m.
-            obs_points: (K, 3) float64 obstacle points, m, **all finite** (any value where
-                masked).
-            obs_vel: (K, 3) finite float64 velocities, m/s.
-            obs_mask: (K,) bool.
-            dt: step, s, finite and > 0.
-        """
+        """The leader law of the module doc on inputs :meth:`step` has checked."""
         cfg = self.cfg
         f_rep, _ = _apf_one(
             self._p, obs_points, obs_vel, obs_mask, self.goal,
@@ -402,9 +417,10 @@ class VirtualLeader:
         rep = f_rep.tolist()
         u = [a + r + f for a, r, f in zip(att, rep, form, strict=True)]
         self._forces = (att, f_rep, form, k_form)  # arrays built on demand by last_forces
-        self._p, self._v = _step_one(
-            self._p, self._v, u, dt, self.cfg.gamma1, self.dyn.u_max, self.dyn.v_max
-        )
+        self._p, self._v = step_double_integrator(
+            self._p, self._v, np.array(u), dt=dt, gamma=cfg.gamma1, u_max=self.dyn.u_max,
+            v_max=self.dyn.v_max, check=False,
+        )  # fmt: skip
         w = cfg.search_window
         self._index, self._nearest, self._s = self.path._nearest(
             self._p, (self._s - w, self._s + w)

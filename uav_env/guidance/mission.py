@@ -1,4 +1,4 @@
-"""Mission layer of ``urban_formation_v0``: which scene, and the global path through it.
+"""Mission layer of ``urban_formation_v1``: which scene, and the global path through it.
 
 At every reset the environment asks a :class:`MissionSource` for a :class:`Mission` — a scene,
 its collision :class:`~uav_env.sim.world.World` and the global path from the scene's start to its

@@ -1,9 +1,10 @@
-"""Observation layout (encode / decode) and neighbour / obstacle sensing (SPEC §1).
+"""Observation layout (encode / decode) and neighbour / obstacle sensing (docs/model.md §7).
 
 Every agent observes a fixed-size float32 vector, the same size for every N. All entries are
 normalised and clipped, so the Box bounds are finite: relative positions and velocities lie in
-[−1, 1], masks and lidar ranges in [0, 1]. Layout (fixed order; ``k_n`` neighbours,
-``k_o`` obstacle points, ``n_l`` lidar rays; "rel" = other − own, world frame)::
+[−1, 1], masks, ranges and lidar in [0, 1]. Layout (fixed order; ``k_n`` neighbours,
+``k_o`` obstacle points, ``k_r`` obstacle ranges, ``n_l`` lidar rays; "rel" = other − own,
+world frame)::
 
     name              size          content (÷ scale)
     velocity          3             own v / v_scale
@@ -12,11 +13,20 @@ normalised and clipped, so the Box bounds are finite: relative positions and vel
     leader_rel_pos    3             p_0 − p_i / pos_scale
     leader_rel_vel    3             v_0 − v_i / (2 v_scale)
     local_target_rel  3             s_local − p_i / pos_scale
-    path_point_rel    3             nearest global-path point − p_i / pos_scale
+    path_point_rel    3             path point nearest the leader − p_i / pos_scale
+    goal_dir          3             unit vector from p_i to the mission goal
+    goal_dist         1             ‖g − p_i‖ / goal_scale
+    anchor            10            U1 (``uav_0``, whom U2…UN track, paper §5.2) as a
+                                    neighbour slot: rel pos / r_comm (3), rel vel / (2 v_scale)
+                                    (3), its e_p / pos_scale (3), mask (1: alive, in range,
+                                    not oneself)
     neighbours        k_n × 10      per slot: rel pos / r_comm (3), rel vel / (2 v_scale) (3),
                                     their e_p / pos_scale (3), mask (1)
     obstacles         k_o × 7       per slot: rel pos / r_u (3), obstacle velocity
                                     / obstacle_speed (3), mask (1)
+    obstacle_ranges   k_r           distance / r_u of the k_r nearest obstacles within r_u,
+                                    nearest first, 1 where there is none (what the paper's
+                                    environmental complexity η is computed from)
     lidar             n_l           ray hit fraction (1 = nothing within range)
 
 Neighbour slots hold the k nearest *alive* other UAVs within the communication range, nearest
@@ -29,6 +39,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -49,8 +60,19 @@ _FIXED = (
     "leader_rel_vel",
     "local_target_rel",
     "path_point_rel",
+    "goal_dir",
 )
-NAMES: tuple[str, ...] = (*_FIXED, "neighbours", "obstacles", "lidar")
+NAMES: tuple[str, ...] = (
+    *_FIXED,
+    "goal_dist",
+    "anchor",
+    "neighbours",
+    "obstacles",
+    "obstacle_ranges",
+    "lidar",
+)
+#: index of the anchor UAV (U1, whom the others track in the paper's §5.2 topology)
+ANCHOR = 0
 
 
 @dataclass(frozen=True)
@@ -61,17 +83,29 @@ class ObservationScale:
         position: scale of errors and relative positions to leader, target and path, m
             (``env.obs_scale``).
         velocity: velocity scale, m/s (``dynamics.v_max``).
-        sensing_radius: scale of obstacle positions, m (``safety.r_u``).
+        sensing_radius: scale of obstacle positions and ranges, m (``safety.r_u``).
         obstacle_speed: scale of obstacle velocities, m/s (``dynamics.v_max``).
+        comm_range: scale of neighbour positions and the neighbour range, m
+            (``safety.r_comm``).
+        goal: scale of the goal distance, m (``env.goal_scale``).
     """
 
     position: float = 10.0
     velocity: float = 3.5
     sensing_radius: float = 5.0
     obstacle_speed: float = 3.5
+    comm_range: float = 10.0
+    goal: float = 250.0
 
     def __post_init__(self) -> None:
-        for name in ("position", "velocity", "sensing_radius", "obstacle_speed"):
+        for name in (
+            "position",
+            "velocity",
+            "sensing_radius",
+            "obstacle_speed",
+            "comm_range",
+            "goal",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(
@@ -80,13 +114,16 @@ class ObservationScale:
 
     @classmethod
     def from_config(cls, cfg: Config) -> ObservationScale:
-        """The scales of ``cfg``: ``env.obs_scale``, ``dynamics.v_max``, ``safety.r_u``."""
+        """The scales of ``cfg``: ``env.obs_scale``, ``dynamics.v_max``, ``safety.r_u``,
+        ``safety.r_comm``, ``env.goal_scale``."""
         v_max = cfg.dynamics.v_max
         return cls(
             position=cfg.env.obs_scale,
             velocity=v_max,
             sensing_radius=cfg.safety.r_u,
             obstacle_speed=v_max,
+            comm_range=cfg.safety.r_comm,
+            goal=cfg.env.goal_scale,
         )
 
 
@@ -98,11 +135,13 @@ class ObservationLayout:
         k_neighbours: neighbour slots, ≥ 0.
         k_obstacles: obstacle slots, ≥ 0.
         n_lidar: lidar rays, ≥ 0.
+        k_ranges: obstacle-range slots, ≥ 0.
     """
 
     k_neighbours: int
     k_obstacles: int
     n_lidar: int = 0
+    k_ranges: int = 0
     slices: dict[str, slice] = field(init=False, repr=False, compare=False)
     size: int = field(init=False, repr=False, compare=False)
     # float64 copies of low / high for clipping (built once: the properties return new arrays)
@@ -110,13 +149,16 @@ class ObservationLayout:
     _high64: FloatArray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("k_neighbours", "k_obstacles", "n_lidar"):
+        for name in ("k_neighbours", "k_obstacles", "n_lidar", "k_ranges"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                 raise ValueError(f"{name}: expected an integer ≥ 0, got {value!r}")
         sizes = dict.fromkeys(_FIXED, 3)
+        sizes["goal_dist"] = 1
+        sizes["anchor"] = NEIGHBOUR_FEATURES
         sizes["neighbours"] = self.k_neighbours * NEIGHBOUR_FEATURES
         sizes["obstacles"] = self.k_obstacles * OBSTACLE_FEATURES
+        sizes["obstacle_ranges"] = self.k_ranges
         sizes["lidar"] = self.n_lidar
         slices: dict[str, slice] = {}
         start = 0
@@ -130,9 +172,10 @@ class ObservationLayout:
 
     @property
     def low(self) -> Float32Array:
-        """(size,) lower bounds of the Box: −1, except 0 for masks and lidar."""
+        """(size,) lower bounds of the Box: −1, except 0 for masks, distances and lidar."""
         low = -np.ones(self.size, dtype=np.float32)
-        low[self.slices["lidar"]] = 0.0
+        for name in ("goal_dist", "obstacle_ranges", "lidar"):
+            low[self.slices[name]] = 0.0
         low[self._mask_indices()] = 0.0
         return low
 
@@ -144,20 +187,29 @@ class ObservationLayout:
     def _mask_indices(self) -> npt.NDArray[np.int64]:
         nb = self.slices["neighbours"].start + NEIGHBOUR_FEATURES * np.arange(self.k_neighbours)
         ob = self.slices["obstacles"].start + OBSTACLE_FEATURES * np.arange(self.k_obstacles)
-        return np.concatenate([nb + 9, ob + 6]).astype(np.int64)
+        anchor = [self.slices["anchor"].start + 9]
+        return np.concatenate([anchor, nb + 9, ob + 6]).astype(np.int64)
 
-    def decode(self, obs: npt.ArrayLike) -> dict[str, npt.NDArray[np.floating]]:
-        """Split observations into named parts (still normalised).
+    def decode(
+        self, obs: npt.ArrayLike, scale: ObservationScale | None = None
+    ) -> dict[str, npt.NDArray[np.floating]]:
+        """Split observations into named parts.
 
         Args:
             obs: (..., size) observations.
+            scale: with the env's :class:`ObservationScale`, every part is returned in SI
+                units (m, m/s; the ranges in m, ``r_u`` where there is none) instead of
+                normalised. Entries the encoder clipped stay clipped.
 
         Returns:
-            The names of :data:`NAMES`, each (..., 3) for the fixed parts, ``neighbours``
-            (..., k_n, 10), ``obstacles`` (..., k_o, 7), ``lidar`` (..., n_l); plus views
-            ``neighbour_rel_pos``, ``neighbour_rel_vel``, ``neighbour_e_p`` (..., k_n, 3),
-            ``neighbour_mask`` (..., k_n), ``obstacle_rel_pos``, ``obstacle_vel``
-            (..., k_o, 3) and ``obstacle_mask`` (..., k_o).
+            The names of :data:`NAMES`: the fixed parts (..., 3), ``goal_dist`` (...),
+            ``anchor`` (..., 10), ``neighbours`` (..., k_n, 10), ``obstacles``
+            (..., k_o, 7), ``obstacle_ranges`` (..., k_r), ``lidar`` (..., n_l); plus views
+            ``anchor_rel_pos``, ``anchor_rel_vel``, ``anchor_e_p`` (..., 3),
+            ``anchor_mask`` (...), ``neighbour_rel_pos``, ``neighbour_rel_vel``,
+            ``neighbour_e_p`` (..., k_n, 3), ``neighbour_mask`` (..., k_n),
+            ``obstacle_rel_pos``, ``obstacle_vel`` (..., k_o, 3) and ``obstacle_mask``
+            (..., k_o).
 
         Raises:
             ValueError: the last axis is not ``size``.
@@ -165,13 +217,23 @@ class ObservationLayout:
         a = np.asarray(obs)
         if a.ndim == 0 or a.shape[-1] != self.size:
             raise ValueError(f"obs: expected shape (..., {self.size}), got {a.shape}")
+        if scale is not None:
+            a = a * self._unscale(scale)
         lead = a.shape[:-1]
         out: dict[str, npt.NDArray[np.floating]] = {n: a[..., self.slices[n]] for n in _FIXED}
+        out["goal_dist"] = a[..., self.slices["goal_dist"].start]
+        anchor = a[..., self.slices["anchor"]]
         nb = a[..., self.slices["neighbours"]].reshape(*lead, self.k_neighbours, NEIGHBOUR_FEATURES)
         ob = a[..., self.slices["obstacles"]].reshape(*lead, self.k_obstacles, OBSTACLE_FEATURES)
+        out["anchor"] = anchor
         out["neighbours"] = nb
         out["obstacles"] = ob
+        out["obstacle_ranges"] = a[..., self.slices["obstacle_ranges"]]
         out["lidar"] = a[..., self.slices["lidar"]]
+        out["anchor_rel_pos"] = anchor[..., 0:3]
+        out["anchor_rel_vel"] = anchor[..., 3:6]
+        out["anchor_e_p"] = anchor[..., 6:9]
+        out["anchor_mask"] = anchor[..., 9]
         out["neighbour_rel_pos"] = nb[..., 0:3]
         out["neighbour_rel_vel"] = nb[..., 3:6]
         out["neighbour_e_p"] = nb[..., 6:9]
@@ -180,6 +242,21 @@ class ObservationLayout:
         out["obstacle_vel"] = ob[..., 3:6]
         out["obstacle_mask"] = ob[..., 6]
         return out
+
+    def _unscale(self, scale: ObservationScale) -> FloatArray:
+        """(size,) factors turning a normalised observation into SI units (masks, unit
+        vectors and lidar fractions keep factor 1)."""
+        f = np.ones(self.size)
+        sl = self.slices
+        f[0:21] = _fixed_scales(scale.position, scale.velocity)
+        f[sl["goal_dist"]] = scale.goal
+        slot = np.append(_neighbour_scales(scale.comm_range, scale.velocity, scale.position), 1)
+        f[sl["anchor"]] = slot
+        f[sl["neighbours"]] = np.tile(slot, self.k_neighbours)
+        ob = np.repeat([scale.sensing_radius, scale.obstacle_speed, 1.0], [3, 3, 1])
+        f[sl["obstacles"]] = np.tile(ob, self.k_obstacles)
+        f[sl["obstacle_ranges"]] = scale.sensing_radius
+        return f
 
 
 def _rows(x: npt.ArrayLike, name: str, n: int) -> FloatArray:
@@ -249,15 +326,18 @@ def encode_observations(
     leader_v: npt.ArrayLike,
     local_target: npt.ArrayLike,
     path_point: npt.ArrayLike,
-    neighbour_range: float,
+    goal: npt.ArrayLike,
     obs_points: npt.ArrayLike,
     obs_vel: npt.ArrayLike,
     obs_mask: npt.ArrayLike,
     alive: npt.ArrayLike,
     lidar: npt.ArrayLike | None,
     scale: ObservationScale,
+    *,
+    off_diagonal: BoolArray | None = None,
+    check: bool = True,
 ) -> Float32Array:
-    """Observations of all N UAVs.
+    """Observations of all N UAVs (the layout of the module doc).
 
     Args:
         layout: the layout.
@@ -268,21 +348,141 @@ def encode_observations(
         leader_p: (3,) leader position, m.
         leader_v: (3,) leader velocity, m/s.
         local_target: (3,) or (N, 3) local target, m.
-        path_point: (3,) or (N, 3) nearest global-path point, m.
-        neighbour_range: communication range, m, > 0.
-        obs_points: (N, K, 3) sensed obstacle points, m (NaN where masked).
+        path_point: (3,) or (N, 3) path point nearest the leader, m.
+        goal: (3,) mission goal, m.
+        obs_points: (N, K, 3) sensed obstacle points, nearest first, m (NaN where masked);
+            K ≥ the layout's obstacle and range slots for all of them to be filled.
         obs_vel: (N, K, 3) obstacle velocities, m/s.
         obs_mask: (N, K) bool, True where valid; points beyond ``scale.sensing_radius`` are
             masked out here too.
-        alive: (N,) bool; dead UAVs are nobody's neighbour.
+        alive: (N,) bool; dead UAVs are nobody's neighbour (nor anchor).
         lidar: (N, n_lidar) hit fractions in [0, 1], or None when ``layout.n_lidar == 0``.
-        scale: normalisation.
+        scale: normalisation (``scale.comm_range`` is the neighbour range).
+        off_diagonal: the (N, N) ``~eye`` mask, if the caller keeps one.
+        check: validate the inputs; ``False`` for float64 arrays of the documented shapes
+            whose every value is finite — masked obstacle entries included — (the env's
+            step, which validated its actions once).
 
     Returns:
         (N, layout.size) float32, every entry within ``[layout.low, layout.high]``.
 
     Raises:
         ValueError: inconsistent shapes, non-finite values or missing lidar (named).
+    """
+    if check:
+        p, v, e_p, e_v, leader_p, leader_v, local_target, path_point, goal, obs_points, \
+            obs_vel, obs_mask, alive, lidar = _check_encode_inputs(
+                layout, p, v, e_p, e_v, leader_p, leader_v, local_target, path_point, goal,
+                obs_points, obs_vel, obs_mask, alive, lidar, scale,
+            )  # fmt: skip
+    pa, va, ep = np.asarray(p), np.asarray(v), np.asarray(e_p)
+    pts, ovel, omask, al = (np.asarray(a) for a in (obs_points, obs_vel, obs_mask, alive))
+    n = pa.shape[0]
+    if off_diagonal is None:
+        off_diagonal = ~np.eye(n, dtype=bool)
+    obs = np.zeros((n, layout.size), dtype=np.float64)
+    sl = layout.slices
+    ps, vs = scale.position, scale.velocity
+
+    # the seven fixed 3-vectors, each divided by its scale in one pass at the end
+    obs[:, 0:3] = va
+    obs[:, 3:6] = ep
+    obs[:, 6:9] = e_v
+    np.subtract(leader_p, pa, out=obs[:, 9:12])
+    np.subtract(leader_v, va, out=obs[:, 12:15])
+    np.subtract(local_target, pa, out=obs[:, 15:18])
+    np.subtract(path_point, pa, out=obs[:, 18:21])
+    fixed = obs[:, 0:21]
+    np.divide(fixed, _fixed_scales(ps, vs), out=fixed)
+    to_goal = np.asarray(goal) - pa
+    goal_dist = np.sqrt(np.add.reduce(to_goal * to_goal, axis=1))
+    np.divide(to_goal, np.where(goal_dist > 0.0, goal_dist, 1.0)[:, None], out=obs[:, 21:24])
+    obs[:, sl["goal_dist"].start] = goal_dist / scale.goal
+
+    # The neighbour-like blocks are written through (n, k, features) views of ``obs``
+    # (splitting its contiguous last axis never copies). Their features
+    # [rel pos, rel vel, their e_p] = table[j] − own, with the own e_p part 0 (x − 0 = x).
+    comm = scale.comm_range
+    table = np.concatenate([pa, va, ep], axis=1)  # (N, 9)
+    own = table.copy()
+    own[:, 6:9] = 0.0
+    slot_scales = _neighbour_scales(comm, vs, ps)
+    anchor = obs[:, sl["anchor"]]
+    np.subtract(table[ANCHOR], own, out=anchor[:, 0:9])
+    np.divide(anchor[:, 0:9], slot_scales, out=anchor[:, 0:9])
+    rel_anchor = pa[ANCHOR] - pa
+    seen = np.sqrt(np.add.reduce(rel_anchor * rel_anchor, axis=1)) <= comm
+    anchor[:, 9] = 1.0
+    anchor[~(seen & off_diagonal[ANCHOR] & al[ANCHOR])] = 0.0
+
+    k_n = layout.k_neighbours
+    if k_n > 0:
+        idx, valid = _nearest_neighbours(pa, al, k_n, comm, off_diagonal)
+        nb = obs[:, sl["neighbours"]].reshape(n, k_n, NEIGHBOUR_FEATURES)
+        rel = nb[..., 0:9]
+        np.subtract(table[idx], own[:, None, :], out=rel)
+        np.divide(rel, slot_scales, out=rel)
+        nb[..., 9] = 1.0
+        nb[~valid] = 0.0
+
+    k_o, k_r = layout.k_obstacles, layout.k_ranges
+    n_pts = pts.shape[1]
+    if k_r > 0:
+        obs[:, sl["obstacle_ranges"]] = 1.0
+    if (k_o > 0 or k_r > 0) and n_pts > 0 and omask.any():  # else every slot stays empty
+        r_u = scale.sensing_radius
+        rel = pts - pa[:, None, :]
+        dist = np.sqrt(np.add.reduce(rel * rel, axis=2))  # = np.linalg.norm(rel, axis=2)
+        ok = omask & (dist <= r_u)
+        kk = min(max(k_o, k_r), n_pts)
+        order = np.where(ok, dist, np.inf).argsort(axis=1, kind="stable")[:, :kk]
+        rows = np.arange(n)[:, None]
+        if k_o > 0:
+            # the features of every sensed point, then the nearest gathered in one go
+            feat = np.empty((n, n_pts, OBSTACLE_FEATURES))
+            np.divide(rel, r_u, out=feat[..., 0:3])
+            np.divide(ovel, scale.obstacle_speed, out=feat[..., 3:6])
+            feat[..., 6] = 1.0
+            feat[~ok] = 0.0
+            ob = obs[:, sl["obstacles"]].reshape(n, k_o, OBSTACLE_FEATURES)
+            ko = min(k_o, kk)
+            ob[:, :ko] = feat[rows, order[:, :ko]]
+        if k_r > 0:
+            kr = min(k_r, kk)
+            near = order[:, :kr]
+            ranges = obs[:, sl["obstacle_ranges"]]
+            ranges[:, :kr] = np.where(ok[rows, near], dist[rows, near] / r_u, 1.0)
+
+    if layout.n_lidar > 0:
+        obs[:, sl["lidar"]] = lidar
+
+    obs.clip(layout._low64, layout._high64, out=obs)
+    return obs.astype(np.float32)
+
+
+def _check_encode_inputs(
+    layout: ObservationLayout,
+    p: npt.ArrayLike,
+    v: npt.ArrayLike,
+    e_p: npt.ArrayLike,
+    e_v: npt.ArrayLike,
+    leader_p: npt.ArrayLike,
+    leader_v: npt.ArrayLike,
+    local_target: npt.ArrayLike,
+    path_point: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    obs_points: npt.ArrayLike,
+    obs_vel: npt.ArrayLike,
+    obs_mask: npt.ArrayLike,
+    alive: npt.ArrayLike,
+    lidar: npt.ArrayLike | None,
+    scale: ObservationScale,
+) -> tuple[Any, ...]:
+    """The inputs of :func:`encode_observations` as checked float64 / bool arrays, with
+    non-finite obstacle entries turned into masked, finite ones.
+
+    Raises:
+        ValueError: naming the first input that is wrong.
     """
     pa = np.asarray(p, dtype=np.float64)
     if pa.ndim != 2 or pa.shape[1] != 3:
@@ -296,8 +496,9 @@ def encode_observations(
     lv = _rows(leader_v, "leader_v", n)
     tgt = _rows(local_target, "local_target", n)
     pth = _rows(path_point, "path_point", n)
-    if not (math.isfinite(neighbour_range) and neighbour_range > 0.0):
-        raise ValueError(f"neighbour_range: must be a finite number > 0, got {neighbour_range!r}")
+    g = np.asarray(goal, dtype=np.float64)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise ValueError(f"goal: expected a finite (3,) vector, got shape {g.shape}")
     al = np.asarray(alive)
     if al.shape != (n,) or al.dtype != np.bool_:
         raise ValueError(f"alive: expected a ({n},) bool array, got {al.shape} {al.dtype}")
@@ -312,6 +513,7 @@ def encode_observations(
         raise ValueError(
             f"obs_mask: expected a {pts.shape[:2]} bool array, got {omask.shape} {omask.dtype}"
         )
+    li: FloatArray | None = None
     if layout.n_lidar > 0:
         if lidar is None:
             raise ValueError(f"lidar: layout has n_lidar={layout.n_lidar} but lidar is None")
@@ -322,102 +524,13 @@ def encode_observations(
             raise ValueError("lidar: contains NaN")
     elif lidar is not None and np.size(lidar) != 0:
         raise ValueError("lidar: given but layout.n_lidar is 0")
-
     # non-finite obstacle entries are not sensed: zero relative position and velocity, masked
     finite = np.all(np.isfinite(pts), axis=2) & np.all(np.isfinite(ovel), axis=2)
     if not finite.all():
         pts = np.where(finite[..., None], pts, pa[:, None, :])  # rel = p − p = 0 exactly
         ovel = np.where(finite[..., None], ovel, 0.0)
         omask = omask & finite
-    return _encode_unchecked(
-        layout, pa, va, ep, ev, lp, lv, tgt, pth, neighbour_range, pts, ovel, omask, al,
-        None if layout.n_lidar == 0 else np.asarray(lidar, dtype=np.float64), scale,
-        ~np.eye(n, dtype=bool),
-    )  # fmt: skip
-
-
-def _encode_unchecked(
-    layout: ObservationLayout,
-    p: FloatArray,
-    v: FloatArray,
-    e_p: FloatArray,
-    e_v: FloatArray,
-    leader_p: FloatArray,
-    leader_v: FloatArray,
-    local_target: FloatArray,
-    path_point: FloatArray,
-    neighbour_range: float,
-    obs_points: FloatArray,
-    obs_vel: FloatArray,
-    obs_mask: BoolArray,
-    alive: BoolArray,
-    lidar: FloatArray | None,
-    scale: ObservationScale,
-    off_diagonal: BoolArray,
-) -> Float32Array:
-    """:func:`encode_observations` for inputs the caller has checked (the env's step).
-
-    The arguments are float64 arrays of the shapes :func:`encode_observations` documents
-    (``leader_p``, ``leader_v``, ``local_target``, ``path_point`` (3,) or (N, 3)), every
-    value finite — obstacle points and velocities too, masked ones included — plus the
-    (N, N) ``~eye`` mask. The arithmetic is that of the validated path, so the output is the
-    same; it only skips the checks and groups the writes.
-    """
-    n = p.shape[0]
-    obs = np.zeros((n, layout.size), dtype=np.float64)
-    sl = layout.slices
-    ps, vs = scale.position, scale.velocity
-
-    # the seven fixed 3-vectors, each divided by its scale in one pass at the end
-    obs[:, 0:3] = v
-    obs[:, 3:6] = e_p
-    obs[:, 6:9] = e_v
-    np.subtract(leader_p, p, out=obs[:, 9:12])
-    np.subtract(leader_v, v, out=obs[:, 12:15])
-    np.subtract(local_target, p, out=obs[:, 15:18])
-    np.subtract(path_point, p, out=obs[:, 18:21])
-    fixed = obs[:, 0:21]
-    np.divide(fixed, _fixed_scales(ps, vs), out=fixed)
-
-    # The neighbour and obstacle blocks are written through (n, k, features) views of
-    # ``obs`` (splitting its contiguous last axis never copies).
-    k_n = layout.k_neighbours
-    if k_n > 0:
-        idx, valid = _nearest_neighbours(p, alive, k_n, neighbour_range, off_diagonal)
-        nb = obs[:, sl["neighbours"]].reshape(n, k_n, NEIGHBOUR_FEATURES)
-        # [rel pos, rel vel, their e_p] = table[idx] − own, with own e_p part 0 (x − 0 = x)
-        table = np.concatenate([p, v, e_p], axis=1)  # (N, 9)
-        own = table.copy()
-        own[:, 6:9] = 0.0
-        rel = nb[..., 0:9]
-        np.subtract(table[idx], own[:, None, :], out=rel)
-        np.divide(rel, _neighbour_scales(neighbour_range, vs, ps), out=rel)
-        nb[..., 9] = 1.0
-        nb[~valid] = 0.0
-
-    k_o = layout.k_obstacles
-    n_pts = obs_points.shape[1]
-    if k_o > 0 and n_pts > 0 and obs_mask.any():  # else every slot stays zero
-        r_u = scale.sensing_radius
-        rel = obs_points - p[:, None, :]
-        dist = np.sqrt(np.add.reduce(rel * rel, axis=2))  # = np.linalg.norm(rel, axis=2)
-        ok = obs_mask & (dist <= r_u)
-        kk = min(k_o, n_pts)
-        order = np.where(ok, dist, np.inf).argsort(axis=1, kind="stable")[:, :kk]
-        # the features of every sensed point, then the kk nearest gathered in one go
-        feat = np.empty((n, n_pts, OBSTACLE_FEATURES))
-        np.divide(rel, r_u, out=feat[..., 0:3])
-        np.divide(obs_vel, scale.obstacle_speed, out=feat[..., 3:6])
-        feat[..., 6] = 1.0
-        feat[~ok] = 0.0
-        ob = obs[:, sl["obstacles"]].reshape(n, k_o, OBSTACLE_FEATURES)
-        ob[:, :kk] = feat[np.arange(n)[:, None], order]
-
-    if layout.n_lidar > 0:
-        obs[:, sl["lidar"]] = lidar
-
-    obs.clip(layout._low64, layout._high64, out=obs)
-    return obs.astype(np.float32)
+    return pa, va, ep, ev, lp, lv, tgt, pth, g, pts, ovel, omask, al, li
 
 
 @functools.lru_cache(maxsize=64)
@@ -436,31 +549,13 @@ def _neighbour_scales(r_comm: float, vs: float, ps: float) -> FloatArray:
     return out
 
 
-def lidar_directions(n: int) -> FloatArray:
-    """``n`` unit ray directions spread evenly over the sphere (Fibonacci lattice).
-
-    Args:
-        n: number of rays, ≥ 0.
-
-    Returns:
-        (n, 3) unit vectors, world frame.
-    """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ValueError(f"n: expected an integer ≥ 0, got {n!r}")
-    i = np.arange(n, dtype=np.float64) + 0.5
-    z = 1.0 - 2.0 * i / max(n, 1)
-    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
-    phi = math.pi * (3.0 - math.sqrt(5.0)) * i  # golden angle
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-
-
 __all__ = [
+    "ANCHOR",
     "NAMES",
     "NEIGHBOUR_FEATURES",
     "OBSTACLE_FEATURES",
     "ObservationLayout",
     "ObservationScale",
     "encode_observations",
-    "lidar_directions",
     "nearest_neighbours",
 ]

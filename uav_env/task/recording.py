@@ -3,6 +3,8 @@
 * :class:`VideoRecorder` collects ``env.render()`` frames (``render_mode="rgb_array"``) and
   writes them with imageio: ``.gif`` always works (Pillow), ``.mp4`` needs the optional
   ``imageio-ffmpeg`` package.
+* :class:`TrajectoryRecorder` collects an episode step by step (the env keeps one) and gives
+  it as a :class:`~uav_env.task.metrics.Trajectory`.
 * :func:`save_trajectory_npz` / :func:`load_trajectory_npz` store a
   :class:`uav_env.task.metrics.Trajectory` losslessly; :func:`save_trajectory_csv` writes one row
   per (time step, UAV) for spreadsheets and plotting tools.
@@ -131,6 +133,74 @@ class VideoRecorder:
 _TRAJ_ARRAYS = ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive", "goal")
 
 
+class TrajectoryRecorder:
+    """An episode recorded step by step: the arrays of a :class:`Trajectory`.
+
+    :meth:`record` keeps references to the arrays it is given (the env hands over arrays it
+    never mutates afterwards), so recording costs one list append per array.
+    """
+
+    def __init__(self) -> None:
+        self._goal = np.zeros(3)
+        self._rows: dict[str, list[Any]] = {}
+        self.clear(self._goal)
+
+    def clear(self, goal: npt.ArrayLike) -> None:
+        """Start a new episode towards ``goal`` ((3,), m)."""
+        self._goal = np.asarray(goal, dtype=np.float64).copy()
+        self._rows = {k: [] for k in ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive")}
+
+    def __len__(self) -> int:
+        return len(self._rows["t"])
+
+    def record(
+        self,
+        t: float,
+        p: npt.NDArray[np.float64],
+        v: npt.NDArray[np.float64],
+        e_p: npt.NDArray[np.float64],
+        leader_p: npt.NDArray[np.float64],
+        min_obs_dist: npt.NDArray[np.float64],
+        alive: npt.NDArray[np.bool_],
+    ) -> None:
+        """Append one step: time, s; (N, 3) positions, m, velocities, m/s, formation errors,
+        m; (3,) leader position, m; (N,) obstacle distances, m; (N,) bool flying flags."""
+        rows = self._rows
+        rows["t"].append(t)
+        rows["p"].append(p)
+        rows["v"].append(v)
+        rows["e_p"].append(e_p)
+        rows["leader_p"].append(leader_p)
+        rows["min_obs_dist"].append(min_obs_dist)
+        rows["alive"].append(alive)
+
+    def trajectory(self, modes: npt.ArrayLike | None = None) -> Trajectory:
+        """The episode so far (copies).
+
+        Args:
+            modes: optional (T, N) controller modes of the same steps (1 = formation), e.g.
+                a policy's diagnostics.
+
+        Raises:
+            ValueError: nothing recorded yet, or ``modes`` of another shape (from
+                :class:`Trajectory`).
+        """
+        rows = self._rows
+        if not rows["t"]:
+            raise ValueError("trajectory: nothing recorded yet")
+        return Trajectory(
+            t=np.asarray(rows["t"], dtype=np.float64),
+            p=np.stack(rows["p"]),
+            v=np.stack(rows["v"]),
+            e_p=np.stack(rows["e_p"]),
+            leader_p=np.stack(rows["leader_p"]),
+            min_obs_dist=np.stack(rows["min_obs_dist"]),
+            modes=None if modes is None else np.asarray(modes, dtype=np.int64),
+            alive=np.stack(rows["alive"]),
+            goal=self._goal.copy(),
+        )
+
+
 def save_trajectory_npz(traj: Trajectory, path: str | Path) -> Path:
     """Write every array of ``traj`` to a compressed ``.npz`` file (``modes`` if present)."""
     path = Path(path)
@@ -195,6 +265,7 @@ def save_trajectory_csv(traj: Trajectory, path: str | Path) -> Path:
 
 __all__ = [
     "CSV_COLUMNS",
+    "TrajectoryRecorder",
     "VideoRecorder",
     "load_trajectory_npz",
     "save_trajectory_csv",

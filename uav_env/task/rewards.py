@@ -1,4 +1,4 @@
-"""Per-agent reward terms of ``urban_formation_v0`` (weights in :class:`RewardConfig`).
+"""Per-agent reward terms of ``urban_formation_v1`` (weights in :class:`RewardConfig`).
 
 Every term is an (N,) array, one value per follower; the reward is their sum. Signs: the
 progress and goal terms are ≥ 0, every other term is ≤ 0.
@@ -42,6 +42,8 @@ def reward_terms(
     cfg: RewardConfig,
     safety: SafetyConfig,
     u_max: float,
+    *,
+    check: bool = True,
 ) -> dict[str, FloatArray]:
     """The reward terms of every agent (see the module table).
 
@@ -56,6 +58,8 @@ def reward_terms(
         cfg: weights.
         safety: ``r_u`` and ``δ_safe`` of the proximity ramp.
         u_max: acceleration bound, m/s², > 0.
+        check: validate the inputs; ``False`` for float64 / bool arrays of the documented
+            shapes and values (the env's step).
 
     Returns:
         Mapping of :data:`TERMS` to (N,) float64 arrays.
@@ -63,6 +67,34 @@ def reward_terms(
     Raises:
         ValueError: shapes inconsistent, NaN values, ``u_max ≤ 0`` or ``r_u ≤ δ_safe``.
     """
+    if check:
+        _check_reward_inputs(e_p_norm, progress, min_obs_dist, collided, u, safety, u_max)
+    e = np.asarray(e_p_norm, dtype=np.float64)
+    d = np.asarray(min_obs_dist, dtype=np.float64)
+    c = np.asarray(collided)
+    ua = np.asarray(u, dtype=np.float64)
+    n = e.shape[0]
+    ramp = ((safety.r_u - d) / (safety.r_u - safety.delta_safe)).clip(0.0, 1.0)
+    return {
+        "formation": -cfg.w_formation * e,
+        "progress": np.full(n, cfg.w_progress * float(progress)),
+        "proximity": -cfg.w_proximity * ramp,
+        "collision": -cfg.w_collision * c.astype(np.float64),
+        "control": -cfg.w_control * np.einsum("ij,ij->i", ua, ua) / u_max**2,
+        "goal": np.full(n, cfg.w_goal if reached_goal else 0.0),
+    }
+
+
+def _check_reward_inputs(
+    e_p_norm: npt.ArrayLike,
+    progress: float,
+    min_obs_dist: npt.ArrayLike,
+    collided: npt.ArrayLike,
+    u: npt.ArrayLike,
+    safety: SafetyConfig,
+    u_max: float,
+) -> None:
+    """``ValueError`` naming the first input of :func:`reward_terms` that is wrong."""
     e = np.asarray(e_p_norm, dtype=np.float64)
     if e.ndim != 1:
         raise ValueError(f"e_p_norm: expected shape (N,), got {e.shape}")
@@ -86,55 +118,29 @@ def reward_terms(
         raise ValueError(f"u_max: must be a finite number > 0, got {u_max!r}")
     if safety.r_u <= safety.delta_safe:
         raise ValueError(f"safety.r_u: {safety.r_u} must exceed delta_safe {safety.delta_safe}")
-    return _reward_terms_unchecked(e, float(progress), d, c, ua, reached_goal, cfg, safety, u_max)
 
 
-def _reward_terms_unchecked(
-    e: FloatArray,
-    progress: float,
-    d: FloatArray,
-    c: npt.NDArray[np.bool_],
-    ua: FloatArray,
-    reached_goal: bool,
-    cfg: RewardConfig,
-    safety: SafetyConfig,
-    u_max: float,
-) -> dict[str, FloatArray]:
-    """:func:`reward_terms` of inputs the caller has checked (float64 / bool arrays of the
-    documented shapes and values; the env's step)."""
-    n = e.shape[0]
-    ramp = ((safety.r_u - d) / (safety.r_u - safety.delta_safe)).clip(0.0, 1.0)
-    return {
-        "formation": -cfg.w_formation * e,
-        "progress": np.full(n, cfg.w_progress * float(progress)),
-        "proximity": -cfg.w_proximity * ramp,
-        "collision": -cfg.w_collision * c.astype(np.float64),
-        "control": -cfg.w_control * np.einsum("ij,ij->i", ua, ua) / u_max**2,
-        "goal": np.full(n, cfg.w_goal if reached_goal else 0.0),
-    }
+def total_reward(terms: dict[str, FloatArray], *, check: bool = True) -> FloatArray:
+    """(N,) sum of the terms, added in order (as ``np.sum(axis=0)`` adds the rows of their
+    stack, without building it).
 
-
-def total_reward(terms: dict[str, FloatArray]) -> FloatArray:
-    """(N,) sum of the terms.
+    Args:
+        terms: the terms, each (N,).
+        check: validate them; ``False`` for non-empty float64 terms of one shape.
 
     Raises:
         ValueError: no terms, or terms of different shapes.
     """
-    if not terms:
-        raise ValueError("terms: empty")
-    arrays = [np.asarray(t, dtype=np.float64) for t in terms.values()]
-    shape = arrays[0].shape
-    for name, a in zip(terms, arrays, strict=True):
-        if a.shape != shape:
-            raise ValueError(f"terms[{name!r}]: shape {a.shape} differs from {shape}")
-    return np.asarray(np.sum(arrays, axis=0))
-
-
-def _total_unchecked(terms: dict[str, FloatArray]) -> FloatArray:
-    """:func:`total_reward` of non-empty float64 terms of one shape: the terms added in
-    order, as ``np.sum(axis=0)`` adds the rows of their stack (without building it)."""
+    if check:
+        if not terms:
+            raise ValueError("terms: empty")
+        terms = {k: np.asarray(t, dtype=np.float64) for k, t in terms.items()}
+        shape = next(iter(terms.values())).shape
+        for name, a in terms.items():
+            if a.shape != shape:
+                raise ValueError(f"terms[{name!r}]: shape {a.shape} differs from {shape}")
     arrays = iter(terms.values())
-    total = next(arrays).copy()
+    total = np.array(next(arrays), dtype=np.float64)
     for a in arrays:
         total += a
     return total

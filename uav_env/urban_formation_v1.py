@@ -1,10 +1,10 @@
-"""``urban_formation_v0``: a UAV formation flying through a city (PettingZoo).
+"""``urban_formation_v1``: a UAV formation flying through a city (PettingZoo).
 
 Usage::
 
-    from uav_env import urban_formation_v0
+    from uav_env import urban_formation_v1
 
-    env = urban_formation_v0.parallel_env(scenario="paper_urban", num_uavs=5)
+    env = urban_formation_v1.parallel_env(scenario="paper_urban", num_uavs=5)
     obs, infos = env.reset(seed=0)
     while env.agents:
         actions = {a: env.action_space(a).sample() for a in env.agents}
