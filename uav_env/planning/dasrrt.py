@@ -1,4 +1,4 @@
-"""DASRRT* (paper §3.1, SPEC §2): RRT* plus four switchable modules.
+"""DASRRT* (paper §3.1; docs/model.md §2): RRT* plus four switchable modules.
 
 * **B — hybrid guided sampling** (:func:`uav_env.planning.sampling.sample_hybrid_guided`):
   with probability ``P_f`` a focus-sphere sample around the goal (prob. ``P_g``) or the
@@ -19,35 +19,19 @@ groups of paper Table 4 run from configuration; with all four off this is plain 
 (module A). The goal connection (goal extension within ``r_goal``, goal bias before the first
 solution) is the shared core's (``PlannerConfig.goal_connect_radius``, ``goal_bias``).
 
-Reconstructions (``PlannerConfig`` fields, ours; measured on ``paper_urban``, 150 × 60 × 20 m,
-‖q_goal − q_start‖ = 143 m, 7000 iterations, seeds 0–19; tuned on seeds 100–129):
+Reconstructions (``PlannerConfig`` fields; docs/model.md §2.3–§2.4, the measurements behind
+them in docs/results/dasrrt_notes.md):
 
-* ``focus_out_of_box = "resample"`` (module B). With the Table 1 values (ρ = 1, λ = 1/3) the
-  focus ball is far larger than the map, and the paper's coordinate clamp puts 98 % of the
-  focus samples on the box faces (75 % on its edges, many inside corner buildings): module B
-  then pulls the tree to the boundary (before the core's goal fixes A+B solved 9/20 against
-  A's 13/20). Rejection into
-  ball ∩ box keeps the paper's radial law inside the box; with a ball that holds the whole
-  box it is uniform sampling, which is what ρ = 1 amounts to on this map. It focuses where
-  the start–goal region is small compared with the map. ``"clamp"`` is the paper's rule.
-* ``step_mode = "fallback"`` (module C). The printed rule shortens every extension from a
-  node near an obstacle, also those pointing away from it; on ``paper_urban`` (windows and
-  a passage 2.9 m wide at the margin) that only slows the tree through the openings, and each
-  short step adds a node against a wall whose Voronoi region (the far side of the wall) then
-  absorbs samples whose extensions all fail: with the core fixes every group with C solved
-  13–15/20 with the printed rule against 20/20 for every group without C. ``"fallback"``
-  keeps the intent (shorter steps where a full step would collide) by taking the full step
-  first and the adaptive step only as a retry when the full step's edge collides: the C
-  groups then solve 18–19/20 (C still costs some reliability here, it does not add any).
-  ``"paper"`` is the printed rule. How little the retry does on this map (seeds 100–109):
-  2,600–5,500 retries a run, 60–170 of them succeed (1–7 %; 3–5 % of the tree), and 90 % of
-  the nodes they add get no child. Over 200 seeds (0–199) all modules solve 175/200 and
-  all but C 184/200 (Fisher exact test p = 0.19), with the same mean length (158.34 against
-  158.36 m) and a later first solution (0.30 against 0.21 s): C does not help here, and
-  the cost is not significant (``docs/results/paper_urban.md``).
+* ``focus_out_of_box = "resample"`` (module B): focus samples outside the map box are drawn
+  again (the paper's radial law restricted to ball ∩ box) instead of clamped to the box,
+  because a ball larger than the map, as with the paper's ρ = 1, would otherwise pile the
+  samples on the box faces. ``"clamp"`` is the paper's rule.
+* ``step_mode = "fallback"`` (module C): the full step δ_max first and the adaptive step only
+  as a retry when the full step's edge collides, i.e. shorter steps only where a full step
+  would collide. The printed rule (``"paper"``) also shortens the steps that point away from
+  a nearby wall, which slows the tree through narrow openings.
 * ``clearance_beyond_margin = False`` (module C): ``d_obs`` is the distance to the obstacle
-  surface. Measuring it beyond the safety margin shortens the steps further and solved only
-  4/20 (A+C, tuning seeds).
+  surface, as printed, not the room left beyond the safety margin.
 """
 
 from __future__ import annotations
