@@ -3,7 +3,7 @@
 Each planner runs once per seed (seeds ``S..S+N−1``, iteration budget, each run on one core)
 and the table shows the median over the runs (path length, first-solution time and turning
 angles over the solved runs only). ``turn1m °`` is the maximum turning angle of the path
-resampled every 1 m (SPEC §2: comparable across planners). Target (issue 3): on
+resampled every 1 m (docs/model.md §2.8: comparable across planners). Target (issue 3): on
 ``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s and RRT* ≤ 2.5 s.
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]

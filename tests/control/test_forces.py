@@ -1,4 +1,4 @@
-"""Force laws of the local controller (SPEC §3): improved APF, barrier, consensus."""
+"""Force laws of the local controller (docs/model.md §3): improved APF, barrier, consensus."""
 
 from __future__ import annotations
 

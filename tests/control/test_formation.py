@@ -1,4 +1,4 @@
-"""Formation shapes (SPEC §5, paper Table 5)."""
+"""Formation shapes (docs/model.md §5.2, paper Table 5)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Global path, curvature-driven look-ahead and the virtual leader (SPEC §4)."""
+"""Global path, curvature-driven look-ahead and the virtual leader (docs/model.md §4.1–§4.2)."""
 
 from __future__ import annotations
 

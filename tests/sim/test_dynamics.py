@@ -1,4 +1,4 @@
-"""Damped double integrator and norm saturation (SPEC §1, eq. 3)."""
+"""Damped double integrator and norm saturation (docs/model.md §1.1)."""
 
 from __future__ import annotations
 

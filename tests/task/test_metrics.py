@@ -1,4 +1,4 @@
-"""Formation metrics (SPEC §5) on synthetic trajectories."""
+"""Formation metrics (docs/model.md §6) on synthetic trajectories."""
 
 from __future__ import annotations
 

@@ -36,7 +36,7 @@ class WorldConfig(Validated):
 
 @dataclass(frozen=True)
 class DynamicsConfig(Validated):
-    """Damped double integrator of every UAV (SPEC §1, paper eq. 3)."""
+    """Damped double integrator of every UAV (docs/model.md §1.1, paper §2.2)."""
 
     dt: float = param(
         0.05, doc="control step", symbol="Δt", unit="s", eq="eq. 3", lo=0.0, hi=1.0, lo_open=True
@@ -66,7 +66,7 @@ class DynamicsConfig(Validated):
 
 @dataclass(frozen=True)
 class SafetyConfig(Validated):
-    """Safety distances and sensing (SPEC §1)."""
+    """Safety distances and sensing (docs/model.md §1.2–§1.4)."""
 
     delta_safe: float = param(
         0.8,
@@ -113,7 +113,7 @@ STEP_MODES = ("paper", "fallback")
 
 @dataclass(frozen=True)
 class PlannerConfig(Validated):
-    """Common RRT*-family parameters and the DASRRT* modules (SPEC §2, paper Table 1)."""
+    """Common RRT*-family parameters and the DASRRT* modules (docs/model.md §2, paper Table 1)."""
 
     ordered = (("delta_min", "delta_max"),)
 
@@ -482,7 +482,7 @@ class PlannerOptions:
 
 @dataclass(frozen=True)
 class LeaderConfig(Validated):
-    """Virtual leader and local-target selection (SPEC §4, paper §3.3)."""
+    """Virtual leader and local-target selection (docs/model.md §4.1–§4.2, paper §3.3)."""
 
     ordered = (("ds_min", "ds_max"),)
 
@@ -577,7 +577,7 @@ class LeaderConfig(Validated):
 
 @dataclass(frozen=True)
 class ControllerConfig(Validated):
-    """Improved-APF formation controller and dual-mode switching (SPEC §3–§4)."""
+    """Improved-APF formation controller and dual-mode switching (docs/model.md §3, §4.3–§4.5)."""
 
     ordered = (("k1min", "k1max"),)
 

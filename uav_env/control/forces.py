@@ -1,11 +1,11 @@
-"""Force laws of the local cooperative controller (SPEC §3, paper §3.2).
+"""Force laws of the local cooperative controller (docs/model.md §3, paper §3.2).
 
 Shared by the env's virtual leader (:mod:`uav_env.guidance.leader`) and the scripted
 baseline, so each law lives once. All functions are pure and vectorised over the N UAVs;
 inputs and outputs are world frame, SI units; forces are accelerations (m/s², unit mass).
 
 * :func:`obstacle_force` — improved APF with goal-attraction factor and velocity-adaptive gain
-  **[reconstruction]** (SPEC §3): for ``0 < ρ_o = ‖p − p_o‖ ≤ r_u``::
+  **[reconstruction]** (docs/model.md §3.2): for ``0 < ρ_o = ‖p − p_o‖ ≤ r_u``::
 
       U_o = ½ k1o (1/ρ_o − 1/r_u)² ρ_g^n,   ρ_g = ‖p − g‖,
       k1o = k2o (1 + k3o exp(−1/(1 + ‖v_o‖))),
@@ -75,7 +75,8 @@ def _positive(value: float, name: str) -> float:
 
 
 def velocity_adaptive_gain(obs_speed: npt.ArrayLike, k2o: float, k3o: float) -> FloatArray:
-    """``k1o = k2o (1 + k3o exp(−1/(1 + ‖v_o‖)))`` (SPEC §3), elementwise over speeds, m/s."""
+    """``k1o = k2o (1 + k3o exp(−1/(1 + ‖v_o‖)))`` (docs/model.md §3.2), elementwise over
+    speeds, m/s."""
     s = np.asarray(obs_speed, dtype=np.float64)
     return np.asarray(k2o * (1.0 + k3o * np.exp(-1.0 / (1.0 + s))))
 
@@ -340,7 +341,7 @@ def obstacle_force(
 def barrier_force(
     p: npt.ArrayLike, v: npt.ArrayLike, cfg: ControllerConfig, r_s: float
 ) -> FloatArray:
-    """Inter-UAV spring-damper barrier ``Σ_{j≠i} F_ji^c`` of every UAV (SPEC §3).
+    """Inter-UAV spring-damper barrier ``Σ_{j≠i} F_ji^c`` of every UAV (docs/model.md §3.1).
 
     For each pair within ``cfg.r_interact`` (``p_ji = p_i − p_j``, ``d = ‖p_ji‖``)::
 
@@ -385,7 +386,7 @@ def barrier_force(
 def consensus_force(
     e_p: npt.ArrayLike, e_v: npt.ArrayLike, adjacency: npt.ArrayLike, cfg: ControllerConfig
 ) -> FloatArray:
-    """Formation consensus force ``F_i^f`` of every UAV (SPEC §3)::
+    """Formation consensus force ``F_i^f`` of every UAV (docs/model.md §3.3)::
 
         F_i^f = −k1f Σ_j a_ij (e_i^p − e_j^p) − k2f Σ_j a_ij (e_i^v − e_j^v)
                 − k1f a_i0 e_i^p − k2f a_i0 e_i^v

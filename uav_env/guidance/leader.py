@@ -1,4 +1,4 @@
-"""Virtual leader and local-target selection (SPEC §4, paper §3.3).
+"""Virtual leader and local-target selection (docs/model.md §4.1–§4.2, paper §3.3).
 
 :class:`GlobalPath` wraps the planner's polyline (arc length, Menger curvature per vertex,
 nearest point, point at arc length). :func:`lookahead_step` is the curvature-driven step
@@ -166,7 +166,7 @@ class GlobalPath:
 
 
 def lookahead_step(kappa: float, cfg: LeaderConfig) -> float:
-    """Curvature-driven look-ahead ``Δs`` (SPEC §4).
+    """Curvature-driven look-ahead ``Δs`` (docs/model.md §4.2).
 
     ``Δs = Δs_min + (Δs_max − Δs_min)(1 − 1/(1 + exp(−α(κ − κ_th))))``: sharper turn, shorter
     step; always within ``[Δs_min, Δs_max]``.
@@ -193,7 +193,7 @@ def _lookahead_steps(kappa: FloatArray, cfg: LeaderConfig) -> FloatArray:
 
 
 class VirtualLeader:
-    """The damped virtual leader that the formation follows (SPEC §4).
+    """The damped virtual leader that the formation follows (docs/model.md §4.1).
 
     Args:
         path: the global path.

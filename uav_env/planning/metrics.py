@@ -3,7 +3,7 @@
 Pure functions over (K, 3) polylines in metres (world frame). Curvature and turning angle
 depend on how densely a path is sampled, so :func:`path_metrics` reports them twice: on the
 path as the planner returned it and on the path resampled by arc length at a fixed spacing
-(1 m by default), which compares planners fairly (SPEC §2, "Path metrics").
+(1 m by default), which compares planners fairly (docs/model.md §2.8).
 
 Degenerate input is handled explicitly: consecutive duplicate waypoints (zero-length
 segments) are dropped before any angle or curvature is computed, collinear vertices have

@@ -1,7 +1,7 @@
 """RRT* (Karaman & Frazzoli 2011): the core every planner of the family is built on.
 
 The methods follow the algorithm's steps, as in PythonRobotics' ``RRTStar``, so the code reads
-beside the paper (SPEC §2, module A)::
+beside the paper (docs/model.md §2.2, module A)::
 
     for k in 1..N_max:
         q_rand  = sample()
@@ -77,7 +77,7 @@ class RRTStar(Planner):
     """Baseline RRT* (DASRRT* module A alone).
 
     Args:
-        config: the common parameters (δ_max, r_rewire, …; SPEC §2).
+        config: the common parameters (δ_max, r_rewire, …; docs/model.md §2.1).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget (for
             growth pictures).
         **unknown: rejected: any other keyword raises ``ValueError`` naming it.

@@ -1,7 +1,7 @@
 """Sampling strategies of the RRT* family (pure functions of an injected generator).
 
 * :func:`sample_box` — uniform in the map box (plain RRT*).
-* :func:`sample_focus_sphere` / :func:`sample_hybrid_guided` — DASRRT* module B (SPEC §2,
+* :func:`sample_focus_sphere` / :func:`sample_hybrid_guided` — DASRRT* module B (docs/model.md §2.3,
   paper §3.1.1): with probability ``P_f`` a point in a focus sphere centred on the goal (prob.
   ``P_g``) or on the start–goal midpoint, of radius ``r = ρ ‖q_goal − q_start‖ ι^λ``,
   ``ι ~ U(0, 1)``; otherwise uniform in the box. Focus points outside the box are clamped

@@ -1,4 +1,5 @@
-"""Path post-processing of DASRRT* module E (SPEC §2, paper §3.1.4): prune, resample, smooth.
+"""Path post-processing of DASRRT* module E (docs/model.md §2.6, paper §3.1.4): prune,
+resample, smooth.
 
 Pure functions (resampling is :func:`uav_env.planning.metrics.resample_path`); the collision
 world enters only through two callables, so the maths can be tested without PyBullet:

@@ -1,4 +1,4 @@
-"""Damped double integrator of every UAV, with norm saturation (SPEC §1, paper eq. 3).
+"""Damped double integrator of every UAV, with norm saturation (docs/model.md §1.1, paper §2.2).
 
 Continuous model ``ṗ = v``, ``v̇ = u − γ v``; discrete step (semi-implicit Euler, eq. 3)::
 

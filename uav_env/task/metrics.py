@@ -1,4 +1,4 @@
-"""Formation metrics of SPEC §5 (paper Tables 7–8), per step and per episode.
+"""Formation metrics of docs/model.md §6 (paper Tables 7–8), per step and per episode.
 
 One module for the env (per-step ``infos`` and the end-of-episode summary) and for offline use
 on recorded trajectories (:class:`Trajectory`). Dead UAVs (``alive`` False) are excluded from
@@ -275,7 +275,7 @@ def formation_summary(
     trap_window: float,
     trap_progress: float,
 ) -> dict[str, Any]:
-    """Every formation metric of SPEC §5 for one episode (definitions in the module doc).
+    """Every formation metric of docs/model.md §6 for one episode (definitions in the module doc).
 
     Args:
         traj: the episode.
