@@ -1,4 +1,4 @@
-"""Force laws of the local controller (SPEC §3): improved APF, barrier, consensus."""
+"""Force laws of the local controller (paper §3.2): improved APF, barrier, consensus."""
 
 from __future__ import annotations
 
@@ -17,7 +17,9 @@ from uav_env.control.forces import (
     apf_gradient_force,
     apf_potential,
     barrier_force,
+    barrier_force_slots,
     consensus_force,
+    consensus_force_slots,
     obstacle_force,
     velocity_adaptive_gain,
 )
@@ -291,52 +293,207 @@ def test_consensus_three_uavs_by_hand() -> None:
     a = np.array([[0, 1, 0], [1, 0, 1], [0, 1, 0]], dtype=float)
     e_p = np.array([[1.0, 0, 0], [0, 0, 0], [-1.0, 0, 0]])
     e_v = np.array([[0, 1.0, 0], [0, 0, 0], [0, 0, 0]])
-    cfg = dataclasses.replace(CFG, k1f=1.0, k2f=1.5, a_i0=1.0)
-    f = consensus_force(e_p, e_v, a, cfg)
+    cfg = dataclasses.replace(CFG, k1f=1.0, k2f=1.5)
+    f = consensus_force(e_p, e_v, a, np.ones(3), cfg)
     # (L + I) = [[2,−1,0],[−1,3,−1],[0,−1,2]]: x: −[2, 0, −2]; y: −1.5·[2, −1, 0]
     np.testing.assert_allclose(f, np.array([[-2, -3, 0], [0, 1.5, 0], [2, 0, 0]]))
 
 
-def test_consensus_ignores_diagonal_and_uses_a_i0() -> None:
+def test_consensus_ignores_diagonal_and_uses_h() -> None:
     e_p = np.array([[1.0, 2.0, 3.0]])
-    cfg = dataclasses.replace(CFG, k1f=2.0, k2f=0.0, a_i0=0.5)
-    f = consensus_force(e_p, np.zeros((1, 3)), np.array([[7.0]]), cfg)
+    cfg = dataclasses.replace(CFG, k1f=2.0, k2f=0.0)
+    f = consensus_force(e_p, np.zeros((1, 3)), np.array([[7.0]]), np.array([0.5]), cfg)
     np.testing.assert_allclose(f, -2.0 * 0.5 * e_p)
 
 
 def test_consensus_rejects_bad_adjacency() -> None:
     z = np.zeros((2, 3))
+    h = np.ones(2)
     with pytest.raises(ValueError, match="adjacency: expected shape"):
-        consensus_force(z, z, np.zeros((3, 3)), CFG)
+        consensus_force(z, z, np.zeros((3, 3)), h, CFG)
     with pytest.raises(ValueError, match="adjacency: weights"):
-        consensus_force(z, z, -np.ones((2, 2)), CFG)
+        consensus_force(z, z, -np.ones((2, 2)), h, CFG)
     with pytest.raises(ValueError, match="e_v"):
-        consensus_force(z, np.zeros((3, 3)), np.zeros((2, 2)), CFG)
+        consensus_force(z, np.zeros((3, 3)), np.zeros((2, 2)), h, CFG)
 
 
-# ------------------------------------------------ fast path (virtual leader) = validated path
+def test_consensus_leader_weight_is_per_follower() -> None:
+    # U1 on station, U3 1 m off and linked to U1 only: (L + H) row of U3 is [−1, 0, 1], so
+    # F_3 = −k1f (e_3 − e_1) = −k1f · 1 m (a scalar a_i0 = 1 on every follower gave −2 k1f)
+    cfg = dataclasses.replace(CFG, k1f=1.0, k2f=1.5)
+    e_p = np.array([[0.0, 0, 0], [0, 0, 0], [1.0, 0, 0]])
+    a = np.zeros((3, 3))
+    a[1, 0] = a[2, 0] = 1.0
+    f = consensus_force(e_p, np.zeros((3, 3)), a, np.array([1.0, 0.0, 0.0]), cfg)
+    np.testing.assert_allclose(f, [[0, 0, 0], [0, 0, 0], [-1.0, 0, 0]])
+
+
+def test_consensus_slots_by_hand() -> None:
+    cfg = dataclasses.replace(CFG, k1f=2.0, k2f=0.5)
+    e_p, e_v = np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]])
+    slot_e_p = np.array([[[0.5, 0, 0], [np.nan, np.nan, np.nan]]])  # second slot empty
+    slot_e_v = np.array([[[0.0, 0, 0], [np.nan, 0, 0]]])
+    w = np.array([[2.0, 0.0]])
+    f = consensus_force_slots(e_p, e_v, slot_e_p, slot_e_v, w, np.array([1.0]), cfg)
+    # x: −k1f (2·0.5 + 1·1) = −4; y: −k2f (2·1 + 1·1) = −1.5
+    np.testing.assert_allclose(f, [[-4.0, -1.5, 0.0]])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_consensus_slots_equal_all_pairs(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 8))
+    e_p, e_v = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    a = rng.uniform(size=(n, n)) * (rng.uniform(size=(n, n)) < 0.6)  # directed, weighted
+    h = rng.uniform(size=n) * (rng.uniform(size=n) < 0.5)
+    want = consensus_force(e_p, e_v, a, h, CFG)
+    # per-agent slots: every other UAV in a random order, plus two empty slots holding NaN
+    k = n + 1
+    slot_e_p = np.full((n, k, 3), np.nan)
+    slot_e_v = np.full((n, k, 3), np.nan)
+    w = np.zeros((n, k))
+    for i in range(n):
+        others = rng.permutation([j for j in range(n) if j != i])
+        slot_e_p[i, : n - 1], slot_e_v[i, : n - 1] = e_p[others], e_v[others]
+        w[i, : n - 1] = a[i, others]
+    got = consensus_force_slots(e_p, e_v, slot_e_p, slot_e_v, w, h, CFG)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_consensus_slots_reject_bad_input() -> None:
+    z, s, w, h = np.zeros((2, 3)), np.zeros((2, 1, 3)), np.ones((2, 1)), np.ones(2)
+    with pytest.raises(ValueError, match="e_p: expected shape"):
+        consensus_force_slots(np.zeros(3), z, s, s, w, h, CFG)
+    with pytest.raises(ValueError, match="slot_e_p: expected shape"):
+        consensus_force_slots(z, z, np.zeros((3, 1, 3)), s, w, h, CFG)
+    with pytest.raises(ValueError, match="slot_e_v: expected shape"):
+        consensus_force_slots(z, z, s, np.zeros((2, 2, 3)), w, h, CFG)
+    with pytest.raises(ValueError, match="slot_weight: expected shape"):
+        consensus_force_slots(z, z, s, s, np.ones((2, 2)), h, CFG)
+    with pytest.raises(ValueError, match="slot_weight: weights"):
+        consensus_force_slots(z, z, s, s, -w, h, CFG)
+    with pytest.raises(ValueError, match="h: expected shape"):
+        consensus_force_slots(z, z, s, s, w, np.ones(3), CFG)
+    with pytest.raises(ValueError, match="h: weights"):
+        consensus_force_slots(z, z, s, s, w, np.array([1.0, np.nan]), CFG)
+    with pytest.raises(ValueError, match=r"slot_e_p: slot \[1, 0\] is in use"):
+        consensus_force_slots(z, z, np.array([[[0.0, 0, 0]], [[np.nan, 0, 0]]]), s, w, h, CFG)
+    with pytest.raises(ValueError, match=r"e_v: contains NaN or inf \(first at index \(0, 2\)\)"):
+        consensus_force_slots(z, np.array([[0, 0, np.inf], [0, 0, 0]]), s, s, w, h, CFG)
+    with pytest.raises(ValueError, match="h: expected shape"):
+        consensus_force(z, z, np.zeros((2, 2)), np.ones((2, 1)), CFG)
+
+
+# ---------------------------------------------------------------------------- barrier slots
+
+
+def test_barrier_slots_by_hand() -> None:
+    rel_p = np.array([[[1.0, 0, 0], [np.nan, 0, 0], [0, 5.0, 0]]])  # used, empty, out of range
+    rel_v = np.array([[[0, 1.0, 0], [0, 0, np.nan], [1.0, 1.0, 1.0]]])
+    mask = np.array([[True, False, True]])
+    f = barrier_force_slots(rel_p, rel_v, mask, CFG, 0.3)
+    # spring k1c/0.7³ along p_i − p_j = −x; damper −k2c (v_i − v_j) = +k2c · rel_v
+    np.testing.assert_allclose(f, [[-CFG.k1c / 0.7**3, CFG.k2c, 0.0]])
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_barrier_slots_equal_all_pairs(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 9))
+    p = rng.uniform(0, 4, size=(n, 3))
+    v = rng.normal(size=(n, 3))
+    want = barrier_force(p, v, CFG, 0.3)
+    k = n + 2  # every other UAV in a random order, then empty NaN slots
+    rel_p = np.full((n, k, 3), np.nan)
+    rel_v = np.full((n, k, 3), np.nan)
+    mask = np.zeros((n, k), dtype=bool)
+    for i in range(n):
+        others = rng.permutation([j for j in range(n) if j != i])
+        rel_p[i, : n - 1] = p[others] - p[i]
+        rel_v[i, : n - 1] = v[others] - v[i]
+        mask[i, : n - 1] = True
+    got = barrier_force_slots(rel_p, rel_v, mask, CFG, 0.3)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_barrier_slots_reject_bad_input() -> None:
+    s, m = np.zeros((2, 1, 3)), np.ones((2, 1), dtype=bool)
+    with pytest.raises(ValueError, match="rel_p: expected shape"):
+        barrier_force_slots(np.zeros((2, 3)), s, m, CFG, 0.3)
+    with pytest.raises(ValueError, match="rel_v: expected shape"):
+        barrier_force_slots(s, np.zeros((2, 2, 3)), m, CFG, 0.3)
+    with pytest.raises(ValueError, match="mask: expected a bool"):
+        barrier_force_slots(s, s, np.ones((2, 1)), CFG, 0.3)
+    with pytest.raises(ValueError, match="mask: expected shape"):
+        barrier_force_slots(s, s, np.ones((2, 2), dtype=bool), CFG, 0.3)
+    with pytest.raises(ValueError, match=r"rel_v: slot \[0, 0\] is in use"):
+        barrier_force_slots(s, np.array([[[np.nan, 0, 0]], [[0, 0, 0]]]), m, CFG, 0.3)
+    with pytest.raises(ValueError, match="r_s"):
+        barrier_force_slots(s, s, m, CFG, -0.1)
+    with pytest.raises(ValueError, match="p: contains NaN"):
+        barrier_force(np.array([[0.0, 0, np.nan]]), np.zeros((1, 3)), CFG, 0.3)
+
+
+# ------------------------------------------------ APF: one function, relative form, check=False
+
+
+def test_apf_relative_form_equals_absolute() -> None:
+    rng = np.random.default_rng(11)
+    m, k = 30, 4
+    p = rng.uniform(-20, 20, size=(m, 3))
+    pts = p[:, None, :] + rng.uniform(-4, 4, size=(m, k, 3))
+    vel = rng.normal(size=(m, k, 3))
+    mask = rng.uniform(size=(m, k)) < 0.7
+    goal = np.array([50.0, 3.0, -2.0])
+    kw = {"k2o": 1.3, "k3o": 0.7, "n": 1.0, "r_u": R_U}
+    want, count = apf_gradient_force(p, pts, vel, mask, goal, **kw)
+    got, got_count = apf_gradient_force(
+        np.zeros((m, 3)), pts - p[:, None, :], vel, mask, goal - p, **kw
+    )  # per agent: obstacle points and goal relative to the UAV, (N, 3) goal
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(got_count, count)
+    with pytest.raises(ValueError, match="goal"):
+        apf_gradient_force(p, pts, vel, mask, np.zeros((m + 1, 3)), **kw)
 
 
 @pytest.mark.parametrize("k", [0, 1, 4, 7, 8, 9, 13])
-def test_single_point_apf_equals_the_general_path(k: int) -> None:
-    from uav_env.control.forces import _apf_one
-
+def test_apf_unchecked_and_single_row_equal_the_checked_batch(k: int) -> None:
+    # the leader calls the law for one position with check=False on cleaned arrays; that
+    # must give exactly what the checked call gives, and what the same row gives in a batch
     rng = np.random.default_rng(k)
     for trial in range(400):
-        p = rng.normal(scale=5.0, size=3)
+        p = rng.normal(scale=5.0, size=(3, 3))
         goal = np.zeros(3) if trial % 40 == 0 else rng.normal(scale=20.0, size=3)
         if trial % 40 == 1:
-            goal = p.copy()  # at the goal
-        pts = p + rng.normal(scale=3.0, size=(k, 3))
+            goal = p[0].copy()  # at the goal
+        pts = p[:, None, :] + rng.normal(scale=3.0, size=(3, k, 3))
         if k and trial % 7 == 0:
-            pts[0] = p  # an obstacle point exactly at p
-        vel = rng.normal(size=(k, 3)) * (rng.uniform(size=(k, 1)) < 0.5)
-        mask = rng.uniform(size=k) < 0.7
+            pts[0, 0] = p[0]  # an obstacle point exactly at p
+        vel = rng.normal(size=(3, k, 3)) * (rng.uniform(size=(3, k, 1)) < 0.5)
+        mask = rng.uniform(size=(3, k)) < 0.7
         n = float(rng.choice([0.0, 0.5, 1.0, 1.7, 2.0, 3.0]))
-        r_u = float(rng.uniform(1.0, 6.0))
-        want, count = apf_gradient_force(
-            p[None], pts[None], vel[None], mask[None], goal, k2o=1.3, k3o=0.7, n=n, r_u=r_u
-        )
-        got, got_count = _apf_one(p, pts, vel, mask, goal, 1.3, 0.7, n, r_u, 0.05)
-        np.testing.assert_array_equal(got, want[0])
-        assert got_count == count[0]
+        kw = {"k2o": 1.3, "k3o": 0.7, "n": n, "r_u": float(rng.uniform(1.0, 6.0))}
+        batch, batch_count = apf_gradient_force(p, pts, vel, mask, goal, **kw)
+        one = (p[:1], pts[:1], vel[:1], mask[:1], goal)
+        want, count = apf_gradient_force(*one, **kw)
+        got, got_count = apf_gradient_force(*one, **kw, rho_min=0.05, check=False)
+        np.testing.assert_array_equal(got, want)
+        np.testing.assert_array_equal(got_count, count)
+        np.testing.assert_array_equal(want[0], batch[0])
+        assert count[0] == batch_count[0]
+
+
+def test_masked_obstacle_slots_change_nothing() -> None:
+    rng = np.random.default_rng(5)
+    p = rng.normal(size=(4, 3))
+    v = rng.normal(size=(4, 3))
+    pts = p[:, None, :] + rng.normal(scale=2.0, size=(4, 3, 3))
+    vel = rng.normal(size=(4, 3, 3))
+    mask = np.ones((4, 3), dtype=bool)
+    want = obstacle_force(p, v, pts, vel, mask, GOAL, CFG, R_U)
+    pad = np.full((4, 2, 3), np.nan)
+    got = obstacle_force(
+        p, v, np.concatenate([pts, pad], axis=1), np.concatenate([vel, pad], axis=1),
+        np.concatenate([mask, np.zeros((4, 2), dtype=bool)], axis=1), GOAL, CFG, R_U,
+    )  # fmt: skip
+    np.testing.assert_array_equal(got, want)

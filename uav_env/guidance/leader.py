@@ -25,7 +25,8 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from uav_env.config import DynamicsConfig, LeaderConfig, Validated, param
-from uav_env.control.forces import _apf_one, _check_apf_inputs
+from uav_env.control.checks import check_obstacle_slots
+from uav_env.control.forces import apf_gradient_force
 from uav_env.sim.dynamics import _step_one
 
 FloatArray = npt.NDArray[np.float64]
@@ -378,7 +379,7 @@ class VirtualLeader:
         pts = np.asarray(obs_points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"obs_points: expected shape (K, 3), got {pts.shape}")
-        _, pts3, vel3, mask2, _ = _check_apf_inputs(
+        _, pts3, vel3, mask2, _ = check_obstacle_slots(
             self._p[None, :],
             pts[None],
             np.asarray(obs_vel, dtype=np.float64)[None],
@@ -416,10 +417,12 @@ class VirtualLeader:
             dt: step, s, finite and > 0.
         """
         ex = self.extra
-        f_rep, _ = _apf_one(
-            self._p, obs_points, obs_vel, obs_mask, self.goal,
-            self.cfg.k_rep, ex.k3_rep, ex.n_rep, ex.r_rep, ex.rho_min,
+        f_reps, _ = apf_gradient_force(
+            self._p[None], obs_points[None], obs_vel[None], obs_mask[None], self.goal,
+            k2o=self.cfg.k_rep, k3o=ex.k3_rep, n=ex.n_rep, r_u=ex.r_rep, rho_min=ex.rho_min,
+            check=False,
         )  # fmt: skip
+        f_rep = f_reps[0]
         k_form = self.k_form()
         # 3-vector sums in Python floats (NumPy's per-call overhead dominates at this size);
         # the same elementwise operations in the same order as the array expressions
