@@ -14,6 +14,7 @@ the laws can run unguarded arithmetic on them.
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 import numpy.typing as npt
@@ -35,13 +36,13 @@ def check_positive(value: float, name: str) -> float:
     Raises:
         ValueError: otherwise (named).
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0.0):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not (math.isfinite(value) and value > 0.0)
+    ):
         raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-    return v
+    return float(value)
 
 
 def check_rows(x: npt.ArrayLike, name: str, n: int | None = None) -> FloatArray:
@@ -81,7 +82,7 @@ def check_values(
     if not finite.all():
         raise ValueError(f"{name}: contains NaN or inf (first at index {_first_bad(finite)})")
     if lo is not None and np.any(a < lo):
-        raise ValueError(f"{name}: entries must be ≥ {lo}, got {a.min()!r}")
+        raise ValueError(f"{name}: entries must be ≥ {lo}, got {float(a.min())!r}")
     return a
 
 
