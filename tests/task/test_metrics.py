@@ -100,15 +100,67 @@ def test_perfect_flight_summary() -> None:
     assert s["mode_switches"] is None and s["recovery_time"] is None
 
 
-def test_formation_error_mean_and_oscillation() -> None:
+def test_formation_error_mean() -> None:
     steps = 50
     e = np.zeros((steps, 3, 3))
-    e[:10, :, 1] = 3.0  # 3 m off for the first 10 steps, then 0.2 m ripple on UAV 2
+    e[:10, :, 1] = 3.0  # 3 m off for the first 10 steps, then 0.2 m off on UAV 2
     e[10:, 2, 0] = 0.2
     s = formation_summary(_straight(steps, e_p=e), **KW)
     expected = (10 * 3 * 3.0 + 40 * 0.2) / (steps * 3)
     assert s["mean_formation_error"] == pytest.approx(expected)
-    assert s["max_oscillation"] == pytest.approx(0.2)  # after settling at step 10
+
+
+def test_oscillation_measures_jitter_not_a_slow_swerve() -> None:
+    steps = 200  # 20 s at DT = 0.1; the window is 2 s = 21 samples (half = 10)
+    t = DT * np.arange(steps)
+    # jitter: UAV 2's error alternates 0 / 0.4 m every step. A centred 21-sample window holds
+    # 11 samples of its own kind and 10 of the other: the mean is 0.4·11/21 about a 0.4 sample
+    # and 0.4·10/21 about a 0 one, so every deviation is 0.4·10/21
+    jitter = np.zeros((steps, 3, 3))
+    jitter[1::2, 2, 0] = 0.4
+    s = formation_summary(_straight(steps, e_p=jitter), **KW, oscillation_window=2.0)
+    assert s["max_oscillation"] == pytest.approx(0.4 * 10 / 21)
+    # a 2 m avoidance swerve over 8 s, e = 1 − cos(ωt) with ω = π/4, is an excursion: about
+    # its peak the centred mean of cos is cos·D, D = (1 + 2 Σ_k cos(ω·0.1 k))/21 (k = 1..10),
+    # so the largest deviation is 1 − D = 0.109 m: half of the 0.19 m that 0.4 m of jitter
+    # reads, for five times the excursion
+    swerve = np.zeros((steps, 3, 3))
+    bump = (t >= 5.0) & (t < 13.0)
+    swerve[bump, 1, 1] = 2.0 * np.sin(np.pi * (t[bump] - 5.0) / 8.0) ** 2
+    s2 = formation_summary(_straight(steps, e_p=swerve), **KW, oscillation_window=2.0)
+    omega = math.pi / 4
+    d = (1 + 2 * sum(math.cos(omega * DT * k) for k in range(1, 11))) / 21
+    assert s2["max_oscillation"] == pytest.approx(1 - d, rel=1e-9)
+    # the default 1 s window (11 samples, half = 5 odd: a 0 sample has six 0.4 neighbours of
+    # the other kind) reads the same swerve as 0.028 m and the jitter as 0.4·6/11
+    s3 = formation_summary(_straight(steps, e_p=swerve), **KW)
+    d1 = (1 + 2 * sum(math.cos(omega * DT * k) for k in range(1, 6))) / 11
+    assert s3["max_oscillation"] == pytest.approx(1 - d1, rel=1e-9)
+    assert formation_summary(_straight(steps, e_p=jitter), **KW)["max_oscillation"] == (
+        pytest.approx(0.4 * 6 / 11)
+    )
+    # shorter than the window: undefined
+    short = formation_summary(_straight(15, e_p=jitter[:15]), **KW, oscillation_window=2.0)
+    assert math.isnan(short["max_oscillation"])
+    with pytest.raises(ValueError, match="oscillation_window"):
+        formation_summary(_straight(15), **KW, oscillation_window=0.0)
+
+
+def test_a_crashed_uav_never_arrives_and_success_needs_no_collision() -> None:
+    steps = 250  # the leader reaches the goal (20 m at 1 m/s) at step 200
+    alive = np.ones((steps, 3), dtype=bool)
+    alive[50:, 2] = False  # UAV 2 is gone from step 50
+    obs = np.full((steps, 3), 4.0)
+    obs[49, 2] = 0.1  # it crashed into a building
+    s = formation_summary(_straight(steps, alive=alive, min_obs_dist=obs), **KW)
+    assert s["target_reached"] is False and s["success"] is False
+    ok = formation_summary(_straight(steps), **KW)
+    assert ok["target_reached"] is True and ok["success"] is True
+    touched = obs.copy()
+    touched[:, 2] = 4.0
+    touched[60, 1] = 0.5  # a graze below δ_safe = 0.8 m, everyone arrives
+    s3 = formation_summary(_straight(steps, min_obs_dist=touched), **KW)
+    assert s3["target_reached"] is True and s3["success"] is False and s3["collisions"] == 1
 
 
 def test_recovery_time_after_mode_switch() -> None:
@@ -133,8 +185,6 @@ def test_unrecovered_switch_is_reported_not_averaged() -> None:
     s = formation_summary(_straight(steps, modes=modes, e_p=e), **KW)
     assert s["unrecovered"] == 1 and s["recovery_times"] == []
     assert math.isnan(s["recovery_time"])
-    assert math.isnan(s["max_oscillation"]) is False  # settled during the first 5 steps
-    assert s["max_oscillation"] == pytest.approx(2.0)
 
 
 def test_trapped_detection() -> None:

@@ -749,6 +749,15 @@ class MetricsConfig(Validated):
         eq="Table 7",
         lo=0.0,
     )
+    oscillation_window: float = param(
+        1.0,
+        doc="window of the moving average that max_oscillation measures the error about: "
+        "slower excursions than this are not oscillation",
+        unit="s",
+        eq="Table 7",
+        lo=0.0,
+        lo_open=True,
+    )
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ import numpy.typing as npt
 from scipy.special import expit
 
 from uav_env.config import ControllerConfig, DynamicsConfig, LeaderConfig
-from uav_env.control.forces import _apf_one, _check_apf_inputs
+from uav_env.control.checks import check_obstacle_slots
+from uav_env.control.forces import apf_gradient_force
 from uav_env.sim.dynamics import step_double_integrator
 
 FloatArray = npt.NDArray[np.float64]
@@ -367,7 +368,7 @@ class VirtualLeader:
         pts = np.asarray(obs_points, dtype=np.float64)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"obs_points: expected shape (K, 3), got {pts.shape}")
-        _, pts3, vel3, mask2, _ = _check_apf_inputs(
+        _, pts3, vel3, mask2, _ = check_obstacle_slots(
             self._p[None, :],
             pts[None],
             np.asarray(obs_vel, dtype=np.float64)[None],
@@ -395,10 +396,12 @@ class VirtualLeader:
     ) -> None:
         """The leader law of the module doc on inputs :meth:`step` has checked."""
         cfg = self.cfg
-        f_rep, _ = _apf_one(
-            self._p, obs_points, obs_vel, obs_mask, self.goal,
-            cfg.k_rep, cfg.k3_rep, cfg.n_rep, cfg.r_rep, self.rho_min,
+        f_reps, _ = apf_gradient_force(
+            self._p[None], obs_points[None], obs_vel[None], obs_mask[None], self.goal,
+            k2o=cfg.k_rep, k3o=cfg.k3_rep, n=cfg.n_rep, r_u=cfg.r_rep, rho_min=self.rho_min,
+            check=False,
         )  # fmt: skip
+        f_rep = f_reps[0]
         k_form = self.k_form()
         # 3-vector sums in Python floats (NumPy's per-call overhead dominates at this size);
         # the same elementwise operations in the same order as the array expressions

@@ -7,9 +7,12 @@ every statistic from the step they die.
 Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *slot* at the goal is
 ``goal + d_i``, its distance to it is ``‖e_i^p + p_0 − goal‖``):
 
-* ``target_reached`` — at some step the leader is within ``goal_tolerance`` of the goal and every
-  alive UAV within ``goal_tolerance`` of its slot; ``flight_time`` is the time of the first such
-  step from ``t[0]`` (the whole duration when never reached).
+* ``target_reached`` — at some step the leader is within ``goal_tolerance`` of the goal and
+  *every* UAV is flying and within ``goal_tolerance`` of its slot (a UAV that crashed or was
+  lost never arrives); ``flight_time`` is the time of the first such step from ``t[0]`` (the
+  whole duration when never reached).
+* ``success`` — ``target_reached`` with no collision at all (the mission as the paper counts
+  it: every UAV at its slot at the goal, none lost, none touched).
 * ``collisions`` — number of collision onsets: a UAV's obstacle distance dropping below
   ``delta_safe`` (``obstacle_collisions``) plus a pair's distance dropping below ``r_s``
   (``uav_collisions``); a contact lasting several steps counts once.
@@ -25,9 +28,12 @@ Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *sl
   mean (NaN when there is none). All four are ``None`` without modes.
 * ``trapped`` — the goal was not reached and, over the final ``trap_window`` s, the mean
   distance of the alive UAVs to their slots decreased by less than ``trap_progress`` m.
-* ``max_oscillation`` — the largest ``‖e_i^p‖`` after the formation first settled (``me`` below
-  ``settle_threshold`` for ``settle_steps`` steps): the steady-state oscillation amplitude
-  about the desired slot. NaN when it never settles.
+* ``max_oscillation`` — the largest amplitude of the *oscillation* of a UAV's formation error:
+  ``max |‖e_i^p(t)‖ − m_i(t)|`` over time and flying UAVs, where ``m_i`` is the centred moving
+  average of ``‖e_i^p‖`` over ``oscillation_window`` s. A slow excursion (a 2 m swerve around
+  a building over several seconds) moves ``m_i`` with it and reads as almost nothing; jitter
+  about the slot (what the paper's 0.033 m against a 4.18 m mean error measures) reads as its
+  amplitude. NaN when the episode is shorter than the window.
 * ``order_parameter`` — mean over time of ``Φ = ‖Σ v_i‖ / Σ ‖v_i‖`` (steps where every alive UAV
   hovers are skipped; NaN if all are).
 """
@@ -59,6 +65,7 @@ def summary_kwargs(cfg: Config) -> dict[str, Any]:
         "settle_steps": m.settle_steps,
         "trap_window": m.trap_window,
         "trap_progress": m.trap_progress,
+        "oscillation_window": m.oscillation_window,
     }
 
 
@@ -264,6 +271,31 @@ def _first_from(flags: BoolArray, start: int) -> int | None:
     return int(start + hits[0]) if hits.size else None
 
 
+def _max_oscillation(t: FloatArray, err: FloatArray, alive: BoolArray, window: float) -> float:
+    """``max |err − moving average of err|`` over flying UAVs and the steps whose centred
+    window of ``window`` s lies wholly inside the episode and the UAV's flight (module doc).
+
+    Args:
+        t: (T,) times, s. err: (T, N) error norms, m. alive: (T, N). window: s.
+    """
+    if t[-1] - t[0] < window:
+        return math.nan
+    dt = float(np.median(np.diff(t))) if t.size > 1 else window
+    half = max(round(window / dt / 2), 1)
+    width = 2 * half + 1
+    if err.shape[0] < width:
+        return math.nan
+    flying = np.where(alive, err, 0.0)
+    cs = np.concatenate([np.zeros((1, err.shape[1])), np.cumsum(flying, axis=0)])
+    mean = (cs[width:] - cs[:-width]) / width  # centred at rows half .. T−half−1
+    ca = np.concatenate([np.zeros((1, err.shape[1]), dtype=np.int64), np.cumsum(alive, axis=0)])
+    whole = (ca[width:] - ca[:-width]) == width  # the UAV flew through the whole window
+    dev = np.abs(err[half : err.shape[0] - half] - mean)
+    dev = np.where(whole, dev, -np.inf)
+    best = float(dev.max()) if dev.size else -math.inf
+    return best if math.isfinite(best) else math.nan
+
+
 def formation_summary(
     traj: Trajectory,
     *,
@@ -274,6 +306,7 @@ def formation_summary(
     settle_steps: int,
     trap_window: float,
     trap_progress: float,
+    oscillation_window: float = 1.0,
 ) -> dict[str, Any]:
     """Every formation metric of docs/model.md §6 for one episode (definitions in the module doc).
 
@@ -281,10 +314,10 @@ def formation_summary(
         traj: the episode.
         goal_tolerance: m. r_s: inter-UAV safety distance, m. delta_safe: obstacle safety
             distance, m. settle_threshold: m. settle_steps: ≥ 1. trap_window: s.
-            trap_progress: m.
+            trap_progress: m. oscillation_window: s, > 0.
 
     Returns:
-        A JSON-friendly mapping with the keys ``target_reached``, ``collisions``,
+        A JSON-friendly mapping with the keys ``target_reached``, ``success``, ``collisions``,
         ``obstacle_collisions``, ``uav_collisions``, ``min_uav_distance``,
         ``min_obstacle_distance``, ``mean_formation_error``, ``recovery_time``,
         ``recovery_times``, ``unrecovered``, ``mode_switches``, ``uav_mode_switches``,
@@ -297,6 +330,7 @@ def formation_summary(
         ("goal_tolerance", goal_tolerance),
         ("trap_window", trap_window),
         ("settle_threshold", settle_threshold),
+        ("oscillation_window", oscillation_window),
     ):
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
@@ -322,8 +356,8 @@ def formation_summary(
     # target reached / flight time
     slot = np.linalg.norm(traj.e_p + (traj.leader_p - traj.goal)[:, None, :], axis=2)
     leader_ok = np.linalg.norm(traj.leader_p - traj.goal, axis=1) <= goal_tolerance
-    slots_ok = np.all(~alive | (slot <= goal_tolerance), axis=1)
-    reached = leader_ok & slots_ok & any_alive
+    slots_ok = np.all(alive & (slot <= goal_tolerance), axis=1)
+    reached = leader_ok & slots_ok
     reached_idx = np.flatnonzero(reached)
     target_reached = bool(reached_idx.size)
     t_end = t[reached_idx[0]] if target_reached else t[-1]
@@ -382,13 +416,7 @@ def formation_summary(
         if np.isfinite(dgoal[k0]) and np.isfinite(dgoal[-1]):
             trapped = bool(dgoal[k0] - dgoal[-1] < trap_progress)
 
-    # steady-state oscillation
-    j_settle = _first_from(settled, 0)
-    if j_settle is None:
-        max_osc = math.nan
-    else:
-        tail = np.where(alive[j_settle:], err[j_settle:], -np.inf)
-        max_osc = float(tail.max()) if np.isfinite(tail.max()) else math.nan
+    max_osc = _max_oscillation(t, err, alive, oscillation_window)
 
     # order parameter
     speeds = np.where(alive, np.linalg.norm(traj.v, axis=2), 0.0).sum(axis=1)
@@ -398,6 +426,7 @@ def formation_summary(
 
     return {
         "target_reached": target_reached,
+        "success": target_reached and obstacle_collisions + uav_collisions == 0,
         "collisions": obstacle_collisions + uav_collisions,
         "obstacle_collisions": obstacle_collisions,
         "uav_collisions": uav_collisions,
