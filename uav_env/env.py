@@ -100,8 +100,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     | goal_dist           | 1           | distance to the goal                                 |
     | anchor              | 10          | U1 (``uav_0``), as a neighbour slot (mask 0 for U1   |
     |                     |             | itself, or out of comm range, or dead)               |
-    | neighbours          | k_n · 10    | k_n nearest alive UAVs in comm range: rel. position, |
-    |                     |             | rel. velocity, their e_p, mask                       |
+    | neighbours          | k_n · 10    | k_n nearest alive UAVs in comm range (but U1 for the |
+    |                     |             | followers): rel. position, rel. velocity, e_p, mask  |
     | obstacles           | k_o · 7     | k_o nearest obstacle points within r_u: rel. position|
     |                     |             | obstacle velocity, mask                              |
     | obstacle_ranges     | k_r         | distances of the k_r nearest obstacles within r_u    |

@@ -354,3 +354,22 @@ def test_unchecked_encoding_equals_the_validated_one(n: int) -> None:
             np.testing.assert_array_equal(
                 encode_observations(layout, **nan_args), encode_observations(layout, **clean_args)
             )
+
+
+def test_followers_see_u1_in_the_anchor_slot_not_among_neighbours() -> None:
+    layout = ObservationLayout(3, 0, 0)
+    inp = _inputs(3, k=0)
+    inp.update(
+        p=np.array([[0.0, 0, 0], [1.0, 0, 0], [3.0, 0, 0]]),
+        obs_points=np.zeros((3, 0, 3)),
+        obs_vel=np.zeros((3, 0, 3)),
+        obs_mask=np.zeros((3, 0), bool),
+    )
+    d = layout.decode(encode_observations(layout, **inp), scale=SCALE)
+    # U1 (row 0) has both others as neighbours, nearest first
+    np.testing.assert_array_equal(d["neighbour_mask"][0], [1, 1, 0])
+    np.testing.assert_allclose(d["neighbour_rel_pos"][0, :2, 0], [1.0, 3.0], rtol=1e-6)
+    # U2 (row 1): U1 is its anchor, 1 m behind; its only neighbour is U3, 2 m ahead
+    np.testing.assert_allclose(d["anchor_rel_pos"][1], [-1.0, 0, 0], rtol=1e-6)
+    np.testing.assert_array_equal(d["neighbour_mask"][1], [1, 0, 0])
+    np.testing.assert_allclose(d["neighbour_rel_pos"][1, 0], [2.0, 0, 0], rtol=1e-6)

@@ -21,7 +21,8 @@ world frame)::
                                     (3), its e_p / pos_scale (3), mask (1: alive, in range,
                                     not oneself)
     neighbours        k_n × 10      per slot: rel pos / r_comm (3), rel vel / (2 v_scale) (3),
-                                    their e_p / pos_scale (3), mask (1)
+                                    their e_p / pos_scale (3), mask (1); U1 is not among a
+                                    follower's neighbours (it is its anchor)
     obstacles         k_o × 7       per slot: rel pos / r_u (3), obstacle velocity
                                     / obstacle_speed (3), mask (1)
     obstacle_ranges   k_r           distance / r_u of the k_r nearest obstacles within r_u,
@@ -30,7 +31,7 @@ world frame)::
     lidar             n_l           ray hit fraction (1 = nothing within range)
 
 Neighbour slots hold the k nearest *alive* other UAVs within the communication range, nearest
-first; obstacle slots the k nearest valid points within ``r_u``, nearest first. Empty slots
+first (for U2…UN: other than U1, which has its own anchor slot); obstacle slots the k nearest valid points within ``r_u``, nearest first. Empty slots
 are all zero (mask 0). Whatever a UAV cannot perceive is not in its observation.
 """
 
@@ -271,7 +272,12 @@ def _rows(x: npt.ArrayLike, name: str, n: int) -> FloatArray:
 
 
 def nearest_neighbours(
-    p: FloatArray, alive: BoolArray, k: int, comm_range: float
+    p: FloatArray,
+    alive: BoolArray,
+    k: int,
+    comm_range: float,
+    *,
+    pairs: BoolArray | None = None,
 ) -> tuple[npt.NDArray[np.int64], BoolArray]:
     """Indices of the k nearest alive other UAVs within ``comm_range`` of each UAV.
 
@@ -280,24 +286,17 @@ def nearest_neighbours(
         alive: (N,) bool.
         k: slots per UAV.
         comm_range: communication range, m.
+        pairs: (N, N) bool, which UAVs j row i may report (default: every other UAV).
 
     Returns:
         ``(index, valid)``, each (N, k): neighbour indices (nearest first; 0 where invalid)
         and whether the slot holds a neighbour.
     """
     n = p.shape[0]
-    return _nearest_neighbours(p, alive, k, comm_range, ~np.eye(n, dtype=bool))
-
-
-def _nearest_neighbours(
-    p: FloatArray, alive: BoolArray, k: int, comm_range: float, off_diagonal: BoolArray
-) -> tuple[npt.NDArray[np.int64], BoolArray]:
-    """:func:`nearest_neighbours` with the (N, N) ``~eye`` mask given (the env caches it)."""
-    n = p.shape[0]
     diff = p[:, None, :] - p[None, :, :]
     d = np.sqrt(np.add.reduce(diff * diff, axis=2))  # = np.linalg.norm(diff, axis=2)
     ok = d <= comm_range
-    ok &= off_diagonal
+    ok &= ~np.eye(n, dtype=bool) if pairs is None else pairs
     ok &= alive  # broadcast over rows: alive[None, :]
     kk = min(k, max(n - 1, 0))
     if kk == 0:
@@ -314,6 +313,15 @@ def _nearest_neighbours(
         valid_k[:, :kk] = valid
         return index_k, valid_k
     return index, valid
+
+
+def neighbour_pairs(off_diagonal: BoolArray) -> BoolArray:
+    """(N, N) pairs the neighbour slots may hold: every other UAV for U1, every other UAV
+    but U1 for the others (U1 has its own ``anchor`` slot)."""
+    pairs = off_diagonal.copy()
+    pairs[:, ANCHOR] = False
+    pairs[ANCHOR] = off_diagonal[ANCHOR]
+    return pairs
 
 
 def encode_observations(
@@ -417,7 +425,7 @@ def encode_observations(
 
     k_n = layout.k_neighbours
     if k_n > 0:
-        idx, valid = _nearest_neighbours(pa, al, k_n, comm, off_diagonal)
+        idx, valid = nearest_neighbours(pa, al, k_n, comm, pairs=neighbour_pairs(off_diagonal))
         nb = obs[:, sl["neighbours"]].reshape(n, k_n, NEIGHBOUR_FEATURES)
         rel = nb[..., 0:9]
         np.subtract(table[idx], own[:, None, :], out=rel)
