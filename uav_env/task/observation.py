@@ -31,8 +31,9 @@ world frame)::
     lidar             n_l           ray hit fraction (1 = nothing within range)
 
 Neighbour slots hold the k nearest *alive* other UAVs within the communication range, nearest
-first (for U2…UN: other than U1, which has its own anchor slot); obstacle slots the k nearest valid points within ``r_u``, nearest first. Empty slots
-are all zero (mask 0). Whatever a UAV cannot perceive is not in its observation.
+first (for U2…UN: other than U1, which has its own anchor slot); obstacle slots the k nearest
+valid points within ``r_u``, nearest first. Empty slots are all zero (mask 0). Whatever a UAV
+cannot perceive is not in its observation.
 """
 
 from __future__ import annotations
