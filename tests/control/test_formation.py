@@ -1,4 +1,4 @@
-"""Formation shapes (SPEC §5, paper Table 5)."""
+"""Formation shapes (paper §5.2, Table 5)."""
 
 from __future__ import annotations
 

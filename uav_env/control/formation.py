@@ -1,4 +1,4 @@
-"""Formation shapes: desired offsets ``d_i`` of the followers (SPEC §5, paper Table 5).
+"""Formation shapes: desired offsets ``d_i`` of the followers (paper §5.2, Table 5).
 
 Offsets are given in the formation frame (``+x`` = direction of flight, ``+y`` = left,
 ``+z`` = up), in metres, relative to the lead UAV U1 (``uav_0``), which tracks the virtual
