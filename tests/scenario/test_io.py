@@ -255,16 +255,24 @@ def test_wrong_type() -> None:
     fails(edited(lambda d: d.update(name=7)), "name: expected a non-empty string, got a number 7")
 
 
-def test_quoted_or_yaml_exponent_number_gets_a_hint(tmp_path: Path) -> None:
-    data = base()
-    path = write_yaml(tmp_path / "e.yaml", data)
-    # PyYAML reads 1e3 (no decimal point) as the string '1e3'
-    path.write_text(path.read_text().replace("radius: 0.4", "radius: 4e-1"), encoding="utf-8")
+def test_yaml_exponents_are_numbers_as_written(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "e.yaml", base())
+    text = path.read_text(encoding="utf-8")
+    text = text.replace("radius: 0.4", "radius: 4e-1").replace("height: 6", "height: 6.0e0")
+    path.write_text(text, encoding="utf-8")
+    scene = load_scene(path)
+    assert scene.static[1] == scene_from_dict(base()).static[1]
+
+
+def test_a_quoted_number_gets_a_hint(tmp_path: Path) -> None:
+    path = write_yaml(tmp_path / "e.yaml", base())
+    text = path.read_text(encoding="utf-8").replace("radius: 0.4", "radius: '4e-1'")
+    path.write_text(text, encoding="utf-8")
     with pytest.raises(ValueError) as info:
         load_scene(path)
     assert str(info.value) == (
         f"{path}: static[1].radius: expected a number, got a string '4e-1' (write numbers "
-        "without quotes; YAML needs a decimal point in exponents: 1.0e3, not 1e3)"
+        "without quotes)"
     )
 
 

@@ -115,10 +115,7 @@ def number(ctx: Context, raw: Any, where: str) -> float:
     if isinstance(raw, bool) or not isinstance(raw, numbers.Real):
         message = f"expected a number, got {type_name(raw)} {show(raw)}"
         if isinstance(raw, str) and _looks_numeric(raw):
-            message += (
-                " (write numbers without quotes; YAML needs a decimal point in exponents: "
-                "1.0e3, not 1e3)"
-            )
+            message += " (write numbers without quotes)"
         ctx.fail(where, message)
     try:
         value = float(raw)
