@@ -838,7 +838,10 @@ def test_mesh_paths_stay_absolute_across_drives(monkeypatch: pytest.MonkeyPatch)
     [
         ("v 0 0 0\nv 1 0 0\nf 1 2\n", r"bad\.obj:3: malformed record: face needs 3 vertices"),
         ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", r"bad\.obj: mesh has no faces"),
-        ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", r"bad\.obj: face index out of range \(mesh has 3"),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+            r"bad\.obj:4: face index out of range \(mesh has 3",
+        ),
         ("v 0 0\n", r"bad\.obj:1: malformed record: vertex needs 3 coordinates"),
     ],
 )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import gc
 import math
 import pickle
@@ -435,3 +436,99 @@ def test_primitive_signed_distance_matches_the_vectorised_functions() -> None:
     ref = cylinder_signed_distance(q, (1.0, 0.0, -0.5), 1.2, 3.0)
     got = np.array([primitive_signed_distance(prim, p) for p in q.tolist()])
     np.testing.assert_allclose(got, ref, atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------------
+# Mesh geometry that cannot be silently wrong
+# --------------------------------------------------------------------------------------------
+
+
+def _cube_obj(path: Path, lo: float, hi: float) -> Path:
+    """An outward-wound closed cube [lo, hi]^3 as a Wavefront file."""
+    verts = [(x, y, z) for x in (lo, hi) for y in (lo, hi) for z in (lo, hi)]
+    faces = [(1, 3, 4, 2), (5, 6, 8, 7), (1, 2, 6, 5), (3, 7, 8, 4), (1, 5, 7, 3), (2, 4, 8, 6)]
+    path.write_text(
+        "".join(f"v {x} {y} {z}\n" for x, y, z in verts)
+        + "".join("f " + " ".join(map(str, f)) + "\n" for f in faces)
+    )
+    return path
+
+
+def test_an_edited_mesh_file_gives_the_new_shape_in_one_process(tmp_path: Path) -> None:
+    obj = _cube_obj(tmp_path / "m.obj", 0.0, 10.0)
+    probe = [[5.0, 5.0, 12.0], [5.0, 5.0, 5.0]]
+    with World(_tiny_scene(static=(Mesh(obj),))) as w:
+        np.testing.assert_allclose(w.clearance(probe), [2.0, -5.0], atol=TOL)
+    _cube_obj(obj, 4.0, 6.0)  # the same file name, a smaller cube
+    with World(_tiny_scene(static=(Mesh(obj),))) as w:
+        np.testing.assert_allclose(w.clearance(probe), [6.0, -1.0], atol=TOL)
+        assert w.segment_free([5.0, 5.0, 7.5], [5.0, 8.0, 7.5], 1.0)
+
+
+def test_a_worlds_meshes_are_the_files_as_they_were_when_it_was_built(tmp_path: Path) -> None:
+    obj = _cube_obj(tmp_path / "m.obj", 4.0, 6.0)
+    w = World(_tiny_scene(static=(Mesh(obj),)))  # PyBullet is not connected yet
+    _cube_obj(obj, 0.0, 10.0)
+    probe = [[5.0, 5.0, 12.0], [5.0, 5.0, 5.0]]
+    np.testing.assert_allclose(w.clearance(probe), [6.0, -1.0], atol=TOL)
+    assert w.segment_free([5.0, 5.0, 7.5], [5.0, 8.0, 7.5], 1.0)
+    clone = pickle.loads(pickle.dumps(w))  # a copy builds its own client from the same shape
+    np.testing.assert_allclose(clone.clearance(probe), [6.0, -1.0], atol=TOL)
+    for x in (w, clone):
+        x.close()
+
+
+def test_a_zero_area_triangle_neither_blocks_segments_nor_shows_in_distances(
+    tmp_path: Path,
+) -> None:
+    # a cube [4, 6]^3 with a needle: a zero-area triangle from its corner (6, 6, 6) out to
+    # (9, 9, 9); PyBullet's point queries skip such a triangle but its capsules hit it
+    obj = _cube_obj(tmp_path / "m.obj", 4.0, 6.0)
+    with obj.open("a") as fh:
+        fh.write("v 8 8 8\nv 9 9 9\nf 8 9 10\n")  # v 8 is the corner (6, 6, 6)
+    with World(_tiny_scene(static=(Mesh(obj),))) as w:
+        # 0.2 m from the needle, sqrt(2^2 + 2^2 + 2.2^2) m from the cube's corner
+        assert w.clearance([[8.0, 8.0, 8.2]])[0] == pytest.approx(math.sqrt(12.84), abs=TOL)
+        across = ([8.0, 7.0, 8.0], [8.0, 9.0, 8.0])  # through the needle at (8, 8, 8)
+        along = w.clearance(np.linspace(across[0], across[1], 41))
+        assert along.min() == pytest.approx(3.0, abs=TOL)  # at (8, 7, 8), from the corner
+        assert w.segment_free(*across, 1.0)
+        assert w.segments_free([across[0]], [across[1]], 1.0)[0]
+
+
+def test_a_mesh_too_large_for_pybullet_arrays_reads_the_same(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    obj = _unit_cube_obj(tmp_path)
+    scene = _tiny_scene(static=(Mesh(obj, (4.0, 4.0, 4.0), (8.0, 8.0, 8.0)),))
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(4.0, 16.0, (300, 3))
+    a, b = pts[:150], pts[150:]
+    with World(scene) as w:
+        expect = (w.clearance(pts, 6.0), w.segments_free(a, b, 0.8), w.ray_cast(a, b).fraction)
+    for name in ("_MAX_MESH_VERTICES", "_MAX_MESH_INDICES"):
+        with monkeypatch.context() as mp:
+            mp.setattr(world_module, name, 4)  # the cube no longer fits: a temporary file
+            with World(scene) as w:
+                np.testing.assert_allclose(w.clearance(pts, 6.0), expect[0], atol=1e-9)
+                np.testing.assert_array_equal(w.segments_free(a, b, 0.8), expect[1])
+                np.testing.assert_allclose(w.ray_cast(a, b).fraction, expect[2], atol=1e-9)
+
+
+def test_the_world_validates_its_scene(tmp_path: Path) -> None:
+    """A Scene built in code meets the scene file's rules and messages."""
+    scene = _tiny_scene(static=(Box((10.0, 10.0, 10.0), (2.0, 2.0, 2.0)),))
+    with pytest.raises(ValueError, match=r"^scene 'tiny': goal\[1\]: expected a finite number"):
+        World(dataclasses.replace(scene, goal=(19.0, math.nan, 1.0)))
+    with pytest.raises(ValueError, match=r"^scene 'tiny': start: \[10, 10, 10\] is inside static"):
+        World(dataclasses.replace(scene, start=(10.0, 10.0, 10.0)))
+    with pytest.raises(ValueError, match=r"^scene 'tiny': static\[0\]\.size: all entries must be"):
+        World(_tiny_scene(static=(Box((10.0, 10.0, 10.0), (2.0, -2.0, 2.0)),)))
+    obj = _cube_obj(tmp_path / "m.obj", 4.0, 6.0)
+    obj.write_text(obj.read_text().replace("v 4.0 4.0 4.0", "v inf 4.0 4.0"))
+    with pytest.raises(ValueError) as info:
+        World(_tiny_scene(static=(Mesh(obj),)))
+    assert str(info.value) == (
+        f"scene 'tiny': static[0].path: cannot use mesh '{obj}': {obj}:1: malformed record: "
+        "vertex coordinates must be finite"
+    )

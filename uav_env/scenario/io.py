@@ -24,7 +24,8 @@ are inside the map bounds and clear of every obstacle at t = 0. Every error is a
 ``ValueError`` whose message starts with the file, then the section, obstacle index and field,
 e.g. ``scenes/x.yaml: static[3].size: all entries must be > 0, got [2, -1, 4]``.
 
-Files are parsed with ``yaml.safe_load`` / ``json.loads`` only (no object construction).
+Files are read with :func:`uav_env.config.read_mapping` (a safe YAML loader or ``json.loads``:
+no object construction).
 All coordinates are metres in the world frame (x east, y north, z up); angles are radians.
 """
 
@@ -32,12 +33,19 @@ from __future__ import annotations
 
 import difflib
 import os
+from collections.abc import Mapping
 from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
 
 from uav_env.config import read_mapping
 from uav_env.scenario.parse import FORMAT_VERSION, SceneChecks, build_scene, scene_from_dict
 from uav_env.scenario.scene import Scene
 from uav_env.scenario.write import scene_text, scene_to_dict
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
 """Directory of the shipped scenes (``<name>.yaml``)."""
@@ -74,10 +82,28 @@ def load_scene(path: str | os.PathLike[str], *, checks: SceneChecks | None = Non
     )
 
 
-def validate_scene(scene: Scene, *, checks: SceneChecks | None = None) -> Scene:
+def validate_scene(
+    scene: Scene,
+    *,
+    checks: SceneChecks | None = None,
+    meshes: Mapping[Path, tuple[FloatArray, IntArray]] | None = None,
+) -> Scene:
     """Run the checks of :func:`scene_from_dict` on a Scene built in code.
 
-    Useful for generated scenes. Returns an equal scene (types normalised to floats).
+    The same rules and messages as a scene file: call it wherever a Scene enters (a
+    generator's output, a Scene handed to the env). Mesh files are read again (so a mesh
+    edited since is checked as it is now); with ``checks.confine_meshes`` they must lie in
+    the folder of ``scene.source`` (else of the current directory).
+
+    Args:
+        scene: the scene.
+        checks: the checks (default :class:`SceneChecks`).
+        meshes: meshes the caller has read already and will use
+            (:func:`~uav_env.sim.geometry.read_obj_vertices_faces`), by absolute path: they
+            are checked as given instead of being read again.
+
+    Returns:
+        An equal scene (numbers as floats, mesh paths absolute).
 
     Raises:
         ValueError: as :func:`scene_from_dict`, naming ``scene.source`` or ``scene <name>``.
@@ -87,8 +113,9 @@ def validate_scene(scene: Scene, *, checks: SceneChecks | None = None) -> Scene:
         scene_to_dict(scene),
         label=label,
         source=scene.source,
-        base_dir=Path.cwd(),
+        base_dir=Path(os.path.abspath(scene.source.parent if scene.source else Path.cwd())),
         checks=checks or SceneChecks(),
+        meshes=meshes,
     )
 
 
@@ -127,24 +154,34 @@ def get_scene(name_or_path: str | os.PathLike[str], *, checks: SceneChecks | Non
     return load_scene(DATA_DIR / f"{text}.yaml", checks=checks)
 
 
-def save_scene(scene: Scene, path: str | os.PathLike[str]) -> Path:
-    """Write ``scene`` to a YAML (``.yaml``/``.yml``) or JSON (``.json``) file.
+def save_scene(
+    scene: Scene, path: str | os.PathLike[str], *, checks: SceneChecks | None = None
+) -> Path:
+    """Validate ``scene`` and write it to a YAML (``.yaml``/``.yml``) or JSON (``.json``) file.
 
+    Only what :func:`load_scene` reads back is written: the scene is checked first
+    (:func:`validate_scene`) and nothing, not even the folder, is created when it fails.
     Mesh paths are written relative to the file's directory when possible, so a scene
     folder can be moved as a whole. ``load_scene(save_scene(s, p)) == s``.
+
+    Args:
+        scene: the scene.
+        path: the file to write (its folder is created if missing).
+        checks: the checks it must pass (default :class:`SceneChecks`).
 
     Returns:
         The path written.
 
     Raises:
-        ValueError: unknown extension.
+        ValueError: unknown extension, or the scene fails :func:`validate_scene`.
     """
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in SCENE_SUFFIXES:
         raise ValueError(f"{path}: unknown extension {suffix!r} (use .yaml, .yml or .json)")
+    valid = validate_scene(scene, checks=checks)
+    text = scene_text(valid, as_json=suffix == ".json", base_dir=Path(os.path.abspath(path.parent)))
     path.parent.mkdir(parents=True, exist_ok=True)
-    text = scene_text(scene, as_json=suffix == ".json", base_dir=Path(os.path.abspath(path.parent)))
     path.write_text(text, encoding="utf-8")
     return path
 

@@ -75,7 +75,7 @@ _MOTION_FIELDS = ("velocity", "motion", "waypoints")
 
 @dataclass(frozen=True)
 class SceneChecks(Validated):
-    """Thresholds of the placement checks of :func:`scene_from_dict`."""
+    """Options of the checks of :func:`scene_from_dict`: placement threshold, mesh paths."""
 
     min_clearance: float = param(
         1e-6,
@@ -84,6 +84,12 @@ class SceneChecks(Validated):
         "(up to round-off). Raise it to δ_safe to demand a collision-free start",
         unit="m",
         lo=0.0,
+    )
+    confine_meshes: bool = param(
+        False,
+        doc="strict mode for scenes from elsewhere: every mesh file must lie inside the scene "
+        "file's folder (or a subfolder) once '..' and symbolic links are resolved; by default "
+        "a mesh path may point anywhere ('..', absolute paths)",
     )
 
 
@@ -131,6 +137,7 @@ def build_scene(
     source: Path | None,
     base_dir: Path,
     checks: SceneChecks,
+    meshes: Mapping[Path, tuple[FloatArray, IntArray]] | None = None,
 ) -> Scene:
     """Validate a scene mapping and build the Scene: the one validator every reader shares.
 
@@ -140,6 +147,8 @@ def build_scene(
         source: the file the scene came from (``Scene.source``; its stem is the default name).
         base_dir: absolute directory that relative mesh paths are resolved against.
         checks: placement-check thresholds.
+        meshes: meshes already read (:func:`~uav_env.sim.geometry.read_obj_vertices_faces`),
+            by absolute path; the other mesh files are read here.
 
     Returns:
         The validated scene.
@@ -147,7 +156,8 @@ def build_scene(
     Raises:
         ValueError: ``"<label>: <section>[<index>].<field>: <what is wrong>"``.
     """
-    ctx = _Context(label, base_dir)
+    ctx = _Context(label, base_dir, confine_meshes=checks.confine_meshes)
+    ctx.meshes.update(meshes or {})
     if not isinstance(data, Mapping):
         ctx.fail("", f"top level must be a mapping, got {type_name(data)}")
     check_keys(ctx, data, "", _TOP_REQUIRED, _TOP_OPTIONAL)
@@ -208,11 +218,12 @@ def build_scene(
 
 
 class _Context(Context):
-    """A :class:`Context` with the directory of relative mesh paths and the meshes read."""
+    """A :class:`Context` with the folder of relative mesh paths, its rule, the meshes read."""
 
-    def __init__(self, label: str, base_dir: Path) -> None:
+    def __init__(self, label: str, base_dir: Path, *, confine_meshes: bool) -> None:
         super().__init__(label)
         self.base_dir = base_dir
+        self.confine_meshes = confine_meshes
         self.meshes: dict[Path, tuple[FloatArray, IntArray]] = {}
 
 
@@ -326,6 +337,12 @@ def _mesh(ctx: _Context, raw: Mapping[str, Any], where: str) -> Mesh:
     if rel.suffix.lower() != ".obj":
         ctx.fail(f"{where}.path", f"only Wavefront .obj meshes are supported, got {text!r}")
     path = Path(os.path.abspath(rel if rel.is_absolute() else ctx.base_dir / rel))
+    if ctx.confine_meshes and not _inside_folder(path, ctx.base_dir):
+        ctx.fail(
+            f"{where}.path",
+            f"mesh {text!r} is outside the scene's folder {ctx.base_dir} "
+            "(SceneChecks.confine_meshes)",
+        )
     scale = (
         positive_vec3(ctx, raw["scale"], f"{where}.scale") if "scale" in raw else (1.0, 1.0, 1.0)
     )
@@ -337,7 +354,21 @@ def _mesh(ctx: _Context, raw: Mapping[str, Any], where: str) -> Mesh:
             ctx.meshes[path] = read_obj_vertices_faces(str(path))
         except ValueError as exc:
             ctx.fail(f"{where}.path", f"cannot use mesh {text!r}: {exc}")
+    vertices = ctx.meshes[path][0]
+    with np.errstate(over="ignore"):
+        placed = vertices * np.asarray(scale) + np.asarray(position)
+    if not np.all(np.isfinite(placed)):
+        ctx.fail(where, "scale and position put mesh vertices beyond the floating-point range")
     return Mesh(path=path, scale=scale, position=position)
+
+
+def _inside_folder(path: Path, folder: Path) -> bool:
+    """Whether ``path`` lies in ``folder`` or below, with '..' and symbolic links resolved."""
+    real, root = os.path.realpath(path), os.path.realpath(folder)
+    try:
+        return os.path.commonpath([real, root]) == root
+    except ValueError:  # another drive on Windows
+        return False
 
 
 def _static_shape(ctx: _Context, raw: Any, where: str) -> StaticShape:

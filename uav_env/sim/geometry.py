@@ -2,7 +2,9 @@
 
 Pure numpy, independent of PyBullet. Used to validate scenes (is the start inside a
 building?), to rasterise coarse occupancy grids, and in the tests as the ground truth that
-PyBullet's answers are checked against.
+PyBullet's answers are checked against. :func:`read_obj_vertices_faces` is the one reader of
+``.obj`` meshes: the scene validator, the world, the occupancy grids and the plots all see the
+triangles it returns.
 """
 
 from __future__ import annotations
@@ -13,10 +15,13 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from uav_env.config.files import read_bytes
+
 FloatArray = npt.NDArray[np.float64]
 
 _BLOCK = 2_000_000  # largest (points x triangles) block evaluated at once in mesh distances
 _WINDING_INSIDE = 0.5  # generalised winding number above which a point is inside a mesh
+_DEGENERATE = 1e-12  # a triangle with |(b - a) x (c - a)| <= this x (mesh extent)^2 has no area
 
 
 def yaw_matrix(yaw: float) -> FloatArray:
@@ -124,48 +129,82 @@ def read_obj_vertices_faces(path: str) -> tuple[FloatArray, npt.NDArray[np.int64
     """Read the vertices and (triangulated) faces of a Wavefront ``.obj`` file.
 
     Only ``v`` and ``f`` records are used; polygons are fanned into triangles; negative
-    (relative) indices are supported.
+    (relative) indices are supported. Triangles of zero area (collinear corners) are dropped:
+    they have no surface, and PyBullet's point queries skip them while its swept shapes hit
+    them, so keeping them would make a segment blocked where every point is clear.
 
     Returns:
-        ((V, 3) vertices, (F, 3) zero-based vertex indices).
+        ((V, 3) vertices, (F, 3) zero-based vertex indices of the triangles of non-zero
+        area).
 
     Raises:
-        ValueError: the file cannot be read, a record is malformed, an index is out of range
-            or the file holds no triangle; the message names the file and line.
+        ValueError: the path is not a readable regular file, a record is malformed, a
+            coordinate is not finite, an index is out of range or no triangle has an area;
+            the message names the file and line, never the file's contents.
     """
+    text = read_bytes(path, "mesh").decode("utf-8", errors="replace")
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
     verts: list[list[float]] = []
     faces: list[list[int]] = []
-    try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            lines = fh.readlines()
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read mesh ({exc.strerror})") from exc
+    face_lines: list[int] = []  # the line of each triangle
     for lineno, line in enumerate(lines, start=1):
         parts = line.split()
-        if not parts:
+        if not parts or parts[0] not in ("v", "f"):
             continue
-        try:
-            if parts[0] == "v":
-                verts.append([float(x) for x in parts[1:4]])
-                if len(verts[-1]) != 3:
-                    raise ValueError("vertex needs 3 coordinates")
-            elif parts[0] == "f":
-                idx = []
-                for tok in parts[1:]:
-                    i = int(tok.split("/")[0])
-                    idx.append(i - 1 if i > 0 else len(verts) + i)
-                if len(idx) < 3:
-                    raise ValueError("face needs 3 vertices")
-                faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
-        except ValueError as exc:
-            raise ValueError(f"{path}:{lineno}: malformed record: {exc}") from exc
+        problem = (
+            _vertex_problem(parts, verts) if parts[0] == "v" else _face_problem(parts, verts, faces)
+        )
+        if problem:
+            raise ValueError(f"{path}:{lineno}: malformed record: {problem}")
+        face_lines.extend([lineno] * (len(faces) - len(face_lines)))
     if not faces:
         raise ValueError(f"{path}: mesh has no faces")
-    v = np.asarray(verts, dtype=np.float64)
+    v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
     f = np.asarray(faces, dtype=np.int64)
-    if f.min() < 0 or f.max() >= len(v):
-        raise ValueError(f"{path}: face index out of range (mesh has {len(v)} vertices)")
-    return v, f
+    bad = np.flatnonzero(np.any((f < 0) | (f >= len(v)), axis=1))
+    if bad.size:
+        raise ValueError(
+            f"{path}:{face_lines[bad[0]]}: face index out of range (mesh has {len(v)} vertices)"
+        )
+    tri = v[f]
+    area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    extent = float(np.ptp(tri.reshape(-1, 3), axis=0).max())
+    keep = area2 > _DEGENERATE * extent * extent
+    if not keep.any():
+        raise ValueError(
+            f"{path}: mesh has no face of non-zero area (all {len(f)} triangles are degenerate)"
+        )
+    return v, f[keep]
+
+
+def _vertex_problem(parts: list[str], verts: list[list[float]]) -> str:
+    """Append the vertex of a ``v`` record to ``verts``; what is wrong with it, or ``""``."""
+    coords = parts[1:4]
+    if len(coords) != 3:
+        return "vertex needs 3 coordinates"
+    try:
+        xyz = [float(c) for c in coords]
+    except ValueError:
+        return "vertex coordinates must be numbers"
+    if not all(math.isfinite(c) for c in xyz):
+        return "vertex coordinates must be finite"
+    verts.append(xyz)
+    return ""
+
+
+def _face_problem(parts: list[str], verts: list[list[float]], faces: list[list[int]]) -> str:
+    """Append the triangles of an ``f`` record to ``faces``; what is wrong, or ``""``."""
+    idx = []
+    for tok in parts[1:]:
+        try:
+            i = int(tok.split("/")[0])
+        except ValueError:
+            return "face indices must be integers"
+        idx.append(i - 1 if i > 0 else len(verts) + i)
+    if len(idx) < 3:
+        return "face needs 3 vertices"
+    faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+    return ""
 
 
 def winding_number(points: npt.ArrayLike, triangles: FloatArray) -> FloatArray:

@@ -22,7 +22,11 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import sys
+import tempfile
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -30,6 +34,7 @@ import numpy.typing as npt
 import pybullet as p
 
 from uav_env.config import WorldConfig
+from uav_env.scenario.io import validate_scene
 from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 from uav_env.sim.geometry import (
     Primitive,
@@ -63,6 +68,11 @@ class _Sweep(NamedTuple):
 
 
 _SMALL_BATCH = 8  # up to this many queries use PyBullet's broadphase, more use numpy's
+# PyBullet's limits on a mesh handed over as arrays (B3_MAX_NUM_VERTICES / _INDICES of its
+# SharedMemoryPublic.h, smaller on macOS); a larger mesh goes through a temporary .obj file
+_MAX_MESH_VERTICES, _MAX_MESH_INDICES = (
+    (8192, 32768) if sys.platform == "darwin" else (131072, 524288)
+)
 _RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
 
 
@@ -163,9 +173,20 @@ class World:
     move kinematically with :meth:`step` / :meth:`set_time` (see
     :meth:`DynamicObstacle.state_at`).
 
+    The scene is checked first with :func:`uav_env.scenario.io.validate_scene` (the scene
+    file's rules and messages: finite numbers, positive sizes, readable meshes, start, goal
+    and formation clear of obstacles). Each mesh is read once, here: PyBullet is given these
+    very triangles (as vertex arrays, or a temporary file for a mesh beyond PyBullet's array
+    limits), never the file again, so a mesh edited later, or PyBullet's process-wide file
+    cache, cannot change the world or its copies.
+
     Args:
         scene: the scene to build.
         config: world settings (probe radius, capsule-length quantum).
+
+    Raises:
+        ValueError: the scene fails :func:`~uav_env.scenario.io.validate_scene`; the message
+            starts with ``scene.source`` or ``scene '<name>'``.
 
     Example:
         >>> world = World(scene)
@@ -175,6 +196,15 @@ class World:
     """
 
     def __init__(self, scene: Scene, config: WorldConfig | None = None) -> None:
+        # each mesh read once, here: the validator checks, and PyBullet is given, these triangles
+        read: dict[Path, tuple[FloatArray, IntArray]] = {}
+        for shape in scene.static:
+            if isinstance(shape, Mesh):
+                with contextlib.suppress(ValueError):  # the validator reads it and says where
+                    read[Path(os.path.abspath(shape.path))] = read_obj_vertices_faces(
+                        str(shape.path)
+                    )
+        validate_scene(scene, meshes=read)  # the scene file's rules and messages
         self.scene = scene
         self.config = config if config is not None else WorldConfig()
         self._time = 0.0
@@ -193,9 +223,15 @@ class World:
         self._aabb = np.zeros((self.num_obstacles, 2, 3))
         self._velocity = np.zeros((self.num_obstacles, 3))
         self._mesh_triangles: dict[int, FloatArray] = {}
+        # each mesh as read above, in file coordinates, without unused vertices: PyBullet gets
+        # these (never the file again, which may have changed, nor its process-wide file cache)
+        self._mesh_arrays: dict[int, tuple[FloatArray, IntArray]] = {}
         for i, shape in enumerate(scene.static):
             if isinstance(shape, Mesh):
-                verts, faces = read_obj_vertices_faces(str(shape.path))
+                verts, faces = read[Path(os.path.abspath(shape.path))]
+                used, inverse = np.unique(faces, return_inverse=True)
+                verts, faces = verts[used], inverse.reshape(-1, 3)
+                self._mesh_arrays[i] = (verts, faces)
                 verts = verts * np.asarray(shape.scale) + np.asarray(shape.position)
                 self._mesh_triangles[i] = verts[faces]
                 self._aabb[i] = np.stack([verts.min(axis=0), verts.max(axis=0)])
@@ -227,13 +263,14 @@ class World:
             raise RuntimeError("pybullet.connect(DIRECT) failed")
         self._client = cid
         try:
+            p.setPhysicsEngineParameter(enableFileCaching=0, physicsClientId=cid)
             self._build(cid)
         except Exception:
             self._disconnect()
             raise
         return cid
 
-    def _shape_id(self, shape: Box | Cylinder | Mesh, cid: int) -> int:
+    def _shape_id(self, obstacle: int, shape: Box | Cylinder | Mesh, cid: int) -> int:
         if isinstance(shape, Box):
             return int(
                 p.createCollisionShape(
@@ -249,21 +286,30 @@ class World:
                     physicsClientId=cid,
                 )
             )
-        return int(
-            p.createCollisionShape(
-                p.GEOM_MESH,
-                fileName=str(shape.path),
-                meshScale=list(shape.scale),
-                flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
-                physicsClientId=cid,
+        verts, faces = self._mesh_arrays[obstacle]
+        mesh: dict[str, Any] = {
+            "meshScale": list(shape.scale),
+            "flags": p.GEOM_FORCE_CONCAVE_TRIMESH,
+            "physicsClientId": cid,
+        }
+        if len(verts) <= _MAX_MESH_VERTICES and faces.size <= _MAX_MESH_INDICES:
+            return int(
+                p.createCollisionShape(
+                    p.GEOM_MESH, vertices=verts.tolist(), indices=faces.ravel().tolist(), **mesh
+                )
             )
-        )
+        with tempfile.TemporaryDirectory(prefix="uav_env_mesh_") as folder:
+            path = os.path.join(folder, "mesh.obj")
+            with open(path, "w", encoding="ascii") as fh:
+                fh.writelines(f"v {x!r} {y!r} {z!r}\n" for x, y, z in verts.tolist())
+                fh.writelines(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in faces.tolist())
+            return int(p.createCollisionShape(p.GEOM_MESH, fileName=path, **mesh))
 
     def _build(self, cid: int) -> None:
         self._bodies = []
         shapes = [*self.scene.static, *(d.shape for d in self.scene.dynamic)]
         for i, shape in enumerate(shapes):
-            sid = self._shape_id(shape, cid)
+            sid = self._shape_id(i, shape, cid)
             if isinstance(shape, Mesh):
                 pos, orn = list(shape.position), (0.0, 0.0, 0.0, 1.0)
             else:
