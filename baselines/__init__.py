@@ -1,7 +1,20 @@
 """Scripted policies built on :mod:`uav_env` (imports only ``uav_env``).
 
-Planned here: the paper's hierarchical controller — improved-APF formation control with the
-virtual leader and dual-mode switching — as a policy for ``urban_formation_v1``. Its force
-laws already live in :mod:`uav_env.control.forces`, shared with the environment's virtual leader.
-Nothing is implemented in this package yet.
+:class:`HierarchicalController` is the paper's local cooperative layer — improved-APF
+formation control over the §5.2 topology with dual-mode switching and adaptive weights — as a
+policy of ``urban_formation_v1``; :class:`TraditionalAPF` and :class:`NoDualMode` are the
+ablations of the paper's Table 7 and Fig. 25. :data:`POLICIES` maps the CLI names to them.
 """
+
+from __future__ import annotations
+
+from baselines.hierarchical import HierarchicalController, NoDualMode, TraditionalAPF
+
+#: CLI name -> policy class (each has ``for_env(env)``)
+POLICIES: dict[str, type[HierarchicalController]] = {
+    HierarchicalController.name: HierarchicalController,
+    TraditionalAPF.name: TraditionalAPF,
+    NoDualMode.name: NoDualMode,
+}
+
+__all__ = ["POLICIES", "HierarchicalController", "NoDualMode", "TraditionalAPF"]

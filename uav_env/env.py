@@ -95,7 +95,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     | leader_rel_pos      | 3           | p_0 − p_i                                            |
     | leader_rel_vel      | 3           | v_0 − v_i                                            |
     | local_target_rel    | 3           | leader's local target − p_i                          |
-    | path_point_rel      | 3           | path point nearest the leader − p_i                  |
+    | path_point_rel      | 3           | own nearest path point − p_i (on the stretch from    |
+    |                     |             | ``env.path_window`` behind the leader to its target) |
     | goal_dir            | 3           | unit vector to the mission goal                      |
     | goal_dist           | 1           | distance to the goal                                 |
     | anchor              | 10          | U1 (``uav_0``), as a neighbour slot (mask 0 for U1   |
@@ -578,8 +579,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         n = self.num_uavs
         flying_p = self._p if every else self._p[alive]
         flying_d = self._offsets if every else self._offsets[alive]
+        lead_mask = sensed.mask[n]
+        if not cfg.leader.repel_static:  # only moving obstacles repel the leader
+            lead_mask = lead_mask & sensed.velocity[n].any(axis=1)
         leader.step(
-            flying_p, flying_d, sensed.points[n], sensed.velocity[n], sensed.mask[n], dyn.dt,
+            flying_p, flying_d, sensed.points[n], sensed.velocity[n], lead_mask, dyn.dt,
             check=False,
         )  # fmt: skip
         e_p, e_norm = self._errors()
@@ -665,10 +669,26 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         goal = np.asarray(self._mission.scene.goal, dtype=np.float64)
         return encode_observations(
             self.layout, self._p, self._v, e_p, self._v - leader.v, leader.p, leader.v,
-            leader.local_target, leader.nearest_point, goal,
+            leader.local_target, self.path_points(), goal,
             sensed.points[:n, :k], sensed.velocity[:n, :k], sensed.mask[:n, :k], self._alive,
             sensed.lidar, self.observation_scale, off_diagonal=self._off_diagonal, check=False,
         )  # fmt: skip
+
+    def path_points(self) -> FloatArray:
+        """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
+        is flying: from ``env.path_window`` behind the leader's nearest point to its local
+        target, m (:meth:`~uav_env.guidance.leader.GlobalPath.nearest_reachable_points`).
+
+        Raises:
+            RuntimeError: before :meth:`reset`.
+        """
+        if self._leader is None:
+            raise RuntimeError("path_points() called before reset()")
+        leader = self._leader
+        s0 = leader.arc_position
+        window = (s0 - self.config.env.path_window, s0 + self.config.leader.ds_max)
+        assert self._mission is not None
+        return leader.path.nearest_reachable_points(self._p, window, self._mission.world)
 
     @staticmethod
     def _infos(e_norm: FloatArray, sensed: Sensing, *, truncated: bool) -> list[dict[str, Any]]:

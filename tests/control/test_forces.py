@@ -229,13 +229,14 @@ def test_barrier_pair_by_hand() -> None:
 
 def test_barrier_grows_toward_r_s_and_is_capped() -> None:
     r_s = 0.3
+    cfg = dataclasses.replace(CFG, k1c=0.02)  # below the cap down to d = 0.45 m (0.02/0.15³)
     mags = []
     for d in (2.0, 1.0, 0.5, 0.45, r_s + 1e-4, r_s, 0.1, 0.0):
         p = np.array([[0.0, 0.0, 0.0], [0.0, d, 0.0]])
-        mags.append(np.linalg.norm(barrier_force(p, np.zeros((2, 3)), CFG, r_s)[0]))
+        mags.append(np.linalg.norm(barrier_force(p, np.zeros((2, 3)), cfg, r_s)[0]))
     assert all(np.isfinite(mags))
     assert mags[0] < mags[1] < mags[2] < mags[3] < mags[4]
-    np.testing.assert_allclose(mags[4:7], CFG.barrier_cap)  # k1c/(1e-4)³ ≫ cap; d ≤ r_s: cap
+    np.testing.assert_allclose(mags[4:7], cfg.barrier_cap)  # k1c/(1e-4)³ ≫ cap; d ≤ r_s: cap
     assert mags[7] == 0.0  # coincident: no direction, no spring force
 
 

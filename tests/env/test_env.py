@@ -860,7 +860,7 @@ def test_step_equals_the_validated_functions_on_the_env_state() -> None:
             e_p = p - (leader.p + env.offsets)
             want = encode_observations(
                 env.layout, p, v, e_p, v - leader.v, leader.p, leader.v, leader.local_target,
-                leader.nearest_point, np.asarray(env.mission.scene.goal), hits.point,
+                env.path_points(), np.asarray(env.mission.scene.goal), hits.point,
                 hits.velocity, np.isfinite(hits.distance), alive0, lidar.reshape(4, 6), scale,
             )  # fmt: skip
             # rewards: the validated reward terms of the same quantities

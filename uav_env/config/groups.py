@@ -493,6 +493,14 @@ class LeaderConfig(Validated):
     k_rep: float = param(
         4.0, doc="obstacle repulsion gain on the leader (ours)", symbol="k_rep", eq="§3.3.1", lo=0.0
     )
+    repel_static: bool = param(
+        False,
+        doc="the leader's repulsion F_rep acts on static obstacles too; by default only moving "
+        "ones repel it (it waits for them), since the global path already keeps δ_safe from "
+        "every static one and repelling the leader from them makes it fight its own path: with "
+        "it on, the leader stops in front of paper_urban's window wall (reconstruction)",
+        eq="§3.3.1 (reconstruction)",
+    )
     k_form0: float = param(
         0.6,
         doc="baseline formation-centre regression gain",
@@ -581,7 +589,7 @@ class ControllerConfig(Validated):
 
     ordered = (("k1min", "k1max"),)
 
-    k1c: float = param(0.02, doc="inter-UAV barrier gain", symbol="k1c", eq="§3.2.1", lo=0.0)
+    k1c: float = param(0.1, doc="inter-UAV barrier gain", symbol="k1c", eq="§3.2.1", lo=0.0)
     k2c: float = param(
         0.5, doc="inter-UAV relative-velocity damping", symbol="k2c", eq="§3.2.1", lo=0.0
     )
@@ -599,11 +607,34 @@ class ControllerConfig(Validated):
     k2o: float = param(2.0, doc="base obstacle repulsion gain", symbol="k2o", eq="§3.2.2", lo=0.0)
     k3o: float = param(1.0, doc="obstacle-speed gain factor", symbol="k3o", eq="§3.2.2", lo=0.0)
     k4o: float = param(0.3, doc="damping in the obstacle term", symbol="k4o", eq="§3.2.2", lo=0.0)
-    n: float = param(1.0, doc="goal-distance exponent of U_o", symbol="n", eq="§3.2.2", lo=0.0)
+    n: float = param(0.3, doc="goal-distance exponent of U_o", symbol="n", eq="§3.2.2", lo=0.0)
     k1f: float = param(1.0, doc="formation position gain", symbol="k1f", eq="§3.2.3", lo=0.0)
     k2f: float = param(1.5, doc="formation velocity gain", symbol="k2f", eq="§3.2.3", lo=0.0)
     a_i0: float = param(
-        1.0, doc="every follower's weight on the leader", symbol="a_i0", eq="§2.1", lo=0.0
+        1.0,
+        doc="weight h_i of the virtual leader for the UAVs that track it: U1 in the "
+        "experiments' topology (§5.2), every UAV with leader_all",
+        symbol="a_i0",
+        eq="§2.1, §5.2",
+        lo=0.0,
+    )
+    leader_all: bool = param(
+        False,
+        doc="every UAV tracks the virtual leader (H = a_i0 I, §2.1) instead of U1 alone "
+        "(H = diag(a_i0, 0, …, 0), the topology of the paper's experiments, §5.2)",
+        eq="§2.1, §5.2",
+    )
+    comm_neighbours: bool = param(
+        True,
+        doc="U2…UN also track their neighbours within the communication range, besides U1",
+        eq="§5.2",
+    )
+    k_u3_form: str = param(
+        "exp",
+        doc="form of the obstacle weight k_u3: 'exp' = k3_0 exp((η/η1 − 1)/σ) or "
+        "'power' = k3_0 (η/η1)^(1/σ) (both fit the garbled print; docs/model.md §4.4)",
+        eq="§3.3.3 (reconstruction)",
+        choices=("exp", "power"),
     )
     eta1: float = param(
         0.5,
@@ -622,7 +653,7 @@ class ControllerConfig(Validated):
         hi=1.0,
     )
     delta_f: float = param(
-        3.0,
+        6.0,
         doc="formation-error threshold for Mode 1",
         symbol="δ_f",
         unit="m",
@@ -641,10 +672,10 @@ class ControllerConfig(Validated):
         0.3, doc="sharpness of k_u3", symbol="σ", eq="§3.3.3", lo=0.0, lo_open=True
     )
     k_att1: float = param(
-        0.6, doc="Mode 2 attraction to the leader", symbol="k_att1", eq="§3.3.3", lo=0.0
+        1.0, doc="Mode 2 attraction to the leader", symbol="k_att1", eq="§3.3.3", lo=0.0
     )
     k_att2: float = param(
-        0.4, doc="Mode 2 attraction to the nearest path point", symbol="k_att2", eq="§3.3.3", lo=0.0
+        3.0, doc="Mode 2 attraction to the nearest path point", symbol="k_att2", eq="§3.3.3", lo=0.0
     )
     rho_min: float = param(
         0.05,
@@ -697,6 +728,16 @@ class EnvConfig(Validated):
         unit="m",
         lo=0.0,
         lo_open=True,
+    )
+    path_window: float = param(
+        20.0,
+        doc="each UAV's path point (path_point_rel, the p_nearest of the Mode 2 attraction) "
+        "is the path point nearest to it on the stretch from this far behind the leader's "
+        "nearest point to its local target: the 'nearest reachable path point' of the part "
+        "of the path the formation is flying (reconstruction)",
+        unit="m",
+        eq="§3.3.3",
+        lo=0.0,
     )
     goal_scale: float = param(
         250.0,

@@ -18,6 +18,7 @@ followers lag, so the leader waits for them (the paper's "waiting stage").
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +31,16 @@ from uav_env.sim.dynamics import step_double_integrator
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+
+class SegmentChecker(Protocol):
+    """What answers straight-segment queries (:class:`uav_env.sim.world.World` does)."""
+
+    def segments_free(
+        self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float
+    ) -> npt.NDArray[np.bool_]:
+        """(M,) whether each segment ``a[i] → b[i]`` keeps ``margin`` from obstacles."""
+        ...
 
 
 def _vec3(x: npt.ArrayLike, name: str) -> FloatArray:
@@ -126,7 +137,76 @@ class GlobalPath:
     def _nearest(
         self, q: FloatArray, s_range: tuple[float, float] | None
     ) -> tuple[int, FloatArray, float]:
-        """:meth:`nearest` of a checked finite (3,) point.
+        """:meth:`nearest` of a checked finite (3,) point."""
+        index, point, s = self._project(q[None, :], s_range)
+        return int(index[0]), point[0], float(s[0])
+
+    def nearest_points(
+        self, points: npt.ArrayLike, s_range: tuple[float, float] | None = None
+    ) -> FloatArray:
+        """The closest point of the path to each of ``points``.
+
+        Args:
+            points: (M, 3) query points, m (finite).
+            s_range: optional ``(s_lo, s_hi)`` arc-length window to search in, m.
+
+        Returns:
+            (M, 3) closest points on the polyline (within the window), m.
+        """
+        q = np.asarray(points, dtype=np.float64)
+        if q.ndim != 2 or q.shape[1] != 3 or not np.all(np.isfinite(q)):
+            raise ValueError(f"points: expected finite (M, 3) points, got shape {q.shape}")
+        return self._project(q, s_range)[1]
+
+    def nearest_reachable_points(
+        self,
+        points: FloatArray,
+        s_range: tuple[float, float],
+        world: SegmentChecker,
+        *,
+        spacing: float = 1.0,
+    ) -> FloatArray:
+        """Each point's nearest path point *in line of sight* within the arc window.
+
+        The nearest point (:meth:`nearest_points`) when the straight segment to it is free;
+        else the nearest free one of the window's points every ``spacing`` m of arc; else
+        (nothing in sight) the nearest point. This is the paper's "nearest reachable path
+        point" of the Mode 2 attraction (docs/model.md §4.4): through a wall, the nearest
+        point is not the one to steer to.
+
+        Args:
+            points: (M, 3) finite query points, m.
+            s_range: ``(s_lo, s_hi)`` arc-length window, m.
+            world: what answers ``segments_free(a, b, margin)`` (the collision world).
+            spacing: arc-length step of the fallback candidates, m, > 0.
+
+        Returns:
+            (M, 3) path points, m.
+        """
+        near = self._project(points, s_range)[1]
+        free = world.segments_free(points, near, 0.0)
+        if free.all():
+            return near
+        lo = min(max(s_range[0], 0.0), self._length)
+        hi = min(max(s_range[1], lo), self._length)
+        arcs = np.append(np.arange(lo, hi, spacing), hi)
+        cand = np.stack([np.interp(arcs, self._s, col) for col in self._columns], axis=1)
+        out = near.copy()
+        for i in np.flatnonzero(~free):
+            d = np.linalg.norm(cand - points[i], axis=1)
+            order = np.argsort(d, kind="stable")
+            ok = world.segments_free(
+                np.repeat(points[i][None], len(order), axis=0), cand[order], 0.0
+            )
+            if ok.any():
+                out[i] = cand[order[int(ok.argmax())]]
+        return out
+
+    def _project(
+        self, q: FloatArray, s_range: tuple[float, float] | None
+    ) -> tuple[npt.NDArray[np.int64], FloatArray, FloatArray]:
+        """Closest path points of the (M, 3) points ``q``: (M,) vertex index (the one whose
+        curvature applies), (M, 3) points and (M,) arc lengths.
 
         With a window, only the segments overlapping it (a contiguous run, found by binary
         search on the arc lengths) are projected on; when none overlaps, all are. The
@@ -143,16 +223,18 @@ class GlobalPath:
                 if first < last:
                     lo_seg, hi_seg = first, last
         window = slice(lo_seg, hi_seg)
-        starts, seg = self._starts[window], self._seg[window]
-        rel = q - starts
-        t = (np.einsum("ij,ij->i", rel, seg) / self._seg_len2[window]).clip(0.0, 1.0)
-        proj = starts + t[:, None] * seg
-        diff = proj - q
-        dist = np.sqrt(np.add.reduce(diff * diff, axis=1))  # as np.linalg.norm(axis=1)
-        j = int(dist.argmin())
+        starts, seg = self._starts[window], self._seg[window]  # (S, 3)
+        rel = q[:, None, :] - starts  # (M, S, 3)
+        t = (np.einsum("mij,ij->mi", rel, seg) / self._seg_len2[window]).clip(0.0, 1.0)
+        proj = starts + t[..., None] * seg
+        diff = proj - q[:, None, :]
+        dist = np.sqrt(np.add.reduce(diff * diff, axis=2))  # as np.linalg.norm(axis=2)
+        j = dist.argmin(axis=1)
+        rows = np.arange(q.shape[0])
         i = lo_seg + j
-        index = i if t[j] < 0.5 else i + 1
-        return index, proj[j].copy(), float(self._s[i] + t[j] * self._seg_len[i])
+        tj = t[rows, j]
+        index = np.where(tj < 0.5, i, i + 1)
+        return index, proj[rows, j], self._s[i] + tj * self._seg_len[i]
 
     def point_at(self, s: float) -> FloatArray:
         """(3,) point at arc length ``s`` (clipped to ``[0, length]``), m."""

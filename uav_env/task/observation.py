@@ -13,7 +13,8 @@ world frame)::
     leader_rel_pos    3             p_0 − p_i / pos_scale
     leader_rel_vel    3             v_0 − v_i / (2 v_scale)
     local_target_rel  3             s_local − p_i / pos_scale
-    path_point_rel    3             path point nearest the leader − p_i / pos_scale
+    path_point_rel    3             own nearest path point (on the stretch the formation
+                                    flies) − p_i / pos_scale
     goal_dir          3             unit vector from p_i to the mission goal
     goal_dist         1             ‖g − p_i‖ / goal_scale
     anchor            10            U1 (``uav_0``, whom U2…UN track, paper §5.2) as a
@@ -357,7 +358,7 @@ def encode_observations(
         leader_p: (3,) leader position, m.
         leader_v: (3,) leader velocity, m/s.
         local_target: (3,) or (N, 3) local target, m.
-        path_point: (3,) or (N, 3) path point nearest the leader, m.
+        path_point: (3,) or (N, 3) each UAV's nearest path point, m.
         goal: (3,) mission goal, m.
         obs_points: (N, K, 3) sensed obstacle points, nearest first, m (NaN where masked);
             K ≥ the layout's obstacle and range slots for all of them to be filled.
