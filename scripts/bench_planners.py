@@ -136,7 +136,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed-start", type=int, default=0, help="first seed")
     ap.add_argument("--jobs", type=int, default=1, help="worker processes (≥ 1)")
     ap.add_argument(
-        "--planners", nargs="*", default=DEFAULT_PLANNERS, choices=sorted(PLANNERS), help="names"
+        "--planners",
+        nargs="*",
+        default=DEFAULT_PLANNERS,
+        metavar="PLANNER",
+        help=f"registered names (known: {' '.join(sorted(PLANNERS))})",
     )
     ap.add_argument("--groups", nargs="*", default=[], help="DASRRT* ablation groups, e.g. AB")
     ap.add_argument("--set", nargs="*", default=[], help="PlannerConfig overrides KEY=VALUE")
@@ -145,6 +149,8 @@ def main(argv: list[str] | None = None) -> None:
         ap.error(f"--jobs: must be ≥ 1, got {args.jobs}")
     try:
         base = parse_sets(args.set) if args.set else None
+        for name in args.planners:  # an unknown name fails here, in make_planner
+            make_planner(name, base)
         groups = {g: group_config(g, base) for g in args.groups}
         if args.city is None:
             get_scene(args.scene)

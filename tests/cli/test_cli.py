@@ -60,7 +60,7 @@ def test_bench_planners_problem_takes_the_set_margin_and_goal_tolerance() -> Non
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--planners", "nope"], "invalid choice: 'nope'"),
+        (["--planners", "nope"], "planner 'nope': unknown"),
         (["--set", "n_maxx=3"], "n_maxx"),
         (["--groups", "BX"], "letters must be from ABCDE"),
         (["--jobs", "0"], "--jobs: must be ≥ 1"),

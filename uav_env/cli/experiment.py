@@ -8,7 +8,7 @@
 ``--config`` takes the YAML/JSON overrides of :class:`uav_env.config.Config` (its ``planner``
 group: the common parameters, DASRRT*'s modules and reconstruction choices) and, under
 ``planner_options``, the comparison planners' own parameters by planner name
-(:func:`uav_env.experiments.planning.load_run_config`); ``--option PLANNER.OPTION=VALUE``
+(:func:`uav_env.experiments.runfiles.load_run_config`); ``--option PLANNER.OPTION=VALUE``
 sets one of those on the command line (Informed RRT*'s ``p_g``, RRT*-APF's ``k_apf``, BIT*'s
 ``batch_size``, OMPL's ``simplify`` ...), repeatable, over the file's.
 
@@ -34,13 +34,11 @@ from tqdm import tqdm
 from uav_env.config import Config
 from uav_env.experiments.planning import (
     ABLATION_GROUPS,
-    check_output_dir,
     check_run,
-    check_unique,
-    resolve_run,
     run_ablation_experiment,
     run_planner_experiment,
 )
+from uav_env.experiments.runfiles import check_output_dir, check_unique, resolve_run
 from uav_env.planning import PLANNERS
 
 DEFAULT_PLANNERS = (
@@ -68,8 +66,9 @@ def main(argv: list[str] | None = None) -> int:
         "--planners",
         nargs="+",
         default=None,
-        choices=sorted(PLANNERS),
-        help=f"planners to compare (planners only; default: {' '.join(DEFAULT_PLANNERS)})",
+        metavar="PLANNER",
+        help=f"planners to compare (planners only; default: {' '.join(DEFAULT_PLANNERS)}; "
+        f"known: {' '.join(sorted(PLANNERS))})",
     )
     ap.add_argument(
         "--groups",

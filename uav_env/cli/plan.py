@@ -4,7 +4,7 @@
     uav-formation plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
     uav-formation plan --planner rrt_star_apf --option rrt_star_apf.k_apf=2.0
 
-``--config`` is a run file of :func:`uav_env.experiments.planning.load_run_config` (the
+``--config`` is a run file of :func:`uav_env.experiments.runfiles.load_run_config` (the
 :class:`uav_env.config.Config` groups and ``planner_options``); ``--option`` overrides one of
 the latter.
 
@@ -29,13 +29,13 @@ import numpy as np
 from tqdm import tqdm
 
 from uav_env.config import save_config
-from uav_env.experiments.planning import (
+from uav_env.experiments.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
+from uav_env.experiments.runfiles import (
     check_output_dir,
     check_unique,
     prepare_output_dir,
     resolve_run,
 )
-from uav_env.experiments.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.scenario.io import get_scene
@@ -75,8 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--planner",
         action="append",
-        choices=sorted(PLANNERS),
-        help="registered planner name (repeat for several; default dasrrt_star)",
+        metavar="PLANNER",
+        help="registered planner name (repeat for several; default dasrrt_star; "
+        f"known: {' '.join(sorted(PLANNERS))})",
     )
     ap.add_argument(
         "--option",

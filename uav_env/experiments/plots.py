@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from uav_env.experiments.records import METRICS, RunRecord
+from uav_env.experiments.stats import summarize
 from uav_env.planning.base import PlanResult
 from uav_env.scenario.plot import draw_scene_3d, draw_scene_top
 from uav_env.scenario.scene import Scene
@@ -170,7 +172,7 @@ def plot_tree_growth(
 
 
 def plot_ablation_bars(
-    records: Sequence[Any],
+    records: Sequence[RunRecord],
     path: str | Path,
     *,
     groups: Sequence[str] | None = None,
@@ -179,16 +181,14 @@ def plot_ablation_bars(
     """One bar chart per metric: mean over solved runs of each group, 95 % CI error bars.
 
     Args:
-        records: :class:`~uav_env.experiments.planning.RunRecord` items.
+        records: :class:`~uav_env.experiments.records.RunRecord` items.
         path: output file.
         groups: bar order (default: labels in order of appearance).
-        metrics: metric fields (keys of :data:`~uav_env.experiments.planning.METRICS`).
+        metrics: metric fields (keys of :data:`~uav_env.experiments.records.METRICS`).
 
     Raises:
         ValueError: an unknown metric.
     """
-    from uav_env.experiments.planning import METRICS, summarize
-
     for m in metrics:
         if m not in METRICS:
             raise ValueError(f"metric {m!r}: unknown (known: {', '.join(METRICS)})")

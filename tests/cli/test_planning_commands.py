@@ -1,0 +1,174 @@
+"""The plan and experiment commands: results, planner options, usage errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+import pytest
+
+from tests.experiments.tiny import PNG_MAGIC, SMALL_RUN, cli_inputs
+from uav_env.config import read_mapping
+from uav_env.experiments.records import read_runs_csv
+
+matplotlib.use("Agg")
+
+
+def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from uav_env.cli import experiment, plan
+
+    scene_file, runs = cli_inputs(tmp_path, small=SMALL_RUN)
+    overrides = runs["small"]
+    argv = ["planners", "--scene", str(scene_file), "--config", str(overrides), "--seeds", "2",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
+            "--name", "cli"]  # fmt: skip
+    assert experiment.main(argv) == 0
+    assert "| solved runs | 2/2 |" in capsys.readouterr().out
+    assert len(read_runs_csv(tmp_path / "cli" / "runs.csv")) == 2
+    out = tmp_path / "plan"
+    argv = ["--scene", str(scene_file), "--config", str(overrides), "--planner", "bit_star",
+            "--out", str(out)]  # fmt: skip
+    assert plan.main(argv) == 0
+    assert (out / "bit_star_path.csv").is_file() and (out / "metrics.json").is_file()
+    assert (out / "tree_growth.png").read_bytes()[:8] == PNG_MAGIC
+    assert plan.main([*argv, "--option", "bit_star.batch_size=7"]) == 0
+    settings = json.loads((out / "metrics.json").read_text())["plans"]["bit_star"]["settings"]
+    assert settings["batch_size"] == 7
+    capsys.readouterr()
+    for bad, message in (
+        (["--option", "bit_star.batch_sise=7"], "batch_sise"),
+        (["--option", "rrt_star.goal_bias=0.1"], "'rrt_star' is not in this run"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            plan.main([*argv, *bad])
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        experiment.main(["planners", "--planners", "nope"])
+    capsys.readouterr()
+    argv = ["planners", "--scene", str(scene_file), "--config", str(overrides), "--seeds", "1",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
+            "--name", "opt", "--option", "bit_star.batch_size=7"]  # fmt: skip
+    assert experiment.main(argv) == 0
+    assert "batch_size: 7" in (tmp_path / "opt" / "experiment.yaml").read_text()
+    for bad, message in (
+        (["--option", "bit_star.batch_size"], "expected PLANNER.OPTION=VALUE"),
+        (["--option", "bit_star.batch_sise=7"], "batch_sise"),
+        (["--option", "rrt_star.goal_bias=0.1"], "'rrt_star' is not in this run"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            experiment.main(argv[:-2] + bad)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(["ablation", "--seeds", "1", "--option", "bit_star.batch_size=7"])
+    assert exc.value.code == 2 and "only the planners experiment" in capsys.readouterr().err
+
+
+def test_cli_reads_planner_options_from_the_run_file(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_env.cli import experiment
+
+    options = "planner_options:\n  bit_star: {batch_size: 7}\n  rrt_star_apf: {k_apf: 2.0}\n"
+    scene_file, runs = cli_inputs(tmp_path, run=SMALL_RUN + options)
+    run = runs["run"]
+    argv = ["planners", "--scene", str(scene_file), "--config", str(run), "--seeds", "1",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path)]  # fmt: skip
+    assert experiment.main([*argv, "--name", "file"]) == 0
+    meta = read_mapping(tmp_path / "file" / "experiment.yaml")
+    assert meta["planner_options"] == {"bit_star": {"batch_size": 7}}  # APF's is not used here
+    assert experiment.main([*argv, "--name", "both", "--option", "bit_star.batch_size=9"]) == 0
+    meta = read_mapping(tmp_path / "both" / "experiment.yaml")
+    assert meta["planner_options"] == {"bit_star": {"batch_size": 9}}  # the command line wins
+    capsys.readouterr()
+    run.write_text("planner_options: {bit_star: {batch_sise: 7}}\n")
+    with pytest.raises(SystemExit) as exc:
+        experiment.main([*argv, "--name", "bad"])
+    assert exc.value.code == 2 and "planner_options.bit_star" in capsys.readouterr().err
+
+
+def test_cli_usage_errors_exit_2_before_anything_is_written(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_env.cli import experiment, plan
+
+    scene_file, runs = cli_inputs(
+        tmp_path, small=SMALL_RUN, crowded=SMALL_RUN.replace("delta_safe: 0.5", "delta_safe: 13.0")
+    )
+    small, crowded = runs["small"], runs["crowded"]
+    (tmp_path / "a_file").write_text("x")
+    out = tmp_path / "plan_out"
+    base = ["--scene", str(scene_file), "--config", str(small), "--planner", "bit_star"]
+    for bad, message in (
+        (["--scene", str(tmp_path / "nope.yaml")], "nope.yaml: cannot read file"),
+        (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
+        (["--seconds", "-1"], "budget.seconds"),
+        (["--seconds", "nan"], "budget.seconds"),
+        (["--seed", "-1"], "--seed: must be ≥ 0"),
+        (["--config", str(crowded)], "problem.start"),
+        (["--planner", "bit_star"], "--planner: repeated names"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            plan.main([*base, *bad, "--out", str(out)])
+        assert exc.value.code == 2 and message in capsys.readouterr().err, bad
+        assert not out.exists(), bad
+    with pytest.raises(SystemExit) as exc:
+        plan.main([*base, "--out", str(tmp_path / "a_file")])
+    assert exc.value.code == 2 and "exists and is not a folder" in capsys.readouterr().err
+
+    argv = ["planners", "--scene", str(scene_file), "--config", str(small), "--seeds", "1",
+            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
+            "--name", "exp_out"]  # fmt: skip
+    for bad, message in (
+        (["--seeds", "0"], "seeds: must be an integer ≥ 1"),
+        (["--processes", "-1"], "processes: must be an integer ≥ 0"),
+        (["--seconds", "-1"], "budget.seconds"),
+        (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
+        (["--config", str(crowded)], "problem.start"),
+        (["--planners", "bit_star", "bit_star"], "--planners: repeated names"),
+        (["--groups", "A"], "--groups: only the ablation experiment"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            experiment.main([*argv, *bad])
+        assert exc.value.code == 2 and message in capsys.readouterr().err, bad
+        assert not (tmp_path / "exp_out").exists(), bad
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(["ablation", "--planners", "rrt_star", "--seeds", "1"])
+    assert exc.value.code == 2 and "--planners: only the planners" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(["ablation", "--groups", "A", "A", "--seeds", "1"])
+    assert exc.value.code == 2 and "--groups: repeated names" in capsys.readouterr().err
+
+
+def test_plan_rerun_removes_the_path_file_of_a_planner_that_no_longer_solves(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_env.cli import plan
+
+    scene_file, runs = cli_inputs(
+        tmp_path, ok=SMALL_RUN, none=SMALL_RUN.replace("n_max: 150", "n_max: 0")
+    )
+    ok, none = runs["ok"], runs["none"]
+    out = tmp_path / "p"
+    argv = ["--scene", str(scene_file), "--planner", "bit_star", "--out", str(out)]
+    assert plan.main([*argv, "--config", str(ok)]) == 0
+    assert (out / "bit_star_path.csv").is_file()
+    assert plan.main([*argv, "--config", str(none)]) == 1  # nothing solved
+    assert not (out / "bit_star_path.csv").exists()
+    assert json.loads((out / "metrics.json").read_text())["plans"]["bit_star"]["solved"] is False
+    capsys.readouterr()
+
+
+def test_an_unknown_planner_is_one_usage_error_from_the_registry(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from uav_env.cli import experiment, plan
+
+    for run, argv in (
+        (plan.main, ["--planner", "nope"]),
+        (experiment.main, ["planners", "--planners", "rrt_star", "nope", "--seeds", "1"]),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            run(argv)
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and "planner 'nope': unknown (known: " in err, argv

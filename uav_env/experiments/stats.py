@@ -1,0 +1,67 @@
+"""Sample statistics of the experiments: mean, std, t-based confidence interval, Welch test."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+CONFIDENCE = 0.95
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Sample statistics of one metric: mean, std (ddof = 1), t-based confidence interval."""
+
+    n: int
+    mean: float
+    std: float
+    ci_low: float
+    ci_high: float
+
+
+def summarize(values: Iterable[float], confidence: float = CONFIDENCE) -> Summary:
+    """Mean, sample std and the two-sided Student-t confidence interval of the mean.
+
+    ``CI = mean ± t_{(1+confidence)/2, n−1} · std / √n``. Non-finite values (unsolved runs)
+    are left out. With n = 1 the std and the interval are ``nan``; with n = 0 everything is.
+
+    Raises:
+        ValueError: ``confidence`` outside (0, 1).
+    """
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence: must be in (0, 1), got {confidence}")
+    x = np.asarray([v for v in values if math.isfinite(v)], dtype=np.float64)
+    n = len(x)
+    nan = math.nan
+    if n == 0:
+        return Summary(0, nan, nan, nan, nan)
+    mean = float(x.mean())
+    if n == 1:
+        return Summary(1, mean, nan, nan, nan)
+    std = float(x.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + 0.5 * confidence, n - 1)) * std / math.sqrt(n)
+    return Summary(n, mean, std, mean - half, mean + half)
+
+
+def welch_p_value(a: Iterable[float], b: Iterable[float]) -> float:
+    """Two-sided Welch t-test p-value (``scipy.stats.ttest_ind(equal_var=False)``).
+
+    Non-finite values are left out; ``nan`` when either side has fewer than two values.
+    When both samples are constant (the t statistic is undefined) the limit is returned:
+    1.0 for the same constant (no difference, e.g. ablation groups whose paths are
+    identical), 0.0 for different ones.
+    """
+    x = np.asarray([v for v in a if math.isfinite(v)], dtype=np.float64)
+    y = np.asarray([v for v in b if math.isfinite(v)], dtype=np.float64)
+    if len(x) < 2 or len(y) < 2:
+        return math.nan
+    if np.ptp(x) == 0 and np.ptp(y) == 0:
+        return 0.0 if x[0] != y[0] else 1.0
+    return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+
+
+__all__ = ["CONFIDENCE", "Summary", "summarize", "welch_p_value"]
