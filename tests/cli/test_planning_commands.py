@@ -172,3 +172,89 @@ def test_an_unknown_planner_is_one_usage_error_from_the_registry(
             run(argv)
         err = capsys.readouterr().err
         assert exc.value.code == 2 and "planner 'nope': unknown (known: " in err, argv
+
+
+def _experiment_argv(tmp_path: Path, *extra: str, name: str = "r") -> list[str]:
+    scene_file, runs = cli_inputs(tmp_path, small=SMALL_RUN)
+    return ["planners", "--scene", str(scene_file), "--config", str(runs["small"]),
+            "--seeds", "2", "--processes", "0", "--planners", "bit_star", "--runs-dir",
+            str(tmp_path), "--name", name, *extra]  # fmt: skip
+
+
+def test_resume_and_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from uav_env.cli import experiment
+
+    argv = _experiment_argv(tmp_path)
+    assert experiment.main(argv) == 0
+    out = tmp_path / "r"
+    rows = (out / "runs.csv").read_text()
+    table = (out / "table2.md").read_text()
+    assert experiment.main([*argv, "--resume"]) == 0  # nothing missing: nothing re-run
+    assert (out / "runs.csv").read_text() == rows and (out / "table2.md").read_text() == table
+    (out / "table2.md").unlink()
+    capsys.readouterr()
+    assert experiment.main(["report", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "2/2 runs solved, 0 failed" in printed and "| solved runs | 2/2 |" in printed
+    assert (out / "table2.md").read_text() == table
+    changed = [*argv[:-2], "--name", "r", "--seeds", "3", "--resume"]
+    with pytest.raises(SystemExit) as exc:
+        experiment.main(changed)
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "seeds (stored 2, given 3)" in err
+    assert "planners:" not in err  # refused before a progress bar
+    assert (out / "runs.csv").read_text() == rows
+
+
+def test_report_and_new_option_usage_errors(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_env.cli import experiment
+
+    for argv, message in (
+        (["report"], "report: give the run folder"),
+        (["report", str(tmp_path)], "not a run folder (no run.yaml)"),
+        (["planners", str(tmp_path)], "only report takes a folder"),
+        (_experiment_argv(tmp_path, "--run-timeout", "0"), "run_timeout: must be a number"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            experiment.main(argv)
+        assert exc.value.code == 2 and message in capsys.readouterr().err, argv
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_run_that_raises_exits_1_keeping_the_finished_runs(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tests.experiments.tiny import TEST_PLANNERS
+    from uav_env.cli import experiment
+    from uav_env.planning import PLANNERS
+
+    monkeypatch.setitem(PLANNERS, "exploding", TEST_PLANNERS["exploding"])
+    argv = _experiment_argv(tmp_path)
+    argv[argv.index("bit_star")] = "exploding"
+    assert experiment.main(argv) == 1
+    captured = capsys.readouterr()
+    assert "error: run 'exploding' seed 0: ArithmeticError: boom" in captured.err
+    assert "0/2 runs kept in" in captured.out and "resume with --resume" in captured.out
+
+
+@pytest.mark.parametrize("kept", [None, 1])
+def test_a_stop_prints_one_line_and_exits_130(
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+    kept: int | None,
+) -> None:
+    from uav_env.cli import experiment
+    from uav_env.experiments.runner import Interrupted
+
+    def stopped(*args: object, **kwargs: object) -> None:
+        raise KeyboardInterrupt if kept is None else Interrupted(kept, 2)
+
+    monkeypatch.setattr(experiment, "run_planner_experiment", stopped)
+    assert experiment.main(_experiment_argv(tmp_path)) == experiment.STOPPED == 130
+    n = 0 if kept is None else kept  # before the first run: the folder's rows, none here
+    assert capsys.readouterr().out == (
+        f"stopped: {n}/2 runs kept in {tmp_path / 'r'}; resume with --resume\n"
+    )

@@ -22,7 +22,7 @@ from uav_env.experiments.planning import (
     run_planner_experiment,
 )
 from uav_env.experiments.records import CSV_COLUMNS, read_runs_csv
-from uav_env.experiments.runfiles import prepare_output_dir
+from uav_env.experiments.store import prepare_output_dir
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.sim.world import World
@@ -105,6 +105,7 @@ def test_ablation_writes_table4(tmp_path: Path, registry: None) -> None:
     assert t4[5].startswith("| 2 | A+B+C+D+E | 2/2 |")
     assert (out / "ablation.png").read_bytes()[:8] == PNG_MAGIC
     assert (out / "runs.csv").is_file() and (out / "config.yaml").is_file()
+    assert load_config(out / "config.yaml").planner == SMALL  # the base, not a group's
 
 
 def test_runner_errors(registry: None) -> None:
@@ -150,7 +151,6 @@ def test_check_run_rejects_what_would_fail_every_run_before_any_starts() -> None
 
 
 def test_experiments_use_the_world_settings_and_record_them(tmp_path: Path) -> None:
-
     coarse = WorldConfig(segment_length_quantum=0.1)
     out = tmp_path / "w"
     records = run_planner_experiment(

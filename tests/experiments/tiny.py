@@ -8,6 +8,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +20,7 @@ import numpy as np
 
 from uav_env.config import PlannerConfig
 from uav_env.experiments.records import RunRecord
+from uav_env.experiments.store import Row
 from uav_env.planning.base import Budget, Planner, PlanningProblem, PlanResult
 from uav_env.scenario.scene import Box, Formation, Scene
 
@@ -59,6 +65,159 @@ class Exploding(Planner):
         self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
     ) -> PlanResult:
         raise ArithmeticError("boom")
+
+
+def _seed(rng: np.random.Generator) -> int:
+    """The seed ``rng`` was made from (``np.random.default_rng(seed)``)."""
+    return int(rng.bit_generator.seed_seq.entropy)  # type: ignore[attr-defined]
+
+
+class Sleepy(StraightLine):
+    """The straight line after 0.1 s: runs slow enough to stop part-way."""
+
+    name = "sleepy"
+
+    def _solve(
+        self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
+    ) -> PlanResult:
+        time.sleep(0.1)
+        return super()._solve(problem, budget, rng)
+
+
+class Crashing(StraightLine):
+    """Kills its own process (as a segfault in a native library would) on seed 1."""
+
+    name = "crashing"
+
+    def _solve(
+        self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
+    ) -> PlanResult:
+        if _seed(rng) == 1:
+            os._exit(3)
+        return super()._solve(problem, budget, rng)
+
+
+class Hanging(StraightLine):
+    """Never finishes on seed 1."""
+
+    name = "hanging"
+
+    def _solve(
+        self, problem: PlanningProblem, budget: Budget, rng: np.random.Generator
+    ) -> PlanResult:
+        if _seed(rng) == 1:
+            time.sleep(600.0)
+        return super()._solve(problem, budget, rng)
+
+
+#: registry entries of the test planners (the ``registry`` fixture adds them to PLANNERS)
+TEST_PLANNERS = {
+    name: (__name__, cls)
+    for name, cls in (
+        ("straight", "StraightLine"),
+        ("exploding", "Exploding"),
+        ("sleepy", "Sleepy"),
+        ("crashing", "Crashing"),
+        ("hanging", "Hanging"),
+    )
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Toy:
+    """A task of :func:`toy_worker`: ``action`` is ok, sleep, raise, exit, segfault or hang."""
+
+    name: str
+    seed: int
+    action: str = "ok"
+
+
+TOY_COLUMNS = ("name", "seed", "value", "failure")
+
+
+def toy_worker(task: Toy) -> Row:
+    """A row of :data:`TOY_COLUMNS` (value = seed², an array of the seed), or misbehave."""
+    if task.action == "sleep":
+        time.sleep(0.2)
+    elif task.action == "raise":
+        raise ArithmeticError(f"boom {task.seed}")
+    elif task.action == "exit":
+        os._exit(3)
+    elif task.action == "segfault":
+        os.kill(os.getpid(), signal.SIGSEGV)
+    elif task.action == "hang":
+        time.sleep(600.0)
+    elif task.action == "interrupt":
+        raise KeyboardInterrupt
+    values = {"name": task.name, "seed": task.seed, "value": task.seed**2 / 7, "failure": ""}
+    return Row(values, {"x": np.full((2, 3), float(task.seed))})
+
+
+def toy_failed(task: Toy, reason: str) -> Row:
+    return Row({"name": task.name, "seed": task.seed, "value": math.nan, "failure": reason})
+
+
+def toy_key(task: Toy) -> tuple[str, ...]:
+    return (task.name, str(task.seed))
+
+
+def start_script(
+    tmp_path: Path, body: str, *args: str, new_session: bool = False
+) -> subprocess.Popen[str]:
+    """Run ``body`` as a script (test planners registered, ``__main__`` guarded) in a child
+    process with the checkout on its path (in a process group of its own if ``new_session``)."""
+    script = tmp_path / "script.py"
+    script.write_text(
+        "import sys\n"
+        "from uav_env.planning import PLANNERS\n"
+        "from tests.experiments.tiny import TEST_PLANNERS\n"
+        "PLANNERS.update(TEST_PLANNERS)\n"
+        "if __name__ == '__main__':\n" + "".join(f"    {line}\n" for line in body.splitlines())
+    )
+    root = Path(__file__).resolve().parents[2]
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")]),
+    }
+    return subprocess.Popen(
+        [sys.executable, str(script), *args], cwd=tmp_path, env=env, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=new_session,
+    )  # fmt: skip
+
+
+def wait_for_rows(path: Path, rows: int, proc: subprocess.Popen[str], timeout: float = 60.0) -> int:
+    """Wait until ``path`` has at least ``rows`` complete data lines; their count."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        n = path.read_bytes().count(b"\n") - 1 if path.is_file() else 0
+        if n >= rows:
+            return n
+        if proc.poll() is not None:
+            raise AssertionError(f"the script ended early: {proc.communicate()}")
+        time.sleep(0.02)
+    raise AssertionError(f"{path}: fewer than {rows} rows after {timeout} s")
+
+
+def children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def is_gone(pid: int) -> bool:
+    """``pid`` does not exist or is a zombie."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return True
+    return state == "Z"
 
 
 def record(label: str, seed: int, length: float, solved: bool = True) -> RunRecord:

@@ -4,6 +4,8 @@
     uav-formation experiment planners --planners rrt_star bit_star dasrrt_star --seeds 5
     uav-formation experiment ablation --scene paper_urban --seeds 50 --name ablation
     uav-formation experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
+    uav-formation experiment planners --seeds 200 --name cmp --resume --run-timeout 120
+    uav-formation experiment report runs/cmp
 
 ``--config`` takes the YAML/JSON overrides of :class:`uav_env.config.Config` (its ``planner``
 group: the common parameters, DASRRT*'s modules and reconstruction choices) and, under
@@ -18,16 +20,30 @@ names any other group it sets (they do not change a plan).
 ``planners`` writes runs.csv, table2.md, table3.md (Welch p-values of DASRRT* vs each other
 planner), config.yaml, experiment.yaml, paths.npz and path pictures; ``ablation`` writes
 runs.csv, table4.md (the 12 module groups), config.yaml, experiment.yaml, paths.npz and
-ablation.png. Everything is checked before the first run (bad input is a usage error, exit
+ablation.png; both keep run.yaml (what the experiment is, the code version), scene.yaml and
+paths.jsonl. Everything is checked before the first run (bad input is a usage error, exit
 2); a re-run with the same name replaces all of these files.
+
+Every finished run is appended to ``runs.csv`` at once. ``--resume`` runs only the runs
+missing from it (a changed configuration is refused, naming the keys); ``report`` rebuilds
+the tables and pictures of a folder from its ``runs.csv``, finished or not. Ctrl-C or SIGTERM
+stops the runs, keeps every finished one and exits with status 130; a run that kills its
+worker process or exceeds ``--run-timeout`` is one failed row, and the others go on. A run
+that raises is an error (exit 1) with the finished runs kept.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 from tqdm import tqdm
 
@@ -38,7 +54,11 @@ from uav_env.experiments.planning import (
     run_ablation_experiment,
     run_planner_experiment,
 )
-from uav_env.experiments.runfiles import check_output_dir, check_unique, resolve_run
+from uav_env.experiments.records import RunRecord, read_runs_csv
+from uav_env.experiments.report import write_report
+from uav_env.experiments.runfiles import check_unique, resolve_run
+from uav_env.experiments.runner import Interrupted
+from uav_env.experiments.store import check_output_dir, read_manifest
 from uav_env.planning import PLANNERS
 
 DEFAULT_PLANNERS = (
@@ -50,12 +70,20 @@ DEFAULT_PLANNERS = (
     "dasrrt_star",
 )
 
+#: exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it)
+STOPPED = 130
 
-def main(argv: list[str] | None = None) -> int:
+
+def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
         description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
-    ap.add_argument("kind", choices=("planners", "ablation"), help="which experiment")
+    ap.add_argument(
+        "kind",
+        choices=("planners", "ablation", "report"),
+        help="which experiment, or report: rebuild the tables and pictures of a run folder",
+    )
+    ap.add_argument("folder", nargs="?", default=None, help="report only: the run folder")
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
     ap.add_argument("--seeds", type=int, default=50, help="runs per planner / group")
@@ -85,10 +113,77 @@ def main(argv: list[str] | None = None) -> int:
         help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0 (planners only)",
     )
     ap.add_argument("--seconds", type=float, default=None, help="optional time cap per run, s")
+    ap.add_argument(
+        "--run-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="kill a run after S seconds and record it as failed (runs in worker processes)",
+    )
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="run only the runs missing from the folder's runs.csv (same configuration)",
+    )
     ap.add_argument("--name", default=None, help="run name (default: the experiment kind)")
     ap.add_argument("--runs-dir", default="runs", help="parent folder of the results")
-    args = ap.parse_args(argv)
+    return ap
 
+
+def _summary(records: list[RunRecord], out: Path, table: str) -> None:
+    solved = sum(r.solved for r in records)
+    failed = sum(r.failed for r in records)
+    print(f"{solved}/{len(records)} runs solved, {failed} failed; results in {out}/")
+    path = out / table
+    if path.is_file():
+        print(path.read_text(encoding="utf-8"))
+
+
+def _kept(out: Path) -> int:
+    """Rows in the folder's runs.csv (0 if it has none or cannot be read)."""
+    try:
+        return len(read_runs_csv(out / "runs.csv")) if (out / "runs.csv").is_file() else 0
+    except ValueError:
+        return 0
+
+
+def _stop(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises ``KeyboardInterrupt`` (as Ctrl-C does) while the experiment runs."""
+    if threading.current_thread() is not threading.main_thread():  # signals: main thread only
+        yield
+        return
+    old: Any = signal.signal(signal.SIGTERM, _stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def _report(ap: argparse.ArgumentParser, folder: str | None) -> int:
+    if folder is None:
+        ap.error("report: give the run folder, e.g. runs/planners")
+    out = Path(folder)
+    try:
+        records = write_report(out)
+        kind = read_manifest(out)["definition"]["kind"]
+    except ValueError as exc:
+        ap.error(str(exc))
+    _summary(records, out, "table2.md" if kind == "planners" else "table4.md")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = _parser()
+    args = ap.parse_args(argv)
+    if args.kind == "report":
+        return _report(ap, args.folder)
+    if args.folder is not None:
+        ap.error(f"{args.folder}: only report takes a folder (the results go to --runs-dir)")
     if args.option and args.kind != "planners":
         ap.error("--option: only the planners experiment takes planner options")
     if args.planners is not None and args.kind != "planners":
@@ -107,8 +202,8 @@ def main(argv: list[str] | None = None) -> int:
         run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
         config, options = resolve_run(args.config, run, args.option)
         scene = check_run(
-            args.scene, config.planner, config.world,
-            seeds=args.seeds, processes=args.processes, seconds=args.seconds,
+            args.scene, config.planner, config.world, seeds=args.seeds,
+            processes=args.processes, seconds=args.seconds, run_timeout=args.run_timeout,
         )  # fmt: skip
     except ValueError as exc:
         ap.error(str(exc))
@@ -125,26 +220,55 @@ def main(argv: list[str] | None = None) -> int:
         )
     cfg = config.planner
     total = args.seeds * (len(args.planners) if args.kind == "planners" else len(args.groups))
-    with tqdm(total=total, desc=args.kind, unit="run") as bar:
+    bar: Any = None
 
-        def progress(done: int, _total: int) -> None:
-            bar.update(done - bar.n)
+    def progress(done: int, _total: int) -> None:
+        nonlocal bar
+        if bar is None:  # made at the first row: a refused resume shows no bar
+            bar = tqdm(total=total, initial=done, desc=args.kind, unit="run")
+        bar.update(done - bar.n)
 
-        if args.kind == "planners":
-            records = run_planner_experiment(
-                scene, args.planners, args.seeds, cfg, args.processes, progress,
-                out_dir=out, seconds=args.seconds, options=options, world=config.world,
-            )  # fmt: skip
-        else:
-            records = run_ablation_experiment(
-                scene, args.seeds, cfg, args.processes, progress,
-                groups=args.groups, out_dir=out, seconds=args.seconds, world=config.world,
-            )  # fmt: skip
-    solved = sum(r.solved for r in records)
-    print(f"{solved}/{len(records)} runs solved; results in {out}/")
-    table = out / ("table2.md" if args.kind == "planners" else "table4.md")
-    print(table.read_text(encoding="utf-8"))
+    common: dict[str, Any] = {
+        "out_dir": out, "seconds": args.seconds, "world": config.world, "resume": args.resume,
+        "run_timeout": args.run_timeout,
+    }  # fmt: skip
+    try:
+        with _sigterm_as_interrupt():
+            if args.kind == "planners":
+                records = run_planner_experiment(
+                    scene, args.planners, args.seeds, cfg, args.processes, progress,
+                    options=options, **common,
+                )  # fmt: skip
+            else:
+                records = run_ablation_experiment(
+                    scene, args.seeds, cfg, args.processes, progress, groups=args.groups,
+                    **common,
+                )  # fmt: skip
+    except ValueError as exc:  # a refused resume: checked before any run
+        ap.error(str(exc))
+    except Interrupted as stop:
+        _close(bar)
+        print(f"stopped: {stop.kept}/{stop.total} runs kept in {out}; resume with --resume")
+        return STOPPED
+    except KeyboardInterrupt:  # before the first run started, or while writing the tables
+        _close(bar)
+        print(f"stopped: {_kept(out)}/{total} runs kept in {out}; resume with --resume")
+        return STOPPED
+    except RuntimeError as exc:
+        _close(bar)
+        for note in getattr(exc, "__notes__", []):
+            print(note, file=sys.stderr, end="" if note.endswith("\n") else "\n")
+        print(f"error: {exc}", file=sys.stderr)
+        print(f"{_kept(out)}/{total} runs kept in {out}; fix the cause and resume with --resume")
+        return 1
+    _close(bar)
+    _summary(records, out, "table2.md" if args.kind == "planners" else "table4.md")
     return 0
+
+
+def _close(bar: Any) -> None:
+    if bar is not None:
+        bar.close()
 
 
 if __name__ == "__main__":

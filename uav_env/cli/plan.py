@@ -30,12 +30,8 @@ from tqdm import tqdm
 
 from uav_env.config import save_config
 from uav_env.experiments.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
-from uav_env.experiments.runfiles import (
-    check_output_dir,
-    check_unique,
-    prepare_output_dir,
-    resolve_run,
-)
+from uav_env.experiments.runfiles import check_unique, resolve_run
+from uav_env.experiments.store import check_output_dir, prepare_output_dir
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.scenario.io import get_scene

@@ -1,54 +1,81 @@
 """Monte Carlo planner experiments: paper Tables 2–4 (comparison, p-values, ablation).
 
 :func:`run_planner_experiment` runs every (planner, seed) pair in worker processes
-(:mod:`uav_env.experiments.runner`), checks every reported path against the world, and
-optionally writes under ``out_dir``:
+(:mod:`uav_env.experiments.runner`; one run is
+:func:`~uav_env.experiments.planner_worker.run_row`), checks every reported path against the
+world, and optionally writes under ``out_dir``:
 
-- ``runs.csv`` — one row per run (:data:`~uav_env.experiments.records.CSV_COLUMNS`);
-- ``table2.md`` — mean, std and 95 % confidence interval of each metric per planner
-  (solved runs only; the success count is its own row), like paper Table 2;
-- ``table3.md`` — Welch t-test p-values of the reference planner (DASRRT*) against every
-  other planner for each metric, like paper Table 3;
-- ``config.yaml`` — the resolved configuration, its ``planner`` and ``world`` groups
-  (loadable with :func:`uav_env.config.load_config`), ``experiment.yaml`` — scene, planners,
-  seeds, options, wall time;
-- ``paths.npz`` — every solved path, keyed ``<label>__seed<k>``;
-- ``paths_top.png`` / ``paths_3d.png`` — the first solved path of every planner.
+- before the first run: ``run.yaml`` — the experiment's definition (scene digest, planners,
+  seeds, options, configuration) and the code version, checked on resume; ``scene.yaml``;
+  ``config.yaml`` — the resolved configuration, its ``planner`` and ``world`` groups
+  (loadable with :func:`uav_env.config.load_config`); ``experiment.yaml`` — scene, planners,
+  seeds, options, code version, and at the end the wall time;
+- as each run finishes: its row of ``runs.csv``
+  (:data:`~uav_env.experiments.records.CSV_COLUMNS`, completion order) and its path in
+  ``paths.jsonl`` — the table of record, flushed at once;
+- at the end, derived from the table (:func:`~uav_env.experiments.report.write_report`,
+  which rebuilds them at any time, also of an interrupted run): ``table2.md`` — mean, std
+  and 95 % confidence interval of each metric per planner (solved runs only; the success
+  and failure counts are the first row), like paper Table 2; ``table3.md`` — Welch t-test
+  p-values of the reference planner (DASRRT*) against every other planner for each metric,
+  like paper Table 3; ``paths.npz`` — every solved path, keyed ``<label>__seed<k>``;
+  ``paths_top.png`` / ``paths_3d.png`` — the first solved path of every planner.
 
 Everything is checked before the first run (:func:`check_run`). A re-run into the same
 folder replaces every file of :data:`EXPERIMENT_OUTPUTS` (and leaves other files alone), so
-no earlier run's table stays beside the new results.
+no earlier run's table stays beside the new results; with ``resume=True`` it runs only the
+runs missing from ``runs.csv`` and refuses a changed definition, naming the differing keys.
+A run whose worker process dies or that exceeds ``run_timeout`` is one failed row
+(:attr:`~uav_env.experiments.records.RunRecord.failure`); Ctrl-C raises
+:class:`~uav_env.experiments.runner.Interrupted` with everything finished kept.
 
 :func:`run_ablation_experiment` does the same for the 12 module groups of paper Table 4
 (:data:`ABLATION_GROUPS`, planner ``dasrrt_star``) and writes ``table4.md`` and
 ``ablation.png``.
 
-A run whose reported path collides is a failed run (``solved = False``,
+A run whose reported path collides is an unsolved run (``solved = False``,
 ``collision_free = False``), never a reported path.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
-from uav_env.config import Config, PlannerConfig, WorldConfig, save_config
-from uav_env.experiments.plots import plot_ablation_bars, plot_paths_3d, plot_paths_top
-from uav_env.experiments.records import RunRecord, first_paths, write_runs_csv
-from uav_env.experiments.runfiles import check_planner_options, check_unique, prepare_output_dir
-from uav_env.experiments.runner import ProgressCallback, RunTask, check_processes, run_tasks
+from uav_env.config import Config, PlannerConfig, WorldConfig, save_config, to_dict
+from uav_env.experiments.planner_worker import (
+    RunTask,
+    describe,
+    failed_row,
+    run_row,
+    task_key,
+    use_planners,
+)
+from uav_env.experiments.records import (
+    RunRecord,
+    record_from_row,
+    runs_table,
+)
+from uav_env.experiments.report import REPORT_OUTPUTS, write_report
+from uav_env.experiments.runfiles import check_planner_options, check_unique
+from uav_env.experiments.runner import (
+    ProgressCallback,
+    check_processes,
+    check_run_timeout,
+    run_tasks,
+)
+from uav_env.experiments.store import read_manifest, start_run
 from uav_env.experiments.tables import (
     REFERENCE_PLANNER,
-    table2_markdown,
-    table3_markdown,
-    table4_markdown,
 )
+from uav_env.planning import PLANNERS
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.scenario.scene import Scene
 
@@ -73,15 +100,12 @@ ABLATION_GROUPS: dict[str, tuple[bool, bool, bool, bool]] = {
 #: new results.
 EXPERIMENT_OUTPUTS = (
     "runs.csv",
+    "paths.jsonl",
+    "run.yaml",
+    "scene.yaml",
     "config.yaml",
     "experiment.yaml",
-    "paths.npz",
-    "table2.md",
-    "table3.md",
-    "table4.md",
-    "paths_top.png",
-    "paths_3d.png",
-    "ablation.png",
+    *REPORT_OUTPUTS,
 )
 
 
@@ -106,11 +130,13 @@ def check_run(
     seeds: int = 1,
     processes: int = 1,
     seconds: float | None = None,
+    run_timeout: float | None = None,
 ) -> Scene:
     """Check an experiment's settings before any run starts, and return its scene.
 
-    Checks ``seeds`` (integer ≥ 1), ``processes`` (integer ≥ 0), the budget (``config.n_max``
-    and ``seconds``, :class:`Budget`), the scene (a shipped name or a file) and the planning
+    Checks ``seeds`` (integer ≥ 1), ``processes`` (integer ≥ 0), ``run_timeout`` (``None`` or
+    > 0 s), the budget (``config.n_max`` and ``seconds``, :class:`Budget`), the scene (a
+    shipped name or a file) and the planning
     problem its mission makes with ``config``'s ε_goal and δ_safe
     (:meth:`PlanningProblem.validate`: start and goal inside the bounds and clear by the
     margin).
@@ -123,6 +149,7 @@ def check_run(
 
     _check_seeds(seeds)
     check_processes(processes)
+    check_run_timeout(run_timeout)
     cfg = config if config is not None else PlannerConfig()
     Budget(iterations=cfg.n_max, seconds=seconds)
     scene = _scene(scene_name_or_path)
@@ -131,19 +158,68 @@ def check_run(
     return scene
 
 
-def _write_common(
-    out: Path,
-    records: Sequence[RunRecord],
-    config: PlannerConfig,
-    world: WorldConfig,
+def _scene_digest(scene: Scene) -> str:
+    from uav_env.scenario.io import scene_to_dict
+
+    text = json.dumps(scene_to_dict(scene), sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _execute(
+    tasks: Sequence[RunTask],
+    config: Config,
+    definition: Mapping[str, Any],
     meta: Mapping[str, Any],
-) -> None:
-    prepare_output_dir(out, EXPERIMENT_OUTPUTS)
-    write_runs_csv(records, out / "runs.csv")
-    save_config(Config(planner=config, world=world), out / "config.yaml")
+    *,
+    out_dir: str | Path | None,
+    resume: bool,
+    processes: int,
+    run_timeout: float | None,
+    progress: ProgressCallback | None,
+    plots: bool,
+) -> list[RunRecord]:
+    """Run ``tasks`` (streaming them to ``out_dir``'s table of record) and write the report.
+
+    ``config`` is the experiment's resolved configuration (``config.yaml``): the base planner
+    settings, before an ablation group sets its module switches.
+    """
+    table = None
+    out = None
+    meta = dict(meta)
+    if out_dir is not None:
+        from uav_env.scenario.io import save_scene
+
+        out = start_run(out_dir, definition, resume=resume, outputs=EXPERIMENT_OUTPUTS)
+        meta["code_version"] = read_manifest(out)["sessions"][-1]["code_version"]
+        save_scene(tasks[0].scene, out / "scene.yaml")
+        save_config(config, out / "config.yaml")
+        _write_meta(out, {**meta, "wall_time_s": None})
+        table = runs_table(out)
+    elif resume:
+        raise ValueError("resume: needs an out_dir to resume from")
+    t0 = time.perf_counter()
+    rows = run_tasks(
+        tasks,
+        run_row,
+        key=task_key,
+        failed=failed_row,
+        describe=describe,
+        table=table,
+        processes=processes,
+        run_timeout=run_timeout,
+        fresh_processes=any(t.planner.startswith("ompl_") for t in tasks),
+        initializer=use_planners,
+        initargs=({t.planner: PLANNERS[t.planner] for t in tasks},),
+        progress=progress,
+    )
+    if out is not None:
+        _write_meta(out, {**meta, "wall_time_s": round(time.perf_counter() - t0, 3)})
+        write_report(out, plots=plots)
+    return [record_from_row(r) for r in rows]
+
+
+def _write_meta(out: Path, meta: Mapping[str, Any]) -> None:
     (out / "experiment.yaml").write_text(yaml.safe_dump(dict(meta), sort_keys=False), "utf-8")
-    arrays: dict[str, Any] = {f"{r.label}__seed{r.seed}": r.path for r in records if r.solved}
-    np.savez_compressed(out / "paths.npz", **arrays)
 
 
 def run_planner_experiment(
@@ -160,6 +236,8 @@ def run_planner_experiment(
     plots: bool = True,
     options: Mapping[str, Mapping[str, Any]] | None = None,
     world: WorldConfig | None = None,
+    resume: bool = False,
+    run_timeout: float | None = None,
 ) -> list[RunRecord]:
     """Run every planner with seeds ``0 .. seeds−1`` (paper Tables 2–3).
 
@@ -169,7 +247,8 @@ def run_planner_experiment(
         seeds: runs per planner.
         config: planner parameters (default: the paper's).
         processes: worker processes (≤ 1: in this process, unless OMPL is involved).
-        progress: called as ``progress(done, total)`` after every run.
+        progress: called as ``progress(done, total)`` after every run (and at the start with
+            the runs a resume keeps).
         out_dir: where to write the CSV, the tables, the config and the pictures (nothing is
             written when ``None``).
         reference: the planner the p-values of ``table3.md`` compare against (the table is
@@ -181,15 +260,20 @@ def run_planner_experiment(
             :func:`~uav_env.experiments.runfiles.parse_planner_options`); recorded in
             ``experiment.yaml``.
         world: the collision world's settings (default :class:`WorldConfig`).
+        resume: keep the runs already in ``out_dir``'s ``runs.csv`` and run the others.
+        run_timeout: a run's wall-time limit, s; a run over it is killed and recorded as
+            failed (runs then go to worker processes even with ``processes ≤ 1``).
 
     Returns:
         One record per run, grouped by planner in the given order, seeds ascending.
 
     Raises:
         ValueError: no planners, an unknown or repeated planner name, options for a
-            planner not in the run or options that planner rejects, or anything
-            :func:`check_run` rejects (all checked before any run starts).
-        RuntimeError: a run failed.
+            planner not in the run or options that planner rejects, anything
+            :func:`check_run` rejects, or a resume whose stored definition differs (all
+            checked before any run starts).
+        RuntimeError: a run raised (the runs finished are kept in ``runs.csv``).
+        Interrupted: Ctrl-C (the runs finished are kept in ``runs.csv``).
     """
     if not planners:
         raise ValueError("planners: give at least one planner")
@@ -203,8 +287,9 @@ def run_planner_experiment(
     for name in planners:  # an unknown name fails here, in make_planner
         check_planner_options(name, cfg, opts.get(name, {}))
     scene = check_run(
-        scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds
-    )
+        scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds,
+        run_timeout=run_timeout,
+    )  # fmt: skip
     tasks = [
         RunTask(
             p, p, s, scene, cfg, seconds, options=tuple(sorted(opts.get(p, {}).items())), world=wcfg
@@ -212,29 +297,29 @@ def run_planner_experiment(
         for p in planners
         for s in range(seeds)
     ]
-    t0 = time.perf_counter()
-    records = run_tasks(tasks, processes, progress)
-    if out_dir is not None:
-        out = Path(out_dir)
-        meta = {
-            "kind": "planners",
-            "scene": scene.name,
-            "planners": list(planners),
-            "seeds": seeds,
-            "processes": processes,
-            "seconds_per_run": seconds,
-            "planner_options": opts,
-            "wall_time_s": round(time.perf_counter() - t0, 3),
-        }
-        _write_common(out, records, cfg, wcfg, meta)
-        (out / "table2.md").write_text(table2_markdown(records, planners), "utf-8")
-        if reference in planners and len(planners) > 1:
-            (out / "table3.md").write_text(table3_markdown(records, reference, planners), "utf-8")
-        if plots:
-            paths = first_paths(records)
-            plot_paths_top(scene, paths, out / "paths_top.png")
-            plot_paths_3d(scene, paths, out / "paths_3d.png")
-    return records
+    common = {"scene": scene.name, "planners": list(planners), "seeds": seeds}
+    definition = {
+        "kind": "planners",
+        **common,
+        "scene_sha256": _scene_digest(scene),
+        "reference": reference,
+        "seconds_per_run": seconds,
+        "planner_options": opts,
+        "config": {"planner": to_dict(cfg), "world": to_dict(wcfg)},
+    }
+    meta = {
+        "kind": "planners",
+        **common,
+        "processes": processes,
+        "seconds_per_run": seconds,
+        "run_timeout_s": run_timeout,
+        "planner_options": opts,
+    }
+    return _execute(
+        tasks, Config(planner=cfg, world=wcfg), definition, meta, out_dir=out_dir,
+        resume=resume, processes=processes, run_timeout=run_timeout, progress=progress,
+        plots=plots,
+    )  # fmt: skip
 
 
 def ablation_config(group: str, base: PlannerConfig | None = None) -> PlannerConfig:
@@ -263,6 +348,8 @@ def run_ablation_experiment(
     seconds: float | None = None,
     plots: bool = True,
     world: WorldConfig | None = None,
+    resume: bool = False,
+    run_timeout: float | None = None,
 ) -> list[RunRecord]:
     """Run the module groups of paper Table 4 with seeds ``0 .. seeds−1``.
 
@@ -278,11 +365,15 @@ def run_ablation_experiment(
         seconds: optional wall-time cap per run, s.
         plots: draw ``ablation.png``.
         world: the collision world's settings (default :class:`WorldConfig`).
+        resume: keep the runs already in ``out_dir``'s ``runs.csv`` and run the others.
+        run_timeout: a run's wall-time limit, s (as in :func:`run_planner_experiment`).
 
     Raises:
-        ValueError: unknown or repeated group, unknown planner, or anything
-            :func:`check_run` rejects (all checked before any run starts).
-        RuntimeError: a run failed.
+        ValueError: unknown or repeated group, unknown planner, anything :func:`check_run`
+            rejects, or a resume whose stored definition differs (all checked before any
+            run starts).
+        RuntimeError: a run raised (the runs finished are kept in ``runs.csv``).
+        Interrupted: Ctrl-C (the runs finished are kept in ``runs.csv``).
     """
     groups = list(groups) if groups is not None else list(ABLATION_GROUPS)
     if not groups:
@@ -293,32 +384,34 @@ def run_ablation_experiment(
     wcfg = world if world is not None else WorldConfig()
     configs = {g: ablation_config(g, cfg) for g in groups}
     scene = check_run(
-        scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds
-    )
+        scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds,
+        run_timeout=run_timeout,
+    )  # fmt: skip
     tasks = [
         RunTask(g, planner, s, scene, configs[g], seconds, world=wcfg)
         for g in groups
         for s in range(seeds)
     ]
-    t0 = time.perf_counter()
-    records = run_tasks(tasks, processes, progress)
-    if out_dir is not None:
-        out = Path(out_dir)
-        meta = {
-            "kind": "ablation",
-            "scene": scene.name,
-            "planner": planner,
-            "groups": groups,
-            "seeds": seeds,
-            "processes": processes,
-            "seconds_per_run": seconds,
-            "wall_time_s": round(time.perf_counter() - t0, 3),
-        }
-        _write_common(out, records, cfg, wcfg, meta)
-        (out / "table4.md").write_text(table4_markdown(records, groups), "utf-8")
-        if plots:
-            plot_ablation_bars(records, out / "ablation.png", groups=groups)
-    return records
+    common = {"scene": scene.name, "planner": planner, "groups": groups, "seeds": seeds}
+    definition = {
+        "kind": "ablation",
+        **common,
+        "scene_sha256": _scene_digest(scene),
+        "seconds_per_run": seconds,
+        "config": {"planner": to_dict(cfg), "world": to_dict(wcfg)},
+    }
+    meta = {
+        "kind": "ablation",
+        **common,
+        "processes": processes,
+        "seconds_per_run": seconds,
+        "run_timeout_s": run_timeout,
+    }
+    return _execute(
+        tasks, Config(planner=cfg, world=wcfg), definition, meta, out_dir=out_dir,
+        resume=resume, processes=processes, run_timeout=run_timeout, progress=progress,
+        plots=plots,
+    )  # fmt: skip
 
 
 __all__ = [

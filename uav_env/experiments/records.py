@@ -2,13 +2,15 @@
 
 :class:`RunRecord` holds what one (planner, seed) run measured; :data:`CSV_COLUMNS` are its
 fields in file order (all but the path); :data:`METRICS` names the metric fields the tables
-and pictures summarise.
+and pictures summarise. ``runs.csv`` is the experiment's table of record
+(:class:`~uav_env.experiments.store.RecordTable`, key :data:`KEY_COLUMNS`), its paths are in
+``paths.jsonl`` beside it (:func:`runs_table`).
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -16,6 +18,8 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+
+from uav_env.experiments.store import RecordTable, Row
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -53,6 +57,8 @@ class RunRecord:
         max_turn_deg: largest turning angle of the reported path, degrees.
         mean_curvature_resampled: the same on the path resampled every 1 m, 1/m.
         max_turn_deg_resampled: the same on the resampled path, degrees.
+        failure: why the run has no result (its worker process died or it timed out), empty
+            for a run that finished; a failed run is unsolved and counted apart.
         path: (K, 3) the reported path, m (empty if unsolved); not written to the CSV.
     """
 
@@ -71,53 +77,92 @@ class RunRecord:
     max_turn_deg: float
     mean_curvature_resampled: float
     max_turn_deg_resampled: float
+    failure: str = ""
     path: FloatArray = field(default_factory=lambda: np.zeros((0, 3)), compare=False, repr=False)
+
+    @property
+    def failed(self) -> bool:
+        """The run has no result (see :attr:`failure`)."""
+        return bool(self.failure)
 
 
 CSV_COLUMNS: tuple[str, ...] = tuple(
     f.name for f in dataclasses.fields(RunRecord) if f.name != "path"
 )
+#: the columns that identify a run in ``runs.csv``
+KEY_COLUMNS = ("label", "seed")
+#: wall-clock measurements: the only columns that differ between two runs of one seed
+MEASURED_COLUMNS = ("time", "time_first")
+_TYPES = {f.name: f.type for f in dataclasses.fields(RunRecord)}
+
+
+def runs_table(folder: str | Path, name: str = "runs.csv") -> RecordTable:
+    """The table of record of an experiment in ``folder``: ``runs.csv`` and ``paths.jsonl``."""
+    folder = Path(folder)
+    return RecordTable(folder / name, CSV_COLUMNS, KEY_COLUMNS, arrays_path=folder / "paths.jsonl")
+
+
+def record_row(record: RunRecord) -> Row:
+    """``record`` as a row of :func:`runs_table` (its path as the array ``path`` if solved)."""
+    values = {c: getattr(record, c) for c in CSV_COLUMNS}
+    return Row(values, {"path": record.path} if record.solved else {})
+
+
+def record_from_row(row: Row) -> RunRecord:
+    """The record of a row of :func:`runs_table` (values as strings, as the table stores them).
+
+    Raises:
+        ValueError: a value that does not read as its field's type (the message names it).
+    """
+    values: dict[str, Any] = {}
+    for c in CSV_COLUMNS:
+        v, t = str(row.values[c]), _TYPES[c]
+        try:
+            values[c] = (
+                (v == "True")
+                if t == "bool"
+                else int(v)
+                if t == "int"
+                else (float(v) if t == "float" else v)
+            )
+        except ValueError:
+            raise ValueError(f"{c}: expected {t}, got {v!r}") from None
+    path = row.arrays.get("path")
+    return RunRecord(**values, path=np.zeros((0, 3)) if path is None else path)
+
+
+def failed_record(label: str, planner: str, seed: int, reason: str) -> RunRecord:
+    """The record of a run without a result: unsolved, counts 0, metrics ``nan``."""
+    nan = math.nan
+    return RunRecord(
+        label, planner, seed, False, False, nan, 0, 0, 0, nan, nan, nan, nan, nan, nan, reason
+    )
 
 
 def write_runs_csv(records: Sequence[RunRecord], path: str | Path) -> Path:
-    """Write one row per run with :data:`CSV_COLUMNS` (``nan`` for undefined metrics)."""
+    """Write ``runs.csv`` anew with one row per run (``nan`` for undefined metrics)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(CSV_COLUMNS)
+    table = RecordTable(path, CSV_COLUMNS, KEY_COLUMNS)
+    path.unlink(missing_ok=True)
+    with table.appending() as append:
         for r in records:
-            writer.writerow([getattr(r, c) for c in CSV_COLUMNS])
+            append(record_row(r))
     return path
 
 
 def read_runs_csv(path: str | Path) -> list[RunRecord]:
-    """Read a ``runs.csv`` written by :func:`write_runs_csv` (paths are not stored).
+    """Read a ``runs.csv`` (paths are not in it); a half-written last line is left out.
 
     Raises:
-        ValueError: the header does not match :data:`CSV_COLUMNS` (the message names the file).
+        ValueError: the header does not match :data:`CSV_COLUMNS`, or a row is malformed
+            (the message names the file).
     """
-    path = Path(path)
-    with path.open(newline="", encoding="utf-8") as fh:
-        reader = csv.reader(fh)
-        header = tuple(next(reader, ()))
-        if header != CSV_COLUMNS:
-            raise ValueError(f"{path}: unexpected columns {list(header)}")
-        out = []
-        types = {f.name: f.type for f in dataclasses.fields(RunRecord)}
-        for row in reader:
-            values: dict[str, Any] = {}
-            for c, v in zip(CSV_COLUMNS, row, strict=True):
-                t = types[c]
-                values[c] = (
-                    (v == "True")
-                    if t == "bool"
-                    else int(v)
-                    if t == "int"
-                    else (float(v) if t == "float" else v)
-                )
-            out.append(RunRecord(**values))
-    return out
+    return [record_from_row(r) for r in RecordTable(path, CSV_COLUMNS, KEY_COLUMNS).read()]
+
+
+def read_runs(folder: str | Path) -> list[RunRecord]:
+    """Every complete run of the experiment in ``folder``, with its path (:func:`runs_table`)."""
+    return [record_from_row(r) for r in runs_table(folder).read()]
 
 
 def first_paths(records: Sequence[RunRecord]) -> dict[str, FloatArray]:
@@ -132,9 +177,16 @@ def first_paths(records: Sequence[RunRecord]) -> dict[str, FloatArray]:
 
 __all__ = [
     "CSV_COLUMNS",
+    "KEY_COLUMNS",
+    "MEASURED_COLUMNS",
     "METRICS",
     "RunRecord",
+    "failed_record",
     "first_paths",
+    "read_runs",
     "read_runs_csv",
+    "record_from_row",
+    "record_row",
+    "runs_table",
     "write_runs_csv",
 ]

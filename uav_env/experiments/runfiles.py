@@ -1,4 +1,4 @@
-"""What a run reads and where it writes: run files, planner options, output folders.
+"""What a run reads: run files and planner options.
 
 A run file is a YAML/JSON mapping of the :class:`~uav_env.config.Config` groups plus an
 optional ``planner_options`` (keyword options of :func:`~uav_env.planning.make_planner` by
@@ -11,7 +11,7 @@ with its options before anything runs, so an unknown planner (the registry's own
 from __future__ import annotations
 
 import contextlib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -147,40 +147,11 @@ def check_unique(what: str, names: Sequence[str]) -> None:
         raise ValueError(f"{what}: repeated names in {' '.join(names)}")
 
 
-def check_output_dir(path: str | Path) -> Path:
-    """``path`` as a :class:`Path`, checked usable as an output folder (it may not exist yet).
-
-    Raises:
-        ValueError: ``path`` exists and is not a folder.
-    """
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"{out}: exists and is not a folder")
-    return out
-
-
-def prepare_output_dir(path: str | Path, outputs: Iterable[str]) -> Path:
-    """Create the folder ``path`` and delete the files named in ``outputs`` from an earlier run.
-
-    Only those files are touched: anything else in the folder stays.
-
-    Raises:
-        ValueError: ``path`` exists and is not a folder.
-    """
-    out = check_output_dir(path)
-    out.mkdir(parents=True, exist_ok=True)
-    for name in outputs:
-        (out / name).unlink(missing_ok=True)
-    return out
-
-
 __all__ = [
-    "check_output_dir",
     "check_planner_options",
     "check_unique",
     "load_run_config",
     "merge_planner_options",
     "parse_planner_options",
-    "prepare_output_dir",
     "resolve_run",
 ]

@@ -19,6 +19,12 @@ def _by_label(records: Sequence[RunRecord]) -> dict[str, list[RunRecord]]:
     return out
 
 
+def _solved(runs: Sequence[RunRecord]) -> str:
+    """``solved/runs``, and ``(k failed)`` when k runs have no result."""
+    failed = sum(r.failed for r in runs)
+    return f"{sum(r.solved for r in runs)}/{len(runs)}" + (f" ({failed} failed)" if failed else "")
+
+
 def _values(records: Sequence[RunRecord], metric: str) -> list[float]:
     return [float(getattr(r, metric)) for r in records if r.solved]
 
@@ -55,17 +61,12 @@ def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
 def table2_markdown(records: Sequence[RunRecord], labels: Sequence[str] | None = None) -> str:
     """Paper Table 2: per metric (rows) and planner (columns) ``mean ± std [95 % CI]``.
 
-    Statistics are over solved runs; the first row counts them.
+    Statistics are over solved runs; the first row counts them (and the failed runs, those
+    without a result, when there are any).
     """
     groups = _by_label(records)
     labels = list(labels) if labels is not None else list(groups)
-    rows = [
-        ["solved runs"]
-        + [
-            f"{sum(r.solved for r in groups.get(lb, []))}/{len(groups.get(lb, []))}"
-            for lb in labels
-        ]
-    ]
+    rows = [["solved runs", *(_solved(groups.get(lb, [])) for lb in labels)]]
     for metric in METRICS:
         row = [_heading(metric)]
         for lb in labels:
@@ -105,13 +106,16 @@ def table3_markdown(
 
 
 def table4_markdown(records: Sequence[RunRecord], groups: Sequence[str] | None = None) -> str:
-    """Paper Table 4: per ablation group (rows) and metric (columns) ``mean ± std``."""
+    """Paper Table 4: per ablation group (rows) and metric (columns) ``mean ± std``.
+
+    The ``solved`` column counts solved runs (and failed ones, as in :func:`table2_markdown`).
+    """
     by = _by_label(records)
     groups = list(groups) if groups is not None else list(by)
     rows = []
     for i, g in enumerate(groups, start=1):
         runs = by.get(g, [])
-        row = [str(i), g, f"{sum(r.solved for r in runs)}/{len(runs)}"]
+        row = [str(i), g, _solved(runs)]
         for metric in METRICS:
             s = summarize(_values(runs, metric))
             row.append(f"{_fmt(s.mean)} ± {_fmt(s.std)}")
