@@ -31,8 +31,11 @@ from uav_env.guidance.mission import (
     Mission,
     MissionSource,
     RandomCitySource,
+    parse_random_city,
+    random_city_scene,
 )
 from uav_env.render import EnvView
+from uav_env.scenario import validate_scene
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import integrate, saturate_norm
 from uav_env.sim.sensing import Sensing, lidar_directions, sense
@@ -157,8 +160,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                                           render_mode="rgb_array")
     ```
 
-    * ``scenario``: a shipped scene name, a scene file path, a :class:`Scene`, or
-      ``"random_city"`` (a seeded city per reset, from a pool: the ``mission`` group).
+    * ``scenario``: a shipped scene name, a scene file path, a :class:`Scene` (validated as
+      a scene file is), ``"random_city"`` (a seeded city per reset, from a pool: the
+      ``mission`` group), ``"random_city:SEED"`` (that generated city) or
+      ``"random_city:A-B"`` (the pool of cities A … B).
     * ``num_uavs``: number of follower UAVs N ≥ 1 (default 5).
     * ``formation``: ``"v"``, ``"line"``, ``"wedge"`` or ``"diamond"``; ``None`` keeps the
       scene's formation when its N matches, else ``"v"``. ``spacing``: slot spacing, m.
@@ -292,12 +297,20 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         path: npt.ArrayLike | None,
         planner: Planner | None,
     ) -> MissionSource:
-        if isinstance(scenario, str) and scenario == RANDOM_CITY:
+        seeds = parse_random_city(scenario) if isinstance(scenario, str) else None
+        if (isinstance(scenario, str) and scenario == RANDOM_CITY) or (
+            seeds is not None and seeds[0] != seeds[1]
+        ):
             if path is not None:
                 raise ValueError("path: an explicit path needs a fixed scene, not 'random_city'")
+            if seeds is not None:  # random_city:A-B: the pool of cities A..B
+                pool = {"pool_seed": seeds[0], "pool_size": seeds[1] - seeds[0] + 1}
+                self.config = override(self.config, {"mission": pool}, where="scenario: ")
             return RandomCitySource(self.config, planner=planner)
-        if isinstance(scenario, Scene):
-            scene = scenario
+        if seeds is not None:  # random_city:SEED: that one city
+            scene = random_city_scene(seeds[0])
+        elif isinstance(scenario, Scene):
+            scene = validate_scene(scenario)
         elif isinstance(scenario, (str, os.PathLike)):
             from uav_env.scenario.io import get_scene
 

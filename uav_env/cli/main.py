@@ -2,6 +2,7 @@
 
     uav-formation config --dump [...]              # uav_env.cli.config
     uav-formation demo [...]                       # uav_env.cli.demo
+    uav-formation fly [...]                        # uav_env.cli.fly
     uav-formation plan [...]                       # uav_env.cli.plan
     uav-formation experiment planners|ablation ... # uav_env.cli.experiment
     uav-formation bench-world|bench-planners|bench-env [...]   # scripts/bench_*.py
@@ -21,6 +22,7 @@ from pathlib import Path
 COMMANDS = {
     "config": "uav_env.cli.config",
     "demo": "uav_env.cli.demo",
+    "fly": "uav_env.cli.fly",
     "plan": "uav_env.cli.plan",
     "experiment": "uav_env.cli.experiment",
 }

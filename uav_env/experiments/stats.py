@@ -64,4 +64,28 @@ def welch_p_value(a: Iterable[float], b: Iterable[float]) -> float:
     return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
 
-__all__ = ["CONFIDENCE", "Summary", "summarize", "welch_p_value"]
+def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> tuple[float, float]:
+    """The Wilson score interval of a success rate ``successes / n``.
+
+    ``(p̂ + z²/2n ± z √(p̂(1−p̂)/n + z²/4n²)) / (1 + z²/n)`` with ``z`` the two-sided normal
+    quantile: unlike p̂ ± z·se it stays inside [0, 1] and is not empty at 0 or n successes.
+    ``(nan, nan)`` when ``n = 0``.
+
+    Raises:
+        ValueError: ``successes`` outside ``[0, n]`` or ``confidence`` outside (0, 1).
+    """
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence: must be in (0, 1), got {confidence}")
+    if n < 0 or not 0 <= successes <= n:
+        raise ValueError(f"successes: must be in [0, n = {n}], got {successes}")
+    if n == 0:
+        return math.nan, math.nan
+    z = float(stats.norm.ppf(0.5 + 0.5 * confidence))
+    p = successes / n
+    den = 1.0 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+__all__ = ["CONFIDENCE", "Summary", "summarize", "welch_p_value", "wilson_interval"]

@@ -312,6 +312,56 @@ class FixedSceneSource:
 _CITY_SCENES: dict[int, Scene] = {}
 
 
+def parse_random_city(spec: str) -> tuple[int, int] | None:
+    """The seed range of a ``random_city:SEED`` or ``random_city:A-B`` scenario name.
+
+    Args:
+        spec: a scenario name.
+
+    Returns:
+        ``(first, last)`` seeds (inclusive; equal for one city), or ``None`` when ``spec``
+        is not of the form ``random_city:...`` (plain ``"random_city"`` included).
+
+    Raises:
+        ValueError: ``random_city:`` followed by something that is not a seed ≥ 0 or a range
+            ``A-B`` with ``0 ≤ A ≤ B`` (names the spec).
+    """
+    prefix = f"{RANDOM_CITY}:"
+    if not spec.startswith(prefix):
+        return None
+    body = spec[len(prefix) :]
+    first, dash, last = body.partition("-")
+    try:
+        a = int(first)
+        b = int(last) if dash else a
+    except ValueError:
+        raise ValueError(
+            f"scenario {spec!r}: expected random_city:SEED or random_city:A-B (seeds ≥ 0)"
+        ) from None
+    if a < 0 or b < a or (dash and not last.strip()):
+        raise ValueError(
+            f"scenario {spec!r}: expected random_city:SEED or random_city:A-B with 0 ≤ A ≤ B"
+        )
+    return a, b
+
+
+def expand_scenarios(specs: list[str]) -> list[str]:
+    """Scenario names with every ``random_city:A-B`` range expanded into its cities
+    (``random_city:A`` … ``random_city:B``); other names are kept as given.
+
+    Raises:
+        ValueError: a bad ``random_city:`` range (from :func:`parse_random_city`).
+    """
+    out: list[str] = []
+    for spec in specs:
+        seeds = parse_random_city(spec)
+        if seeds is None or seeds[0] == seeds[1]:
+            out.append(spec)
+        else:
+            out.extend(f"{RANDOM_CITY}:{k}" for k in range(seeds[0], seeds[1] + 1))
+    return out
+
+
 def random_city_scene(seed: int) -> Scene:
     """The random city of ``seed`` (memoised for the process)."""
     scene = _CITY_SCENES.get(seed)
@@ -418,7 +468,9 @@ __all__ = [
     "MissionSource",
     "PathCache",
     "RandomCitySource",
+    "expand_scenarios",
     "mission_budget",
+    "parse_random_city",
     "path_cache",
     "plan_global_path",
     "plan_key",
