@@ -153,13 +153,12 @@ class HierarchicalController:
         u, eta, weights, modes = self.control(obs, idx)
         self._modes[idx] = modes
         self._record(idx, eta, weights)
-        u_max = self.config.dynamics.u_max
-        act = saturate_norm(u, u_max) / u_max
-        bad = ~np.all(np.isfinite(act), axis=1)
+        bad = ~np.all(np.isfinite(u), axis=1)
         if bad.any():
-            raise RuntimeError(
-                f"{self.name}: non-finite action for agent {names[int(bad.argmax())]!r}"
-            )
+            agent = names[int(bad.argmax())]
+            raise RuntimeError(f"{self.name}: non-finite action for agent {agent!r}")
+        u_max = self.config.dynamics.u_max
+        act = saturate_norm(u, u_max, check=False) / u_max
         return {a: act[k].astype(np.float32) for k, a in enumerate(names)}
 
     def diagnostics(self) -> dict[str, FloatArray]:

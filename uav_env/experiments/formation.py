@@ -1,0 +1,322 @@
+"""The formation experiments of the paper: Table 7 (traditional vs improved APF), Table 8
+(groups A–H) and a generalisation run over generated cities.
+
+Each suite is a list of :class:`~uav_env.experiments.evaluation.EpisodeSpec` flown by
+:func:`~uav_env.experiments.evaluation.evaluate` (streamed to ``episodes.csv``, resumable),
+then summarised beside the paper's printed numbers:
+
+* :func:`table7` — ``paper_urban``, 5 UAVs, the traditional APF against the improved
+  controller (``table7.md``);
+* :func:`table8` — ``paper_urban`` groups A standard, B/C initial y +5 / −5 m, D/E obstacle
+  speed ×0.7 / ×1.3, F/G/H 3 / 7 / 9 UAVs (``table8.md``);
+* :func:`generalisation` — ``random_city:A-B`` cities, success rate with its Wilson interval,
+  the failures classified (``generalisation.md``).
+
+Policies come as factories from the caller (the CLI passes :mod:`baselines`' ones), so this
+module imports no policy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uav_env.config import Config
+from uav_env.experiments.evaluation import EpisodeSpec, PolicyFactory, _number, evaluate
+from uav_env.experiments.runner import ProgressCallback
+from uav_env.experiments.stats import summarize, wilson_interval
+from uav_env.scenario.io import get_scene
+from uav_env.scenario.scene import Scene
+
+#: paper Table 7 (traditional APF, improved APF): the metrics it prints (no collision for
+#: either; the traditional APF trapped)
+PAPER_TABLE7 = {
+    "target_reached": (False, True),
+    "collisions": (0, 0),
+    "min_obstacle_distance": (0.1187, 1.9698),
+    "mean_formation_error": (6.9879, 4.1844),
+    "trapped": (True, False),
+    "max_oscillation": (0.0069, 0.0329),
+}
+#: paper Table 8: group -> (what, min UAV distance m, min obstacle distance m, average
+#: formation error m, average recovery time s, mode switches); zero collisions everywhere.
+#: Read from the extracted print, whose cells run together: F's recovery time is not
+#: legible (None).
+PAPER_TABLE8: dict[str, tuple[str, float, float, float, float | None, int]] = {
+    "A": ("standard", 0.5976, 1.8961, 4.15, 3.3, 4),
+    "B": ("initial y +5 m", 0.4223, 1.6595, 3.5799, 1.6, 4),
+    "C": ("initial y −5 m", 0.5271, 1.4794, 3.703, 0.9, 4),
+    "D": ("obstacle speed ×0.7", 0.6162, 1.8961, 3.4912, 0.5667, 18),
+    "E": ("obstacle speed ×1.3", 0.6162, 1.8961, 3.3274, 0.6, 4),
+    "F": ("3 UAVs", 0.8257, 2.1074, 3.6752, None, 4),
+    "G": ("7 UAVs", 0.3811, 1.0905, 3.5428, 0.8, 8),
+    "H": ("9 UAVs", 0.4169, 1.3338, 3.5908, 0.75, 4),
+}
+#: the shapes of the Table 8 groups with other formation sizes (docs/results/formation.md)
+GROUP_SHAPES = {3: "v", 7: "v", 9: "v"}
+
+TABLE7_METRICS = (
+    "success",
+    "target_reached",
+    "collisions",
+    "min_obstacle_distance",
+    "mean_formation_error",
+    "trapped",
+    "max_oscillation",
+    "flight_time",
+)
+TABLE8_METRICS = (
+    "success",
+    "collisions",
+    "min_uav_distance",
+    "min_obstacle_distance",
+    "mean_formation_error",
+    "recovery_time",
+    "mode_switches",
+    "flight_time",
+    "order_parameter",
+)
+
+
+def scaled_obstacle_speed(scene: Scene, factor: float) -> Scene:
+    """``scene`` with every dynamic obstacle's velocity multiplied by ``factor`` (and a name
+    that says so)."""
+    dynamic = tuple(
+        dataclasses.replace(
+            d, velocity=(factor * d.velocity[0], factor * d.velocity[1], factor * d.velocity[2])
+        )
+        for d in scene.dynamic
+    )
+    return dataclasses.replace(scene, name=f"{scene.name}×{factor:g}", dynamic=dynamic)
+
+
+def shifted_start(scene: Scene, num_uavs: int, dy: float) -> tuple[tuple[str, Any], ...]:
+    """The reset option placing the scene's formation start positions ``dy`` m off in y."""
+    if scene.formation.num_uavs != num_uavs:
+        raise ValueError(
+            f"shifted_start: the scene's formation has {scene.formation.num_uavs} UAVs, "
+            f"not {num_uavs}"
+        )
+    p = np.asarray(scene.formation.positions, dtype=np.float64) + np.array([0.0, dy, 0.0])
+    return (("positions", p.tolist()),)
+
+
+def table8_episodes(
+    seeds: int, scene_name: str = "paper_urban"
+) -> tuple[list[EpisodeSpec], dict[str, Scene]]:
+    """The episodes of Table 8's groups A–H (``seeds`` each) and the scenes they fly."""
+    scene = get_scene(scene_name)
+    n0 = scene.formation.num_uavs
+    slow, fast = scaled_obstacle_speed(scene, 0.7), scaled_obstacle_speed(scene, 1.3)
+    scenes = {slow.name: slow, fast.name: fast}
+    eps: list[EpisodeSpec] = []
+    for s in range(seeds):
+        eps += [
+            EpisodeSpec(scene_name, s, n0, label="A"),
+            EpisodeSpec(scene_name, s, n0, label="B", options=shifted_start(scene, n0, 5.0)),
+            EpisodeSpec(scene_name, s, n0, label="C", options=shifted_start(scene, n0, -5.0)),
+            EpisodeSpec(slow.name, s, n0, label="D"),
+            EpisodeSpec(fast.name, s, n0, label="E"),
+            EpisodeSpec(scene_name, s, 3, formation=GROUP_SHAPES[3], label="F"),
+            EpisodeSpec(scene_name, s, 7, formation=GROUP_SHAPES[7], label="G"),
+            EpisodeSpec(scene_name, s, 9, formation=GROUP_SHAPES[9], label="H"),
+        ]
+    return eps, scenes
+
+
+def _cell(values: Sequence[str], metric: str) -> str:
+    """Mean (± half the 95 % interval) of a metric over episodes; booleans as counts."""
+    if metric in ("success", "target_reached", "trapped"):
+        yes = sum(v == "True" for v in values)
+        return f"{yes}/{len(values)}"
+    s = summarize(_number(v) for v in values)
+    if s.n == 0:
+        return "–"
+    if s.n == 1 or not math.isfinite(s.ci_high):
+        return f"{s.mean:.3g}"
+    return f"{s.mean:.3g} ± {s.ci_high - s.mean:.2g}"
+
+
+def _paper(value: Any) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return f"{value:g}"
+
+
+def table7_markdown(rows: Mapping[str, Sequence[Mapping[str, str]]]) -> str:
+    """Table 7: each policy's episodes (mean ± half the 95 % interval; counts of yes) beside
+    the paper's traditional / improved APF."""
+    names = list(rows)
+    head = ["metric", *names, "paper: traditional APF", "paper: improved APF"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for m in TABLE7_METRICS:
+        cells = [_cell([r.get(m, "") for r in rows[n] if not r.get("failure")], m) for n in names]
+        paper = PAPER_TABLE7.get(m, (None, None))
+        lines.append(f"| {m} | " + " | ".join([*cells, _paper(paper[0]), _paper(paper[1])]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def table8_markdown(rows: Sequence[Mapping[str, str]]) -> str:
+    """Table 8: one row per group (mean ± half the 95 % interval over its episodes; counts
+    of successes), the paper's standard-group figures in the last columns."""
+    groups: dict[str, list[Mapping[str, str]]] = {}
+    for r in rows:
+        if not r.get("failure"):
+            groups.setdefault(r["label"], []).append(r)
+    head = ["group", "what", *TABLE8_METRICS, "failed runs"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for g, (what, *_paper_vals) in PAPER_TABLE8.items():
+        ran = groups.get(g, [])
+        failed = sum(1 for r in rows if r["label"] == g and r.get("failure"))
+        cells = [_cell([r.get(m, "") for r in ran], m) for m in TABLE8_METRICS]
+        lines.append(f"| {g} | {what} | " + " | ".join(cells) + f" | {failed} |")
+    paper_head = ["group", "min UAV distance m", "min obstacle distance m",
+                  "average formation error m", "recovery time s", "mode switches"]  # fmt: skip
+    lines += ["", "The paper's Table 8 (zero collisions in every group):", "",
+              "| " + " | ".join(paper_head) + " |", "|" + "---|" * len(paper_head)]  # fmt: skip
+    for g, (_, *vals) in PAPER_TABLE8.items():
+        lines.append(f"| {g} | " + " | ".join(_paper(v) for v in vals) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def classify_failure(row: Mapping[str, str]) -> str:
+    """Why an episode did not succeed, from its row: a crash of the run, a collision, a
+    trapped formation, or the time limit."""
+    if row.get("failure"):
+        return f"run failed: {row['failure']}"
+    if row.get("success") == "True":
+        return "success"
+    if _number(row.get("uav_collisions", "")) > 0:
+        return "collision between UAVs"
+    if _number(row.get("obstacle_collisions", "")) > 0:
+        return "collision with an obstacle"
+    if row.get("trapped") == "True":
+        return "trapped (no progress toward the goal)"
+    if row.get("target_reached") == "True":
+        return "reached with a collision"
+    return "time limit (not at the goal in max_cycles)"
+
+
+def generalisation_markdown(rows: Sequence[Mapping[str, str]]) -> str:
+    """Success rate over the cities with its Wilson 95 % interval and every failure
+    classified."""
+    ran = [r for r in rows if not r.get("failure")]
+    wins = sum(r.get("success") == "True" for r in ran)
+    lo, hi = wilson_interval(wins, len(ran)) if ran else (math.nan, math.nan)
+    lines = [
+        f"success: **{wins}/{len(ran)}** = {100 * wins / max(len(ran), 1):.1f} % "
+        f"(Wilson 95 % [{100 * lo:.1f}, {100 * hi:.1f}] %), "
+        f"{len(rows) - len(ran)} runs failed (crash or timeout)",
+        "",
+        "| scenario | seed | why | collisions | min obstacle distance m | flight time s |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r.get("success") == "True":
+            continue
+        lines.append(
+            f"| {r['scenario']} | {r['seed']} | {classify_failure(r)} | {r.get('collisions', '')} "
+            f"| {r.get('min_obstacle_distance', '')} | {r.get('flight_time', '')} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def table7(
+    policies: Mapping[str, PolicyFactory],
+    seeds: int,
+    out_dir: str | Path,
+    *,
+    config: Config | None = None,
+    processes: int = 2,
+    resume: bool = False,
+    run_timeout: float | None = None,
+    progress: ProgressCallback | None = None,
+    scene_name: str = "paper_urban",
+) -> dict[str, list[dict[str, str]]]:
+    """Table 7: every policy on ``scene_name`` with its formation, ``seeds`` episodes each,
+    into ``out_dir/<policy>/``; ``table7.md`` in ``out_dir``."""
+    out = Path(out_dir)
+    n0 = get_scene(scene_name).formation.num_uavs
+    rows = {}
+    for name, factory in policies.items():
+        eps = [EpisodeSpec(scene_name, s, n0, label=name) for s in range(seeds)]
+        rows[name] = evaluate(
+            name, factory, eps, config=config, processes=processes, out_dir=out / name,
+            resume=resume, run_timeout=run_timeout, progress=progress,
+        )  # fmt: skip
+    (out / "table7.md").write_text(table7_markdown(rows), encoding="utf-8")
+    return rows
+
+
+def table8(
+    policy: str,
+    factory: PolicyFactory,
+    seeds: int,
+    out_dir: str | Path,
+    *,
+    config: Config | None = None,
+    processes: int = 2,
+    resume: bool = False,
+    run_timeout: float | None = None,
+    progress: ProgressCallback | None = None,
+) -> list[dict[str, str]]:
+    """Table 8's groups A–H with ``policy``, ``seeds`` episodes each; ``table8.md``."""
+    eps, scenes = table8_episodes(seeds)
+    rows = evaluate(
+        policy, factory, eps, config=config, scenes=scenes, processes=processes,
+        out_dir=out_dir, resume=resume, run_timeout=run_timeout, progress=progress,
+        definition={"suite": "table8", "shapes": GROUP_SHAPES},
+    )  # fmt: skip
+    (Path(out_dir) / "table8.md").write_text(table8_markdown(rows), encoding="utf-8")
+    return rows
+
+
+def generalisation(
+    policy: str,
+    factory: PolicyFactory,
+    cities: Sequence[int],
+    out_dir: str | Path,
+    *,
+    num_uavs: int = 5,
+    config: Config | None = None,
+    processes: int = 2,
+    resume: bool = False,
+    run_timeout: float | None = None,
+    progress: ProgressCallback | None = None,
+) -> list[dict[str, str]]:
+    """``policy`` on ``random_city:k`` for every k of ``cities`` (seed k), one episode each;
+    ``generalisation.md``."""
+    eps = [EpisodeSpec(f"random_city:{k}", k, num_uavs, label="random_city") for k in cities]
+    rows = evaluate(
+        policy, factory, eps, config=config, processes=processes, out_dir=out_dir,
+        resume=resume, run_timeout=run_timeout, progress=progress,
+        definition={"suite": "generalisation"},
+    )  # fmt: skip
+    (Path(out_dir) / "generalisation.md").write_text(
+        generalisation_markdown(rows), encoding="utf-8"
+    )
+    return rows
+
+
+__all__ = [
+    "GROUP_SHAPES",
+    "PAPER_TABLE7",
+    "PAPER_TABLE8",
+    "classify_failure",
+    "generalisation",
+    "generalisation_markdown",
+    "scaled_obstacle_speed",
+    "shifted_start",
+    "table7",
+    "table7_markdown",
+    "table8",
+    "table8_episodes",
+    "table8_markdown",
+]
