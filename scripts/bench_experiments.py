@@ -3,10 +3,10 @@
 ``overhead`` (the default) runs the same planner tasks through
 :func:`uav_env.experiments.runner.run_tasks` without a table of record and with one
 (``runs.csv`` + ``paths.jsonl``, each row appended and flushed as it finishes), alternating,
-``--repeats`` times each, and prints the median wall times and their difference. As wall
-times on a shared machine scatter by more than the effect, it also times the appends alone
-(the parent's whole extra work per row, with the real rows of the run) and prints them as a
-fraction of the median run.
+``--repeats`` times each, and prints the median wall times and their difference. Streaming
+is work of the parent process only, and wall times on a shared machine scatter by more than
+the effect, so it also prints the parent's CPU time in each mode, their difference as a
+fraction of the runs' planning time, and the appends alone (timed on the run's real rows).
 
 ``resume`` is the check of issue 13: an uninterrupted ``uav-formation experiment planners``
 run, then the same run killed with SIGKILL after ``--kill-after`` seconds and resumed with
@@ -50,17 +50,20 @@ from uav_env.planning import make_planner
 from uav_env.scenario.io import get_scene
 
 
-def _run(tasks: list[RunTask], processes: int, folder: Path | None) -> tuple[float, list[Row]]:
+def _run(
+    tasks: list[RunTask], processes: int, folder: Path | None
+) -> tuple[float, float, list[Row]]:
+    """(wall s, this process's CPU s, rows) of one run of ``tasks``."""
     table = None
     if folder is not None:
         shutil.rmtree(folder, ignore_errors=True)
         table = runs_table(folder)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rows = run_tasks(
         tasks, run_row, key=task_key, failed=failed_row, describe=describe, table=table,
         processes=processes,
     )  # fmt: skip
-    return time.perf_counter() - t0, rows
+    return time.perf_counter() - t0, time.process_time() - c0, rows
 
 
 def _append_seconds(rows: list[Row], folder: Path, repeats: int = 5) -> float:
@@ -88,27 +91,34 @@ def overhead(args: argparse.Namespace) -> None:
         f"{args.iterations} iterations, {args.processes} processes, {args.repeats} repeats"
     )
     walls: dict[str, list[float]] = {"no table": [], "streamed": []}
+    cpus: dict[str, list[float]] = {"no table": [], "streamed": []}
     rows: list[Row] = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "run"
         for _ in range(args.repeats):
-            walls["no table"].append(_run(tasks, args.processes, None)[0])
-            wall, rows = _run(tasks, args.processes, folder)
-            walls["streamed"].append(wall)
+            for mode, where in (("no table", None), ("streamed", folder)):
+                wall, cpu, rows = _run(tasks, args.processes, where)
+                walls[mode].append(wall)
+                cpus[mode].append(cpu)
         per_row = _append_seconds(rows, Path(tmp) / "append")
         size = (folder / "runs.csv").stat().st_size + (folder / "paths.jsonl").stat().st_size
     base = statistics.median(walls["no table"])
-    run_s = statistics.median(float(r.values["time"]) for r in rows)
-    print(f"{'mode':<10} {'median wall s':>13} {'min s':>7} {'max s':>7} {'vs no table':>11}")
+    runs_s = sum(float(r.values["time"]) for r in rows)  # the workers' planning time, s
+    print(
+        f"{'mode':<10} {'median wall s':>13} {'min s':>7} {'max s':>7} {'vs no table':>11} "
+        f"{'parent cpu s':>12}"
+    )
     for mode, xs in walls.items():
         med = statistics.median(xs)
         print(
             f"{mode:<10} {med:>13.2f} {min(xs):>7.2f} {max(xs):>7.2f} "
-            f"{100 * (med / base - 1):>+10.1f}%"
+            f"{100 * (med / base - 1):>+10.1f}% {statistics.median(cpus[mode]):>12.3f}"
         )
+    extra = statistics.median(cpus["streamed"]) - statistics.median(cpus["no table"])
     print(
-        f"append per row {1e6 * per_row:.0f} µs (median run {run_s:.3f} s: "
-        f"{100 * per_row / run_s:.3f} %); {size / len(rows) / 1024:.1f} KiB on disk per row"
+        f"streaming costs the parent {1e3 * extra:+.1f} ms of CPU per experiment "
+        f"({100 * extra / runs_s:+.3f} % of the {runs_s:.1f} s the runs planned); one append "
+        f"alone {1e6 * per_row:.0f} µs, {size / len(rows) / 1024:.1f} KiB on disk per row"
     )
 
 

@@ -107,7 +107,7 @@ def test_rows_must_fit_the_header(tmp_path: Path) -> None:
             append(Row({"name": "a", "seed": 0, "value": 1, "extra": 2}))
         with pytest.raises(ValueError, match="column 'failure': line breaks are not allowed"):
             append(Row({"name": "a", "seed": 0, "value": 1, "failure": "two\nlines"}))
-        with pytest.raises(TypeError, match="cannot store object in the arrays log"):
+        with pytest.raises(TypeError, match="cannot store object arrays in the arrays log"):
             append(_row(0, x=np.array([object()])))
     assert table.read() == []  # nothing half-written
 

@@ -8,6 +8,7 @@ checking them on resume. Nothing here starts a process.
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import csv
 import datetime
@@ -50,7 +51,8 @@ class RecordTable:
         path: the CSV file.
         columns: the header, in order.
         key: the columns that identify a run (a task's key is these values as strings).
-        arrays_path: the JSON-lines file of per-run arrays (``None``: rows carry none).
+        arrays_path: the JSON-lines file of per-run arrays, one line per run with each
+            numeric array's dtype, shape and bytes in base64 (``None``: rows carry none).
 
     Raises:
         ValueError: ``key`` names a column not in ``columns``.
@@ -111,7 +113,7 @@ class RecordTable:
                 try:
                     entry = json.loads(line)
                     k, arrays = tuple(entry["key"]), _decode_arrays(entry["arrays"])
-                except (ValueError, KeyError, TypeError) as exc:
+                except (ValueError, KeyError, TypeError) as exc:  # binascii.Error too
                     raise ValueError(f"{self.arrays_path}: line {n}: {exc}") from None
                 if k in index:  # the last entry of a key wins (a re-run after a kill)
                     i = index[k]
@@ -145,8 +147,9 @@ class RecordTable:
             def append(row: Row) -> Row:
                 stored = self._stored(row)
                 if log is not None and row.arrays:
-                    entry = {"key": self.key_of(stored.values), "arrays": stored.arrays}
-                    log.write(json.dumps(entry, default=_encode_array) + "\n")
+                    arrays = {name: _encode_array(a) for name, a in stored.arrays.items()}
+                    entry = {"key": self.key_of(stored.values), "arrays": arrays}
+                    log.write(json.dumps(entry) + "\n")
                     log.flush()
                 fh.write(_csv_line([stored.values[c] for c in self.columns]))
                 fh.flush()
@@ -191,17 +194,21 @@ def _csv_line(values: Iterable[Any]) -> str:
     return buf.getvalue()
 
 
-def _encode_array(a: Any) -> Any:
-    if isinstance(a, np.ndarray):
-        return {"dtype": str(a.dtype), "shape": list(a.shape), "data": a.ravel().tolist()}
-    raise TypeError(f"cannot store {type(a).__name__} in the arrays log")
+def _encode_array(a: np.ndarray) -> dict[str, Any]:
+    """A numeric array as JSON: dtype, shape and its bytes in base64 (exact and compact)."""
+    if a.dtype.kind not in "biufc":
+        raise TypeError(f"cannot store {a.dtype} arrays in the arrays log (numbers only)")
+    data = base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
+    return {"dtype": a.dtype.str, "shape": list(a.shape), "base64": data}
 
 
 def _decode_arrays(raw: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    return {
-        str(name): np.asarray(a["data"], dtype=np.dtype(a["dtype"])).reshape(a["shape"])
-        for name, a in raw.items()
-    }
+    out = {}
+    for name, a in raw.items():
+        data = base64.b64decode(a["base64"], validate=True)
+        array = np.frombuffer(data, dtype=np.dtype(a["dtype"])).reshape(a["shape"])
+        out[str(name)] = array.copy()  # writable, like the array that was stored
+    return out
 
 
 # -------------------------------------------------------------------------------- run folder
