@@ -682,15 +682,19 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         goal = np.asarray(self._mission.scene.goal, dtype=np.float64)
         return encode_observations(
             self.layout, self._p, self._v, e_p, self._v - leader.v, leader.p, leader.v,
-            leader.local_target, self.path_points(), goal,
+            leader.local_target, self.path_points(sensed.min_obstacle), goal,
             sensed.points[:n, :k], sensed.velocity[:n, :k], sensed.mask[:n, :k], self._alive,
             sensed.lidar, self.observation_scale, off_diagonal=self._off_diagonal, check=False,
         )  # fmt: skip
 
-    def path_points(self) -> FloatArray:
+    def path_points(self, clearance: FloatArray | None = None) -> FloatArray:
         """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
         is flying: from ``env.path_window`` behind the leader's nearest point to its local
         target, m (:meth:`~uav_env.guidance.leader.GlobalPath.nearest_reachable_points`).
+
+        Args:
+            clearance: optional (N,) sensed obstacle distances of the UAVs, m: segments
+                shorter than them need no line-of-sight query.
 
         Raises:
             RuntimeError: before :meth:`reset`.
@@ -701,7 +705,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         s0 = leader.arc_position
         window = (s0 - self.config.env.path_window, s0 + self.config.leader.ds_max)
         assert self._mission is not None
-        return leader.path.nearest_reachable_points(self._p, window, self._mission.world)
+        return leader.path.nearest_reachable_points(
+            self._p, window, self._mission.world, clearance=clearance
+        )
 
     @staticmethod
     def _infos(e_norm: FloatArray, sensed: Sensing, *, truncated: bool) -> list[dict[str, Any]]:

@@ -10,19 +10,25 @@ import pytest
 from uav_env.cli import demo, main
 
 
-def test_demo_writes_pictures_summary_and_config(tmp_path: Path) -> None:
-    overrides = tmp_path / "small.yaml"
-    overrides.write_text("planner:\n  n_max: 1500\n")
+def test_demo_flies_and_writes_its_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # a short budget: the flight stops at 200 steps (10 s) short of the goal, exit status 1
     out = tmp_path / "demo"
-    assert demo.main(["--config", str(overrides), "--out", str(out)]) == 0
-    for name in ("scene_top.png", "scene_3d.png", "summary.json", "config.yaml"):
+    argv = ["--set", "env.max_cycles=200", "--gif-every", "50"]
+    assert demo.main([*argv, "--out", str(out)]) == 1
+    names = ("summary.json", "summary.md", "trajectory.csv", "trajectory.npz", "path.csv",
+             "trajectories_top.png", "modes.png", "weights.png", "flight.gif",
+             "config.yaml")  # fmt: skip
+    for name in names:
         assert (out / name).stat().st_size > 0, name
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["scene"] == "paper_urban"
-    assert summary["straight_line_blocked"] is True
-    assert summary["obstacles"]["dynamic_cylinder"] == 2
-    assert 0.0 < summary["free_space_fraction"] < 1.0
-    assert "n_max: 1500" in (out / "config.yaml").read_text()
+    assert summary["scenario"] == "paper_urban" and summary["num_uavs"] == 5
+    assert summary["success"] is False and summary["sim_time_s"] == pytest.approx(10.0)
+    assert summary["path_length_m"] > 143.0  # the straight line is blocked
+    assert "max_cycles: 200" in (out / "config.yaml").read_text()
+    printed = capsys.readouterr().out
+    assert "scene paper_urban" in printed and "| average formation error |" in printed
 
 
 def test_cli_dispatches_and_rejects_unknown_commands(capsys: pytest.CaptureFixture[str]) -> None:
@@ -77,12 +83,14 @@ def test_bench_planners_bad_arguments_are_usage_errors(
     assert exc.value.code == 2 and message in capsys.readouterr().err
 
 
-def test_demo_rerun_without_a_path_removes_the_earlier_path(tmp_path: Path) -> None:
+def test_demo_rerun_without_a_path_removes_the_earlier_files(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "demo"
-    assert demo.main(["--out", str(out)]) == 0  # the paper's 7000 iterations: solved
-    assert (out / "path.csv").is_file()
-    none = tmp_path / "none.yaml"
-    none.write_text("planner:\n  n_max: 0\n")
-    demo.main(["--config", str(none), "--out", str(out)])
-    assert not (out / "path.csv").exists()
-    assert json.loads((out / "summary.json").read_text())["plan"]["solved"] is False
+    argv = ["--set", "env.max_cycles=20", "--gif-every", "0", "--out", str(out)]
+    assert demo.main(argv) == 1
+    assert (out / "path.csv").is_file() and (out / "summary.json").is_file()
+    assert demo.main([*argv, "--set", "planner.n_max=0"]) == 1  # no path: an error, exit 1
+    assert "error: scene 'paper_urban'" in capsys.readouterr().err
+    assert not (out / "path.csv").exists() and not (out / "summary.json").exists()
+    assert (out / "config.yaml").is_file()

@@ -342,7 +342,20 @@ def test_unchecked_encoding_equals_the_validated_one(n: int) -> None:
         if trial % 2:
             args["local_target"] = rng.normal(size=(n, 3))
         want = encode_observations(layout, **args)
-        got = encode_observations(layout, **args, off_diagonal=~np.eye(n, dtype=bool), check=False)
+        # unchecked input comes nearest first, valid within r_u before the rest (the world's
+        # order): sort it so
+        rel = args["obs_points"] - args["p"][:, None, :]
+        dist = np.linalg.norm(rel, axis=2)
+        key = np.where(args["obs_mask"] & (dist <= SCALE.sensing_radius), dist, np.inf)
+        order = key.argsort(axis=1, kind="stable")
+        rows = np.arange(n)[:, None]
+        srt = {
+            **args,
+            "obs_points": args["obs_points"][rows, order],
+            "obs_vel": args["obs_vel"][rows, order],
+            "obs_mask": np.isfinite(key[rows, order]),
+        }
+        got = encode_observations(layout, **srt, off_diagonal=~np.eye(n, dtype=bool), check=False)
         assert got.dtype == np.float32
         np.testing.assert_array_equal(got, want)
         # the validated encoder drops non-finite obstacle entries; the same points masked

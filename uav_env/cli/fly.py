@@ -28,8 +28,17 @@ import numpy as np
 from uav_env.config import Config, load_config, override, parse_set_items, save_config
 from uav_env.env import UAVFormationEnv
 from uav_env.experiments.evaluation import EpisodeResult, run_episode
+from uav_env.experiments.store import prepare_output_dir
 from uav_env.guidance.mission import parse_random_city
 from uav_env.task.recording import save_trajectory_csv, save_trajectory_npz, write_video
+
+#: every file :func:`fly_mission` writes (an earlier run's are removed first)
+OUTPUTS = (
+    "summary.json", "summary.md", "trajectory.csv", "trajectory.npz", "diagnostics.npz",
+    "path.csv", "flight.gif", "flight.mp4", "config.yaml", "trajectories_top.png",
+    "trajectories_3d.png", "safety_distances.png", "formation_error.png", "speeds_order.png",
+    "modes.png", "weights.png",
+)  # fmt: skip
 
 #: metrics of the printed table: (summary key, heading, unit)
 TABLE = (
@@ -137,11 +146,15 @@ def fly_mission(
 
     Returns:
         The episode's result (its summary's ``wall_time_s`` excludes the frame captures).
+
+    Raises:
+        RuntimeError: no global path was found for the scenario (nothing but the config is
+            written then, and an earlier run's files are gone).
     """
     from baselines import POLICIES
     from uav_env.experiments.formation_plots import plot_flight
 
-    out.mkdir(parents=True, exist_ok=True)
+    prepare_output_dir(out, OUTPUTS)
     save_config(config, out / "config.yaml")
     env = UAVFormationEnv(
         scenario, num_uavs, formation=formation, config=config,
@@ -224,10 +237,14 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         ap.error(str(exc))
     out = Path(args.out)
-    result = fly_mission(
-        args.scenario, args.num_uavs, args.policy, cfg, out, seed=args.seed,
-        formation=args.formation, gif_every=args.gif_every,
-    )  # fmt: skip
+    try:
+        result = fly_mission(
+            args.scenario, args.num_uavs, args.policy, cfg, out, seed=args.seed,
+            formation=args.formation, gif_every=args.gif_every,
+        )  # fmt: skip
+    except RuntimeError as exc:  # no global path
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     print(f"{args.policy} on {args.scenario}, {args.num_uavs} UAVs, seed {args.seed}")
     print(metric_table(result.summary))
     print(f"wrote {out}/")

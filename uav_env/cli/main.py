@@ -4,7 +4,9 @@
     uav-formation demo [...]                       # uav_env.cli.demo
     uav-formation fly [...]                        # uav_env.cli.fly
     uav-formation plan [...]                       # uav_env.cli.plan
-    uav-formation experiment planners|ablation ... # uav_env.cli.experiment
+    uav-formation experiment planners|ablation|report ...   # uav_env.cli.experiment
+    uav-formation experiment formation table7|table8|generalisation ...   # uav_env.cli.formation
+    uav-formation evaluate [...]                   # uav_env.cli.evaluate
     uav-formation bench-world|bench-planners|bench-env [...]   # scripts/bench_*.py
 
 Each subcommand forwards its remaining arguments to its module's ``main``; ``--help`` works
@@ -23,6 +25,7 @@ COMMANDS = {
     "config": "uav_env.cli.config",
     "demo": "uav_env.cli.demo",
     "fly": "uav_env.cli.fly",
+    "evaluate": "uav_env.cli.evaluate",
     "plan": "uav_env.cli.plan",
     "experiment": "uav_env.cli.experiment",
 }
@@ -53,7 +56,11 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         globs = runpy.run_path(str(script), run_name="uav_formation_bench")
         return int(globs["main"]() or 0)
-    module = importlib.import_module(COMMANDS[args[0]])
+    if args[0] == "experiment" and args[1:2] == ["formation"]:
+        sys.argv = ["uav-formation experiment formation", *args[2:]]
+        module = importlib.import_module("uav_env.cli.formation")
+    else:
+        module = importlib.import_module(COMMANDS[args[0]])
     status = module.main()  # each command's argparse reads the sys.argv set above
     return int(status or 0)
 

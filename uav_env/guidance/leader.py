@@ -164,6 +164,7 @@ class GlobalPath:
         s_range: tuple[float, float],
         world: SegmentChecker,
         *,
+        clearance: FloatArray | None = None,
         spacing: float = 1.0,
     ) -> FloatArray:
         """Each point's nearest path point *in line of sight* within the arc window.
@@ -178,13 +179,22 @@ class GlobalPath:
             points: (M, 3) finite query points, m.
             s_range: ``(s_lo, s_hi)`` arc-length window, m.
             world: what answers ``segments_free(a, b, margin)`` (the collision world).
+            clearance: optional (M,) distance of each point to the nearest obstacle, m: a
+                segment shorter than it lies in an obstacle-free ball and needs no query.
             spacing: arc-length step of the fallback candidates, m, > 0.
 
         Returns:
             (M, 3) path points, m.
         """
         near = self._project(points, s_range)[1]
-        free = world.segments_free(points, near, 0.0)
+        if clearance is None:
+            free = world.segments_free(points, near, 0.0)
+        else:
+            d = near - points
+            free = np.sqrt(np.add.reduce(d * d, axis=1)) < clearance
+            if not free.all():
+                ask = ~free
+                free[ask] = world.segments_free(points[ask], near[ask], 0.0)
         if free.all():
             return near
         lo = min(max(s_range[0], 0.0), self._length)

@@ -360,8 +360,8 @@ def encode_observations(
         local_target: (3,) or (N, 3) local target, m.
         path_point: (3,) or (N, 3) each UAV's nearest path point, m.
         goal: (3,) mission goal, m.
-        obs_points: (N, K, 3) sensed obstacle points, nearest first, m (NaN where masked);
-            K ≥ the layout's obstacle and range slots for all of them to be filled.
+        obs_points: (N, K, 3) sensed obstacle points, m (NaN where masked); the slots take
+            the nearest ones (K ≥ the layout's obstacle and range slots fills them all).
         obs_vel: (N, K, 3) obstacle velocities, m/s.
         obs_mask: (N, K) bool, True where valid; points beyond ``scale.sensing_radius`` are
             masked out here too.
@@ -369,9 +369,11 @@ def encode_observations(
         lidar: (N, n_lidar) hit fractions in [0, 1], or None when ``layout.n_lidar == 0``.
         scale: normalisation (``scale.comm_range`` is the neighbour range).
         off_diagonal: the (N, N) ``~eye`` mask, if the caller keeps one.
-        check: validate the inputs; ``False`` for float64 arrays of the documented shapes
-            whose every value is finite — masked obstacle entries included — (the env's
-            step, which validated its actions once).
+        check: validate the inputs (and sort each UAV's obstacle points nearest first, valid
+            ones before masked ones); ``False`` for float64 arrays of the documented shapes
+            whose every value is finite — masked entries included — and whose obstacle points
+            are already so sorted, as :meth:`uav_env.sim.world.World.nearby_obstacles`
+            returns them (the env's step).
 
     Returns:
         (N, layout.size) float32, every entry within ``[layout.low, layout.high]``.
@@ -436,32 +438,25 @@ def encode_observations(
         nb[~valid] = 0.0
 
     k_o, k_r = layout.k_obstacles, layout.k_ranges
-    n_pts = pts.shape[1]
+    kk = min(max(k_o, k_r), pts.shape[1])  # the slots are the first kk points (nearest first)
     if k_r > 0:
         obs[:, sl["obstacle_ranges"]] = 1.0
-    if (k_o > 0 or k_r > 0) and n_pts > 0 and omask.any():  # else every slot stays empty
+    if kk > 0 and omask[:, :kk].any():  # else every slot stays empty
         r_u = scale.sensing_radius
-        rel = pts - pa[:, None, :]
+        rel = pts[:, :kk] - pa[:, None, :]
         dist = np.sqrt(np.add.reduce(rel * rel, axis=2))  # = np.linalg.norm(rel, axis=2)
-        ok = omask & (dist <= r_u)
-        kk = min(max(k_o, k_r), n_pts)
-        order = np.where(ok, dist, np.inf).argsort(axis=1, kind="stable")[:, :kk]
-        rows = np.arange(n)[:, None]
+        ok = omask[:, :kk] & (dist <= r_u)
         if k_o > 0:
-            # the features of every sensed point, then the nearest gathered in one go
-            feat = np.empty((n, n_pts, OBSTACLE_FEATURES))
-            np.divide(rel, r_u, out=feat[..., 0:3])
-            np.divide(ovel, scale.obstacle_speed, out=feat[..., 3:6])
-            feat[..., 6] = 1.0
-            feat[~ok] = 0.0
-            ob = obs[:, sl["obstacles"]].reshape(n, k_o, OBSTACLE_FEATURES)
             ko = min(k_o, kk)
-            ob[:, :ko] = feat[rows, order[:, :ko]]
+            ob = obs[:, sl["obstacles"]].reshape(n, k_o, OBSTACLE_FEATURES)[:, :ko]
+            np.divide(rel[:, :ko], r_u, out=ob[..., 0:3])
+            np.divide(ovel[:, :ko], scale.obstacle_speed, out=ob[..., 3:6])
+            ob[..., 6] = 1.0
+            ob[~ok[:, :ko]] = 0.0
         if k_r > 0:
             kr = min(k_r, kk)
-            near = order[:, :kr]
             ranges = obs[:, sl["obstacle_ranges"]]
-            ranges[:, :kr] = np.where(ok[rows, near], dist[rows, near] / r_u, 1.0)
+            ranges[:, :kr] = np.where(ok[:, :kr], dist[:, :kr] / r_u, 1.0)
 
     if layout.n_lidar > 0:
         obs[:, sl["lidar"]] = lidar
@@ -540,6 +535,14 @@ def _check_encode_inputs(
         pts = np.where(finite[..., None], pts, pa[:, None, :])  # rel = p − p = 0 exactly
         ovel = np.where(finite[..., None], ovel, 0.0)
         omask = omask & finite
+    # nearest first, the valid points within the sensing radius before the others
+    rel = pts - pa[:, None, :]
+    dist = np.sqrt(np.add.reduce(rel * rel, axis=2))
+    key = np.where(omask & (dist <= scale.sensing_radius), dist, np.inf)
+    order = key.argsort(axis=1, kind="stable")
+    rows = np.arange(n)[:, None]
+    pts, ovel = pts[rows, order], ovel[rows, order]
+    omask = omask[rows, order] & np.isfinite(key[rows, order])
     return pa, va, ep, ev, lp, lv, tgt, pth, g, pts, ovel, omask, al, li
 
 

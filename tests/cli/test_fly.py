@@ -1,0 +1,106 @@
+"""``uav-formation fly``, ``evaluate`` and ``experiment formation``: usage errors, and small
+runs that write what the docs say."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.env.envkit import SMALL_SCENE
+from uav_env.cli import evaluate, fly, formation
+from uav_env.scenario.io import save_scene
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory: pytest.TempPathFactory) -> str:
+    return str(save_scene(SMALL_SCENE, tmp_path_factory.mktemp("scene") / "small.yaml"))
+
+
+FAST = ["--set", "env.max_cycles=30", "--set", "mission.planner=rrt_star",
+        "--set", "planner.n_max=400"]  # fmt: skip
+
+
+def test_fly_writes_summary_trajectory_pictures_and_gif(scene_file: str, tmp_path: Path) -> None:
+    out = tmp_path / "fly"
+    argv = ["--scenario", scene_file, "--num-uavs", "3", "--gif-every", "10", *FAST]
+    assert fly.main([*argv, "--out", str(out)]) == 1  # 30 steps do not reach the goal
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["policy"] == "hierarchical" and summary["num_uavs"] == 3
+    assert summary["success"] is False and summary["collisions"] == 0
+    assert summary["sim_time_s"] == pytest.approx(1.5)
+    for key in ("mode_switches", "recovery_time", "wall_time_s", "plan_time_s"):
+        assert key in summary
+    for name in ("trajectory.csv", "trajectory.npz", "diagnostics.npz", "path.csv",
+                 "trajectories_top.png", "modes.png", "weights.png", "flight.gif"):  # fmt: skip
+        assert (out / name).stat().st_size > 0, name
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--policy", "ppo"], "--policy 'ppo': unknown"),
+        (["--scenario", "random_city:9-3"], "random_city:SEED or random_city:A-B"),
+        (["--scenario", "nowhere"], "not a shipped scene"),
+        (["--num-uavs", "0"], "--num-uavs: must be ≥ 1"),
+        (["--seed", "-1"], "--seed: must be ≥ 0"),
+        (["--set", "env.nope=1"], "env.nope: unknown key"),
+        (["--formation", "circle"], "circle"),
+    ],
+)
+def test_fly_usage_errors_write_nothing(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "never"
+    with pytest.raises(SystemExit) as exc:
+        fly.main([*argv, "--out", str(out)])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_evaluate_streams_and_summarises(scene_file: str, tmp_path: Path) -> None:
+    out = tmp_path / "eval"
+    argv = ["--scenario", scene_file, "--episodes", "2", "--num-uavs", "3", "--processes", "1",
+            *FAST, "--out", str(out)]  # fmt: skip
+    assert evaluate.main(argv) == 0
+    lines = (out / "episodes.csv").read_text().splitlines()
+    assert len(lines) == 3
+    assert "success: **0/2**" in (out / "summary.md").read_text()
+    assert evaluate.main([*argv, "--resume"]) == 0  # nothing to fly again
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--policy", "x"], "--policy 'x': unknown"),
+        (["--episodes", "0"], "--episodes: must be ≥ 1"),
+        (["--scenario", "random_city:a"], "random_city:SEED"),
+        (["--run-timeout", "0"], "--run-timeout: must be > 0"),
+    ],
+)
+def test_evaluate_usage_errors(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main([*argv, "--out", str(tmp_path / "never")])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["table9"], "invalid choice"),
+        (["generalisation", "--cities", "5-2"], "--cities '5-2"),
+        (["table8", "--seeds", "0"], "--seeds: must be ≥ 1"),
+        (["table7", "--policy", "nope"], "--policy 'nope'"),
+    ],
+)
+def test_formation_experiment_usage_errors(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        formation.main([*argv, "--out", str(tmp_path / "never")])
+    assert exc.value.code == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "never").exists()

@@ -1,0 +1,97 @@
+"""What the long-running commands share: SIGTERM as Ctrl-C, a progress bar, one line and
+status 130 on a stop, and the run folder's count of kept runs."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from types import FrameType
+from typing import Any, TypeVar
+
+from uav_env.experiments.runner import Interrupted
+
+T = TypeVar("T")
+
+#: exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it)
+STOPPED = 130
+
+
+def _stop(signum: int, frame: FrameType | None) -> None:
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def sigterm_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises ``KeyboardInterrupt`` (as Ctrl-C does) while the block runs."""
+    if threading.current_thread() is not threading.main_thread():  # signals: main thread only
+        yield
+        return
+    old: Any = signal.signal(signal.SIGTERM, _stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+class ProgressBar:
+    """A tqdm bar made at the first report (a refused resume shows none)."""
+
+    def __init__(self, total: int, desc: str) -> None:
+        self.total, self.desc = total, desc
+        self._bar: Any = None
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._bar is None:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=total, initial=done, desc=self.desc, unit="run")
+        self._bar.update(done - self._bar.n)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+
+def count_rows(table: Path) -> int:
+    """Complete data rows of a CSV table of record (0 when it does not exist)."""
+    if not table.is_file():
+        return 0
+    lines = table.read_text(encoding="utf-8").splitlines()
+    return max(len(lines) - 1, 0)
+
+
+def run_stoppable(
+    job: Callable[[], T], bar: ProgressBar, out: Path, table: str = "episodes.csv"
+) -> tuple[T | None, int]:
+    """Run ``job``; on Ctrl-C / SIGTERM print one line and give status 130, on a run that
+    raised print the error and give 1, else ``(result, 0)``."""
+    try:
+        with sigterm_as_interrupt():
+            result = job()
+    except Interrupted as stop:
+        bar.close()
+        print(f"stopped: {stop.kept}/{stop.total} runs kept in {out}; resume with --resume")
+        return None, STOPPED
+    except KeyboardInterrupt:
+        bar.close()
+        kept = count_rows(out / table)
+        print(f"stopped: {kept}/{bar.total} runs kept in {out}; resume with --resume")
+        return None, STOPPED
+    except RuntimeError as exc:
+        bar.close()
+        for note in getattr(exc, "__notes__", []):
+            print(note, file=sys.stderr, end="" if note.endswith("\n") else "\n")
+        print(f"error: {exc}", file=sys.stderr)
+        kept = count_rows(out / table)
+        print(f"{kept}/{bar.total} runs kept in {out}; fix the cause and resume with --resume")
+        return None, 1
+    bar.close()
+    return result, 0
+
+
+__all__ = ["STOPPED", "ProgressBar", "count_rows", "run_stoppable", "sigterm_as_interrupt"]

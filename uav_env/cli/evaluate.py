@@ -1,0 +1,84 @@
+"""Evaluate a policy over scenarios and seeds; results streamed to ``--out``.
+
+    uav-formation evaluate --policy hierarchical --scenario paper_urban \\
+        --scenario random_city:0-99 --episodes 1 --processes 2 --out runs/eval
+
+``--episodes K`` flies seeds 0 … K−1 of every scenario (``random_city:A-B`` is every city of
+the range). Writes ``episodes.csv`` (one row per episode, as it finishes), ``summary.md``
+(success rate with its Wilson 95 % interval, mean and 95 % interval of every metric, per
+scenario), ``run.yaml`` and the resolved ``config.yaml``. ``--resume`` flies only the
+episodes missing from ``episodes.csv``; Ctrl-C keeps every finished one (exit 130).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from uav_env.cli.common import ProgressBar, run_stoppable
+from uav_env.cli.fly import add_config_arguments, check_scenario, resolve_config
+from uav_env.experiments.evaluation import EpisodeSpec, evaluate, evaluation_table
+from uav_env.guidance.mission import expand_scenarios
+
+
+def main(argv: list[str] | None = None) -> int:
+    from baselines import POLICIES
+
+    ap = argparse.ArgumentParser(prog="uav-formation evaluate", description=__doc__.splitlines()[0])
+    ap.add_argument("--policy", default="hierarchical", help=f"one of {', '.join(POLICIES)}")
+    ap.add_argument("--scenario", action="append", default=[], help="scenario (repeatable): "
+                    "shipped scene, scene file, random_city:SEED, random_city:A-B")  # fmt: skip
+    ap.add_argument("--episodes", type=int, default=1, help="seeds per scenario (0 … K−1)")
+    ap.add_argument("--num-uavs", type=int, default=5, help="follower UAVs")
+    ap.add_argument("--formation", default=None, help="v, line, wedge or diamond")
+    ap.add_argument("--processes", type=int, default=2, help="worker processes")
+    ap.add_argument("--run-timeout", type=float, default=None, help="an episode's limit, s")
+    ap.add_argument("--resume", action="store_true", help="fly only the missing episodes")
+    ap.add_argument("--out", default="runs/eval", help="output folder")
+    add_config_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.policy not in POLICIES:
+        ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
+    for name, value, low in (("--episodes", args.episodes, 1), ("--num-uavs", args.num_uavs, 1),
+                             ("--processes", args.processes, 0)):  # fmt: skip
+        if value < low:
+            ap.error(f"{name}: must be ≥ {low}, got {value}")
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        ap.error(f"--run-timeout: must be > 0, got {args.run_timeout}")
+    try:
+        scenarios = expand_scenarios(args.scenario or ["paper_urban"])
+        for s in scenarios:
+            check_scenario(s)
+        cfg = resolve_config(args.config, args.sets)
+    except ValueError as exc:
+        ap.error(str(exc))
+    episodes = [
+        EpisodeSpec(s, k, args.num_uavs, formation=args.formation, label=s)
+        for s in scenarios
+        for k in range(args.episodes)
+    ]
+    out = Path(args.out)
+    bar = ProgressBar(len(episodes), f"evaluate {args.policy}")
+    factory = POLICIES[args.policy].for_env
+
+    def job() -> list[dict[str, str]]:
+        return evaluate(
+            args.policy, factory, episodes, config=cfg, processes=args.processes,
+            out_dir=out, resume=args.resume, run_timeout=args.run_timeout, progress=bar,
+        )  # fmt: skip
+
+    try:
+        rows, status = run_stoppable(job, bar, out)
+    except ValueError as exc:  # a refused resume, checked before any episode
+        ap.error(str(exc))
+    if rows is None:
+        return status
+    # one block for all episodes, then one per scenario when there are several
+    print(evaluation_table([{**r, "label": ""} for r in rows]))
+    print(f"wrote {out}/ (summary.md per scenario)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,98 @@
+"""The paper's formation experiments; results under ``--out``.
+
+    uav-formation experiment formation table7 --seeds 5 --out runs/table7
+    uav-formation experiment formation table8 --seeds 5 --processes 2 --out runs/table8
+    uav-formation experiment formation generalisation --cities 0-99 --out runs/generalisation
+
+``table7``: the traditional APF against the improved controller on ``paper_urban`` (5 UAVs),
+``--seeds`` episodes each (``table7.md``, and each policy's ``episodes.csv`` in its own
+folder). ``table8``: groups A–H (standard; initial y ±5 m; obstacle speed ×0.7 / ×1.3; 3, 7,
+9 UAVs) with ``--policy`` (``table8.md``). ``generalisation``: one episode on every
+``random_city`` of ``--cities A-B`` (``generalisation.md``: success rate with its Wilson
+interval, every failure classified). Each table stands beside the paper's printed numbers.
+Every run streams its episodes, resumes with ``--resume`` and stops cleanly on Ctrl-C
+(exit 130).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from uav_env.cli.common import ProgressBar, run_stoppable
+from uav_env.cli.fly import add_config_arguments, resolve_config
+from uav_env.experiments import formation
+from uav_env.guidance.mission import parse_random_city
+
+SUITES = ("table7", "table8", "generalisation")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from baselines import POLICIES
+
+    ap = argparse.ArgumentParser(
+        prog="uav-formation experiment formation", description=__doc__.splitlines()[0]
+    )
+    ap.add_argument("suite", choices=SUITES, help="which experiment")
+    ap.add_argument("--seeds", type=int, default=3, help="table7/table8: episodes per group")
+    ap.add_argument("--cities", default="0-99", help="generalisation: random_city seeds A-B")
+    ap.add_argument("--policy", default="hierarchical", help=f"table8/generalisation: one of "
+                    f"{', '.join(POLICIES)}")  # fmt: skip
+    ap.add_argument("--processes", type=int, default=2, help="worker processes")
+    ap.add_argument("--run-timeout", type=float, default=None, help="an episode's limit, s")
+    ap.add_argument("--resume", action="store_true", help="fly only the missing episodes")
+    ap.add_argument("--out", default=None, help="output folder (default runs/<suite>)")
+    add_config_arguments(ap)
+    args = ap.parse_args(argv)
+    if args.policy not in POLICIES:
+        ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
+    if args.seeds < 1:
+        ap.error(f"--seeds: must be ≥ 1, got {args.seeds}")
+    if args.processes < 0:
+        ap.error(f"--processes: must be ≥ 0, got {args.processes}")
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        ap.error(f"--run-timeout: must be > 0, got {args.run_timeout}")
+    try:
+        seeds = parse_random_city(f"random_city:{args.cities}")
+        assert seeds is not None
+        cfg = resolve_config(args.config, args.sets)
+    except ValueError as exc:
+        ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
+    out = Path(args.out or f"runs/{args.suite}")
+    common = {
+        "config": cfg, "processes": args.processes, "resume": args.resume,
+        "run_timeout": args.run_timeout,
+    }  # fmt: skip
+
+    def job() -> object:
+        if args.suite == "table7":
+            policies = {n: POLICIES[n].for_env for n in ("traditional_apf", "hierarchical")}
+            return formation.table7(policies, args.seeds, out, progress=bar, **common)
+        factory = POLICIES[args.policy].for_env
+        if args.suite == "table8":
+            return formation.table8(args.policy, factory, args.seeds, out, progress=bar, **common)
+        cities = range(seeds[0], seeds[1] + 1)
+        return formation.generalisation(args.policy, factory, cities, out, progress=bar, **common)
+
+    totals = {
+        "table7": args.seeds,
+        "table8": 8 * args.seeds,
+        "generalisation": seeds[1] - seeds[0] + 1,
+    }
+    bar = ProgressBar(totals[args.suite], args.suite)
+    table = "traditional_apf/episodes.csv" if args.suite == "table7" else "episodes.csv"
+    name = f"{args.suite}.md"
+    try:
+        result, status = run_stoppable(job, bar, out, table)
+    except ValueError as exc:  # a refused resume, checked before any episode
+        ap.error(str(exc))
+    if result is None:
+        return status
+    print((out / name).read_text(encoding="utf-8"))
+    print(f"wrote {out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
