@@ -34,6 +34,7 @@ from uav_env.guidance.mission import (
     parse_random_city,
     random_city_scene,
 )
+from uav_env.guidance.start import check_start, place_formation
 from uav_env.render import EnvView
 from uav_env.scenario import validate_scene
 from uav_env.scenario.scene import Scene
@@ -233,6 +234,12 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self.max_cycles = int(max_cycles) if max_cycles is not None else cfg.env.max_cycles
         self.num_uavs = int(num_uavs)
         self._shape_arg = formation
+        if (
+            isinstance(spacing, bool)
+            or not isinstance(spacing, (int, float, np.floating))
+            or not (math.isfinite(spacing) and spacing > 0)
+        ):
+            raise ValueError(f"spacing: must be a finite number > 0, got {spacing!r}")
         self._spacing = float(spacing)
         if formation is not None:
             formation_offsets(self.num_uavs, formation, self._spacing)  # validates early
@@ -322,14 +329,46 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             )
         return FixedSceneSource(scene, self.config, path=path, planner=planner)
 
-    def _formation_for(self, scene: Scene) -> tuple[FloatArray, FloatArray]:
-        """(initial positions, offsets), each (N, 3), for ``scene`` and ``num_uavs``."""
+    def _formation_for(
+        self, mission: Mission, positions: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """(initial positions, offsets), each (N, 3), for the mission and ``num_uavs``.
+
+        The scene's own positions (when its formation has ``num_uavs`` UAVs and no shape is
+        asked for) and ``positions`` given to :meth:`reset` are used as they are, and must be
+        free. Generated slots (``formation_offsets(num_uavs, shape, spacing)`` around the
+        lead position) that are not are re-placed by the rule of :func:`place_formation`.
+
+        Raises:
+            ValueError: a start position outside the map or closer than ``safety.delta_safe``
+                to an obstacle (names the UAV and the obstacle), or no free arrangement.
+        """
+        scene = mission.scene
         f = scene.formation
-        if self._shape_arg is None and f.num_uavs == self.num_uavs:
-            return (np.asarray(f.positions, dtype=np.float64),
-                    np.asarray(f.offsets, dtype=np.float64))  # fmt: skip
-        offsets = formation_offsets(self.num_uavs, self._shape_arg or "v", self._spacing)
-        return initial_positions(np.asarray(f.positions[0], dtype=np.float64), offsets), offsets
+        own = self._shape_arg is None and f.num_uavs == self.num_uavs
+        if own:
+            offsets = np.asarray(f.offsets, dtype=np.float64)
+            p0 = np.asarray(f.positions, dtype=np.float64)
+        else:
+            offsets = formation_offsets(self.num_uavs, self._shape_arg or "v", self._spacing)
+            p0 = initial_positions(np.asarray(f.positions[0], dtype=np.float64), offsets)
+        if positions is not None:
+            check_start(
+                mission.world, positions, self.config.safety.delta_safe, "options['positions']"
+            )
+            return positions, offsets
+        if own:
+            check_start(
+                mission.world,
+                p0,
+                self.config.safety.delta_safe,
+                f"scene {scene.name!r}: formation.positions",
+            )
+            return p0, offsets
+        return place_formation(
+            mission.world, np.asarray(f.positions[0], dtype=np.float64), offsets,
+            np.asarray(mission.path, dtype=np.float64), self.config.safety.delta_safe,
+        )  # fmt: skip
 
     def _state_bounds(self, scene: Scene) -> tuple[FloatArray, FloatArray]:
         n = self.num_uavs
@@ -397,7 +436,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             (observations, infos) for every agent.
 
         Raises:
-            ValueError: a bad option value (nothing is changed then).
+            ValueError: a bad option value, or a start position outside the map or within
+                ``safety.delta_safe`` of an obstacle, naming the UAV and the obstacle
+                (nothing is changed then).
         """
         positions, city = self._check_options(options)
         if seed is not None or self._rng is None:
@@ -408,20 +449,19 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             mission = self._source.pool_mission(city)
         else:
             mission = self._source.sample(rng)
+        world = mission.world
+        world.reopen()  # after close(), as Gymnasium envs do
+        world.reset(0.0)
+        p0, offsets = self._formation_for(mission, positions)  # checked before any change
         self._mission = mission
         m = self.config.env.lost_margin
         self._lost_box = (
             np.asarray(mission.scene.bounds_min, dtype=np.float64) - m,
             np.asarray(mission.scene.bounds_max, dtype=np.float64) + m,
         )
-        world = mission.world
-        world.reset(0.0)
-        p0, offsets = self._formation_for(mission.scene)
         self._offsets = offsets
         ecfg = self.config.env
-        if positions is not None:
-            p0 = positions
-        elif ecfg.init_noise > 0:
+        if positions is None and ecfg.init_noise > 0:
             p0 = p0 + rng.normal(0.0, ecfg.init_noise, size=p0.shape)
         self._p = np.array(p0, dtype=np.float64)
         self._v = np.zeros_like(self._p)
@@ -515,7 +555,12 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 )
             if not alive[i]:
                 continue  # finished agents' actions are ignored
-            arr = action if isinstance(action, np.ndarray) else np.asarray(action)
+            try:
+                arr = action if isinstance(action, np.ndarray) else np.asarray(action)
+            except ValueError:  # a ragged nested list
+                raise ValueError(
+                    f"actions[{agent!r}]: expected 3 numbers, got {action!r}"
+                ) from None
             if arr.dtype.kind not in "fiu":
                 raise ValueError(
                     f"actions[{agent!r}]: expected a real numeric array, got dtype {arr.dtype}"

@@ -67,13 +67,15 @@ class StraightLinePlanner(Planner):
     """A test planner: the straight segment from start to goal (it ignores obstacles).
 
     The PettingZoo suites exercise the environment shell, not the planner, so they plan with
-    this to stay fast and independent of the planners' state. ``calls`` counts plans.
+    this to stay fast and independent of the planners' state. ``calls`` counts plans;
+    ``path`` replaces the line by a given (K, 3) path.
     """
 
     name = "straight_line_test"
 
-    def __init__(self, solved: bool = True) -> None:
+    def __init__(self, solved: bool = True, path: np.ndarray | None = None) -> None:
         self.solved = solved
+        self.fixed = path
         self.calls = 0
 
     def _solve(
@@ -81,6 +83,8 @@ class StraightLinePlanner(Planner):
     ) -> PlanResult:
         self.calls += 1
         path = np.stack([problem.start, 0.5 * (problem.start + problem.goal), problem.goal])
+        if self.fixed is not None:
+            path = self.fixed
         if not self.solved:
             path = np.zeros((0, 3))
         cost = float(np.linalg.norm(problem.goal - problem.start)) if self.solved else np.inf

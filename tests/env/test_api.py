@@ -128,12 +128,24 @@ def test_render(scenario: str, n: int, monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_module_max_cycles_with_default_factories(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``max_cycles_test(urban_formation_v1)`` itself, with planning replaced by a line."""
+    """``max_cycles_test(urban_formation_v1)`` itself, with planning replaced by a fixed path.
+
+    The path must be free: a cache hit is re-checked against the world, so a colliding path
+    (the straight line is blocked on paper_urban) would be planned again.
+    """
     from uav_env import urban_formation_v1
     from uav_env.guidance.mission import path_cache
+    from uav_env.planning import Budget, PlanningProblem, make_planner
+    from uav_env.sim.world import World
 
     path_cache().clear()
-    planner = StraightLinePlanner()
+    world = World(paper_scene())
+    free = make_planner("dasrrt_star").solve(
+        PlanningProblem.from_world(world, goal_tolerance=3.0, margin=0.8), Budget(7000),
+        np.random.default_rng(0),
+    ).path  # fmt: skip
+    world.close()
+    planner = StraightLinePlanner(path=free)
     real = UAVFormationEnv.__init__
 
     def init(self: UAVFormationEnv, *args: Any, **kwargs: Any) -> None:

@@ -14,7 +14,7 @@ import pytest
 from uav_env import urban_formation_v1
 from uav_env.control.formation import formation_offsets
 from uav_env.env import UAVFormationEnv
-from uav_env.scenario.scene import Box
+from uav_env.scenario.scene import Box, DynamicObstacle
 
 from .envkit import SMALL_PATH, SMALL_SCENE, make_small_env
 
@@ -26,10 +26,22 @@ def zeros(env: UAVFormationEnv) -> dict[str, np.ndarray]:
 
 
 # A box whose face is 0.5 m from uav_2's start (2, 8, 5): closer than δ_safe = 0.8 m.
+# uav_2 starts at (2, 8, 5), 1.0 m from a box that then shuttles at 8 m/s between y = 6.0
+# and 6.5 (a loop through two waypoints, the second back at the start): one step (0.05 s)
+# later it is 0.6 m away, a collision (δ_safe = 0.8 m). Every start is free (the env checks
+# it), the crash is the first step.
 CRASH_SCENE = dataclasses.replace(
     SMALL_SCENE,
     name="crash_test",
-    static=(*SMALL_SCENE.static, Box(center=(2.0, 6.5, 5.0), size=(2.0, 2.0, 10.0))),
+    dynamic=(
+        *SMALL_SCENE.dynamic,
+        DynamicObstacle(
+            shape=Box(center=(2.0, 6.0, 5.0), size=(2.0, 2.0, 10.0)),
+            velocity=(0.0, 8.0, 0.0),
+            motion="waypoints",
+            waypoints=((2.0, 6.5, 5.0), (2.0, 6.0, 5.0)),
+        ),
+    ),
 )
 
 
@@ -214,12 +226,13 @@ def test_collision_terminates_agent_and_later_actions_are_ignored() -> None:
     env = UAVFormationEnv(CRASH_SCENE, 3, path=SMALL_PATH, max_cycles=20)
     try:
         _, infos = env.reset(seed=0)
-        assert infos["uav_2"]["collision"] is True  # reported, not terminated, at reset
+        assert infos["uav_2"]["collision"] is False  # every start is free
+        assert infos["uav_2"]["min_obstacle_distance"] == pytest.approx(1.0, abs=1e-3)
         _, rew, term, trunc, infos = env.step(zeros(env))
         assert term == {"uav_0": False, "uav_1": False, "uav_2": True}
         assert not any(trunc.values())
         assert infos["uav_2"]["collision"] is True
-        assert infos["uav_2"]["min_obstacle_distance"] == pytest.approx(0.5, abs=1e-3)
+        assert infos["uav_2"]["min_obstacle_distance"] == pytest.approx(0.6, abs=1e-3)
         assert rew["uav_2"] < rew["uav_0"] - 5.0  # collision penalty w_collision = 10
         assert env.agents == ["uav_0", "uav_1"]
         frozen = env.positions[2]
@@ -238,7 +251,7 @@ def test_collision_terminates_agent_and_later_actions_are_ignored() -> None:
         summary = env.episode_summary
         assert summary is not None
         assert summary["obstacle_collisions"] >= 1
-        assert summary["min_obstacle_distance"] == pytest.approx(0.5, abs=1e-3)
+        assert summary["min_obstacle_distance"] == pytest.approx(0.6, abs=1e-3)
     finally:
         env.close()
 
@@ -690,13 +703,13 @@ def test_lidar_sees_the_nearby_building() -> None:
         assert env.layout.size == 119 + 64
         lidar = env.layout.decode(obs["uav_2"])["lidar"]
         assert lidar.shape == (64,) and np.all((lidar >= 0) & (lidar <= 1))
-        # the box face is 0.5 m away along -y: the ray closest to -y hits at ≈ 0.5 / 10 m
+        # the box face is 1.0 m away along -y: the ray closest to -y hits at ≈ 1.0 / 10 m
         from uav_env.sim.sensing import lidar_directions
 
         dirs = lidar_directions(64)
         k = int(np.argmax(dirs @ np.array([0.0, -1.0, 0.0])))
         cos = float(dirs[k] @ np.array([0.0, -1.0, 0.0]))
-        assert lidar[k] == pytest.approx(0.5 / cos / 10.0, abs=0.01)
+        assert lidar[k] == pytest.approx(1.0 / cos / 10.0, abs=0.01)
         lidar0 = env.layout.decode(obs["uav_0"])["lidar"]
         assert lidar0.min() > lidar.min()
         for a in env.agents:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
@@ -31,8 +32,10 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from uav_env import __version__
 from uav_env.config import Config, PlannerConfig, PlannerOptions
 from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
+from uav_env.scenario.scene import Mesh as MeshObstacle
 
 if TYPE_CHECKING:
     from uav_env.scenario.scene import Scene
@@ -66,9 +69,18 @@ class Mission:
 
 
 def scene_key(scene: Scene) -> str:
-    """A stable hex digest of the scene's content (its ``source`` file is ignored)."""
-    text = repr(dataclasses.replace(scene, source=None))
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
+    """A stable hex digest of the scene's content: its fields (the ``source`` file aside) and
+    the bytes of every mesh file it names, so an edited mesh is another scene."""
+    h = hashlib.sha256(repr(dataclasses.replace(scene, source=None)).encode("utf-8"))
+    for s in scene.static:
+        if isinstance(s, MeshObstacle):
+            try:
+                h.update(Path(s.path).read_bytes())
+            except OSError as exc:
+                raise ValueError(
+                    f"scene {scene.name!r}: mesh {s.path}: cannot read ({exc})"
+                ) from exc
+    return h.hexdigest()[:32]
 
 
 def plan_key(
@@ -79,8 +91,9 @@ def plan_key(
     budget: Budget,
     seed: int,
 ) -> str:
-    """Cache key of one plan: scene content, planner name and settings, budget, seed."""
-    text = f"{scene_key(scene)}|{planner}|{config!r}|{options!r}|{budget!r}|{seed}"
+    """Cache key of one plan: scene content (mesh bytes included), planner name and settings,
+    budget, seed and the package version (a path planned by another version is not reused)."""
+    text = f"{scene_key(scene)}|{planner}|{config!r}|{options!r}|{budget!r}|{seed}|{__version__}"
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
 
 
@@ -99,15 +112,36 @@ class PathCache:
         return len(self._memory)
 
     def get(self, key: str) -> FloatArray | None:
-        """The cached (K, 3) path, or ``None``. Returns a copy the caller may modify."""
+        """The cached (K, 3) path, or ``None``. Returns a copy the caller may modify.
+
+        A file that cannot be read as a finite (K ≥ 2, 3) array is ignored with a warning
+        naming it (the next :meth:`put` of the key replaces it).
+        """
         path = self._memory.get(key)
         if path is None and self.directory is not None:
             file = self.directory / f"{key}.npy"
             if file.is_file():
-                loaded = np.load(file, allow_pickle=False)
-                if loaded.ndim == 2 and loaded.shape[1] == 3 and np.all(np.isfinite(loaded)):
+                try:
+                    loaded = np.load(file, allow_pickle=False)
+                except (OSError, ValueError, EOFError) as exc:
+                    warnings.warn(
+                        f"{file}: unreadable path cache entry ignored ({exc})", stacklevel=2
+                    )
+                    return None
+                if (
+                    loaded.ndim == 2
+                    and loaded.shape[0] >= 2
+                    and loaded.shape[1] == 3
+                    and np.all(np.isfinite(loaded))
+                ):
                     path = np.asarray(loaded, dtype=np.float64)
                     self._memory[key] = path
+                else:
+                    warnings.warn(
+                        f"{file}: path cache entry of shape {loaded.shape} ignored (not a finite "
+                        "(K ≥ 2, 3) path)",
+                        stacklevel=2,
+                    )
         return None if path is None else path.copy()
 
     def put(self, key: str, path: FloatArray) -> None:
@@ -194,7 +228,16 @@ def plan_global_path(
         key = plan_key(scene, name, planner_config, options, budget, seed + attempt)
         hit = cache.get(key)
         if hit is not None:
-            return hit, key
+            # a cache hit is re-checked against the world: it can never hand out a path that
+            # collides (one batched segment query)
+            free = world.segments_free(hit[:-1], hit[1:], planner_config.delta_safe)
+            if free.all():
+                return hit, key
+            warnings.warn(
+                f"path cache entry {key} of scene {scene.name!r} collides (segment "
+                f"{int(np.argmin(free))}); planning again",
+                stacklevel=2,
+            )
     solver = (
         make_planner(planner, planner_config, options=options)
         if isinstance(planner, str)

@@ -347,9 +347,15 @@ class World:
                 self._probe = -1
 
     def close(self) -> None:
-        """Disconnect the PyBullet client. Idempotent; later queries raise RuntimeError."""
+        """Disconnect the PyBullet client. Idempotent; later queries raise RuntimeError
+        until :meth:`reopen`."""
         self._disconnect()
         self._closed = True
+
+    def reopen(self) -> None:
+        """Allow queries again after :meth:`close` (the client is made again on the next
+        one, as after unpickling). Free when the world is open."""
+        self._closed = False
 
     def __enter__(self) -> World:
         return self
