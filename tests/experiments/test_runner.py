@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing
+import time
 from pathlib import Path
 from typing import Any
 
@@ -101,13 +102,47 @@ def test_one_process_per_run(tmp_path: Path) -> None:
 def test_a_raising_run_is_an_error_naming_it_and_the_finished_rows_stay(
     tmp_path: Path, processes: int
 ) -> None:
-    tasks = [Toy("a", 0), Toy("a", 1, "raise"), Toy("a", 2, "sleep")]
+    # run 1 raises once run 0's row is stored (progress hears of a row after the table): two
+    # workers run 0 and 1 side by side, and a run still going when another raises is abandoned
+    stored = tmp_path / "a_row_is_stored"
+    tasks = [Toy("a", 0), Toy("a", 1, "raise", wait_for=(str(stored),)), Toy("a", 2, "sleep")]
     table = _table(tmp_path)
     with pytest.raises(RuntimeError, match=r"run a seed 1: ArithmeticError: boom 1") as exc:
-        _run(tasks, table=table, processes=processes, describe=lambda t: f"{t.name} seed {t.seed}")
+        _run(
+            tasks, table=table, processes=processes, describe=lambda t: f"{t.name} seed {t.seed}",
+            progress=lambda done, total: stored.touch(),
+        )  # fmt: skip
     if processes:  # the worker's traceback comes along
         assert "toy_worker" in "".join(exc.value.__notes__)
-    assert "0" in _by_seed(table.read())
+    rows = _by_seed(table.read())
+    assert "0" in rows and "1" not in rows
+    assert multiprocessing.active_children() == []
+
+
+def test_a_row_sent_before_another_run_raised_is_stored(tmp_path: Path) -> None:
+    # run 0 finishes once runs 1 and 2 have started; when its row is stored, runs 1 (raises)
+    # and 2 (finishes) go on and their processes end (each after sending its outcome) before
+    # the runner looks again, so the error and run 2's row are both waiting in their pipes:
+    # run 2's row is stored whichever worker is looked at first
+    started = (str(tmp_path / "started_1"), str(tmp_path / "started_2"))
+    go = tmp_path / "go"
+    tasks = [
+        Toy("a", 0, wait_for=started),
+        Toy("a", 1, "raise", touch=started[0], wait_for=(str(go),)),
+        Toy("a", 2, touch=started[1], wait_for=(str(go),)),
+    ]
+
+    def progress(done: int, total: int) -> None:
+        go.touch()
+        deadline = time.monotonic() + 60.0
+        while multiprocessing.active_children():  # every worker has sent its outcome
+            assert time.monotonic() < deadline, "the workers did not end"
+            time.sleep(0.005)
+
+    table = _table(tmp_path)
+    with pytest.raises(RuntimeError, match=r"run a 1: ArithmeticError: boom 1"):
+        _run(tasks, table=table, processes=3, fresh_processes=True, progress=progress)
+    assert set(_by_seed(table.read())) == {"0", "2"}
     assert multiprocessing.active_children() == []
 
 

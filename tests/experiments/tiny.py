@@ -125,18 +125,36 @@ TEST_PLANNERS = {
 
 @dataclasses.dataclass(frozen=True)
 class Toy:
-    """A task of :func:`toy_worker`: ``action`` is ok, sleep, raise, exit, segfault or hang."""
+    """A task of :func:`toy_worker`: ``action`` is ok, sleep, raise, exit, segfault or hang.
+
+    ``touch`` (a file created when the run starts) and ``wait_for`` (files that must exist
+    before it acts) let a test order runs in different processes without timing.
+    """
 
     name: str
     seed: int
     action: str = "ok"
+    touch: str = ""
+    wait_for: tuple[str, ...] = ()
 
 
 TOY_COLUMNS = ("name", "seed", "value", "failure")
 
 
+def wait_for_files(paths: tuple[str, ...], timeout: float = 60.0) -> None:
+    """Return once every file of ``paths`` exists (``TimeoutError`` after ``timeout`` s)."""
+    deadline = time.monotonic() + timeout
+    while not all(Path(p).exists() for p in paths):
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"waited {timeout} s for {paths}")
+        time.sleep(0.005)
+
+
 def toy_worker(task: Toy) -> Row:
     """A row of :data:`TOY_COLUMNS` (value = seed², an array of the seed), or misbehave."""
+    if task.touch:
+        Path(task.touch).touch()
+    wait_for_files(task.wait_for)
     if task.action == "sleep":
         time.sleep(0.2)
     elif task.action == "raise":

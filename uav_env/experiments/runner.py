@@ -28,8 +28,9 @@ in ``processes`` spawned worker processes (or in this process with ``processes â
 rows are stored as they finish. Per run:
 
 - the worker raises: :class:`RuntimeError` naming the run, with the worker's traceback as a
-  note; unfinished runs are abandoned, the table keeps the rest. A Python exception is a bug
-  to fix (then resume), not a result, so it is never a row;
+  note; the rows other workers have already sent are stored first, runs still going are
+  abandoned, the table keeps the rest. A Python exception is a bug to fix (then resume),
+  not a result, so it is never a row;
 - the worker process dies (a segfault in a native library, the out-of-memory killer) or the
   run exceeds ``run_timeout`` (its process is killed): the row ``failed(task, reason)`` is
   stored and the other runs go on. Both need worker processes: with a ``run_timeout`` the
@@ -322,7 +323,24 @@ class _Pool:
                 min(max(soonest, 0.0), _POLL_S),
             )
             for w in list(self.workers):
-                yield from self._collect(w, timeout)
+                for index, outcome in self._collect(w, timeout):
+                    if isinstance(outcome, _Error):  # the run stops: keep what has arrived
+                        yield from self._arrived(w, timeout)
+                    yield index, outcome
+
+    def _arrived(
+        self, erring: _Worker, timeout: float | None
+    ) -> Iterator[tuple[int, Row | _Failure]]:
+        """The outcomes the workers other than ``erring`` have already sent (rows, deaths,
+        timeouts), without waiting: a run that finished while another raised is stored
+        whichever worker is looked at first."""
+        for w in list(self.workers):
+            if w is erring:
+                continue
+            with contextlib.suppress(RuntimeError):  # one that failed to start: the error wins
+                for index, outcome in self._collect(w, timeout):
+                    if not isinstance(outcome, _Error):
+                        yield index, outcome
 
     def _collect(
         self, w: _Worker, timeout: float | None
