@@ -8,13 +8,15 @@ resampled every 1 m (docs/model.md §2.8: comparable across planners). Target (i
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]
         [--seed-start 0] [--jobs 1] [--planners rrt_star dasrrt_star ...]
-        [--groups A AB ... ABCDE] [--city SEED] [--set lambda_p=0.0016 ...]
+        [--groups A AB ... ABCDE] [--city SEED] [--config run.yaml] [--set lambda_p=0.0016 ...]
 
 ``--groups`` adds DASRRT* ablation rows (paper Table 4), e.g. ``AB`` = modules A and B.
 ``--jobs 2`` runs the seeds in two worker processes (each builds its own World; the times are
 still single-core times per run). ``--city SEED`` benchmarks ``random_city(seed)`` instead of
-``--scene``. ``--set KEY=VALUE`` overrides :class:`PlannerConfig` fields for every row (the
-group rows keep their module switches).
+``--scene``. ``--config`` is a configuration file (:func:`uav_env.config.load_config`): its
+``planner`` group and the comparison planners' own parameters (``planner_options``) apply
+to every row; ``--set KEY=VALUE`` overrides :class:`PlannerConfig` fields over the file's
+(the group rows keep their module switches).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import yaml
 
-from uav_env.config import PlannerConfig, override
+from uav_env.config import PlannerConfig, PlannerOptions, load_config, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
@@ -63,8 +65,9 @@ def group_config(group: str, base: PlannerConfig | None = None) -> PlannerConfig
     return override(base if base is not None else PlannerConfig(), switches)
 
 
-def parse_sets(items: list[str]) -> PlannerConfig:
-    """``["lambda_p=0.0016", ...]`` → a validated :class:`PlannerConfig` (YAML-typed values).
+def parse_sets(items: list[str], base: PlannerConfig | None = None) -> PlannerConfig:
+    """``["lambda_p=0.0016", ...]`` applied to ``base`` (default :class:`PlannerConfig`): a
+    validated :class:`PlannerConfig` (YAML-typed values).
 
     Raises:
         ValueError: an item without ``=``, an unknown field or an out-of-range value.
@@ -75,7 +78,7 @@ def parse_sets(items: list[str]) -> PlannerConfig:
         if not sep:
             raise ValueError(f"--set {item!r}: expected KEY=VALUE")
         values[key] = yaml.safe_load(raw)
-    return override(PlannerConfig(), values, where="--set: ")
+    return override(base if base is not None else PlannerConfig(), values, where="--set: ")
 
 
 def _median(xs: list[float]) -> float:
@@ -96,11 +99,11 @@ def _init(scene: str, city: int | None, cfg: PlannerConfig) -> None:
     _WORKER["world"] = world
 
 
-def _one(job: tuple[str, PlannerConfig | None, int, int]) -> Run:
-    name, config, seed, iterations = job
+def _one(job: tuple[str, PlannerConfig, PlannerOptions, int, int]) -> Run:
+    name, config, options, seed, iterations = job
     problem = _WORKER["problem"]
     assert isinstance(problem, PlanningProblem)
-    planner = make_planner(name, config)
+    planner = make_planner(name, config, options=options)
     t0, c0 = time.perf_counter(), time.process_time()
     res = planner.solve(problem, Budget(iterations=iterations), np.random.default_rng(seed))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -143,26 +146,30 @@ def main(argv: list[str] | None = None) -> None:
         help=f"registered names (known: {' '.join(sorted(PLANNERS))})",
     )
     ap.add_argument("--groups", nargs="*", default=[], help="DASRRT* ablation groups, e.g. AB")
+    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
     ap.add_argument("--set", nargs="*", default=[], help="PlannerConfig overrides KEY=VALUE")
     args = ap.parse_args(argv)
     if args.jobs < 1:
         ap.error(f"--jobs: must be ≥ 1, got {args.jobs}")
     try:
-        base = parse_sets(args.set) if args.set else None
+        cfg = load_config(args.config)
+        base = parse_sets(args.set, cfg.planner)
+        options = cfg.planner_options
         for name in args.planners:  # an unknown name fails here, in make_planner
-            make_planner(name, base)
+            make_planner(name, base, options=options)
         groups = {g: group_config(g, base) for g in args.groups}
         if args.city is None:
             get_scene(args.scene)
     except ValueError as exc:
         ap.error(str(exc))
 
-    jobs: list[tuple[str, str, PlannerConfig | None]] = [(n, n, base) for n in args.planners]
+    jobs: list[tuple[str, str, PlannerConfig]] = [(n, n, base) for n in args.planners]
     jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", c) for g, c in groups.items()]
     seeds = range(args.seed_start, args.seed_start + args.seeds)
 
     where = f"random_city({args.city})" if args.city is not None else args.scene
-    extra = f", set {' '.join(args.set)}" if args.set else ""
+    extra = f", config {args.config}" if args.config else ""
+    extra += f", set {' '.join(args.set)}" if args.set else ""
     print(
         f"scene {where}, {args.iterations} iterations, seeds {seeds.start}..{seeds.stop - 1}{extra}"
     )
@@ -170,10 +177,10 @@ def main(argv: list[str] | None = None) -> None:
         f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
         f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"
     )
-    init = (args.scene, args.city, base or PlannerConfig())
+    init = (args.scene, args.city, base)
     with ProcessPoolExecutor(args.jobs, initializer=_init, initargs=init) as ex:
         for label, name, config in jobs:
-            runs = list(ex.map(_one, [(name, config, s, args.iterations) for s in seeds]))
+            runs = list(ex.map(_one, [(name, config, options, s, args.iterations) for s in seeds]))
             print(_row(label, runs), flush=True)
 
 

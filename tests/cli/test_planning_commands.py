@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import matplotlib
 import pytest
 
 from tests.experiments.tiny import PNG_MAGIC, SMALL_RUN, cli_inputs
-from uav_env.config import read_mapping
+from uav_env.config import BITStarConfig, OMPLConfig, load_config, read_mapping, to_dict
 from uav_env.experiments.records import read_runs_csv
 
 matplotlib.use("Agg")
@@ -76,15 +78,27 @@ def test_cli_reads_planner_options_from_the_run_file(
             "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path)]  # fmt: skip
     assert experiment.main([*argv, "--name", "file"]) == 0
     meta = read_mapping(tmp_path / "file" / "experiment.yaml")
-    assert meta["planner_options"] == {"bit_star": {"batch_size": 7}}  # APF's is not used here
+    # the groups of the planners that ran: APF's is not used here, and a note says so
+    assert meta["planner_options"] == {"bit_star": to_dict(BITStarConfig(batch_size=7))}
+    assert (
+        f"note: {run} sets planner_options.rrt_star_apf, which planning does not use"
+        in capsys.readouterr().err
+    )
     assert experiment.main([*argv, "--name", "both", "--option", "bit_star.batch_size=9"]) == 0
     meta = read_mapping(tmp_path / "both" / "experiment.yaml")
-    assert meta["planner_options"] == {"bit_star": {"batch_size": 9}}  # the command line wins
+    assert meta["planner_options"] == {"bit_star": to_dict(BITStarConfig(batch_size=9))}
     capsys.readouterr()
     run.write_text("planner_options: {bit_star: {batch_sise: 7}}\n")
     with pytest.raises(SystemExit) as exc:
         experiment.main([*argv, "--name", "bad"])
-    assert exc.value.code == 2 and "planner_options.bit_star" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "planner_options.bit_star.batch_sise: unknown key" in err
+    run.write_text("planner_options: {rrt_star: {snapshots: false}}\n")  # not a parameter
+    with pytest.raises(SystemExit) as exc:
+        experiment.main([*argv, "--name", "bad"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "planner_options.rrt_star: unknown key" in err
+    assert not (tmp_path / "bad").exists()
 
 
 def test_cli_usage_errors_exit_2_before_anything_is_written(
@@ -172,6 +186,104 @@ def test_an_unknown_planner_is_one_usage_error_from_the_registry(
             run(argv)
         err = capsys.readouterr().err
         assert exc.value.code == 2 and "planner 'nope': unknown (known: " in err, argv
+
+
+def test_set_overrides_any_field_on_plan_and_experiment(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_env.cli import experiment, plan
+
+    scene_file, runs = cli_inputs(tmp_path, small=SMALL_RUN)
+    out = tmp_path / "plan"
+    argv = ["--scene", str(scene_file), "--config", str(runs["small"]), "--planner", "bit_star",
+            "--out", str(out)]  # fmt: skip
+    sets = ["--set", "planner.n_max=120", "--set", "planner_options.bit_star.batch_size=7"]
+    assert plan.main([*argv, *sets]) == 0
+    plans = json.loads((out / "metrics.json").read_text())["plans"]
+    assert (
+        plans["bit_star"]["iterations"] == 120 and plans["bit_star"]["settings"]["batch_size"] == 7
+    )
+    assert load_config(out / "config.yaml").planner.n_max == 120
+    argv = ["planners", "--scene", str(scene_file), "--config", str(runs["small"]),
+            "--seeds", "1", "--processes", "0", "--planners", "bit_star",
+            "--runs-dir", str(tmp_path)]  # fmt: skip
+    assert experiment.main([*argv, "--name", "set", *sets]) == 0
+    assert read_runs_csv(tmp_path / "set" / "runs.csv")[0].iterations == 120
+    meta = read_mapping(tmp_path / "set" / "experiment.yaml")
+    assert meta["planner_options"] == {"bit_star": to_dict(BITStarConfig(batch_size=7))}
+    ablation = ["ablation", "--scene", str(scene_file), "--config", str(runs["small"]),
+                "--seeds", "1", "--processes", "0", "--groups", "A", "--runs-dir", str(tmp_path),
+                "--name", "abl", "--set", "planner.n_max=40"]  # fmt: skip
+    assert experiment.main(ablation) == 0
+    assert load_config(tmp_path / "abl" / "config.yaml").planner.n_max == 40
+    capsys.readouterr()
+    bad = tmp_path / "bad"
+    for run, args in (
+        (plan.main, ["--scene", str(scene_file), "--out", str(bad)]),
+        (experiment.main, [*argv, "--name", "bad"]),
+    ):
+        for item, message in (
+            ("planner.n_maxx=3", "--set: planner.n_maxx: unknown key"),
+            ("n_max=3", "expected GROUP.FIELD=VALUE"),
+            ("planner.n_max=[1", "--set: cannot read the value"),
+        ):
+            with pytest.raises(SystemExit) as exc:
+                run([*args, "--set", item])
+            assert exc.value.code == 2 and message in capsys.readouterr().err, (args, item)
+            assert not bad.exists()
+    # a group planning does not use is named in a note
+    assert experiment.main([*argv, "--name", "note", "--set", "env.init_noise=0.2"]) == 0
+    note = f"note: {runs['small']} and --set sets env, which planning does not use\n"
+    assert note in capsys.readouterr().err
+
+
+def test_option_for_a_planner_without_a_group_says_to_use_set(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from uav_env.cli import experiment, plan
+
+    scene_file, runs = cli_inputs(tmp_path, small=SMALL_RUN)
+    common = ["--scene", str(scene_file), "--config", str(runs["small"])]
+    for run, argv in (
+        (plan.main, [*common, "--planner", "rrt_star", "--out", str(tmp_path / "p")]),
+        (experiment.main, ["planners", *common, "--planners", "rrt_star", "--seeds", "1",
+                           "--runs-dir", str(tmp_path), "--name", "e"]),
+    ):  # fmt: skip
+        with pytest.raises(SystemExit) as exc:
+            run([*argv, "--option", "rrt_star.goal_bias=0.1"])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and "rrt_star has no planner_options group" in err
+        assert "use --set planner.goal_bias=0.1" in err
+    assert not (tmp_path / "p").exists() and not (tmp_path / "e").exists()
+
+
+@pytest.mark.ompl
+def test_an_ompl_planners_option_sets_the_shared_ompl_group(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    pytest.importorskip("ompl")
+    from uav_env.cli import experiment
+
+    scene_file, runs = cli_inputs(tmp_path, small=SMALL_RUN)
+    common = ["--scene", str(scene_file), "--config", str(runs["small"])]
+    option = ["--option", "ompl_bit_star.simplify=true"]
+    out = tmp_path / "plan"
+    # in a process of its own: OMPL's seed is process-global, set by a process's first plan
+    done = subprocess.run(
+        [sys.executable, "-m", "uav_env.cli.plan", *common, "--planner", "ompl_bit_star",
+         *option, "--out", str(out)],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert done.returncode in (0, 1), done.stderr  # 1: not solved in 150 iterations
+    settings = json.loads((out / "metrics.json").read_text())["plans"]["ompl_bit_star"]["settings"]
+    assert settings["simplify"] is True
+    assert load_config(out / "config.yaml").planner_options.ompl.simplify is True
+    argv = ["planners", *common, "--planners", "ompl_bit_star", "--seeds", "1", "--processes",
+            "1", "--runs-dir", str(tmp_path), "--name", "e", *option]  # fmt: skip
+    experiment.main(argv)
+    meta = read_mapping(tmp_path / "e" / "experiment.yaml")
+    assert meta["planner_options"] == {"ompl": to_dict(OMPLConfig(simplify=True))}
+    capsys.readouterr()
 
 
 def _experiment_argv(tmp_path: Path, *extra: str, name: str = "r") -> list[str]:

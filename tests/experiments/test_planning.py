@@ -12,17 +12,27 @@ import numpy as np
 import pytest
 
 from tests.experiments.tiny import OPEN, PNG_MAGIC, SCENE, SMALL
-from uav_env.config import WorldConfig, load_config, read_mapping
+from uav_env.config import (
+    APFParams,
+    BITStarConfig,
+    OMPLConfig,
+    PlannerOptions,
+    WorldConfig,
+    load_config,
+    read_mapping,
+    to_dict,
+)
 from uav_env.experiments.planning import (
     ABLATION_GROUPS,
     EXPERIMENT_OUTPUTS,
     ablation_config,
     check_run,
+    option_groups,
     run_ablation_experiment,
     run_planner_experiment,
 )
 from uav_env.experiments.records import CSV_COLUMNS, read_runs_csv
-from uav_env.experiments.store import prepare_output_dir
+from uav_env.experiments.store import prepare_output_dir, read_manifest
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.sim.world import World
@@ -207,13 +217,14 @@ def test_worker_pool_matches_in_process_runs() -> None:
 
 def test_planner_options_reach_the_runs_and_are_recorded(tmp_path: Path) -> None:
     base = run_planner_experiment(SCENE, ["bit_star"], seeds=2, config=SMALL, processes=0)
+    bit = BITStarConfig(batch_size=7)
     recs = run_planner_experiment(
         SCENE,
         ["bit_star"],
         seeds=2,
         config=SMALL,
         processes=0,
-        options={"bit_star": {"batch_size": 7}},
+        options=PlannerOptions(bit_star=bit),
         out_dir=tmp_path,
         plots=False,
     )
@@ -224,43 +235,40 @@ def test_planner_options_reach_the_runs_and_are_recorded(tmp_path: Path) -> None
         res = direct.solve(problem, Budget(iterations=SMALL.n_max), np.random.default_rng(0))
     np.testing.assert_array_equal(res.path, recs[0].path)
     meta = read_mapping(tmp_path / "experiment.yaml")
-    assert meta["planner_options"] == {"bit_star": {"batch_size": 7}}
+    assert meta["planner_options"] == {"bit_star": to_dict(bit)}
+    assert read_manifest(tmp_path)["definition"]["planner_options"] == {"bit_star": to_dict(bit)}
+    assert load_config(tmp_path / "config.yaml").planner_options.bit_star == bit
 
 
-def test_bad_planner_options_fail_before_any_run() -> None:
+def test_the_groups_of_the_planners_that_ran_are_recorded(tmp_path: Path, registry: None) -> None:
+    options = PlannerOptions(rrt_star_apf=APFParams(k_apf=2.0), ompl=OMPLConfig(simplify=True))
+    run_planner_experiment(
+        SCENE, ["straight", "bit_star"], seeds=1, config=SMALL, processes=0, options=options,
+        out_dir=tmp_path, plots=False, reference="bit_star",
+    )  # fmt: skip
+    # straight has no group; APF's and OMPL's are not used by this run
+    assert read_mapping(tmp_path / "experiment.yaml")["planner_options"] == {
+        "bit_star": to_dict(BITStarConfig())
+    }
+    assert load_config(tmp_path / "config.yaml").planner_options == options  # the whole tree
+    assert option_groups(
+        ["rrt_star", "ompl_bit_star", "bit_star", "ompl_rrt_star", "dasrrt_star"]
+    ) == ("ompl", "bit_star")  # the ompl_* planners share one group
+    assert option_groups(["rrt_star", "dasrrt_star"]) == ()
+
+
+def test_options_that_are_not_a_planner_options_tree_fail_before_any_run() -> None:
     calls: list[tuple[int, int]] = []
-    for planner, opts, message in (
-        ("bit_star", {"config": 1}, "config: not an option"),
-        ("rrt_star_apf", {"params": {"k_apf": 2.0}}, "params: expected APFParams, got dict"),
-        ("rrt_star", {"snapshots": "maybe"}, "snapshots: expected a boolean"),
-        ("dasrrt_star", {"step_mode": "paper"}, "PlannerConfig fields: the planner: group"),
-    ):
-        with pytest.raises(ValueError, match=message):
-            run_planner_experiment(
-                SCENE,
-                [planner],
-                seeds=1,
-                config=SMALL,
-                progress=lambda d, t: calls.append((d, t)),
-                options={planner: opts},
-            )
-    assert calls == []  # nothing ran
-    with pytest.raises(ValueError, match="planner 'rrt_star_apf' is not in this run"):
-        run_planner_experiment(
-            SCENE, ["bit_star"], seeds=1, config=SMALL, options={"rrt_star_apf": {"k_apf": 2.0}}
-        )
-    with pytest.raises(ValueError, match="batch_sise"):
-        run_planner_experiment(
-            SCENE, ["bit_star"], seeds=1, config=SMALL, options={"bit_star": {"batch_sise": 7}}
-        )
-    with pytest.raises(ValueError, match="k_apf"):
+    with pytest.raises(ValueError, match="options: expected a PlannerOptions, got dict"):
         run_planner_experiment(
             SCENE,
-            ["rrt_star_apf"],
+            ["bit_star"],
             seeds=1,
             config=SMALL,
-            options={"rrt_star_apf": {"k_apf": -1.0}},
+            progress=lambda d, t: calls.append((d, t)),
+            options={"bit_star": {"batch_size": 7}},  # type: ignore[arg-type]
         )
+    assert calls == []  # nothing ran
 
 
 @pytest.mark.slow

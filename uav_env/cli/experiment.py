@@ -4,18 +4,22 @@
     uav-formation experiment planners --planners rrt_star bit_star dasrrt_star --seeds 5
     uav-formation experiment ablation --scene paper_urban --seeds 50 --name ablation
     uav-formation experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
+    uav-formation experiment ablation --seeds 20 --set planner.n_max=3000
     uav-formation experiment planners --seeds 200 --name cmp --resume --run-timeout 120
     uav-formation experiment report runs/cmp
 
-``--config`` takes the YAML/JSON overrides of :class:`uav_env.config.Config` (its ``planner``
-group: the common parameters, DASRRT*'s modules and reconstruction choices) and, under
-``planner_options``, the comparison planners' own parameters by planner name
-(:func:`uav_env.experiments.runfiles.load_run_config`); ``--option PLANNER.OPTION=VALUE``
-sets one of those on the command line (Informed RRT*'s ``p_g``, RRT*-APF's ``k_apf``, BIT*'s
-``batch_size``, OMPL's ``simplify`` ...), repeatable, over the file's.
+``--config`` takes a configuration file (:func:`uav_env.config.load_config`): its
+``planner`` group (the common parameters, DASRRT*'s modules and reconstruction choices) and
+its ``planner_options`` group (the comparison planners' own parameters, one group per
+planner, the ``ompl_*`` planners sharing ``ompl``). ``--set GROUP.FIELD=VALUE`` overrides
+any field over the file's; ``--option PLANNER.OPTION=VALUE`` (planners only) one of a
+planner's own parameters, the field of its group (Informed RRT*'s ``p_g``, RRT*-APF's
+``k_apf``, BIT*'s ``batch_size``, ``ompl_bit_star.simplify`` = ``planner_options.ompl.simplify``
+...); both repeatable (:mod:`uav_env.experiments.runfiles`).
 
-Of the run file's groups the experiments use ``planner`` and ``world``; a note on stderr
-names any other group it sets (they do not change a plan).
+Of the configuration the experiments use ``planner``, ``world`` and (planners only) the
+``planner_options`` groups of the planners that run; a note on stderr names anything else
+the file or ``--set`` changes (it does not change a plan).
 
 ``planners`` writes runs.csv, table2.md, table3.md (Welch p-values of DASRRT* vs each other
 planner), config.yaml, experiment.yaml, paths.npz and path pictures; ``ablation`` writes
@@ -39,7 +43,7 @@ import dataclasses
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
@@ -47,10 +51,11 @@ from typing import Any
 
 from tqdm import tqdm
 
-from uav_env.config import Config
+from uav_env.config import Config, PlannerOptions
 from uav_env.experiments.planning import (
     ABLATION_GROUPS,
     check_run,
+    option_groups,
     run_ablation_experiment,
     run_planner_experiment,
 )
@@ -86,6 +91,14 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("folder", nargs="?", default=None, help="report only: the run folder")
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
+    ap.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="GROUP.FIELD=VALUE",
+        help="override one field, e.g. planner.n_max=3000 (repeatable), applied after --config",
+    )
     ap.add_argument("--seeds", type=int, default=50, help="runs per planner / group")
     ap.add_argument(
         "--processes", type=int, default=2, help="worker processes (0 or 1: in this process)"
@@ -110,7 +123,8 @@ def _parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="PLANNER.OPTION=VALUE",
-        help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0 (planners only)",
+        help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0: the field "
+        "of its planner_options group (planners only; repeatable), applied after --set",
     )
     ap.add_argument("--seconds", type=float, default=None, help="optional time cap per run, s")
     ap.add_argument(
@@ -128,6 +142,24 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--name", default=None, help="run name (default: the experiment kind)")
     ap.add_argument("--runs-dir", default="runs", help="parent folder of the results")
     return ap
+
+
+def _unused(config: Config, groups: Sequence[str]) -> list[str]:
+    """The groups of ``config`` that differ from the defaults and planning does not use:
+    all but ``planner``, ``world`` and the ``planner_options`` groups ``groups``."""
+    default = Config()
+    out = [
+        f.name
+        for f in dataclasses.fields(Config)
+        if f.name not in ("planner", "world", "planner_options")
+        and getattr(config, f.name) != getattr(default, f.name)
+    ]
+    return out + [
+        f"planner_options.{f.name}"
+        for f in dataclasses.fields(PlannerOptions)
+        if f.name not in groups
+        and getattr(config.planner_options, f.name) != getattr(default.planner_options, f.name)
+    ]
 
 
 def _summary(records: list[RunRecord], out: Path, table: str) -> None:
@@ -200,23 +232,18 @@ def main(argv: list[str] | None = None) -> int:
         check_unique("--groups", args.groups)
         check_output_dir(out)
         run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
-        config, options = resolve_run(args.config, run, args.option)
+        config = resolve_run(args.config, run, sets=args.sets, options=args.option)
         scene = check_run(
             args.scene, config.planner, config.world, seeds=args.seeds,
             processes=args.processes, seconds=args.seconds, run_timeout=args.run_timeout,
         )  # fmt: skip
     except ValueError as exc:
         ap.error(str(exc))
-    unused = [
-        f.name
-        for f in dataclasses.fields(Config)
-        if f.name not in ("planner", "world")
-        and getattr(config, f.name) != getattr(Config(), f.name)
-    ]
+    unused = _unused(config, option_groups(run))
     if unused:
+        given = " and ".join(x for x in (args.config, "--set" if args.sets else "") if x)
         print(
-            f"note: {args.config} sets {', '.join(unused)}, which planning does not use",
-            file=sys.stderr,
+            f"note: {given} sets {', '.join(unused)}, which planning does not use", file=sys.stderr
         )
     cfg = config.planner
     total = args.seeds * (len(args.planners) if args.kind == "planners" else len(args.groups))
@@ -237,7 +264,7 @@ def main(argv: list[str] | None = None) -> int:
             if args.kind == "planners":
                 records = run_planner_experiment(
                     scene, args.planners, args.seeds, cfg, args.processes, progress,
-                    options=options, **common,
+                    options=config.planner_options, **common,
                 )  # fmt: skip
             else:
                 records = run_ablation_experiment(

@@ -3,10 +3,12 @@
     uav-formation plan --scene paper_urban --planner dasrrt_star --seed 0 --out runs/plan
     uav-formation plan --planner bit_star --planner ompl_bit_star --config overrides.yaml
     uav-formation plan --planner rrt_star_apf --option rrt_star_apf.k_apf=2.0
+    uav-formation plan --planner dasrrt_star --set planner.step_mode=paper
 
-``--config`` is a run file of :func:`uav_env.experiments.runfiles.load_run_config` (the
-:class:`uav_env.config.Config` groups and ``planner_options``); ``--option`` overrides one of
-the latter.
+``--config`` is a configuration file (:func:`uav_env.config.load_config`; the comparison
+planners' own parameters are its ``planner_options`` group); ``--set GROUP.FIELD=VALUE``
+overrides any field, ``--option PLANNER.OPTION=VALUE`` one of a planner's own parameters
+(the field of its ``planner_options`` group: :mod:`uav_env.experiments.runfiles`).
 
 Writes to ``--out``: ``<planner>_path.csv`` (x, y, z in m), ``metrics.json`` (Table 2 metrics
 and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
@@ -69,6 +71,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
     ap.add_argument(
+        "--set",
+        dest="sets",
+        action="append",
+        default=[],
+        metavar="GROUP.FIELD=VALUE",
+        help="override one field, e.g. planner.n_max=3000 (repeatable), applied after --config",
+    )
+    ap.add_argument(
         "--planner",
         action="append",
         metavar="PLANNER",
@@ -80,7 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         action="append",
         default=[],
         metavar="PLANNER.OPTION=VALUE",
-        help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0 (repeatable)",
+        help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0: the field "
+        "of its planner_options group (repeatable), applied after --set",
     )
     ap.add_argument("--seed", type=int, default=0, help="planner seed")
     ap.add_argument("--seconds", type=float, default=None, help="optional wall-time cap, s")
@@ -93,8 +104,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.seed < 0:
             raise ValueError(f"--seed: must be ≥ 0, got {args.seed}")
         check_output_dir(out)
-        cfg, options = resolve_run(args.config, planners, args.option)
-        made = {name: make_planner(name, cfg.planner, **options.get(name, {})) for name in planners}
+        cfg = resolve_run(args.config, planners, sets=args.sets, options=args.option)
+        made = {
+            name: make_planner(name, cfg.planner, options=cfg.planner_options) for name in planners
+        }
         budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)
         scene = get_scene(args.scene)
     except ValueError as exc:

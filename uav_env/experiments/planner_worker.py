@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.config import PlannerConfig, WorldConfig
+from uav_env.config import PlannerConfig, PlannerOptions, WorldConfig
 from uav_env.experiments.records import RunRecord, failed_record, record_row
 from uav_env.experiments.store import Key, Row
 from uav_env.planning import PLANNERS, make_planner
@@ -27,7 +27,20 @@ from uav_env.scenario.scene import Scene
 
 @dataclass(frozen=True)
 class RunTask:
-    """One run to do in a worker: what to plan with, on which scene, with which seed."""
+    """One run to do in a worker: what to plan with, on which scene, with which seed.
+
+    Attributes:
+        label: the run's name in the tables (the planner, or an ablation group).
+        planner: registry name (:data:`uav_env.planning.PLANNERS`).
+        seed: seed of the run's generator.
+        scene: the scene whose mission is planned.
+        config: the RRT*-family parameters and the budget (``planner`` group).
+        seconds: optional wall-time cap, s.
+        spacing: resampling interval of the path metrics, m.
+        options: the comparison planners' own parameters (``planner_options`` group); the
+            planner takes its group of it (:data:`uav_env.planning.OPTION_GROUPS`).
+        world: the collision world's settings.
+    """
 
     label: str
     planner: str
@@ -36,7 +49,7 @@ class RunTask:
     config: PlannerConfig
     seconds: float | None = None
     spacing: float = 1.0
-    options: tuple[tuple[str, Any], ...] = ()  # planner keyword options (make_planner)
+    options: PlannerOptions = field(default_factory=PlannerOptions)
     world: WorldConfig = field(default_factory=WorldConfig)
 
 
@@ -68,7 +81,7 @@ def run_task(task: RunTask) -> RunRecord:
     world = _world_for(task.scene, task.world)
     cfg = task.config
     problem = PlanningProblem.from_world(world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe)
-    planner = make_planner(task.planner, cfg, **dict(task.options))
+    planner = make_planner(task.planner, cfg, options=task.options)
     result = planner.solve(
         problem,
         Budget(iterations=cfg.n_max, seconds=task.seconds),

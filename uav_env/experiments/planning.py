@@ -6,10 +6,12 @@
 world, and optionally writes under ``out_dir``:
 
 - before the first run: ``run.yaml`` — the experiment's definition (scene digest, planners,
-  seeds, options, configuration) and the code version, checked on resume; ``scene.yaml``;
-  ``config.yaml`` — the resolved configuration, its ``planner`` and ``world`` groups
-  (loadable with :func:`uav_env.config.load_config`); ``experiment.yaml`` — scene, planners,
-  seeds, options, code version, and at the end the wall time;
+  seeds, configuration) and the code version, checked on resume; ``scene.yaml``;
+  ``config.yaml`` — the resolved configuration, its ``planner``, ``planner_options`` and
+  ``world`` groups (loadable with :func:`uav_env.config.load_config`); ``experiment.yaml`` —
+  scene, planners, seeds, code version, and at the end the wall time. ``run.yaml`` and
+  ``experiment.yaml`` record, under ``planner_options``, the groups of the planners that ran
+  (:func:`option_groups`);
 - as each run finishes: its row of ``runs.csv``
   (:data:`~uav_env.experiments.records.CSV_COLUMNS`, completion order) and its path in
   ``paths.jsonl`` — the table of record, flushed at once;
@@ -49,7 +51,14 @@ from typing import Any
 
 import yaml
 
-from uav_env.config import Config, PlannerConfig, WorldConfig, save_config, to_dict
+from uav_env.config import (
+    Config,
+    PlannerConfig,
+    PlannerOptions,
+    WorldConfig,
+    save_config,
+    to_dict,
+)
 from uav_env.experiments.planner_worker import (
     RunTask,
     describe,
@@ -64,7 +73,7 @@ from uav_env.experiments.records import (
     runs_table,
 )
 from uav_env.experiments.report import REPORT_OUTPUTS, write_report
-from uav_env.experiments.runfiles import check_planner_options, check_unique
+from uav_env.experiments.runfiles import check_unique
 from uav_env.experiments.runner import (
     ProgressCallback,
     check_processes,
@@ -75,7 +84,7 @@ from uav_env.experiments.store import read_manifest, start_run
 from uav_env.experiments.tables import (
     REFERENCE_PLANNER,
 )
-from uav_env.planning import PLANNERS
+from uav_env.planning import OPTION_GROUPS, PLANNERS, make_planner
 from uav_env.planning.base import Budget, PlanningProblem
 from uav_env.scenario.scene import Scene
 
@@ -158,6 +167,25 @@ def check_run(
     return scene
 
 
+def option_groups(planners: Sequence[str]) -> tuple[str, ...]:
+    """The groups of ``planner_options`` that ``planners`` use, in order of first use (the
+    four ``ompl_*`` planners share ``ompl``; ``rrt_star`` and ``dasrrt_star`` use none)."""
+    groups = (OPTION_GROUPS[name][0] for name in planners if name in OPTION_GROUPS)
+    return tuple(dict.fromkeys(groups))
+
+
+def _check_planners(
+    planners: Sequence[str], config: PlannerConfig, options: PlannerOptions
+) -> None:
+    """Build every planner once, so an unknown name (the registry's own check in
+    :func:`make_planner`), a planner that rejects its settings or a missing optional
+    dependency fails before any run."""
+    if not isinstance(options, PlannerOptions):
+        raise ValueError(f"options: expected a PlannerOptions, got {type(options).__name__}")
+    for name in planners:
+        make_planner(name, config, options=options)
+
+
 def _scene_digest(scene: Scene) -> str:
     from uav_env.scenario.io import scene_to_dict
 
@@ -234,7 +262,7 @@ def run_planner_experiment(
     reference: str = REFERENCE_PLANNER,
     seconds: float | None = None,
     plots: bool = True,
-    options: Mapping[str, Mapping[str, Any]] | None = None,
+    options: PlannerOptions | None = None,
     world: WorldConfig | None = None,
     resume: bool = False,
     run_timeout: float | None = None,
@@ -255,10 +283,9 @@ def run_planner_experiment(
             skipped when it is not among ``planners``).
         seconds: optional wall-time cap per run, s.
         plots: draw ``paths_top.png`` and ``paths_3d.png``.
-        options: per planner name, keyword options of :func:`make_planner` — the comparison
-            planners' own parameters, e.g. ``{"rrt_star_apf": {"k_apf": 2.0}}`` (see
-            :func:`~uav_env.experiments.runfiles.parse_planner_options`); recorded in
-            ``experiment.yaml``.
+        options: the comparison planners' own parameters (``planner_options`` group; default
+            the paper's); each planner takes its group (:data:`OPTION_GROUPS`), and the
+            groups of ``planners`` are recorded in ``run.yaml`` and ``experiment.yaml``.
         world: the collision world's settings (default :class:`WorldConfig`).
         resume: keep the runs already in ``out_dir``'s ``runs.csv`` and run the others.
         run_timeout: a run's wall-time limit, s; a run over it is killed and recorded as
@@ -268,10 +295,9 @@ def run_planner_experiment(
         One record per run, grouped by planner in the given order, seeds ascending.
 
     Raises:
-        ValueError: no planners, an unknown or repeated planner name, options for a
-            planner not in the run or options that planner rejects, anything
-            :func:`check_run` rejects, or a resume whose stored definition differs (all
-            checked before any run starts).
+        ValueError: no planners, an unknown or repeated planner name, ``options`` not a
+            :class:`PlannerOptions`, anything :func:`check_run` rejects, or a resume whose
+            stored definition differs (all checked before any run starts).
         RuntimeError: a run raised (the runs finished are kept in ``runs.csv``).
         Interrupted: Ctrl-C (the runs finished are kept in ``runs.csv``).
     """
@@ -280,31 +306,26 @@ def run_planner_experiment(
     check_unique("planners", planners)
     cfg = config if config is not None else PlannerConfig()
     wcfg = world if world is not None else WorldConfig()
-    opts = {name: dict(o) for name, o in (options or {}).items()}
-    for name in opts:
-        if name not in planners:
-            raise ValueError(f"options: planner {name!r} is not in this run ({list(planners)})")
-    for name in planners:  # an unknown name fails here, in make_planner
-        check_planner_options(name, cfg, opts.get(name, {}))
+    opts = options if options is not None else PlannerOptions()
+    _check_planners(planners, cfg, opts)
     scene = check_run(
         scene_name_or_path, cfg, wcfg, seeds=seeds, processes=processes, seconds=seconds,
         run_timeout=run_timeout,
     )  # fmt: skip
     tasks = [
-        RunTask(
-            p, p, s, scene, cfg, seconds, options=tuple(sorted(opts.get(p, {}).items())), world=wcfg
-        )
+        RunTask(p, p, s, scene, cfg, seconds, options=opts, world=wcfg)
         for p in planners
         for s in range(seeds)
     ]
     common = {"scene": scene.name, "planners": list(planners), "seeds": seeds}
+    used = {group: to_dict(getattr(opts, group)) for group in option_groups(planners)}
     definition = {
         "kind": "planners",
         **common,
         "scene_sha256": _scene_digest(scene),
         "reference": reference,
         "seconds_per_run": seconds,
-        "planner_options": opts,
+        "planner_options": used,
         "config": {"planner": to_dict(cfg), "world": to_dict(wcfg)},
     }
     meta = {
@@ -313,12 +334,12 @@ def run_planner_experiment(
         "processes": processes,
         "seconds_per_run": seconds,
         "run_timeout_s": run_timeout,
-        "planner_options": opts,
+        "planner_options": used,
     }
+    resolved = Config(planner=cfg, planner_options=opts, world=wcfg)
     return _execute(
-        tasks, Config(planner=cfg, world=wcfg), definition, meta, out_dir=out_dir,
-        resume=resume, processes=processes, run_timeout=run_timeout, progress=progress,
-        plots=plots,
+        tasks, resolved, definition, meta, out_dir=out_dir, resume=resume, processes=processes,
+        run_timeout=run_timeout, progress=progress, plots=plots,
     )  # fmt: skip
 
 
@@ -380,7 +401,7 @@ def run_ablation_experiment(
         raise ValueError("groups: give at least one ablation group")
     check_unique("groups", groups)
     cfg = config if config is not None else PlannerConfig()
-    check_planner_options(planner, cfg, {})  # an unknown name fails here, in make_planner
+    _check_planners([planner], cfg, PlannerOptions())
     wcfg = world if world is not None else WorldConfig()
     configs = {g: ablation_config(g, cfg) for g in groups}
     scene = check_run(
@@ -419,6 +440,7 @@ __all__ = [
     "EXPERIMENT_OUTPUTS",
     "ablation_config",
     "check_run",
+    "option_groups",
     "run_ablation_experiment",
     "run_planner_experiment",
 ]

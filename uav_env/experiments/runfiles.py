@@ -1,144 +1,130 @@
-"""What a run reads: run files and planner options.
+"""What a command-line run reads: its configuration file and the command line's overrides.
 
-A run file is a YAML/JSON mapping of the :class:`~uav_env.config.Config` groups plus an
-optional ``planner_options`` (keyword options of :func:`~uav_env.planning.make_planner` by
-planner name: the comparison planners' own parameters); ``--option PLANNER.OPTION=VALUE``
-items of the command line override them key by key. Every planner of a run is built once
-with its options before anything runs, so an unknown planner (the registry's own check in
-:func:`~uav_env.planning.make_planner`) or a bad option fails first.
+A run file is a configuration file (:func:`uav_env.config.load_config`): the groups of
+:class:`~uav_env.config.Config`, the comparison planners' own parameters among them, in the
+``planner_options`` group (one group per planner, the four ``ompl_*`` planners sharing
+``ompl``; the tree checks every key of the file)::
+
+    planner: {n_max: 5000}
+    planner_options:
+      rrt_star_apf: {k_apf: 2.0}
+      ompl: {simplify: true}
+
+On the command line, ``--set GROUP.FIELD=VALUE`` overrides any field of the tree and
+``--option PLANNER.OPTION=VALUE`` one of a planner's own parameters: the field
+``planner_options.<group>.OPTION`` of the planner's group
+(:data:`uav_env.planning.OPTION_GROUPS`), so ``ompl_bit_star.simplify=true`` sets
+``planner_options.ompl.simplify``. ``rrt_star`` and ``dasrrt_star`` have no group of their
+own: their parameters are the ``planner`` group, set with ``--set planner.FIELD=VALUE``.
 """
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from uav_env.config import Config, PlannerConfig, override, read_mapping
-from uav_env.planning import make_planner
+from uav_env.config import Config, load_config, override, parse_set_items
+from uav_env.planning import OPTION_GROUPS, check_planner_name
 
 
-def check_planner_options(name: str, config: PlannerConfig, options: Mapping[str, Any]) -> None:
-    """Build planner ``name`` once with ``options``: ``ValueError`` if it rejects them.
+def parse_option_items(items: Sequence[str], planners: Sequence[str]) -> dict[str, Any]:
+    """``--option`` items as an override of the ``planner_options`` group.
 
-    Raises:
-        ValueError: an unknown planner, an option the planner does not have or a bad value
-            (the message names the option).
-    """
-    if "config" in options:
-        raise ValueError(f"{name}: config: not an option (the run file's planner: group sets it)")
-    try:
-        make_planner(name, config, **options)
-    except TypeError as exc:  # e.g. a positional parameter given twice
-        raise ValueError(f"{name}: {exc}") from None
-
-
-def load_run_config(path: str | Path | None) -> tuple[Config, dict[str, dict[str, Any]]]:
-    """A run's YAML/JSON file: the :class:`Config` groups and an optional ``planner_options``.
-
-    ``planner_options`` maps a planner name to keyword options of :func:`make_planner` (the
-    comparison planners' own parameters)::
-
-        planner: {n_max: 5000}
-        planner_options:
-          rrt_star_apf: {k_apf: 2.0}
-          bit_star: {batch_size: 100}
+    ``["ompl_bit_star.simplify=true", "rrt_star_apf.k_apf=2"]`` →
+    ``{"ompl": {"simplify": True}, "rrt_star_apf": {"k_apf": 2}}``. Values are read as
+    :func:`uav_env.config.parse_set_items` reads them (YAML scalars, ``1e3`` a number); the
+    fields are checked when the override is applied, by the tree.
 
     Args:
-        path: the file, or ``None`` for the defaults and no options.
-
-    Returns:
-        (the configuration, the options by planner name).
+        items: ``PLANNER.OPTION=VALUE`` items.
+        planners: the planners of the run.
 
     Raises:
-        ValueError: anything :func:`uav_env.config.load_config` rejects, a ``planner_options``
-            that is not a mapping of mappings, an unknown planner or an option it rejects;
-            the message names the file and the key.
+        ValueError: an item not of the form ``PLANNER.OPTION=VALUE``, a value that cannot
+            be read, a planner not in ``planners``, a planner without a group of its own
+            (the message says which ``--set`` to use), or one field given twice (also
+            through two planners that share a group); the message names the item.
     """
-    if path is None:
-        return Config(), {}
-    data = read_mapping(path)
-    raw = data.pop("planner_options", None)
-    raw = {} if raw is None else raw
-    if not isinstance(raw, Mapping) or not all(isinstance(v, Mapping) for v in raw.values()):
-        raise ValueError(f"{path}: planner_options: expected planner name -> mapping of options")
-    cfg = override(Config(), data, where=f"{path}: ")
-    options = {str(name): dict(opts) for name, opts in raw.items()}
-    for name, opts in options.items():
-        try:
-            check_planner_options(name, cfg.planner, opts)
-        except ValueError as exc:
-            message = str(exc).removeprefix(f"{name}: ")  # the planner is named already
-            raise ValueError(f"{path}: planner_options.{name}: {message}") from None
-    return cfg, options
-
-
-def merge_planner_options(
-    *layers: Mapping[str, Mapping[str, Any]],
-) -> dict[str, dict[str, Any]]:
-    """Options by planner name, later layers winning key by key (file, then command line)."""
     out: dict[str, dict[str, Any]] = {}
-    for layer in layers:
-        for name, opts in layer.items():
-            out.setdefault(name, {}).update(opts)
+    given: dict[tuple[str, str], str] = {}
+    for item in items:
+        key, eq, raw = item.partition("=")
+        name, dot, option = key.strip().partition(".")
+        if not (eq and dot and name and option) or "." in option:
+            raise ValueError(f"--option {item!r}: expected PLANNER.OPTION=VALUE")
+        if name not in planners:
+            raise ValueError(f"--option: planner {name!r} is not in this run ({list(planners)})")
+        if name not in OPTION_GROUPS:
+            raise ValueError(
+                f"--option {item!r}: {name} has no planner_options group (its parameters are "
+                f"the planner group): use --set planner.{option}={raw}"
+            )
+        group = OPTION_GROUPS[name][0]
+        if (group, option) in given:
+            raise ValueError(
+                f"--option {item!r}: planner_options.{group}.{option} is given twice "
+                f"(also by {given[group, option]!r})"
+            )
+        given[group, option] = item
+        value = _parse_items([f"{group}.{option}={raw}"], f"--option {item!r}")
+        out.setdefault(group, {})[option] = value[group][option]
+    return out
+
+
+def _parse_items(items: Sequence[str], flag: str) -> dict[str, Any]:
+    """:func:`parse_set_items`, a value YAML cannot read a ``ValueError`` naming ``flag``."""
+    try:
+        return parse_set_items(items)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{flag}: cannot read the value ({exc})") from None
+
+
+def _paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
+    """The dotted keys of the leaves of a nested mapping."""
+    out: set[str] = set()
+    for key, value in mapping.items():
+        if isinstance(value, Mapping):
+            out |= _paths(value, f"{prefix}{key}.")
+        else:
+            out.add(f"{prefix}{key}")
     return out
 
 
 def resolve_run(
-    path: str | Path | None, planners: Sequence[str], option_items: Sequence[str]
-) -> tuple[Config, dict[str, dict[str, Any]]]:
-    """The configuration and per-planner options of a command-line run.
+    path: str | Path | None,
+    planners: Sequence[str],
+    *,
+    sets: Sequence[str] = (),
+    options: Sequence[str] = (),
+) -> Config:
+    """The configuration of a command-line run: the defaults, the run file, the ``--set``
+    items, then the ``--option`` items (:func:`parse_option_items`).
 
-    The run file's ``planner_options`` for the planners in ``planners`` (a shared file may
-    hold others), overridden key by key by ``PLANNER.OPTION=VALUE`` items; every planner of
-    ``planners`` is built once with its set (:func:`check_planner_options`).
+    Args:
+        path: the run file, or ``None``.
+        planners: the planners of the run (registry names).
+        sets: ``GROUP.FIELD=VALUE`` items.
+        options: ``PLANNER.OPTION=VALUE`` items, for planners of ``planners``.
 
     Raises:
-        ValueError: a bad run file or item, an item for a planner not in ``planners``, an
-            unknown planner, or an option a planner rejects.
+        ValueError: an unknown planner, anything the tree rejects in the file (naming the
+            file and the key) or in an item (naming the flag and the key), anything
+            :func:`parse_option_items` rejects, or a field set by both ``--set`` and
+            ``--option``.
     """
-    cfg, file_options = load_run_config(path)
-    cli = parse_planner_options(option_items)
-    for name in cli:
-        if name not in planners:
-            raise ValueError(f"--option: planner {name!r} is not in this run ({list(planners)})")
-    used = {name: opts for name, opts in file_options.items() if name in planners}
-    options = merge_planner_options(used, cli)
     for name in planners:
-        check_planner_options(name, cfg.planner, options.get(name, {}))
-    return cfg, options
-
-
-def parse_planner_options(items: Sequence[str]) -> dict[str, dict[str, Any]]:
-    """``["rrt_star_apf.k_apf=2.0", ...]`` → ``{"rrt_star_apf": {"k_apf": 2.0}}``.
-
-    Values are read as YAML scalars (``2.0``, ``true``, ``resample``; ``1e3`` as a number). The
-    planner and the option are checked by :func:`check_planner_options`, not here.
-
-    Raises:
-        ValueError: an item not of the form ``PLANNER.OPTION=VALUE``, or a repeated option;
-            the message names the item.
-    """
-    out: dict[str, dict[str, Any]] = {}
-    for item in items:
-        key, eq, raw = item.partition("=")
-        name, dot, option = key.strip().partition(".")
-        if not (eq and dot and name and option):
-            raise ValueError(f"planner option {item!r}: expected PLANNER.OPTION=VALUE")
-        if option in out.get(name, {}):
-            raise ValueError(f"planner option {item!r}: {name}.{option} given twice")
-        try:
-            value = yaml.safe_load(raw)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"planner option {item!r}: cannot read the value ({exc})") from exc
-        if isinstance(value, str):  # YAML 1.1 reads 1e3 as a string
-            with contextlib.suppress(ValueError):
-                value = float(value)
-        out.setdefault(name, {})[option] = value
-    return out
+        check_planner_name(name)
+    cfg = load_config(path)
+    set_values = _parse_items(sets, "--set")
+    option_values = parse_option_items(options, planners)
+    both = _paths(set_values) & _paths({"planner_options": option_values})
+    if both:
+        raise ValueError(f"--option: {', '.join(sorted(both))} is also given by --set")
+    cfg = override(cfg, set_values, where="--set: ")
+    return override(cfg, {"planner_options": option_values}, where="--option: ")
 
 
 def check_unique(what: str, names: Sequence[str]) -> None:
@@ -147,11 +133,4 @@ def check_unique(what: str, names: Sequence[str]) -> None:
         raise ValueError(f"{what}: repeated names in {' '.join(names)}")
 
 
-__all__ = [
-    "check_planner_options",
-    "check_unique",
-    "load_run_config",
-    "merge_planner_options",
-    "parse_planner_options",
-    "resolve_run",
-]
+__all__ = ["check_unique", "parse_option_items", "resolve_run"]
