@@ -225,7 +225,7 @@ def test_set_overrides_any_field_on_plan_and_experiment(
         for item, message in (
             ("planner.n_maxx=3", "--set: planner.n_maxx: unknown key"),
             ("n_max=3", "expected GROUP.FIELD=VALUE"),
-            ("planner.n_max=[1", "--set: cannot read the value"),
+            ("planner.n_max=[1", "--set 'planner.n_max=[1': cannot read the value"),
         ):
             with pytest.raises(SystemExit) as exc:
                 run([*args, "--set", item])

@@ -149,6 +149,8 @@ def test_set_items_become_nested_overrides() -> None:
     for bad in ("n_max=3", "planner.n_max", ".x=1"):
         with pytest.raises(ValueError, match=r"expected GROUP\.FIELD=VALUE"):
             parse_set_items([bad])
+    with pytest.raises(ValueError, match=r"--set 'planner.n_max=\[1': cannot read the value"):
+        parse_set_items(["planner.n_max=[1"])
 
 
 def test_env_config_mapping_errors_name_the_key() -> None:

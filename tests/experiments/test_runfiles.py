@@ -137,7 +137,7 @@ def test_a_bad_run_file_is_an_error_naming_the_file_and_the_key(
         ((), ("bit_star.r_min=25",), r"--option: planner_options\.bit_star\.r_min: 25\.0 exceeds"),
         (("planner.n_maxx=3",), (), r"--set: planner\.n_maxx: unknown key"),
         (("n_max=3",), (), r"--set 'n_max=3': expected GROUP\.FIELD=VALUE"),
-        (("planner.n_max=[1",), (), r"--set: cannot read the value"),
+        (("planner.n_max=[1",), (), r"--set 'planner\.n_max=\[1': cannot read the value"),
         (
             ("planner_options.bit_star.eta=1.5",),
             ("bit_star.eta=2",),

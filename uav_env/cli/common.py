@@ -1,23 +1,45 @@
-"""What the long-running commands share: SIGTERM as Ctrl-C, a progress bar, one line and
-status 130 on a stop, and the run folder's count of kept runs."""
+"""What the commands share: ``--config`` / ``--set``, SIGTERM as Ctrl-C, a progress bar, one
+line and status 130 on a stop, and the run folder's count of kept runs."""
 
 from __future__ import annotations
 
+import argparse
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 from typing import Any, TypeVar
 
+from uav_env.config import Config, load_config, override, parse_set_items
 from uav_env.experiments.runner import Interrupted
 
 T = TypeVar("T")
 
 #: exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it)
 STOPPED = 130
+
+
+def add_config_arguments(ap: argparse.ArgumentParser) -> None:
+    """``--config FILE`` and repeatable ``--set GROUP.FIELD=VALUE``, the same in every
+    command."""
+    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
+    ap.add_argument(
+        "--set", dest="sets", action="append", default=[], metavar="GROUP.FIELD=VALUE",
+        help="override one field, e.g. planner.n_max=3000 (repeatable), applied after --config",
+    )  # fmt: skip
+
+
+def resolve_config(path: str | None, sets: Sequence[str]) -> Config:
+    """The run's configuration: the defaults, then the file ``path``, then the ``--set``
+    items.
+
+    Raises:
+        ValueError: a bad file or item (named).
+    """
+    return override(load_config(path), parse_set_items(sets), where="--set: ")
 
 
 def _stop(signum: int, frame: FrameType | None) -> None:
@@ -94,4 +116,12 @@ def run_stoppable(
     return result, 0
 
 
-__all__ = ["STOPPED", "ProgressBar", "count_rows", "run_stoppable", "sigterm_as_interrupt"]
+__all__ = [
+    "STOPPED",
+    "ProgressBar",
+    "add_config_arguments",
+    "count_rows",
+    "resolve_config",
+    "run_stoppable",
+    "sigterm_as_interrupt",
+]

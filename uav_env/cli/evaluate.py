@@ -16,8 +16,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.common import ProgressBar, run_stoppable
-from uav_env.cli.fly import add_config_arguments, check_scenario, resolve_config
+from uav_env.cli.common import ProgressBar, add_config_arguments, resolve_config, run_stoppable
+from uav_env.cli.fly import check_scenario
 from uav_env.experiments.evaluation import EpisodeSpec, evaluate, evaluation_table
 from uav_env.guidance.mission import expand_scenarios
 

@@ -40,17 +40,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import signal
 import sys
-import threading
-from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Sequence
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 from tqdm import tqdm
 
+from uav_env.cli.common import STOPPED, add_config_arguments, sigterm_as_interrupt
 from uav_env.config import Config, PlannerOptions
 from uav_env.experiments.planning import (
     ABLATION_GROUPS,
@@ -75,9 +72,6 @@ DEFAULT_PLANNERS = (
     "dasrrt_star",
 )
 
-#: exit status of a run stopped by SIGINT or SIGTERM (128 + SIGINT, as a shell reports it)
-STOPPED = 130
-
 
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(
@@ -90,15 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     ap.add_argument("folder", nargs="?", default=None, help="report only: the run folder")
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
-    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
-    ap.add_argument(
-        "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="GROUP.FIELD=VALUE",
-        help="override one field, e.g. planner.n_max=3000 (repeatable), applied after --config",
-    )
+    add_config_arguments(ap)
     ap.add_argument("--seeds", type=int, default=50, help="runs per planner / group")
     ap.add_argument(
         "--processes", type=int, default=2, help="worker processes (0 or 1: in this process)"
@@ -179,23 +165,6 @@ def _kept(out: Path) -> int:
         return 0
 
 
-def _stop(signum: int, frame: FrameType | None) -> None:
-    raise KeyboardInterrupt
-
-
-@contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    """SIGTERM raises ``KeyboardInterrupt`` (as Ctrl-C does) while the experiment runs."""
-    if threading.current_thread() is not threading.main_thread():  # signals: main thread only
-        yield
-        return
-    old: Any = signal.signal(signal.SIGTERM, _stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, old)
-
-
 def _report(ap: argparse.ArgumentParser, folder: str | None) -> int:
     if folder is None:
         ap.error("report: give the run folder, e.g. runs/planners")
@@ -260,7 +229,7 @@ def main(argv: list[str] | None = None) -> int:
         "run_timeout": args.run_timeout,
     }  # fmt: skip
     try:
-        with _sigterm_as_interrupt():
+        with sigterm_as_interrupt():
             if args.kind == "planners":
                 records = run_planner_experiment(
                     scene, args.planners, args.seeds, cfg, args.processes, progress,

@@ -19,13 +19,13 @@ import json
 import math
 import sys
 import time
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uav_env.config import Config, load_config, override, parse_set_items, save_config
+from uav_env.cli.common import add_config_arguments, resolve_config
+from uav_env.config import Config, save_config
 from uav_env.env import UAVFormationEnv
 from uav_env.experiments.evaluation import EpisodeResult, run_episode
 from uav_env.experiments.store import prepare_output_dir
@@ -55,24 +55,6 @@ TABLE = (
     ("flight_time", "flight time", "s"),
     ("wall_time_s", "wall time (plan + flight)", "s"),
 )
-
-
-def add_config_arguments(ap: argparse.ArgumentParser) -> None:
-    """``--config FILE`` and repeatable ``--set GROUP.FIELD=VALUE``."""
-    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
-    ap.add_argument(
-        "--set", dest="sets", action="append", default=[], metavar="GROUP.FIELD=VALUE",
-        help="override one field (repeatable), applied after --config",
-    )  # fmt: skip
-
-
-def resolve_config(path: str | None, sets: Sequence[str]) -> Config:
-    """The run's configuration: defaults, then ``path``, then the ``--set`` items.
-
-    Raises:
-        ValueError: a bad file or item (named).
-    """
-    return override(load_config(path), parse_set_items(sets), where="--set: ")
 
 
 def check_scenario(name: str) -> None:

@@ -20,8 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.common import ProgressBar, run_stoppable
-from uav_env.cli.fly import add_config_arguments, resolve_config
+from uav_env.cli.common import ProgressBar, add_config_arguments, resolve_config, run_stoppable
 from uav_env.experiments import formation
 from uav_env.guidance.mission import parse_random_city
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from uav_env.cli.common import add_config_arguments
 from uav_env.config import save_config
 from uav_env.experiments.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
 from uav_env.experiments.runfiles import check_unique, resolve_run
@@ -69,15 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
     )
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
-    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
-    ap.add_argument(
-        "--set",
-        dest="sets",
-        action="append",
-        default=[],
-        metavar="GROUP.FIELD=VALUE",
-        help="override one field, e.g. planner.n_max=3000 (repeatable), applied after --config",
-    )
+    add_config_arguments(ap)
     ap.add_argument(
         "--planner",
         action="append",

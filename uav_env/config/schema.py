@@ -189,13 +189,14 @@ def describe(cls: type, prefix: str = "") -> list[dict[str, Any]]:
     return rows
 
 
-def parse_set_items(items: typing.Iterable[str]) -> dict[str, Any]:
+def parse_set_items(items: typing.Iterable[str], *, flag: str = "--set") -> dict[str, Any]:
     """Command-line overrides ``["planner.n_max=3000", "env.init_noise=0.2"]`` as the nested
     mapping :func:`override` takes; values are read as YAML scalars (``3000`` an int,
     ``1e3`` a number, ``true`` a boolean, ``fallback`` a string).
 
     Raises:
-        ValueError: an item without ``=`` or without a ``group.field`` key, naming it.
+        ValueError: an item without ``=``, without a ``group.field`` key, or whose value is
+            not a YAML scalar, naming it (as ``flag`` says, e.g. ``"--set 'a.b=1'"``).
     """
     out: dict[str, Any] = {}
     for item in items:
@@ -205,14 +206,17 @@ def parse_set_items(items: typing.Iterable[str]) -> dict[str, Any]:
             raise ValueError(
                 f"--set {item!r}: expected GROUP.FIELD=VALUE (e.g. planner.n_max=3000)"
             )
-        value = yaml.safe_load(raw)
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise ValueError(f"{flag} {item!r}: cannot read the value ({exc})") from None
         if isinstance(value, str) and _looks_like_float(value):
             value = float(value)  # YAML 1.1 reads "1e3" as a string
         node = out
         for part in parts[:-1]:
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
-                raise ValueError(f"--set {item!r}: {part} is set both as a value and a group")
+                raise ValueError(f"{flag} {item!r}: {part} is set both as a value and a group")
             node = child
         node[parts[-1]] = value
     return out

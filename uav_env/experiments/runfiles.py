@@ -24,8 +24,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from uav_env.config import Config, load_config, override, parse_set_items
 from uav_env.planning import OPTION_GROUPS, check_planner_name
 
@@ -69,17 +67,9 @@ def parse_option_items(items: Sequence[str], planners: Sequence[str]) -> dict[st
                 f"(also by {given[group, option]!r})"
             )
         given[group, option] = item
-        value = _parse_items([f"{group}.{option}={raw}"], f"--option {item!r}")
+        value = parse_set_items([f"{group}.{option}={raw}"], flag="--option")
         out.setdefault(group, {})[option] = value[group][option]
     return out
-
-
-def _parse_items(items: Sequence[str], flag: str) -> dict[str, Any]:
-    """:func:`parse_set_items`, a value YAML cannot read a ``ValueError`` naming ``flag``."""
-    try:
-        return parse_set_items(items)
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{flag}: cannot read the value ({exc})") from None
 
 
 def _paths(mapping: Mapping[str, Any], prefix: str = "") -> set[str]:
@@ -118,7 +108,7 @@ def resolve_run(
     for name in planners:
         check_planner_name(name)
     cfg = load_config(path)
-    set_values = _parse_items(sets, "--set")
+    set_values = parse_set_items(sets)
     option_values = parse_option_items(options, planners)
     both = _paths(set_values) & _paths({"planner_options": option_values})
     if both:
