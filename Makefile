@@ -49,6 +49,7 @@ bench: $(VENV)/.stamp-bench
 	$(BIN)/python scripts/bench_world.py
 	$(BIN)/python scripts/bench_planners.py
 	$(BIN)/python scripts/bench_env.py
+	$(BIN)/python scripts/bench_flight.py
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .mypy_cache .ruff_cache
