@@ -204,9 +204,12 @@ def classify_failure(row: Mapping[str, str]) -> str:
     return "time limit (not at the goal in max_cycles)"
 
 
-def generalisation_markdown(rows: Sequence[Mapping[str, str]]) -> str:
+def generalisation_markdown(
+    rows: Sequence[Mapping[str, str]], pictures: Mapping[str, Path] | None = None
+) -> str:
     """Success rate over the cities with its Wilson 95 % interval and every failure
-    classified."""
+    classified (with its picture, when drawn)."""
+    pictures = pictures or {}
     ran = [r for r in rows if not r.get("failure")]
     wins = sum(r.get("success") == "True" for r in ran)
     lo, hi = wilson_interval(wins, len(ran)) if ran else (math.nan, math.nan)
@@ -215,15 +218,18 @@ def generalisation_markdown(rows: Sequence[Mapping[str, str]]) -> str:
         f"(Wilson 95 % [{100 * lo:.1f}, {100 * hi:.1f}] %), "
         f"{len(rows) - len(ran)} runs failed (crash or timeout)",
         "",
-        "| scenario | seed | why | collisions | min obstacle distance m | flight time s |",
-        "|---|---|---|---|---|---|",
+        "| scenario | seed | why | collisions | min obstacle distance m | flight time s "
+        "| picture |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.get("success") == "True":
             continue
+        pic = pictures.get(r["scenario"])
+        link = f"[top view](failures/{pic.name})" if pic is not None else "–"
         lines.append(
             f"| {r['scenario']} | {r['seed']} | {classify_failure(r)} | {r.get('collisions', '')} "
-            f"| {r.get('min_obstacle_distance', '')} | {r.get('flight_time', '')} |"
+            f"| {r.get('min_obstacle_distance', '')} | {r.get('flight_time', '')} | {link} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -299,10 +305,41 @@ def generalisation(
         resume=resume, run_timeout=run_timeout, progress=progress,
         definition={"suite": "generalisation"},
     )  # fmt: skip
-    (Path(out_dir) / "generalisation.md").write_text(
-        generalisation_markdown(rows), encoding="utf-8"
-    )
+    out = Path(out_dir)
+    drawn = draw_failures(rows, factory, out / "failures", num_uavs=num_uavs, config=config)
+    (out / "generalisation.md").write_text(generalisation_markdown(rows, drawn), encoding="utf-8")
     return rows
+
+
+def draw_failures(
+    rows: Sequence[Mapping[str, str]],
+    factory: PolicyFactory,
+    folder: Path,
+    *,
+    num_uavs: int = 5,
+    config: Config | None = None,
+) -> dict[str, Path]:
+    """Fly every episode that did not succeed again (episodes are deterministic) and draw
+    its top view into ``folder``; scenario name → picture. Runs that crashed their worker
+    are not flown again."""
+    from uav_env.env import UAVFormationEnv
+    from uav_env.experiments.evaluation import run_episode
+    from uav_env.experiments.formation_plots import plot_trajectories_top
+
+    drawn: dict[str, Path] = {}
+    for r in rows:
+        if r.get("success") == "True" or r.get("failure"):
+            continue
+        env = UAVFormationEnv(r["scenario"], num_uavs, config=config)
+        try:
+            result = run_episode(env, factory(env), int(r["seed"]))
+            name = f"{r['scenario'].replace(':', '_')}_seed{r['seed']}.png"
+            drawn[r["scenario"]] = plot_trajectories_top(
+                env.mission.scene, result.trajectory, np.asarray(env.mission.path), folder / name
+            )
+        finally:
+            env.close()
+    return drawn
 
 
 __all__ = [
@@ -310,6 +347,7 @@ __all__ = [
     "PAPER_TABLE7",
     "PAPER_TABLE8",
     "classify_failure",
+    "draw_failures",
     "generalisation",
     "generalisation_markdown",
     "scaled_obstacle_speed",
