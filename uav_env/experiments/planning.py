@@ -86,6 +86,7 @@ from uav_env.experiments.tables import (
 )
 from uav_env.planning import OPTION_GROUPS, PLANNERS, make_planner
 from uav_env.planning.base import Budget, PlanningProblem
+from uav_env.scenario.occupancy import require_reachable
 from uav_env.scenario.scene import Scene
 
 # paper Table 4: group -> (module_b, module_c, module_d, module_e); module A is always on
@@ -148,11 +149,13 @@ def check_run(
     shipped name or a file) and the planning
     problem its mission makes with ``config``'s ε_goal and δ_safe
     (:meth:`PlanningProblem.validate`: start and goal inside the bounds and clear by the
-    margin).
+    margin), and that the static obstacles do not close the goal off from the start at δ_safe
+    (:func:`~uav_env.scenario.occupancy.require_reachable`).
 
     Raises:
         ValueError: the first thing that is wrong, named (``seeds: …``, ``budget.seconds: …``,
-            the scene file and field, ``problem.start: … is in collision …``).
+            the scene file and field, ``problem.start: … is in collision …``, ``scene 'x':
+            the goal cannot be reached from the start at margin 0.8 m …``).
     """
     from uav_env.sim.world import World
 
@@ -164,6 +167,7 @@ def check_run(
     scene = _scene(scene_name_or_path)
     with World(scene, world) as w:
         PlanningProblem.from_world(w, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe).validate()
+    require_reachable(scene, cfg.delta_safe)  # no run spends its budget on a closed-off goal
     return scene
 
 

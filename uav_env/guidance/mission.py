@@ -35,6 +35,7 @@ import numpy.typing as npt
 from uav_env import __version__
 from uav_env.config import Config, PlannerConfig, PlannerOptions
 from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
+from uav_env.scenario.occupancy import reachability
 from uav_env.scenario.scene import Mesh as MeshObstacle
 
 if TYPE_CHECKING:
@@ -218,7 +219,10 @@ def plan_global_path(
 
     Raises:
         RuntimeError: no attempt found a path (names the scene, planner and seeds).
-        ValueError: the scene's start or goal is invalid (from the planning problem).
+        ValueError: the scene's start or goal is invalid (from the planning problem), or
+            the static obstacles close the goal off from the start at δ_safe
+            (:func:`~uav_env.scenario.occupancy.reachability`, checked before any planner
+            runs; names the scene, the margin and where the obstacles are).
     """
     cache = cache if cache is not None else _MEMORY_CACHE
     options = options if options is not None else PlannerOptions()
@@ -246,6 +250,11 @@ def plan_global_path(
     problem = PlanningProblem.from_world(
         world, goal_tolerance=planner_config.eps_goal, margin=planner_config.delta_safe
     )
+    problem.validate()
+    # no planner runs on a goal the static obstacles close off (a proof, coarse grid first)
+    reach = reachability(scene, planner_config.delta_safe)
+    if reach.status == "disconnected":
+        raise ValueError(reach.describe(f"scene {scene.name!r}"))
     for attempt in range(attempts):
         s = seed + attempt
         result = solver.solve(problem, budget, np.random.default_rng(s))

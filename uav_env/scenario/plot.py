@@ -1,7 +1,9 @@
 """Draw a scene with matplotlib: a top view and a 3D view (headless, Agg-safe).
 
 These functions draw onto axes they are given and never call ``show()``; callers decide where
-the figure goes. Planner paths, trees and trajectories are drawn on top by other modules.
+the figure goes. They draw only what meets the map bounds, with one collection for all static
+obstacles, so the top view of a 5,000-building city takes well under a second. Planner paths,
+trees and trajectories are drawn on top by other modules.
 """
 
 from __future__ import annotations
@@ -10,8 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from uav_env.scenario.occupancy import Reachability, mesh_triangles
 from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
-from uav_env.sim.geometry import read_obj_vertices_faces, yaw_matrix
+from uav_env.sim.geometry import box_aabb, cylinder_aabb, yaw_matrix
 
 STATIC_COLOUR = "#8c8c8c"
 DYNAMIC_COLOUR = "#d62728"
@@ -24,6 +27,37 @@ def _box_corners(center: Any, size: Any, yaw: float) -> np.ndarray:
     return np.asarray(center, dtype=float) + (signs * h) @ yaw_matrix(yaw).T
 
 
+def _shape_aabb(s: Box | Cylinder | Mesh) -> np.ndarray:
+    """(2, 3) axis-aligned bounds of a static shape, m."""
+    if isinstance(s, Box):
+        return box_aabb(s.center, s.size, s.yaw)
+    if isinstance(s, Cylinder):
+        return cylinder_aabb(s.center, s.radius, s.height)
+    flat = mesh_triangles(s).reshape(-1, 3)
+    return np.stack([flat.min(axis=0), flat.max(axis=0)])
+
+
+def _inside(aabb: np.ndarray, scene: Scene, dims: int) -> bool:
+    """Whether an axis-aligned box (2, 3) meets the map box on its first ``dims`` axes."""
+    lo, hi = np.asarray(scene.bounds_min), np.asarray(scene.bounds_max)
+    return bool(np.all(aabb[1, :dims] >= lo[:dims]) and np.all(aabb[0, :dims] <= hi[:dims]))
+
+
+def _outline(shape: Box | Cylinder, center: np.ndarray) -> np.ndarray:
+    """(K, 2) top-view outline of a box (its 4 corners) or a cylinder (a 24-gon), m."""
+    if isinstance(shape, Box):
+        return _box_corners(center, shape.size, shape.yaw)[[0, 2, 6, 4], :2]
+    ang = np.linspace(0.0, 2.0 * np.pi, 24, endpoint=False)
+    return np.stack([np.cos(ang), np.sin(ang)], axis=1) * shape.radius + center[:2]
+
+
+def _roof(triangles: np.ndarray) -> np.ndarray:
+    """(F', 3, 2) top view of a mesh: its upward-facing triangles, which cover its outline."""
+    normal = np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0])
+    up = triangles[normal[:, 2] > 1e-12]
+    return up[:, :, :2] if len(up) else triangles[:, :, :2]
+
+
 def draw_scene_top(
     ax: Any,
     scene: Scene,
@@ -34,8 +68,10 @@ def draw_scene_top(
 ) -> None:
     """Draw the scene seen from above (x right, y up) on a 2D matplotlib axes.
 
-    Dynamic obstacles are drawn at time ``t`` with a dashed track of their centre over the
-    next ``track_horizon`` seconds (so movers that start outside the map still show).
+    Only what meets the map bounds is drawn, the static obstacles as one collection (taller
+    ones darker and on top; a mesh by its upward-facing triangles). Dynamic obstacles are
+    drawn at time ``t`` with a dashed track of their centre over the next ``track_horizon``
+    seconds (so movers that start outside the map still show).
 
     Args:
         ax: a matplotlib ``Axes``.
@@ -44,6 +80,7 @@ def draw_scene_top(
         show_mission: mark the start, the goal and the formation.
         track_horizon: how far ahead the tracks of dynamic obstacles go, s.
     """
+    from matplotlib.collections import PolyCollection
     from matplotlib.patches import Circle, Polygon
 
     def patch(shape: Box | Cylinder, center: Any, colour: str, alpha: float) -> None:
@@ -55,15 +92,35 @@ def draw_scene_top(
                 Circle(tuple(center[:2]), shape.radius, fc=colour, ec="k", lw=0.4, alpha=alpha)
             )
 
-    for s in sorted(scene.static, key=lambda s: _top(s)):
+    ceiling = max(float(scene.bounds_max[2]), 1e-9)
+    polys: list[np.ndarray] = []
+    tops: list[float] = []
+    outlined: list[bool] = []
+    for s in scene.static:
+        box = _shape_aabb(s)
+        if not _inside(box, scene, 2):
+            continue
         if isinstance(s, Mesh):
-            v, f = read_obj_vertices_faces(str(s.path))
-            v = v * np.asarray(s.scale) + np.asarray(s.position)
-            for tri in v[f][:, :, :2]:
-                ax.add_patch(Polygon(tri, closed=True, fc=STATIC_COLOUR, ec="none", alpha=0.5))
+            roof = _roof(mesh_triangles(s))
+            polys.extend(roof)
+            tops.extend([float(box[1, 2])] * len(roof))
+            outlined.extend([False] * len(roof))
         else:
-            shade = 0.35 + 0.6 * min(_top(s) / max(scene.bounds_max[2], 1e-9), 1.0)
-            patch(s, np.asarray(s.center), str(1.0 - shade * 0.8), 0.9)
+            polys.append(_outline(s, np.asarray(s.center, dtype=float)))
+            tops.append(float(box[1, 2]))
+            outlined.append(True)
+    if polys:
+        order = np.argsort(np.asarray(tops), kind="stable")
+        shade = 0.35 + 0.6 * np.minimum(np.asarray(tops)[order] / ceiling, 1.0)
+        grey = 1.0 - 0.8 * shade
+        faces = np.column_stack([grey, grey, grey, np.full(len(order), 0.9)])
+        edges = np.where(np.asarray(outlined)[order][:, None], [[0.0, 0.0, 0.0, 1.0]], faces)
+        ax.add_collection(
+            PolyCollection(
+                [polys[i] for i in order], facecolors=faces, edgecolors=edges, linewidths=0.4
+            ),
+            autolim=False,
+        )
     for d in scene.dynamic:
         c, v = d.state_at(t, scene.bounds_min, scene.bounds_max)
         patch(d.shape, c, DYNAMIC_COLOUR, 0.6)
@@ -88,13 +145,39 @@ def draw_scene_top(
     ax.set_ylabel("y (m)")
 
 
-def _top(s: Box | Cylinder | Mesh) -> float:
-    """Height of the top of a shape, m (meshes: their position's z)."""
-    if isinstance(s, Box):
-        return float(s.center[2] + 0.5 * s.size[2])
-    if isinstance(s, Cylinder):
-        return float(s.center[2] + 0.5 * s.height)
-    return float(s.position[2])
+def draw_reachability(ax: Any, report: Reachability) -> None:
+    """Draw a proved disconnection on a top view: the enclosed end's free region (green),
+    the obstacles closing it off (red, cells of the grid that proved it) and their box
+    (dashed).
+
+    Args:
+        ax: a matplotlib ``Axes`` holding the scene's top view (:func:`draw_scene_top`).
+        report: a :func:`~uav_env.scenario.occupancy.reachability` report; nothing is drawn
+            unless its status is ``disconnected``.
+    """
+    if report.status != "disconnected" or report.region_xy.size == 0:
+        return
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Rectangle
+
+    lo = report.origin - 0.5 * report.step
+    n = report.region_xy.shape
+    extent = (lo[0], lo[0] + n[0] * report.step[0], lo[1], lo[1] + n[1] * report.step[1])
+    layer = np.where(report.blocking_xy, 2.0, np.where(report.region_xy, 1.0, np.nan))
+    ax.imshow(
+        layer.T, origin="lower", extent=extent, cmap=ListedColormap(["#2ca02c", "#d62728"]),
+        vmin=1.0, vmax=2.0, alpha=0.45, interpolation="nearest", zorder=3,
+    )  # fmt: skip
+    if report.blocking_min is not None and report.blocking_max is not None:
+        (x0, y0, _), (x1, y1, _) = report.blocking_min, report.blocking_max
+        ax.add_patch(
+            Rectangle(
+                (x0, y0), x1 - x0, y1 - y0, fill=False, ec="#d62728", lw=1.5, ls="--", zorder=4
+            )
+        )
+    ax.set_title(f"the {report.enclosed}'s free region (green), closed off at {report.margin:g} m")
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
 
 
 def draw_scene_3d(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool = True) -> None:
@@ -129,11 +212,12 @@ def draw_scene_3d(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool =
             colours.append(colour)
 
     for s in scene.static:
+        if not _inside(_shape_aabb(s), scene, 3):
+            continue
         if isinstance(s, Mesh):
-            v, f = read_obj_vertices_faces(str(s.path))
-            v = v * np.asarray(s.scale) + np.asarray(s.position)
-            polys.extend(v[f])
-            colours.extend([STATIC_COLOUR] * len(f))
+            tris = mesh_triangles(s)
+            polys.extend(tris)
+            colours.extend([STATIC_COLOUR] * len(tris))
         else:
             add(s, np.asarray(s.center, dtype=float), STATIC_COLOUR)
     for d in scene.dynamic:

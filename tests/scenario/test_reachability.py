@@ -1,0 +1,155 @@
+"""The reachability check (issue #12 §2): its answers are proofs, it names where the goal is
+closed off, and planning refuses a goal it proves unreachable before any planner runs."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from tests.env.envkit import SMALL_SCENE, StraightLinePlanner
+from uav_env.config import Config
+from uav_env.guidance.mission import PathCache, plan_global_path
+from uav_env.planning import Budget
+from uav_env.scenario import occupancy as oc
+from uav_env.scenario.io import get_scene
+from uav_env.scenario.scene import Box, Formation, Scene
+from uav_env.sim.world import World
+
+MARGIN = 0.8
+
+
+def corridor(*static: Box) -> Scene:
+    """A 20 m x 6 m x 4 m corridor from x = 1 to x = 19 along its middle."""
+    return Scene(
+        name="corridor",
+        bounds_min=(0.0, 0.0, 0.0),
+        bounds_max=(20.0, 6.0, 4.0),
+        start=(1.0, 3.0, 2.0),
+        goal=(19.0, 3.0, 2.0),
+        formation=Formation(((1.0, 3.0, 2.0),), ((0.0, 0.0, 0.0),)),
+        static=static,
+    )
+
+
+def wall(thickness: float, gap: float = 0.0) -> Box:
+    """A wall across the corridor at x = 10, leaving ``gap`` metres free at y = 6."""
+    width = 6.0 - gap
+    return Box(center=(10.0, width / 2, 2.0), size=(thickness, width, 4.0))
+
+
+def test_an_empty_map_is_connected_on_the_first_grid() -> None:
+    report = oc.reachability(corridor(), MARGIN)
+    assert report.status == "connected" and len(report.resolutions) == 1
+
+
+@pytest.mark.parametrize("thickness", [4.0, 1.0, 0.2])
+def test_a_wall_across_the_map_is_proved_to_disconnect(thickness: float) -> None:
+    # a thin wall is invisible on a coarse grid: the check refines until it proves it
+    report = oc.reachability(corridor(wall(thickness)), MARGIN, first_cells=200)
+    assert report.status == "disconnected"
+    assert (len(report.resolutions) > 1) == (thickness < 1.0)
+    assert report.enclosed in ("start", "goal")
+    assert report.blocking_min is not None and report.blocking_max is not None
+    assert report.blocking_min[0] <= 10.0 <= report.blocking_max[0]
+    assert report.blocking_max[0] - report.blocking_min[0] <= thickness + 2.0
+    assert report.region_xy.shape == report.blocking_xy.shape and report.blocking_xy.any()
+    text = report.describe("scene 'corridor'")
+    assert "scene 'corridor'" in text and "margin 0.8 m" in text and "x " in text
+
+
+def test_a_gap_wider_than_the_margin_connects_and_a_narrower_one_does_not() -> None:
+    # the gap at y = 6 is a half-channel against the map wall: it needs a width ≥ margin
+    assert oc.reachability(corridor(wall(1.0, gap=1.6)), MARGIN).status == "connected"
+    assert oc.reachability(corridor(wall(1.0, gap=0.5)), MARGIN).status == "disconnected"
+
+
+def test_an_undecidable_passage_is_unknown_not_an_error() -> None:
+    # a gap of exactly the margin (a zero-width corridor of clearance ≥ 0.8) cannot be
+    # decided on any finite grid: the check gives up at its finest grid
+    report = oc.reachability(corridor(wall(1.0, gap=MARGIN)), MARGIN, first_cells=200, finest=0.1)
+    assert report.status == "unknown"
+    assert report.resolution < report.resolutions[0]
+    oc.require_reachable(corridor(wall(1.0, gap=MARGIN)), MARGIN)  # does not raise
+
+
+def test_the_answers_agree_with_a_fine_occupancy_grid() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(6):
+        boxes = [
+            Box(
+                center=(float(rng.uniform(3, 17)), float(rng.uniform(0, 6)), 2.0),
+                size=(float(rng.uniform(0.5, 3)), float(rng.uniform(1, 5)), 4.0),
+            )
+            for _ in range(4)
+        ]
+        s = corridor(*boxes)
+        if oc.clearance(s, [s.start, s.goal]).min() < MARGIN:
+            continue
+        report = oc.reachability(s, MARGIN)
+        grid, origin = oc.occupancy_grid(s, 0.1, MARGIN)
+        a = oc.point_cell(grid, origin, 0.1, s.start)
+        b = oc.point_cell(grid, origin, 0.1, s.goal)
+        fine = a is not None and b is not None and oc.connected(grid, a, b)
+        if report.status != "unknown":
+            assert (report.status == "connected") == fine
+
+
+def test_paper_urban_is_connected_and_closing_both_routes_is_found() -> None:
+    scene = get_scene("paper_urban")
+    assert oc.reachability(scene, MARGIN).status == "connected"
+    plug = Box(center=(69.0, 30.0, 10.0), size=(2.0, 5.0, 20.0))  # the narrow passage
+    alley = Box(center=(69.0, 57.0, 10.0), size=(2.0, 6.0, 20.0))  # the north alley
+    closed = dataclasses.replace(scene, static=(*scene.static, plug, alley))
+    report = oc.reachability(closed, MARGIN)
+    assert report.status == "disconnected"
+    assert report.blocking_min is not None and report.blocking_max is not None
+    # the thinnest wall between the two regions is the plugs' x range, not the whole map
+    assert 66.0 <= report.blocking_min[0] and report.blocking_max[0] <= 72.0
+    assert report.blocking_min[1] <= 30.0 and report.blocking_max[1] >= 57.0
+
+
+def test_an_end_inside_an_obstacle_is_its_own_region() -> None:
+    report = oc.reachability(corridor(Box(center=(19.0, 3.0, 2.0), size=(2.0, 2.0, 2.0))), 0.0)
+    assert report.status == "disconnected" and report.enclosed == "goal"
+
+
+def test_bad_arguments_are_named() -> None:
+    with pytest.raises(ValueError, match="margin: must be a finite number ≥ 0"):
+        oc.reachability(corridor(), -1.0)
+    with pytest.raises(ValueError, match="margin"):
+        oc.reachability(corridor(), math.nan)
+    with pytest.raises(ValueError, match=r"goal \[30.0, 3.0, 2.0\]: outside the map box"):
+        oc.reachability(corridor(), MARGIN, goal=(30.0, 3.0, 2.0))
+    with pytest.raises(ValueError, match="first_cells, max_cells: must be ≥ 1"):
+        oc.reachability(corridor(), MARGIN, max_cells=0)
+
+
+def test_require_reachable_names_the_scene_and_the_margin() -> None:
+    with pytest.raises(ValueError, match=r"scene 'corridor': .* margin 0.8 m"):
+        oc.require_reachable(corridor(wall(1.0)), MARGIN)
+    assert oc.require_reachable(corridor(), MARGIN).status == "connected"
+
+
+def test_planning_refuses_an_unreachable_goal_before_any_planner_runs() -> None:
+    closed = dataclasses.replace(
+        SMALL_SCENE,
+        static=(*SMALL_SCENE.static, Box(center=(30.0, 10.0, 5.0), size=(1.0, 20.0, 10.0))),
+    )
+    planner = StraightLinePlanner()
+    with World(closed) as world, pytest.raises(ValueError) as exc:
+        plan_global_path(
+            world, planner=planner, planner_config=Config().planner, budget=Budget(7000),
+            seed=0, attempts=3, cache=PathCache(),
+        )  # fmt: skip
+    assert planner.calls == 0
+    assert "scene 'small_test'" in str(exc.value) and "margin 0.8 m" in str(exc.value)
+    # the open scene plans as before
+    with World(SMALL_SCENE) as world:
+        path, _ = plan_global_path(
+            world, planner=planner, planner_config=Config().planner, budget=Budget(1),
+            seed=0, cache=PathCache(),
+        )  # fmt: skip
+    assert planner.calls == 1 and len(path) == 3
