@@ -202,7 +202,7 @@ def test_unknown_field_suggests_the_intended_one() -> None:
     fails(
         edited(lambda d: d.update(statc=d.pop("static"))),
         "statc: unknown field (did you mean 'static'?); allowed fields: bounds, start, goal, "
-        "formation, version, name, static, dynamic",
+        "formation, version, name, static, dynamic, metadata",
     )
     fails(
         edited(lambda d: d["static"][1].update(raduis=d["static"][1].pop("radius"))),

@@ -96,6 +96,11 @@ def _aabb(shape: Shape, triangles: FloatArray | None) -> FloatArray:
     return np.stack([flat.min(axis=0), flat.max(axis=0)])
 
 
+def shape_aabb(shape: Shape) -> FloatArray:
+    """(2, 3) axis-aligned bounds (min, max corner) of a box, cylinder or mesh, m."""
+    return _aabb(shape, mesh_triangles(shape) if isinstance(shape, Mesh) else None)
+
+
 def _signed_distance(shape: Shape, points: FloatArray, triangles: FloatArray | None) -> FloatArray:
     """(M,) signed distance from points to one shape, m."""
     if isinstance(shape, Box):
@@ -189,7 +194,7 @@ def _rasterise(
     return occ
 
 
-def _clearance_field(
+def clearance_field(
     shapes: Sequence[Shape],
     origin: FloatArray,
     shape: tuple[int, int, int],
@@ -197,6 +202,13 @@ def _clearance_field(
     cap: float,
 ) -> FloatArray:
     """(nx, ny, nz) clearance of the nodes ``origin + step * ijk``, capped at ``cap``, m.
+
+    Args:
+        shapes: the obstacles.
+        origin: (3,) position of node (0, 0, 0), m.
+        shape: number of nodes per axis.
+        step: (3,) node spacing per axis, m.
+        cap: largest clearance computed, m.
 
     Each shape is evaluated only on the nodes inside its bounding box grown by ``cap``
     (nodes outside are farther than ``cap`` from it), so the cost follows the obstacles'
@@ -607,8 +619,12 @@ class Reachability:
         )
 
 
-def _tiling(scene: Scene, h: float) -> tuple[FloatArray, FloatArray, tuple[int, int, int]]:
-    """Cells of edge ≤ ``h`` tiling the map box: (centre of cell 0, edges, counts)."""
+def cell_tiling(scene: Scene, h: float) -> tuple[FloatArray, FloatArray, tuple[int, int, int]]:
+    """Cells of edge ≤ ``h`` tiling the scene's map box exactly.
+
+    Returns:
+        ((3,) centre of cell (0, 0, 0), m; (3,) cell edges, m; cells per axis).
+    """
     n = np.maximum(np.ceil(scene.extent / h - 1e-9).astype(np.int64), 1)
     step = scene.extent / n
     origin = np.asarray(scene.bounds_min, dtype=np.float64) + 0.5 * step
@@ -691,10 +707,10 @@ def reachability(
     six = ndimage.generate_binary_structure(3, 1)
     cube = ndimage.generate_binary_structure(3, 3)
     while True:
-        origin, step, n = _tiling(scene, h)
+        origin, step, n = cell_tiling(scene, h)
         tried.append(float(step.max()))
         r = 0.5 * float(np.linalg.norm(step))
-        c = _clearance_field(shapes, origin, n, step, margin + r)
+        c = clearance_field(shapes, origin, n, step, margin + r)
         a = _cell_of(scene, step, n, ends["start"])
         b = _cell_of(scene, step, n, ends["goal"])
         passable = c >= margin - r
@@ -814,7 +830,9 @@ __all__ = [
     "REACH_FIRST_CELLS",
     "REACH_MAX_CELLS",
     "Reachability",
+    "cell_tiling",
     "clearance",
+    "clearance_field",
     "connected",
     "free_fraction",
     "grid_shape",
@@ -828,6 +846,7 @@ __all__ = [
     "reachability",
     "require_reachable",
     "segment_clear",
+    "shape_aabb",
     "shortcut_path",
     "triangle_distance",
 ]

@@ -61,7 +61,7 @@ FORMAT_VERSION = 1
 """The scene-file format version this module reads and writes (optional ``version`` key)."""
 
 _TOP_REQUIRED = ("bounds", "start", "goal", "formation")
-_TOP_OPTIONAL = ("version", "name", "static", "dynamic")
+_TOP_OPTIONAL = ("version", "name", "static", "dynamic", "metadata")
 _SHAPE_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # type: (required fields besides ``type``, optional fields)
     "box": (("center", "size"), ("yaw",)),
@@ -203,6 +203,7 @@ def build_scene(
     points = [("start", start), ("goal", goal)]
     points += [(f"formation.positions[{i}]", p) for i, p in enumerate(formation.positions)]
     _check_clearance(ctx, points, static, dynamic, checks.min_clearance)
+    metadata = _metadata(ctx, data.get("metadata", {}))
 
     return Scene(
         name=name,
@@ -213,8 +214,29 @@ def build_scene(
         formation=formation,
         static=static,
         dynamic=dynamic,
+        metadata=metadata,
         source=source,
     )
+
+
+def _metadata(ctx: Context, raw: Any) -> tuple[tuple[str, str | float | int | bool], ...]:
+    """``metadata``: a mapping of string keys to plain scalars, as sorted pairs."""
+    if not isinstance(raw, Mapping):
+        ctx.fail("metadata", f"expected a mapping of names to values, got {type_name(raw)}")
+    out = []
+    for key, value in raw.items():
+        if not isinstance(key, str) or not key:
+            ctx.fail("metadata", f"keys must be non-empty strings, got {show(key)}")
+        ok = isinstance(value, (str, bool, int)) or (
+            isinstance(value, float) and np.isfinite(value)
+        )
+        if not ok:
+            ctx.fail(
+                f"metadata.{key}",
+                f"expected a string, a finite number or a boolean, got {type_name(value)}",
+            )
+        out.append((key, value))
+    return tuple(sorted(out))
 
 
 class _Context(Context):

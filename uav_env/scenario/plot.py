@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.scenario.occupancy import Reachability, mesh_triangles
+from uav_env.scenario.occupancy import Reachability, mesh_triangles, shape_aabb
 from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
-from uav_env.sim.geometry import box_aabb, cylinder_aabb, yaw_matrix
+from uav_env.sim.geometry import yaw_matrix
 
 STATIC_COLOUR = "#8c8c8c"
 DYNAMIC_COLOUR = "#d62728"
@@ -25,16 +25,6 @@ def _box_corners(center: Any, size: Any, yaw: float) -> np.ndarray:
     h = 0.5 * np.asarray(size, dtype=float)
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
     return np.asarray(center, dtype=float) + (signs * h) @ yaw_matrix(yaw).T
-
-
-def _shape_aabb(s: Box | Cylinder | Mesh) -> np.ndarray:
-    """(2, 3) axis-aligned bounds of a static shape, m."""
-    if isinstance(s, Box):
-        return box_aabb(s.center, s.size, s.yaw)
-    if isinstance(s, Cylinder):
-        return cylinder_aabb(s.center, s.radius, s.height)
-    flat = mesh_triangles(s).reshape(-1, 3)
-    return np.stack([flat.min(axis=0), flat.max(axis=0)])
 
 
 def _inside(aabb: np.ndarray, scene: Scene, dims: int) -> bool:
@@ -97,7 +87,7 @@ def draw_scene_top(
     tops: list[float] = []
     outlined: list[bool] = []
     for s in scene.static:
-        box = _shape_aabb(s)
+        box = shape_aabb(s)
         if not _inside(box, scene, 2):
             continue
         if isinstance(s, Mesh):
@@ -212,7 +202,7 @@ def draw_scene_3d(ax: Any, scene: Scene, *, t: float = 0.0, show_mission: bool =
             colours.append(colour)
 
     for s in scene.static:
-        if not _inside(_shape_aabb(s), scene, 3):
+        if not _inside(shape_aabb(s), scene, 3):
             continue
         if isinstance(s, Mesh):
             tris = mesh_triangles(s)

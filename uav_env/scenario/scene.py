@@ -18,6 +18,7 @@ Vec3 = tuple[float, float, float]
 FloatArray = npt.NDArray[np.float64]
 
 MotionKind = Literal["linear", "bounce", "waypoints"]
+MetaValue = str | float | int | bool
 
 
 @dataclass(frozen=True)
@@ -170,6 +171,9 @@ class Scene:
         formation: the follower UAVs.
         static: static obstacles.
         dynamic: kinematically moving obstacles.
+        metadata: ``(key, value)`` pairs of plain scalars about where the scene came from
+            (an importer's origin ``origin_lat`` / ``origin_lon`` in degrees, its source
+            file, …), sorted by key; :attr:`meta` gives them as a dict.
         source: the file the scene was read from, if any (used in error messages).
     """
 
@@ -181,7 +185,13 @@ class Scene:
     formation: Formation
     static: tuple[StaticShape, ...] = ()
     dynamic: tuple[DynamicObstacle, ...] = ()
+    metadata: tuple[tuple[str, MetaValue], ...] = ()
     source: Path | None = field(default=None, compare=False)
+
+    @property
+    def meta(self) -> dict[str, MetaValue]:
+        """:attr:`metadata` as a dict."""
+        return dict(self.metadata)
 
     @property
     def extent(self) -> FloatArray:

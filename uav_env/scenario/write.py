@@ -34,7 +34,7 @@ def scene_to_dict(scene: Scene, *, base_dir: Path | None = None) -> dict[str, An
     Returns:
         A mapping of lists, floats and strings (YAML/JSON serialisable).
     """
-    return {
+    out: dict[str, Any] = {
         "version": FORMAT_VERSION,
         "name": scene.name,
         "bounds": {"min": _list(scene.bounds_min), "max": _list(scene.bounds_max)},
@@ -47,6 +47,9 @@ def scene_to_dict(scene: Scene, *, base_dir: Path | None = None) -> dict[str, An
         "static": [_shape_to_dict(s, base_dir) for s in scene.static],
         "dynamic": [_dynamic_to_dict(d) for d in scene.dynamic],
     }
+    if scene.metadata:
+        out["metadata"] = dict(scene.metadata)
+    return out
 
 
 def scene_text(scene: Scene, *, as_json: bool, base_dir: Path | None = None) -> str:
