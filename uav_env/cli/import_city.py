@@ -95,9 +95,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--out", required=True, help="the scene file to write (.yaml or .json)")
     ap.add_argument(
         "--bounds",
-        nargs="+",
-        metavar="X0 Y0 Z0 X1 Y1 Z1",
-        help="the map box, m, as 6 numbers (or X0,Y0,Z0,X1,Y1,Z1; default: the data's)",
+        nargs=6,
+        type=float,
+        metavar=("X0", "Y0", "Z0", "X1", "Y1", "Z1"),
+        help="the map box, m (default: the data's)",
     )
     ap.add_argument("--name", help="scene name (default: the --out file's stem)")
     g = ap.add_argument_group("CSV")
@@ -196,7 +197,7 @@ def _read(
         notes.append(
             f"{path}: {len(got.boxes)} boxes ({got.layout}, axes {got.axes}, "
             f"{got.units:g} m/unit{extra})"
-            + (f"; origin lat {got.origin[0]:g}, lon {got.origin[1]:g}" if got.origin else "")
+            + (f"; origin lat {got.origin[0]!r}, lon {got.origin[1]!r}" if got.origin else "")
         )
     for path in paths:
         suffix = path.suffix.lower()

@@ -57,6 +57,9 @@ CSV_ALIASES: dict[str, tuple[str, ...]] = {
     "yaw": ("yaw", "heading", "rotation", "angle"),
 }  # fmt: skip
 
+HEADER_SEARCH = 100
+"""How many rows may precede the header (a preamble)."""
+
 LENGTH_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "km": 1000.0, "ft": 0.3048}
 """Length units a CSV may be in, as metres per unit."""
 
@@ -193,16 +196,31 @@ def read_city_csv(
         raise ValueError(f"{path}: not UTF-8 text ({exc.reason})") from exc
     if not rows:
         raise ValueError(f"{path}: empty file; expected the header {','.join(CSV_COLUMNS)}")
-    first_data = next((k for k, (_, row) in enumerate(rows) if _numeric(row)), len(rows))
-    if first_data == 0:
-        raise ValueError(
-            f"{path}:{rows[0][0]}: a data row before any header; the header names the columns, "
-            f"e.g. {','.join(CSV_COLUMNS)}"
-        )
-    header_line, header_row = rows[first_data - 1]
+    header_at = None
+    for k, (line, row) in enumerate(rows[:HEADER_SEARCH]):
+        if _numeric(row):
+            break
+        try:
+            resolved = _resolve_header(path, line, [c.strip() for c in row], columns, layout)
+        except ValueError:
+            continue
+        header_at = k
+        break
+    if header_at is None:  # report what is wrong with the likeliest header
+        first_data = next((k for k, (_, row) in enumerate(rows) if _numeric(row)), len(rows))
+        if first_data == 0:
+            raise ValueError(
+                f"{path}:{rows[0][0]}: a data row before any header; the header names the "
+                f"columns, e.g. {','.join(CSV_COLUMNS)}"
+            )
+        line, row = rows[first_data - 1]
+        _resolve_header(path, line, [c.strip() for c in row], columns, layout)  # raises
+        raise AssertionError("unreachable")  # pragma: no cover
+    first_data = header_at + 1
+    header_row = rows[header_at][1]
     header = [cell.strip() for cell in header_row]
-    preamble = tuple(",".join(row).strip() for _, row in rows[: first_data - 1])
-    kind, mapping, ignored = _resolve_header(path, header_line, header, columns, layout)
+    preamble = tuple(",".join(row).strip() for _, row in rows[:header_at])
+    kind, mapping, ignored = resolved
     index = {canon: header.index(name) for canon, name in mapping.items()}
     data = rows[first_data:]
     if not data:
