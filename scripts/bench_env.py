@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from uav_env.cli.checks import HelpFormatter
+
 
 def _time_steps(env: Any, actions: list[dict[str, np.ndarray]], seed: int) -> float:
     """Seconds spent in ``env.step`` over ``len(actions)`` steps (resets untimed)."""
@@ -87,7 +89,7 @@ def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray,
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
     ap.add_argument("--sizes", type=int, nargs="+", default=[3, 5, 9, 20], help="values of N")
     ap.add_argument("--steps", type=int, default=2000, help="timed steps per run")
@@ -97,10 +99,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plan-iterations", type=int, default=7000, help="planner iterations")
     ap.add_argument("--no-mpe", action="store_true", help="skip the MPE2 comparison")
     args = ap.parse_args(argv)
+    for flag, value in (
+        ("--steps", args.steps), ("--repeats", args.repeats), ("--max-cycles", args.max_cycles),
+        ("--plan-iterations", args.plan_iterations), *(("--sizes", n) for n in args.sizes),
+    ):  # fmt: skip
+        if value < 1:
+            ap.error(f"{flag}: must be ≥ 1, got {value}")
 
     from uav_env.scenario.io import get_scene
 
-    scene = get_scene(args.scene)
+    try:
+        scene = get_scene(args.scene)
+    except ValueError as exc:
+        ap.error(str(exc))
     path, path_note = _global_path(scene, args.planner, args.plan_iterations)
     have_mpe = not args.no_mpe
     if have_mpe:

@@ -7,16 +7,18 @@ resampled every 1 m (docs/model.md §2.8: comparable across planners). Target (i
 ``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s and RRT* ≤ 2.5 s.
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]
-        [--seed-start 0] [--jobs 1] [--planners rrt_star dasrrt_star ...]
-        [--groups A AB ... ABCDE] [--city SEED] [--config run.yaml] [--set lambda_p=0.0016 ...]
+        [--seed-start 0] [--processes 1] [--planners rrt_star dasrrt_star ...]
+        [--groups A AB ... ABCDE] [--city SEED] [--config run.yaml]
+        [--set planner.lambda_p=0.0016 ...]
 
 ``--groups`` adds DASRRT* ablation rows (paper Table 4), e.g. ``AB`` = modules A and B.
-``--jobs 2`` runs the seeds in two worker processes (each builds its own World; the times are
+``--processes 2`` runs the seeds in two worker processes (each builds its own World; the times are
 still single-core times per run). ``--city SEED`` benchmarks ``random_city(seed)`` instead of
 ``--scene``. ``--config`` is a configuration file (:func:`uav_env.config.load_config`): its
 ``planner`` group and the comparison planners' own parameters (``planner_options``) apply
-to every row; ``--set KEY=VALUE`` overrides :class:`PlannerConfig` fields over the file's
-(the group rows keep their module switches).
+to every row; ``--set GROUP.FIELD=VALUE`` overrides any field over the file's, as in every
+command (the group rows keep their module switches). A cell of a planner that solved no run
+is ``–``, not ``nan``.
 """
 
 from __future__ import annotations
@@ -28,9 +30,10 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
-import yaml
 
-from uav_env.config import PlannerConfig, PlannerOptions, load_config, override
+from uav_env.cli.checks import HelpFormatter, require_extras
+from uav_env.cli.common import add_config_arguments, resolve_config
+from uav_env.config import PlannerConfig, PlannerOptions, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
@@ -65,24 +68,13 @@ def group_config(group: str, base: PlannerConfig | None = None) -> PlannerConfig
     return override(base if base is not None else PlannerConfig(), switches)
 
 
-def parse_sets(items: list[str], base: PlannerConfig | None = None) -> PlannerConfig:
-    """``["lambda_p=0.0016", ...]`` applied to ``base`` (default :class:`PlannerConfig`): a
-    validated :class:`PlannerConfig` (YAML-typed values).
-
-    Raises:
-        ValueError: an item without ``=``, an unknown field or an out-of-range value.
-    """
-    values: dict[str, object] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
-        values[key] = yaml.safe_load(raw)
-    return override(base if base is not None else PlannerConfig(), values, where="--set: ")
-
-
 def _median(xs: list[float]) -> float:
     return statistics.median(xs) if xs else math.nan
+
+
+def _cell(value: float, width: int, digits: int) -> str:
+    """``value`` right-aligned, or ``–`` when there is none (no solved run)."""
+    return f"{'–':>{width}}" if math.isnan(value) else f"{value:>{width}.{digits}f}"
 
 
 def _init(scene: str, city: int | None, cfg: PlannerConfig) -> None:
@@ -123,21 +115,19 @@ def _row(label: str, runs: list[Run]) -> str:
     turn = _median([r[6] for r in ok])
     turn1 = _median([r[7] for r in ok])
     return (
-        f"{label:<22} {len(ok):>2}/{len(runs):<2} {wall:>7.3f} {cpu:>7.3f} {first:>7.3f} "
-        f"{length:>8.2f} {nodes:>6.0f} {turn:>6.1f} {turn1:>7.1f}"
+        f"{label:<22} {len(ok):>2}/{len(runs):<2} {wall:>7.3f} {cpu:>7.3f} {_cell(first, 7, 3)} "
+        f"{_cell(length, 8, 2)} {nodes:>6.0f} {_cell(turn, 6, 1)} {_cell(turn1, 7, 1)}"
     )
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
     ap.add_argument("--city", type=int, default=None, help="use random_city(SEED) instead")
     ap.add_argument("--iterations", type=int, default=7000, help="iteration budget per run")
     ap.add_argument("--seeds", type=int, default=5, help="runs per planner")
     ap.add_argument("--seed-start", type=int, default=0, help="first seed")
-    ap.add_argument("--jobs", type=int, default=1, help="worker processes (≥ 1)")
+    ap.add_argument("--processes", type=int, default=1, help="worker processes (≥ 1)")
     ap.add_argument(
         "--planners",
         nargs="*",
@@ -146,17 +136,23 @@ def main(argv: list[str] | None = None) -> None:
         help=f"registered names (known: {' '.join(sorted(PLANNERS))})",
     )
     ap.add_argument("--groups", nargs="*", default=[], help="DASRRT* ablation groups, e.g. AB")
-    ap.add_argument("--config", default=None, help="YAML/JSON overrides of the defaults")
-    ap.add_argument("--set", nargs="*", default=[], help="PlannerConfig overrides KEY=VALUE")
+    add_config_arguments(ap)
     args = ap.parse_args(argv)
-    if args.jobs < 1:
-        ap.error(f"--jobs: must be ≥ 1, got {args.jobs}")
     try:
-        cfg = load_config(args.config)
-        base = parse_sets(args.set, cfg.planner)
+        for flag, value, low in (
+            ("--iterations", args.iterations, 1), ("--seeds", args.seeds, 1),
+            ("--seed-start", args.seed_start, 0), ("--processes", args.processes, 1),
+        ):  # fmt: skip
+            if value < low:
+                raise ValueError(f"{flag}: must be ≥ {low}, got {value}")
+        if args.city is not None and args.city < 0:
+            raise ValueError(f"--city: must be ≥ 0, got {args.city}")
+        cfg = resolve_config(args.config, args.sets)
+        base = cfg.planner
         options = cfg.planner_options
         for name in args.planners:  # an unknown name fails here, in make_planner
             make_planner(name, base, options=options)
+        require_extras(args.planners)
         groups = {g: group_config(g, base) for g in args.groups}
         if args.city is None:
             get_scene(args.scene)
@@ -169,7 +165,7 @@ def main(argv: list[str] | None = None) -> None:
 
     where = f"random_city({args.city})" if args.city is not None else args.scene
     extra = f", config {args.config}" if args.config else ""
-    extra += f", set {' '.join(args.set)}" if args.set else ""
+    extra += f", set {' '.join(args.sets)}" if args.sets else ""
     print(
         f"scene {where}, {args.iterations} iterations, seeds {seeds.start}..{seeds.stop - 1}{extra}"
     )
@@ -178,7 +174,7 @@ def main(argv: list[str] | None = None) -> None:
         f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"
     )
     init = (args.scene, args.city, base)
-    with ProcessPoolExecutor(args.jobs, initializer=_init, initargs=init) as ex:
+    with ProcessPoolExecutor(args.processes, initializer=_init, initargs=init) as ex:
         for label, name, config in jobs:
             runs = list(ex.map(_one, [(name, config, options, s, args.iterations) for s in seeds]))
             print(_row(label, runs), flush=True)

@@ -16,6 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from uav_env.cli.checks import HelpFormatter
 from uav_env.scenario.io import get_scene
 from uav_env.sim.world import World
 
@@ -32,13 +33,17 @@ def _median_us(fn: Callable[[], object], calls: int, per: int, repeats: int) -> 
     return statistics.median(samples)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
     ap.add_argument("--repeats", type=int, default=7, help="repeats; the median is reported")
-    args = ap.parse_args()
-
-    scene = get_scene(args.scene)
+    args = ap.parse_args(argv)
+    if args.repeats < 1:
+        ap.error(f"--repeats: must be ≥ 1, got {args.repeats}")
+    try:
+        scene = get_scene(args.scene)
+    except ValueError as exc:
+        ap.error(str(exc))
     world = World(scene)
     rng = np.random.default_rng(0)
     lo, hi = np.asarray(scene.bounds_min), np.asarray(scene.bounds_max)

@@ -50,9 +50,10 @@ def test_cli_runs_the_checkout_benchmarks(capsys: pytest.CaptureFixture[str]) ->
 
 def test_bench_planners_problem_takes_the_set_margin_and_goal_tolerance() -> None:
     from scripts import bench_planners
+    from uav_env.cli.common import resolve_config
     from uav_env.planning import PlanningProblem
 
-    cfg = bench_planners.parse_sets(["delta_safe=1.5", "eps_goal=2.0"])
+    cfg = resolve_config(None, ["planner.delta_safe=1.5", "planner.eps_goal=2.0"]).planner
     bench_planners._init("paper_urban", None, cfg)
     try:
         problem = bench_planners._WORKER["problem"]
@@ -67,9 +68,11 @@ def test_bench_planners_problem_takes_the_set_margin_and_goal_tolerance() -> Non
     ("argv", "message"),
     [
         (["--planners", "nope"], "planner 'nope': unknown"),
-        (["--set", "n_maxx=3"], "n_maxx"),
+        (["--set", "planner.n_maxx=3"], "n_maxx"),
         (["--groups", "BX"], "letters must be from ABCDE"),
-        (["--jobs", "0"], "--jobs: must be ≥ 1"),
+        (["--processes", "0"], "--processes: must be ≥ 1"),
+        (["--iterations", "-5"], "--iterations: must be ≥ 1, got -5"),
+        (["--seeds", "0"], "--seeds: must be ≥ 1, got 0"),
         (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
     ],
 )

@@ -2,7 +2,8 @@
 formation with the paper's hierarchical controller.
 
     uav-formation demo [--scene paper_urban] [--policy hierarchical] [--config run.yaml]
-                       [--set GROUP.FIELD=VALUE] [--seed 0] [--out runs/demo]
+                       [--set GROUP.FIELD=VALUE] [--seed 0] [--iterations N] [--seconds S]
+                       [--out runs/demo]
 
 Prints a summary of the scene, the global path and the flight's metrics, and writes to
 ``--out`` everything ``uav-formation fly`` writes (``summary.json``, ``summary.md``, the
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uav_env.cli.checks import require_extras
 from uav_env.cli.fly import (
     add_config_arguments,
     check_scenario,
@@ -38,6 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     ap.add_argument("--policy", default="hierarchical", help=f"one of {', '.join(POLICIES)}")
     ap.add_argument("--seed", type=int, default=0, help="the episode's seed")
+    ap.add_argument(
+        "--iterations", type=int, default=None, help="planner iterations (default planner.n_max)"
+    )
+    ap.add_argument(
+        "--seconds", type=float, default=None, help="planner wall-time cap, s (default: none)"
+    )
     ap.add_argument("--gif-every", type=int, default=10, help="a GIF frame every N steps (0: none)")
     ap.add_argument("--out", default="runs/demo", help="output folder")
     add_config_arguments(ap)
@@ -46,9 +54,22 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
     if args.seed < 0:
         ap.error(f"--seed: must be ≥ 0, got {args.seed}")
+    if args.iterations is not None and args.iterations < 1:
+        ap.error(f"--iterations: must be ≥ 1, got {args.iterations}")
+    if args.seconds is not None and not args.seconds > 0:
+        ap.error(f"--seconds: must be > 0, got {args.seconds}")
     try:
         check_scenario(args.scene)
-        cfg = resolve_config(args.config, args.sets)
+    except ValueError as exc:  # the check names fly's flag
+        ap.error(str(exc).replace("--scenario", "--scene", 1))
+    sets = list(args.sets)
+    if args.iterations is not None:
+        sets.append(f"planner.n_max={args.iterations}")
+    if args.seconds is not None:
+        sets.append(f"mission.plan_seconds={args.seconds}")
+    try:
+        cfg = resolve_config(args.config, sets)
+        require_extras([cfg.mission.planner])
         scene = get_scene(args.scene)
     except ValueError as exc:
         ap.error(str(exc))

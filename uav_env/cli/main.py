@@ -12,13 +12,13 @@
 
 Each subcommand forwards its remaining arguments to its module's ``main``; ``--help`` works
 on each. The benchmarks are scripts of a source checkout (``scripts/bench_*.py``), run from
-there.
+there. Quiet by default: PyBullet's ``build time`` banner and the report OMPL's bindings print
+at exit are dropped; ``--verbose`` (anywhere on the line) shows them.
 """
 
 from __future__ import annotations
 
 import importlib
-import runpy
 import sys
 from pathlib import Path
 
@@ -42,7 +42,13 @@ SCRIPTS_DIR = Path(__file__).resolve().parents[2] / "scripts"
 
 def main(argv: list[str] | None = None) -> int:
     """Dispatch ``argv[0]`` to its script's ``main``; return the exit status."""
-    args = sys.argv[1:] if argv is None else argv
+    args = list(sys.argv[1:] if argv is None else argv)
+    verbose = "--verbose" in args
+    args = [a for a in args if a != "--verbose"]
+    if not verbose:
+        from uav_env.cli.checks import quiet_native_libraries
+
+        quiet_native_libraries(at_exit=argv is None)
     known = [*COMMANDS, *BENCHMARKS]
     if not args or args[0] in ("-h", "--help") or args[0] not in known:
         print(__doc__.strip())
@@ -56,8 +62,13 @@ def main(argv: list[str] | None = None) -> int:
         if not script.is_file():
             print(f"uav-formation {args[0]}: needs a source checkout ({script} not found)")
             return 2
-        globs = runpy.run_path(str(script), run_name="uav_formation_bench")
-        return int(globs["main"]() or 0)
+        # imported as scripts.<name> (not run as a file): its functions pickle, so the
+        # benchmarks' worker processes can run them
+        root = str(SCRIPTS_DIR.parent)
+        if root not in sys.path:
+            sys.path.insert(0, root)
+        bench = importlib.import_module(f"scripts.{script.stem}")
+        return int(bench.main() or 0)
     if args[0] == "experiment" and args[1:2] == ["formation"]:
         sys.argv = ["uav-formation experiment formation", *args[2:]]
         module = importlib.import_module("uav_env.cli.formation")

@@ -15,7 +15,9 @@ and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
 ``tree_growth.png`` (one row per planner: its tree at 1/3, 2/3, 3/3 of the iterations) and
 the resolved ``config.yaml``. The scene, the budget, the seed and the problem (start and goal
 in bounds and clear of obstacles) are checked before anything is written (bad input is a
-usage error, exit 2); the files are written once every planner has run, and a re-run into
+usage error, exit 2), and so is a goal the obstacles close off at δ_safe
+(:func:`uav_env.scenario.occupancy.reachability`: ``unreachable.png`` draws where, and no
+planner runs); the files are written once every planner has run, and a re-run into
 the same folder replaces all of them (a planner that no longer solves leaves no stale
 path file). Exit status 1 when no planner solved.
 """
@@ -30,6 +32,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import add_config_arguments
 from uav_env.config import save_config
 from uav_env.experiments.plots import plot_paths_3d, plot_paths_top, plot_tree_growth
@@ -38,6 +41,7 @@ from uav_env.experiments.store import check_output_dir, prepare_output_dir
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.scenario.io import get_scene
+from uav_env.scenario.occupancy import Reachability, reachability
 from uav_env.sim.world import World
 
 
@@ -65,10 +69,28 @@ PLAN_OUTPUTS = (
 )
 
 
+def plot_unreachable(scene: object, report: Reachability, path: Path) -> None:
+    """The scene's top view with the closed-off region of ``report`` (a PNG at ``path``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from uav_env.scenario.plot import draw_reachability, draw_scene_top
+    from uav_env.scenario.scene import Scene
+
+    assert isinstance(scene, Scene)
+    ext = scene.extent
+    fig, ax = plt.subplots(figsize=(9.0, max(3.0, min(9.0, 9.0 * ext[1] / ext[0]))))
+    draw_scene_top(ax, scene)
+    draw_reachability(ax, report)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     add_config_arguments(ap)
     ap.add_argument(
@@ -87,6 +109,9 @@ def main(argv: list[str] | None = None) -> int:
         "of its planner_options group (repeatable), applied after --set",
     )
     ap.add_argument("--seed", type=int, default=0, help="planner seed")
+    ap.add_argument(
+        "--iterations", type=int, default=None, help="iteration budget (default: planner.n_max)"
+    )
     ap.add_argument("--seconds", type=float, default=None, help="optional wall-time cap, s")
     ap.add_argument("--out", default="runs/plan", help="output folder")
     args = ap.parse_args(argv)
@@ -96,12 +121,19 @@ def main(argv: list[str] | None = None) -> int:
         check_unique("--planner", planners)
         if args.seed < 0:
             raise ValueError(f"--seed: must be ≥ 0, got {args.seed}")
+        if args.iterations is not None and args.iterations < 1:
+            raise ValueError(f"--iterations: must be ≥ 1, got {args.iterations}")
         check_output_dir(out)
         cfg = resolve_run(args.config, planners, sets=args.sets, options=args.option)
         made = {
             name: make_planner(name, cfg.planner, options=cfg.planner_options) for name in planners
         }
-        budget = Budget(iterations=cfg.planner.n_max, seconds=args.seconds)
+        require_extras(planners)
+        iterations = args.iterations if args.iterations is not None else cfg.planner.n_max
+        try:
+            budget = Budget(iterations=iterations, seconds=args.seconds)
+        except ValueError as exc:
+            raise ValueError(f"--seconds: {exc}") from None
         scene = get_scene(args.scene)
     except ValueError as exc:
         ap.error(str(exc))
@@ -118,6 +150,12 @@ def main(argv: list[str] | None = None) -> int:
             problem.validate()
         except ValueError as exc:
             ap.error(f"{scene.name}: {exc}")
+        reach = reachability(scene, cfg.planner.delta_safe)
+        if reach.status == "disconnected":  # no planner spends its budget on it
+            out.mkdir(parents=True, exist_ok=True)
+            picture = out / "unreachable.png"
+            plot_unreachable(scene, reach, picture)
+            ap.error(f"--scene {args.scene}: {reach.describe(scene.name)}; drawn in {picture}")
         for name in tqdm(planners, desc="planning", unit="planner"):
             result = made[name].solve(problem, budget, np.random.default_rng(args.seed))
             free = result.solved and check_path(world, result.path, problem.margin)

@@ -1,0 +1,144 @@
+"""One CLI (issue #12 §3): every defect the issue lists, as a test — usage errors that name
+their flag (exit 2), a missing extra with its install command, quiet by default, help that
+shows each default once, and no planner run on a goal the obstacles close off."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from uav_env.cli import demo, main, plan
+from uav_env.cli.checks import INSTALL
+from uav_env.scenario.io import get_scene, save_scene
+from uav_env.scenario.scene import Box
+
+
+def usage_error(run: object, argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    with pytest.raises(SystemExit) as exc:
+        run(argv)  # type: ignore[operator]
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--scene", "nope"], "--scene 'nope': not a shipped scene"),
+        (["--seed", "-1"], "--seed: must be ≥ 0, got -1"),
+        (["--iterations", "0"], "--iterations: must be ≥ 1, got 0"),
+        (["--seconds", "-2"], "--seconds: must be > 0"),
+    ],
+)
+def test_demo_usage_errors_name_the_flag(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert message in usage_error(demo.main, argv, capsys)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--steps", "-1"], "--steps: must be ≥ 1, got -1"),
+        (["--repeats", "0"], "--repeats: must be ≥ 1, got 0"),
+        (["--sizes", "3", "0"], "--sizes: must be ≥ 1, got 0"),
+        (["--scene", "nope"], "unknown scene 'nope'"),
+    ],
+)
+def test_bench_env_usage_errors_name_the_flag(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import bench_env
+
+    assert message in usage_error(bench_env.main, argv, capsys)
+
+
+def test_bench_world_usage_errors(capsys: pytest.CaptureFixture[str]) -> None:
+    from scripts import bench_world
+
+    assert "--repeats: must be ≥ 1" in usage_error(bench_world.main, ["--repeats", "0"], capsys)
+
+
+def test_plan_usage_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = ["--out", str(tmp_path / "p")]
+    assert "--iterations: must be ≥ 1" in usage_error(
+        plan.main, ["--iterations", "0", *out], capsys
+    )
+    assert "--seconds: " in usage_error(plan.main, ["--seconds", "-1", *out], capsys)
+
+
+def test_a_missing_extra_names_its_install_command(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("ompl", "ompl.base", "ompl.geometric", "ompl.util"):
+        monkeypatch.setitem(sys.modules, name, None)  # import ompl -> ImportError
+    install = INSTALL.format(extra="ompl")
+    assert install == ".venv/bin/pip install -c constraints.txt -e '.[ompl]'"
+    argv = ["--planner", "ompl_rrt_star", "--out", str(tmp_path / "p")]
+    err = usage_error(plan.main, argv, capsys)
+    assert "ompl_rrt_star: needs the optional 'ompl' extra" in err and install in err
+    from scripts import bench_planners
+
+    err = usage_error(bench_planners.main, ["--planners", "ompl_bit_star"], capsys)
+    assert install in err
+    err = usage_error(demo.main, ["--set", "mission.planner=ompl_rrt_star"], capsys)
+    assert install in err
+
+
+def test_plan_refuses_a_goal_the_obstacles_close_off_and_draws_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    scene = get_scene("paper_urban")
+    plugs = (
+        Box(center=(69.0, 30.0, 10.0), size=(2.0, 5.0, 20.0)),
+        Box(center=(69.0, 57.0, 10.0), size=(2.0, 6.0, 20.0)),
+    )
+    path = save_scene(
+        dataclasses.replace(scene, name="closed", static=(*scene.static, *plugs)),
+        tmp_path / "closed.yaml",
+    )
+    out = tmp_path / "p"
+    err = usage_error(plan.main, ["--scene", str(path), "--out", str(out)], capsys)
+    assert "the goal cannot be reached from the start at margin 0.8 m" in err
+    assert (out / "unreachable.png").stat().st_size > 0
+    assert not (out / "metrics.json").exists()
+
+
+def test_help_shows_each_default_once(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        plan.main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: None)" not in text and "(default: [])" not in text
+    assert "default dasrrt_star" in text and text.count("dasrrt_star) (default") == 0
+    assert "(default: paper_urban)" in text
+
+
+def test_no_pybullet_banner_unless_verbose() -> None:
+    cmd = [sys.executable, "-m", "uav_env.cli.main", "plan", "--help"]
+    quiet = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    assert quiet.returncode == 0 and "pybullet build time" not in quiet.stdout + quiet.stderr
+    loud = subprocess.run([*cmd, "--verbose"], capture_output=True, text=True, check=False)
+    assert "pybullet build time" in loud.stdout + loud.stderr
+
+
+def test_the_dispatcher_knows_import_city(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main.main(["import-city", "--help"])
+    assert exc.value.code == 0 and "--auto-endpoints" in capsys.readouterr().out
+
+
+def test_bench_planners_runs_its_workers_through_the_dispatcher(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # the benchmark's functions must pickle into worker processes when it runs as a
+    # subcommand (it was run as a file, and every worker crashed)
+    argv = ["bench-planners", "--planners", "rrt_star", "--seeds", "2", "--iterations", "50",
+            "--processes", "2"]  # fmt: skip
+    assert main.main(argv) == 0
+    row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("rrt_star"))
+    assert "nan" not in row

@@ -1,0 +1,84 @@
+"""Input checks the commands share: optional extras, help text that shows each default once,
+and quiet native libraries (PyBullet's banner, OMPL's binding leak report)."""
+
+from __future__ import annotations
+
+import argparse
+import atexit
+import contextlib
+import os
+import sys
+from collections.abc import Iterable, Iterator
+
+#: how a source checkout installs an optional extra (the Makefile's own pip line)
+INSTALL = ".venv/bin/pip install -c constraints.txt -e '.[{extra}]'"
+
+
+def require_extras(planners: Iterable[str]) -> None:
+    """Raise ``ValueError`` naming the install command when a planner needs an extra that is
+    not installed (the ``ompl_*`` planners need ``ompl``)."""
+    wanted = [p for p in planners if p.startswith("ompl_")]
+    if not wanted:
+        return
+    from uav_env.planning.ompl_adapter import ompl_available
+
+    if not ompl_available():
+        raise ValueError(
+            f"{wanted[0]}: needs the optional 'ompl' extra, which is not installed; in a "
+            f"checkout: {INSTALL.format(extra='ompl')}"
+        )
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """``(default: X)`` once, and only where it says something: not for flags, empty or
+    ``None`` defaults, nor where the help text already names its default."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (
+            "default" in text
+            or default in (None, False, [], argparse.SUPPRESS)
+            or action.nargs == 0
+        ):
+            return text
+        return super()._get_help_string(action) or text
+
+
+@contextlib.contextmanager
+def _native_output_to_devnull() -> Iterator[None]:
+    """Silence file descriptors 1 and 2 (what C code prints) for the block."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        for fd, copy in zip((1, 2), saved, strict=True):
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+def quiet_native_libraries(*, at_exit: bool = True) -> None:
+    """Import PyBullet without its ``pybullet build time`` banner and, with ``at_exit``,
+    drop the report that OMPL's bindings print on standard error at interpreter exit (only
+    for a process that is a command line: it silences standard error after the last exit
+    handler)."""
+    with _native_output_to_devnull():
+        import pybullet  # noqa: F401
+
+    if not at_exit:
+        return
+
+    def _silence_exit() -> None:  # runs last of the atexit handlers (registered first)
+        sys.stderr.flush()
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+
+    atexit.register(_silence_exit)
+
+
+__all__ = ["INSTALL", "HelpFormatter", "quiet_native_libraries", "require_extras"]
