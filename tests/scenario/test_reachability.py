@@ -107,7 +107,7 @@ def test_paper_urban_is_connected_and_closing_both_routes_is_found() -> None:
     assert report.status == "disconnected"
     assert report.blocking_min is not None and report.blocking_max is not None
     # the thinnest wall between the two regions is the plugs' x range, not the whole map
-    assert 66.0 <= report.blocking_min[0] and report.blocking_max[0] <= 72.0
+    assert report.blocking_min[0] >= 66.0 and report.blocking_max[0] <= 72.0
     assert report.blocking_min[1] <= 30.0 and report.blocking_max[1] >= 57.0
 
 

@@ -1,0 +1,42 @@
+"""Every Python block of the README runs as pasted (issue #12 §4), in a fresh namespace and
+an empty folder, with the shipped files only.
+
+A block preceded by the line ``<!-- readme: skip (reason) -->`` is collected and skipped with
+that reason: the marker is for blocks that fly a whole episode (minutes), nothing else.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+FENCE = re.compile(
+    r"(?:<!-- readme: skip \((?P<why>[^)]*)\) -->\n)?```python\n(?P<code>.*?)```", re.S
+)
+
+
+def blocks() -> list[tuple[int, str, str | None]]:
+    """(line, code, skip reason) of every ```python block of the README."""
+    text = README.read_text(encoding="utf-8")
+    return [
+        (text.count("\n", 0, m.start("code")), m["code"], m["why"]) for m in FENCE.finditer(text)
+    ]
+
+
+def test_the_readme_has_python_blocks() -> None:
+    found = blocks()
+    assert len(found) >= 5
+    assert sum(why is not None for _, _, why in found) <= 2  # only the two whole flights
+
+
+@pytest.mark.parametrize(("line", "code", "why"), blocks(), ids=lambda v: str(v))
+def test_readme_block_runs_as_pasted(
+    line: int, code: str, why: str | None, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    if why is not None:
+        pytest.skip(f"README.md:{line}: {why}")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, f"README.md:{line}", "exec"), {"__name__": "readme"})
