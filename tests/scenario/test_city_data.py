@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from uav_env.scenario import occupancy as oc
+from uav_env.scenario import reachability as rc
 from uav_env.scenario.crop import choose_endpoints, crop, crop_shapes
 from uav_env.scenario.footprints import (
     clip_footprints,
@@ -300,7 +301,7 @@ def test_choose_endpoints_are_far_apart_connected_and_roomy() -> None:
     )
     assert math.dist(start, goal) > 80.0 and start[2] == goal[2]
     scene = Scene("e", (0, 0, 0), (100, 60, 20), start, goal, formation, static=tuple(shapes))
-    assert oc.reachability(scene, 0.8).status == "connected"
+    assert rc.reachability(scene, 0.8).status == "connected"
     assert oc.clearance(scene, formation.positions).min() >= 0.8
     with pytest.raises(ValueError, match="no free place at altitude 5 m"):
         choose_endpoints([Box(center=(5, 5, 5), size=(10, 10, 10))], (0, 0, 0), (10, 10, 10), 0.8)

@@ -14,6 +14,7 @@ from uav_env.config import Config
 from uav_env.guidance.mission import PathCache, plan_global_path
 from uav_env.planning import Budget
 from uav_env.scenario import occupancy as oc
+from uav_env.scenario import reachability as rc
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.scene import Box, Formation, Scene
 from uav_env.sim.world import World
@@ -41,14 +42,14 @@ def wall(thickness: float, gap: float = 0.0) -> Box:
 
 
 def test_an_empty_map_is_connected_on_the_first_grid() -> None:
-    report = oc.reachability(corridor(), MARGIN)
+    report = rc.reachability(corridor(), MARGIN)
     assert report.status == "connected" and len(report.resolutions) == 1
 
 
 @pytest.mark.parametrize("thickness", [4.0, 1.0, 0.2])
 def test_a_wall_across_the_map_is_proved_to_disconnect(thickness: float) -> None:
     # a thin wall is invisible on a coarse grid: the check refines until it proves it
-    report = oc.reachability(corridor(wall(thickness)), MARGIN, first_cells=200)
+    report = rc.reachability(corridor(wall(thickness)), MARGIN, first_cells=200)
     assert report.status == "disconnected"
     assert (len(report.resolutions) > 1) == (thickness < 1.0)
     assert report.enclosed in ("start", "goal")
@@ -62,17 +63,17 @@ def test_a_wall_across_the_map_is_proved_to_disconnect(thickness: float) -> None
 
 def test_a_gap_wider_than_the_margin_connects_and_a_narrower_one_does_not() -> None:
     # the gap at y = 6 is a half-channel against the map wall: it needs a width ≥ margin
-    assert oc.reachability(corridor(wall(1.0, gap=1.6)), MARGIN).status == "connected"
-    assert oc.reachability(corridor(wall(1.0, gap=0.5)), MARGIN).status == "disconnected"
+    assert rc.reachability(corridor(wall(1.0, gap=1.6)), MARGIN).status == "connected"
+    assert rc.reachability(corridor(wall(1.0, gap=0.5)), MARGIN).status == "disconnected"
 
 
 def test_an_undecidable_passage_is_unknown_not_an_error() -> None:
     # a gap of exactly the margin (a zero-width corridor of clearance ≥ 0.8) cannot be
     # decided on any finite grid: the check gives up at its finest grid
-    report = oc.reachability(corridor(wall(1.0, gap=MARGIN)), MARGIN, first_cells=200, finest=0.1)
+    report = rc.reachability(corridor(wall(1.0, gap=MARGIN)), MARGIN, first_cells=200, finest=0.1)
     assert report.status == "unknown"
     assert report.resolution < report.resolutions[0]
-    oc.require_reachable(corridor(wall(1.0, gap=MARGIN)), MARGIN)  # does not raise
+    rc.require_reachable(corridor(wall(1.0, gap=MARGIN)), MARGIN)  # does not raise
 
 
 def test_the_answers_agree_with_a_fine_occupancy_grid() -> None:
@@ -88,7 +89,7 @@ def test_the_answers_agree_with_a_fine_occupancy_grid() -> None:
         s = corridor(*boxes)
         if oc.clearance(s, [s.start, s.goal]).min() < MARGIN:
             continue
-        report = oc.reachability(s, MARGIN)
+        report = rc.reachability(s, MARGIN)
         grid, origin = oc.occupancy_grid(s, 0.1, MARGIN)
         a = oc.point_cell(grid, origin, 0.1, s.start)
         b = oc.point_cell(grid, origin, 0.1, s.goal)
@@ -99,11 +100,11 @@ def test_the_answers_agree_with_a_fine_occupancy_grid() -> None:
 
 def test_paper_urban_is_connected_and_closing_both_routes_is_found() -> None:
     scene = get_scene("paper_urban")
-    assert oc.reachability(scene, MARGIN).status == "connected"
+    assert rc.reachability(scene, MARGIN).status == "connected"
     plug = Box(center=(69.0, 30.0, 10.0), size=(2.0, 5.0, 20.0))  # the narrow passage
     alley = Box(center=(69.0, 57.0, 10.0), size=(2.0, 6.0, 20.0))  # the north alley
     closed = dataclasses.replace(scene, static=(*scene.static, plug, alley))
-    report = oc.reachability(closed, MARGIN)
+    report = rc.reachability(closed, MARGIN)
     assert report.status == "disconnected"
     assert report.blocking_min is not None and report.blocking_max is not None
     # the thinnest wall between the two regions is the plugs' x range, not the whole map
@@ -112,25 +113,25 @@ def test_paper_urban_is_connected_and_closing_both_routes_is_found() -> None:
 
 
 def test_an_end_inside_an_obstacle_is_its_own_region() -> None:
-    report = oc.reachability(corridor(Box(center=(19.0, 3.0, 2.0), size=(2.0, 2.0, 2.0))), 0.0)
+    report = rc.reachability(corridor(Box(center=(19.0, 3.0, 2.0), size=(2.0, 2.0, 2.0))), 0.0)
     assert report.status == "disconnected" and report.enclosed == "goal"
 
 
 def test_bad_arguments_are_named() -> None:
     with pytest.raises(ValueError, match="margin: must be a finite number ≥ 0"):
-        oc.reachability(corridor(), -1.0)
+        rc.reachability(corridor(), -1.0)
     with pytest.raises(ValueError, match="margin"):
-        oc.reachability(corridor(), math.nan)
+        rc.reachability(corridor(), math.nan)
     with pytest.raises(ValueError, match=r"goal \[30.0, 3.0, 2.0\]: outside the map box"):
-        oc.reachability(corridor(), MARGIN, goal=(30.0, 3.0, 2.0))
+        rc.reachability(corridor(), MARGIN, goal=(30.0, 3.0, 2.0))
     with pytest.raises(ValueError, match="first_cells, max_cells: must be ≥ 1"):
-        oc.reachability(corridor(), MARGIN, max_cells=0)
+        rc.reachability(corridor(), MARGIN, max_cells=0)
 
 
 def test_require_reachable_names_the_scene_and_the_margin() -> None:
     with pytest.raises(ValueError, match=r"scene 'corridor': .* margin 0.8 m"):
-        oc.require_reachable(corridor(wall(1.0)), MARGIN)
-    assert oc.require_reachable(corridor(), MARGIN).status == "connected"
+        rc.require_reachable(corridor(wall(1.0)), MARGIN)
+    assert rc.require_reachable(corridor(), MARGIN).status == "connected"
 
 
 def test_planning_refuses_an_unreachable_goal_before_any_planner_runs() -> None:

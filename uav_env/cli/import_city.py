@@ -53,7 +53,8 @@ from uav_env.scenario.importers import (
     read_city_csv,
 )
 from uav_env.scenario.io import SceneChecks, save_scene
-from uav_env.scenario.occupancy import free_fraction, reachability, shape_aabb
+from uav_env.scenario.occupancy import free_fraction, shape_aabb
+from uav_env.scenario.reachability import reachability
 from uav_env.scenario.scene import Scene, StaticShape, Vec3
 
 HEADROOM = 5.0  # m above the tallest building of the default bounds
@@ -349,8 +350,8 @@ def _draw(scene: Scene, report: object, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from uav_env.scenario.occupancy import Reachability
     from uav_env.scenario.plot import draw_reachability, draw_scene_top
+    from uav_env.scenario.reachability import Reachability
 
     ext = scene.extent
     fig, ax = plt.subplots(figsize=(9.0, max(3.0, min(9.0, 9.0 * ext[1] / ext[0]))))

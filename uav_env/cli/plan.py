@@ -16,7 +16,7 @@ and the settings each planner used), ``paths_top.png``, ``paths_3d.png``,
 the resolved ``config.yaml``. The scene, the budget, the seed and the problem (start and goal
 in bounds and clear of obstacles) are checked before anything is written (bad input is a
 usage error, exit 2), and so is a goal the obstacles close off at δ_safe
-(:func:`uav_env.scenario.occupancy.reachability`: ``unreachable.png`` draws where, and no
+(:func:`uav_env.scenario.reachability.reachability`: ``unreachable.png`` draws where, and no
 planner runs); the files are written once every planner has run, and a re-run into
 the same folder replaces all of them (a planner that no longer solves leaves no stale
 path file). Exit status 1 when no planner solved.
@@ -41,7 +41,7 @@ from uav_env.experiments.store import check_output_dir, prepare_output_dir
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, PlanResult, make_planner
 from uav_env.planning.metrics import check_path, path_metrics
 from uav_env.scenario.io import get_scene
-from uav_env.scenario.occupancy import Reachability, reachability
+from uav_env.scenario.reachability import Reachability, reachability
 from uav_env.sim.world import World
 
 

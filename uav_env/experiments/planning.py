@@ -86,7 +86,7 @@ from uav_env.experiments.tables import (
 )
 from uav_env.planning import OPTION_GROUPS, PLANNERS, make_planner
 from uav_env.planning.base import Budget, PlanningProblem
-from uav_env.scenario.occupancy import require_reachable
+from uav_env.scenario.reachability import require_reachable
 from uav_env.scenario.scene import Scene
 
 # paper Table 4: group -> (module_b, module_c, module_d, module_e); module A is always on
@@ -150,7 +150,7 @@ def check_run(
     problem its mission makes with ``config``'s ε_goal and δ_safe
     (:meth:`PlanningProblem.validate`: start and goal inside the bounds and clear by the
     margin), and that the static obstacles do not close the goal off from the start at δ_safe
-    (:func:`~uav_env.scenario.occupancy.require_reachable`).
+    (:func:`~uav_env.scenario.reachability.require_reachable`).
 
     Raises:
         ValueError: the first thing that is wrong, named (``seeds: …``, ``budget.seconds: …``,

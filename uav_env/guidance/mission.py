@@ -35,7 +35,7 @@ import numpy.typing as npt
 from uav_env import __version__
 from uav_env.config import Config, PlannerConfig, PlannerOptions
 from uav_env.planning import Budget, Planner, PlanningProblem, make_planner
-from uav_env.scenario.occupancy import reachability
+from uav_env.scenario.reachability import reachability
 from uav_env.scenario.scene import Mesh as MeshObstacle
 
 if TYPE_CHECKING:
@@ -221,7 +221,7 @@ def plan_global_path(
         RuntimeError: no attempt found a path (names the scene, planner and seeds).
         ValueError: the scene's start or goal is invalid (from the planning problem), or
             the static obstacles close the goal off from the start at δ_safe
-            (:func:`~uav_env.scenario.occupancy.reachability`, checked before any planner
+            (:func:`~uav_env.scenario.reachability.reachability`, checked before any planner
             runs; names the scene, the margin and where the obstacles are).
     """
     cache = cache if cache is not None else _MEMORY_CACHE

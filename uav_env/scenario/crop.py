@@ -8,7 +8,7 @@
   meshes (:func:`uav_env.scenario.footprints.clip_footprints`).
 * :func:`choose_endpoints` — two points far apart at a flight altitude that the free space
   provably joins (a chain of occupancy cells whose every point keeps the margin, see
-  :func:`uav_env.scenario.occupancy.reachability`), with a V formation behind the start.
+  :func:`uav_env.scenario.reachability.reachability`), with a V formation behind the start.
 
 All coordinates are metres in the world frame (x east, y north, z up).
 """
@@ -23,8 +23,9 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from uav_env.scenario.occupancy import cell_tiling, clearance_field, shape_aabb
+from uav_env.scenario.occupancy import clearance_field, shape_aabb
 from uav_env.scenario.random_city import v_formation
+from uav_env.scenario.reachability import cell_tiling
 from uav_env.scenario.scene import Box, Cylinder, Formation, Mesh, Scene, StaticShape, Vec3
 
 FloatArray = npt.NDArray[np.float64]

@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.scenario.occupancy import Reachability, mesh_triangles, shape_aabb
+from uav_env.scenario.occupancy import mesh_triangles, shape_aabb
+from uav_env.scenario.reachability import Reachability
 from uav_env.scenario.scene import Box, Cylinder, Mesh, Scene
 from uav_env.sim.geometry import yaw_matrix
 
@@ -142,7 +143,7 @@ def draw_reachability(ax: Any, report: Reachability) -> None:
 
     Args:
         ax: a matplotlib ``Axes`` holding the scene's top view (:func:`draw_scene_top`).
-        report: a :func:`~uav_env.scenario.occupancy.reachability` report; nothing is drawn
+        report: a :func:`~uav_env.scenario.reachability.reachability` report; nothing is drawn
             unless its status is ``disconnected``.
     """
     if report.status != "disconnected" or report.region_xy.size == 0:
