@@ -150,7 +150,8 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     keys): ``formation_error`` (m), ``min_obstacle_distance`` (m, capped at r_u),
     ``min_neighbour_distance`` (m, inf when alone), ``collision``, ``lost`` and
     ``TimeLimit.truncated``. When an episode ends, :attr:`episode_summary` holds the
-    :func:`uav_env.task.metrics.formation_summary` of :meth:`trajectory`.
+    :func:`uav_env.task.metrics.formation_summary` of :meth:`trajectory`, and keeps it through
+    the next :meth:`reset` until the next episode ends (RL clients reset at once).
 
     ## Arguments
 
@@ -442,7 +443,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._steps = 0
         self._settled = 0
         self._done = False
-        self._last_summary = None
         self._terms = {}
         self.agents = self.possible_agents[:]
         sensed = self._sense()
@@ -764,7 +764,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     @property
     def episode_summary(self) -> dict[str, Any] | None:
-        """The summary of the last finished episode (``None`` while one is running)."""
+        """The summary of the last finished episode (``None`` until the first one ends).
+
+        It stays through :meth:`reset`: SuperSuit's vector envs and TorchRL's rollouts reset
+        the env as soon as an episode ends.
+        """
         return self._last_summary
 
     @property
