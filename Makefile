@@ -41,10 +41,12 @@ $(VENV)/.stamp-base: pyproject.toml constraints.txt | $(BIN)/python
 	touch $@
 
 # CI runs exactly this: lint, types, then the whole suite on 2 workers at both ends of the
-# gymnasium range: in .venv/rllib (gymnasium as ray[rllib] pins it; SB3, TorchRL and RLlib)
-# and in .venv (the newest gymnasium; SB3 and TorchRL).
+# gymnasium range: in .venv/rllib (gymnasium as ray[rllib] pins it; SB3, TorchRL, and RLlib
+# on its own, as Ray's processes take both cores) and in .venv (the newest gymnasium; SB3 and
+# TorchRL).
 test: lint type $(VENV)/.stamp-clients $(RLLIB_VENV)/.stamp
-	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 -q
+	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 -q -m 'not rllib'
+	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -q -m rllib
 	$(REQUIRE)=clients $(BIN)/python -m pytest -n 2 -q -m 'not rllib'
 
 test-fast: $(VENV)/.stamp-dev
