@@ -18,9 +18,6 @@ from .clientkit import REPO_ROOT, client
 
 pytestmark = [pytest.mark.clients, pytest.mark.rllib]
 
-ray = client("ray", "rllib")
-client("ray.rllib", "rllib")
-
 MAX_CYCLES = 40  # steps per episode
 FRAGMENT = 100  # steps each env runner samples per train() iteration
 
@@ -37,7 +34,10 @@ def make_env(_config: Any) -> Any:
 @pytest.fixture
 def local_ray(monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     """A local Ray on 2 CPUs, no dashboard, no usage report; the env runners import the
-    test helpers from the repository."""
+    test helpers from the repository. (Ray is imported here, not at module level, so that a
+    run deselecting ``rllib`` does not report this module as skipped.)"""
+    ray = client("ray", "rllib")
+    client("ray.rllib", "rllib")
     monkeypatch.setenv("RAY_USAGE_STATS_ENABLED", "0")
     ray.init(
         num_cpus=2,

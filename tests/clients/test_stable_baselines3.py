@@ -18,7 +18,11 @@ from tests.env.envkit import make_small_env
 
 from .clientkit import all_finite, client
 
-pytestmark = pytest.mark.clients
+pytestmark = [
+    pytest.mark.clients,
+    # VecMonitor asks SuperSuit's vector env for render_mode and is told None: harmless
+    pytest.mark.filterwarnings("ignore:The `render_mode` attribute is not defined"),
+]
 
 ss = client("supersuit", "clients")
 sb3 = client("stable_baselines3", "clients")
@@ -45,7 +49,8 @@ def _assert_trained(model: Any, env: Any) -> None:
 
 
 def test_ppo_learns_on_the_plain_supersuit_recipe() -> None:
-    """The issue's recipe, unchanged: ``PPO("MlpPolicy", venv).learn(...)`` over episode ends."""
+    """The issue's recipe, ``PPO("MlpPolicy", venv).learn(...)``, with short rollouts: v0
+    failed in the first ``dump_logs``."""
     torch.manual_seed(0)
     venv = _vector_env(make_small_env(max_cycles=MAX_CYCLES))
     model = sb3.PPO("MlpPolicy", venv, n_steps=64, batch_size=96, n_epochs=2)
