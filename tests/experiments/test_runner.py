@@ -31,13 +31,18 @@ def _by_seed(rows: list[Row]) -> dict[str, dict[str, Any]]:
 
 
 def test_rows_stream_to_the_table_in_any_order_and_return_in_task_order(tmp_path: Path) -> None:
-    tasks = [Toy("a", s, "sleep" if s == 0 else "ok") for s in range(4)]
+    # run 0 waits until the other three are stored (no timing: a file the progress callback
+    # makes after the third row), so it is certainly the last to finish
+    three = tmp_path / "three_stored"
+    tasks = [Toy("a", s, "ok", wait_for=(str(three),) if s == 0 else ()) for s in range(4)]
     table = _table(tmp_path)
     seen: list[tuple[int, int]] = []
 
     def progress(done: int, total: int) -> None:
         seen.append((done, total))
         assert len(table.read()) == done  # on disk before progress hears of it
+        if done == 3:
+            three.touch()
 
     rows = _run(tasks, table=table, processes=2, progress=progress)
     assert [r.values["seed"] for r in rows] == ["0", "1", "2", "3"]
