@@ -2,7 +2,8 @@
 an empty folder, with the shipped files only.
 
 A block preceded by the line ``<!-- readme: skip (reason) -->`` is collected and skipped with
-that reason: the marker is for blocks that fly a whole episode (minutes), nothing else.
+that reason: the marker is for blocks that fly a whole episode (minutes) and for the RL
+training recipes, which ``tests/clients`` runs on a small scene and budget; nothing else.
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ def blocks() -> list[tuple[int, str, str | None]]:
 def test_the_readme_has_python_blocks() -> None:
     found = blocks()
     assert len(found) >= 5
-    assert sum(why is not None for _, _, why in found) <= 2  # only the two whole flights
+    skipped = [why for _, _, why in found if why is not None]
+    kinds = ("a whole episode", "a whole flight", "trains for minutes; tests/clients runs")
+    assert all(why.startswith(kinds) for why in skipped), skipped
+    assert sum(why.startswith(kinds[:2]) for why in skipped) <= 2  # only the two whole flights
 
 
 @pytest.mark.parametrize(("line", "code", "why"), blocks(), ids=lambda v: str(v))

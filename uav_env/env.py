@@ -442,6 +442,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 (nothing is changed then).
         """
         positions, city = self._check_options(options)
+        self._source.reopen()  # after close(), as Gymnasium envs do
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         rng = self._rng
@@ -451,7 +452,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         else:
             mission = self._source.sample(rng)
         world = mission.world
-        world.reopen()  # after close(), as Gymnasium envs do
         world.reset(0.0)
         p0, offsets = self._formation_for(mission, positions)  # checked before any change
         self._mission = mission

@@ -85,6 +85,24 @@ def test_reset_after_close_reopens() -> None:
     env.close()
 
 
+def test_reset_after_close_reopens_when_the_path_comes_from_the_cache() -> None:
+    # a cached path is re-checked against the world before the reset reaches it: the world
+    # must be open by then. SuperSuit closes the env it copies for its vector env, whose
+    # copies plan into the process-wide cache; the user then resets the original.
+    from uav_env.guidance.mission import path_cache
+
+    path_cache().clear()
+    planner = StraightLinePlanner()
+    first = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, max_cycles=3)
+    first.reset(seed=0)  # plans, into the cache
+    original = UAVFormationEnv(SMALL_SCENE, 3, planner=planner, max_cycles=3)
+    original.close()
+    original.reset(seed=0)  # before: "World is closed" from the cache's re-check
+    assert planner.calls == 1
+    first.close()
+    original.close()
+
+
 @pytest.mark.parametrize("spacing", [float("nan"), 0.0, -1.0, True])
 def test_a_bad_spacing_is_refused_even_when_unused(spacing: float) -> None:
     with pytest.raises(ValueError, match="spacing: must be a finite number > 0"):

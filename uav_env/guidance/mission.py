@@ -285,6 +285,10 @@ class MissionSource(Protocol):
         """Release the worlds (idempotent)."""
         ...
 
+    def reopen(self) -> None:
+        """Allow the worlds' queries again after :meth:`close` (free when open)."""
+        ...
+
 
 def mission_budget(config: Config) -> Budget:
     """The :class:`~uav_env.planning.Budget` of one mission plan: ``planner.n_max``
@@ -359,6 +363,10 @@ class FixedSceneSource:
     def close(self) -> None:
         """Disconnect the world's PyBullet client (idempotent)."""
         self.world.close()
+
+    def reopen(self) -> None:
+        """Allow the world's queries again after :meth:`close`."""
+        self.world.reopen()
 
 
 _CITY_SCENES: dict[int, Scene] = {}
@@ -511,6 +519,13 @@ class RandomCitySource:
             mission.world.close()
         if self._fresh is not None:
             self._fresh.world.close()
+
+    def reopen(self) -> None:
+        """Allow every pooled world's queries again after :meth:`close`."""
+        for mission in self._pool.values():
+            mission.world.reopen()
+        if self._fresh is not None:
+            self._fresh.world.reopen()
 
 
 __all__ = [
