@@ -40,11 +40,13 @@ def test_fly_writes_summary_trajectory_pictures_and_gif(scene_file: str, tmp_pat
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--policy", "ppo"], "--policy 'ppo': unknown"),
+        (["--policy", "ppo"], "--policy: 'ppo': unknown"),
         (["--scenario", "random_city:9-3"], "random_city:SEED or random_city:A-B"),
         (["--scenario", "nowhere"], "not a shipped scene"),
         (["--num-uavs", "0"], "--num-uavs: must be ≥ 1"),
         (["--seed", "-1"], "--seed: must be ≥ 0"),
+        (["--seed", "two"], "--seed: not a number: 'two'"),
+        (["--gif-every", "-1"], "--gif-every: must be ≥ 0, got -1"),
         (["--set", "env.nope=1"], "env.nope: unknown key"),
         (["--formation", "circle"], "circle"),
     ],
@@ -73,10 +75,12 @@ def test_evaluate_streams_and_summarises(scene_file: str, tmp_path: Path) -> Non
 @pytest.mark.parametrize(
     ("argv", "message"),
     [
-        (["--policy", "x"], "--policy 'x': unknown"),
+        (["--policy", "x"], "--policy: 'x': unknown"),
         (["--episodes", "0"], "--episodes: must be ≥ 1"),
         (["--scenario", "random_city:a"], "random_city:SEED"),
         (["--run-timeout", "0"], "--run-timeout: must be > 0"),
+        (["--run-timeout", "nan"], "--run-timeout: must be > 0, got nan"),
+        (["--processes", "-1"], "--processes: must be ≥ 0, got -1"),
     ],
 )
 def test_evaluate_usage_errors(
@@ -94,7 +98,7 @@ def test_evaluate_usage_errors(
         (["table9"], "invalid choice"),
         (["generalisation", "--cities", "5-2"], "--cities '5-2"),
         (["table8", "--seeds", "0"], "--seeds: must be ≥ 1"),
-        (["table7", "--policy", "nope"], "--policy 'nope'"),
+        (["table7", "--policy", "nope"], "--policy: 'nope'"),
     ],
 )
 def test_formation_experiment_usage_errors(

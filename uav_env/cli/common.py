@@ -7,7 +7,7 @@ import argparse
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Collection, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
@@ -30,6 +30,40 @@ def add_config_arguments(ap: argparse.ArgumentParser) -> None:
         "--set", dest="sets", action="append", default=[], metavar="GROUP.FIELD=VALUE",
         help="override one field, e.g. planner.n_max=3000 (repeatable), applied after --config",
     )  # fmt: skip
+
+
+def number(
+    kind: Callable[[str], float], low: float, *, strict: bool = False
+) -> Callable[[str], Any]:
+    """An argparse ``type``: a ``kind`` (``int`` or ``float``) ≥ ``low`` (> ``low`` if
+    ``strict``); argparse names the flag in the error, e.g. ``argument --seed: must be ≥ 0,
+    got -1``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        if not (value > low if strict else value >= low):  # NaN fails both
+            raise argparse.ArgumentTypeError(f"must be {'>' if strict else '≥'} {low}, got {value}")
+        return value
+
+    return parse
+
+
+def add_policy_argument(
+    ap: argparse.ArgumentParser, names: Collection[str], help: str = ""
+) -> None:
+    """``--policy NAME`` (default ``hierarchical``), one of ``names``."""
+
+    def parse(text: str) -> str:
+        if text not in names:
+            raise argparse.ArgumentTypeError(f"{text!r}: unknown (known: {', '.join(names)})")
+        return text
+
+    ap.add_argument(
+        "--policy", type=parse, default="hierarchical", help=f"{help}one of {', '.join(names)}"
+    )
 
 
 def resolve_config(path: str | None, sets: Sequence[str]) -> Config:

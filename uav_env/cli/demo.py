@@ -20,13 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from uav_env.cli.checks import require_extras
-from uav_env.cli.fly import (
-    add_config_arguments,
-    check_scenario,
-    fly_mission,
-    metric_table,
-    resolve_config,
-)
+from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
+from uav_env.cli.fly import check_scenario, fly_mission, metric_table
 from uav_env.planning.metrics import path_metrics
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.occupancy import free_fraction
@@ -38,26 +33,22 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="uav-formation demo", description=__doc__.splitlines()[0])
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
-    ap.add_argument("--policy", default="hierarchical", help=f"one of {', '.join(POLICIES)}")
-    ap.add_argument("--seed", type=int, default=0, help="the episode's seed")
+    add_policy_argument(ap, POLICIES)
+    ap.add_argument("--seed", type=number(int, 0), default=0, help="the episode's seed")
     ap.add_argument(
-        "--iterations", type=int, default=None, help="planner iterations (default planner.n_max)"
-    )
+        "--iterations", type=number(int, 1), default=None,
+        help="planner iterations (default planner.n_max)",
+    )  # fmt: skip
     ap.add_argument(
-        "--seconds", type=float, default=None, help="planner wall-time cap, s (default: none)"
+        "--seconds", type=number(float, 0, strict=True), default=None,
+        help="planner wall-time cap, s (default: none)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--gif-every", type=number(int, 0), default=10, help="a GIF frame every N steps (0: none)"
     )
-    ap.add_argument("--gif-every", type=int, default=10, help="a GIF frame every N steps (0: none)")
     ap.add_argument("--out", default="runs/demo", help="output folder")
     add_config_arguments(ap)
     args = ap.parse_args(argv)
-    if args.policy not in POLICIES:
-        ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
-    if args.seed < 0:
-        ap.error(f"--seed: must be ≥ 0, got {args.seed}")
-    if args.iterations is not None and args.iterations < 1:
-        ap.error(f"--iterations: must be ≥ 1, got {args.iterations}")
-    if args.seconds is not None and not args.seconds > 0:
-        ap.error(f"--seconds: must be > 0, got {args.seconds}")
     try:
         check_scenario(args.scene)
     except ValueError as exc:  # the check names fly's flag

@@ -16,7 +16,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.common import ProgressBar, add_config_arguments, resolve_config, run_stoppable
+from uav_env.cli.common import (
+    ProgressBar,
+    add_config_arguments,
+    add_policy_argument,
+    number,
+    resolve_config,
+    run_stoppable,
+)
 from uav_env.cli.fly import check_scenario
 from uav_env.experiments.evaluation import EpisodeSpec, evaluate, evaluation_table
 from uav_env.guidance.mission import expand_scenarios
@@ -26,26 +33,23 @@ def main(argv: list[str] | None = None) -> int:
     from baselines import POLICIES
 
     ap = argparse.ArgumentParser(prog="uav-formation evaluate", description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", default="hierarchical", help=f"one of {', '.join(POLICIES)}")
+    add_policy_argument(ap, POLICIES)
     ap.add_argument("--scenario", action="append", default=[], help="scenario (repeatable): "
                     "shipped scene, scene file, random_city:SEED, random_city:A-B")  # fmt: skip
-    ap.add_argument("--episodes", type=int, default=1, help="seeds per scenario (0 … K−1)")
-    ap.add_argument("--num-uavs", type=int, default=5, help="follower UAVs")
+    ap.add_argument(
+        "--episodes", type=number(int, 1), default=1, help="seeds per scenario (0 … K−1)"
+    )
+    ap.add_argument("--num-uavs", type=number(int, 1), default=5, help="follower UAVs")
     ap.add_argument("--formation", default=None, help="v, line, wedge or diamond")
-    ap.add_argument("--processes", type=int, default=2, help="worker processes")
-    ap.add_argument("--run-timeout", type=float, default=None, help="an episode's limit, s")
+    ap.add_argument("--processes", type=number(int, 0), default=2, help="worker processes")
+    ap.add_argument(
+        "--run-timeout", type=number(float, 0, strict=True), default=None,
+        help="an episode's limit, s",
+    )  # fmt: skip
     ap.add_argument("--resume", action="store_true", help="fly only the missing episodes")
     ap.add_argument("--out", default="runs/eval", help="output folder")
     add_config_arguments(ap)
     args = ap.parse_args(argv)
-    if args.policy not in POLICIES:
-        ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
-    for name, value, low in (("--episodes", args.episodes, 1), ("--num-uavs", args.num_uavs, 1),
-                             ("--processes", args.processes, 0)):  # fmt: skip
-        if value < low:
-            ap.error(f"{name}: must be ≥ {low}, got {value}")
-    if args.run_timeout is not None and not args.run_timeout > 0:
-        ap.error(f"--run-timeout: must be > 0, got {args.run_timeout}")
     try:
         scenarios = expand_scenarios(args.scenario or ["paper_urban"])
         for s in scenarios:

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.cli.common import add_config_arguments, resolve_config
+from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
 from uav_env.config import Config, save_config
 from uav_env.env import UAVFormationEnv
 from uav_env.experiments.evaluation import EpisodeResult, run_episode
@@ -193,22 +193,16 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="uav-formation fly", description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="paper_urban", help="shipped scene, scene file, "
                     "random_city:SEED")  # fmt: skip
-    ap.add_argument("--num-uavs", type=int, default=5, help="follower UAVs (default 5)")
+    ap.add_argument("--num-uavs", type=number(int, 1), default=5, help="follower UAVs (default 5)")
     ap.add_argument("--formation", default=None, help="v, line, wedge or diamond")
-    ap.add_argument("--policy", default="hierarchical", help=f"one of {', '.join(POLICIES)}")
-    ap.add_argument("--seed", type=int, default=0, help="the episode's seed")
-    ap.add_argument("--gif-every", type=int, default=10, help="a GIF frame every N steps (0: none)")
+    add_policy_argument(ap, POLICIES)
+    ap.add_argument("--seed", type=number(int, 0), default=0, help="the episode's seed")
+    ap.add_argument(
+        "--gif-every", type=number(int, 0), default=10, help="a GIF frame every N steps (0: none)"
+    )
     ap.add_argument("--out", default="runs/fly", help="output folder")
     add_config_arguments(ap)
     args = ap.parse_args(argv)
-    if args.policy not in POLICIES:
-        ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
-    if args.num_uavs < 1:
-        ap.error(f"--num-uavs: must be ≥ 1, got {args.num_uavs}")
-    if args.seed < 0:
-        ap.error(f"--seed: must be ≥ 0, got {args.seed}")
-    if args.gif_every < 0:
-        ap.error(f"--gif-every: must be ≥ 0, got {args.gif_every}")
     try:
         check_scenario(args.scenario)
         cfg = resolve_config(args.config, args.sets)

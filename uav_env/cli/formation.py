@@ -20,7 +20,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.common import ProgressBar, add_config_arguments, resolve_config, run_stoppable
+from uav_env.cli.common import (
+    ProgressBar,
+    add_config_arguments,
+    add_policy_argument,
+    number,
+    resolve_config,
+    run_stoppable,
+)
 from uav_env.experiments import formation
 from uav_env.guidance.mission import parse_random_city
 
@@ -34,24 +41,20 @@ def main(argv: list[str] | None = None) -> int:
         prog="uav-formation experiment formation", description=__doc__.splitlines()[0]
     )
     ap.add_argument("suite", choices=SUITES, help="which experiment")
-    ap.add_argument("--seeds", type=int, default=3, help="table7/table8: episodes per group")
+    ap.add_argument(
+        "--seeds", type=number(int, 1), default=3, help="table7/table8: episodes per group"
+    )
     ap.add_argument("--cities", default="0-99", help="generalisation: random_city seeds A-B")
-    ap.add_argument("--policy", default="hierarchical", help=f"table8/generalisation: one of "
-                    f"{', '.join(POLICIES)}")  # fmt: skip
-    ap.add_argument("--processes", type=int, default=2, help="worker processes")
-    ap.add_argument("--run-timeout", type=float, default=None, help="an episode's limit, s")
+    add_policy_argument(ap, POLICIES, "table8/generalisation: ")
+    ap.add_argument("--processes", type=number(int, 0), default=2, help="worker processes")
+    ap.add_argument(
+        "--run-timeout", type=number(float, 0, strict=True), default=None,
+        help="an episode's limit, s",
+    )  # fmt: skip
     ap.add_argument("--resume", action="store_true", help="fly only the missing episodes")
     ap.add_argument("--out", default=None, help="output folder (default runs/<suite>)")
     add_config_arguments(ap)
     args = ap.parse_args(argv)
-    if args.policy not in POLICIES:
-        ap.error(f"--policy {args.policy!r}: unknown (known: {', '.join(POLICIES)})")
-    if args.seeds < 1:
-        ap.error(f"--seeds: must be ≥ 1, got {args.seeds}")
-    if args.processes < 0:
-        ap.error(f"--processes: must be ≥ 0, got {args.processes}")
-    if args.run_timeout is not None and not args.run_timeout > 0:
-        ap.error(f"--run-timeout: must be > 0, got {args.run_timeout}")
     try:
         seeds = parse_random_city(f"random_city:{args.cities}")
         assert seeds is not None
