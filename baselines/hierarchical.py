@@ -13,9 +13,13 @@ policy is the local cooperative layer: every UAV, from its own observation only,
 * the improved-APF obstacle force over the obstacles it senses
   (:func:`~uav_env.control.forces.obstacle_force`), and in Mode 2 the emergency attraction;
 
-and commands ``u = F_i`` saturated to ``u_max``. It reads the observation through the env's
-documented layout (:meth:`~uav_env.task.observation.ObservationLayout.decode`) and nothing
-else, so it is a fair opponent for learned policies.
+and commands ``u = F_i + drag_ff · γ v_0`` saturated to ``u_max``. The second term is ours
+(``controller.drag_ff``; 0 is the paper's law): the air drag the UAV meets at the leader's
+velocity, fed forward so that consensus tracking of a moving leader leaves no steady lag
+``γ v_0 / k1f`` (measured in docs/results/controller_tuning.md). It reads the observation
+through the env's documented layout
+(:meth:`~uav_env.task.observation.ObservationLayout.decode`) and nothing else, so it is a fair
+opponent for learned policies.
 
 Two ablations of the paper's comparisons are the same class with switches off:
 :class:`TraditionalAPF` (Table 7: classic repulsion without goal factor or speed coupling,
@@ -67,7 +71,7 @@ class HierarchicalController:
         layout: the env's observation layout.
         scale: the env's observation scale (to read the observation in SI units).
         config: the run's configuration: the ``controller`` group, ``safety.r_s`` and
-            ``r_u``, ``dynamics.u_max``.
+            ``r_u``, ``dynamics.u_max`` and ``dynamics.gamma`` (the drag feed-forward).
         dual_mode: switch to Mode 2 by the paper's rule (else always Mode 1).
         adaptive: weigh the terms by η (else ``k_u1 = k_u2 = k_u3 = 1``).
         improved_apf: the goal factor and the speed-adaptive gain of the improved APF (else
@@ -177,8 +181,9 @@ class HierarchicalController:
         """The control law on (M, size) observations of the agents ``index`` (M,).
 
         Returns:
-            ``(u, eta, weights, modes)``: (M, 3) commanded accelerations, m/s² (before
-            saturation); (M,) complexity, 1/m; the (M,) weights; (M,) modes.
+            ``(u, eta, weights, modes)``: (M, 3) commanded accelerations, m/s² (the mode's law
+            plus the drag feed-forward ``drag_ff · γ v_0``, before saturation); (M,)
+            complexity, 1/m; the (M,) weights; (M,) modes.
         """
         cfg, r_u = self.cfg, self.scale.sensing_radius
         d = self.layout.decode(obs, scale=self.scale)
@@ -227,6 +232,9 @@ class HierarchicalController:
         )  # fmt: skip
         f_att = emergency_attraction(d["leader_rel_pos"], d["path_point_rel"], cfg, check=False)
         u = combine(modes, weights, f_form, f_att, f_bar, f_obs, check=False)
+        if cfg.drag_ff > 0.0:  # the drag γ v_0 the UAV meets at the leader's velocity
+            v0 = d["velocity"] + d["leader_rel_vel"]
+            u = u + cfg.drag_ff * self.config.dynamics.gamma * v0
         return u, eta, weights, modes
 
     def _record(

@@ -232,12 +232,13 @@ def test_leader_follows_an_l_path_around_the_corner() -> None:
 def test_search_window_stops_the_target_jumping_across_a_u(window: float, jumps: bool) -> None:
     # The legs of the U are 1 m apart. An obstacle pushes the leader toward the return leg;
     # searched globally the nearest path point jumps to that leg (≈ 25 m of arc further on)
-    # and the leader short-cuts back; the arc window keeps it on the outbound leg.
+    # and the leader short-cuts back; the arc window keeps it on the outbound leg. The gains
+    # are the test's own: a repulsion that deflects the leader without stopping it.
     u_path = np.array([[0, 0, 0], [20, 0, 0], [20, 1, 0], [0, 1, 0]], dtype=float)
     leader = VirtualLeader(
         GlobalPath(u_path),
         u_path[-1],
-        LeaderConfig(search_window=window),
+        LeaderConfig(search_window=window, k_rep=4.0, gamma1=1.2),
         DynamicsConfig(),
     )
     leader.reset(u_path[0])

@@ -486,12 +486,25 @@ class LeaderConfig(Validated):
 
     ordered = (("ds_min", "ds_max"),)
 
-    gamma1: float = param(1.2, doc="velocity damping", symbol="γ1", unit="1/s", eq="§3.3.1", lo=0.0)
+    gamma1: float = param(
+        2.0,
+        doc="velocity damping; with k_att and Δs_max it sets the cruise speed k_att Δs_max/γ1 "
+        "(1.6 m/s) (ours, tuned)",
+        symbol="γ1",
+        unit="1/s",
+        eq="§3.3.1",
+        lo=0.0,
+    )
     k_att: float = param(
         0.8, doc="attraction to the local target", symbol="k_att", unit="1/s²", eq="§3.3.1", lo=0.0
     )
     k_rep: float = param(
-        4.0, doc="obstacle repulsion gain on the leader (ours)", symbol="k_rep", eq="§3.3.1", lo=0.0
+        100.0,
+        doc="obstacle repulsion gain on the leader; it stops the leader about 2.7 m from a moving "
+        "obstacle's surface, so the formation waits for it (ours, tuned)",
+        symbol="k_rep",
+        eq="§3.3.1",
+        lo=0.0,
     )
     repel_static: bool = param(
         False,
@@ -502,8 +515,9 @@ class LeaderConfig(Validated):
         eq="§3.3.1 (reconstruction)",
     )
     k_form0: float = param(
-        0.6,
-        doc="baseline formation-centre regression gain",
+        0.5,
+        doc="baseline formation-centre regression gain; the leader stops when the followers' mean "
+        "error reaches k_att Δs/k_form (about 6.4 m) (ours, tuned)",
         symbol="k_form0",
         unit="1/s²",
         eq="§3.3.1",
@@ -604,12 +618,31 @@ class ControllerConfig(Validated):
     barrier_cap: float = param(
         20.0, doc="cap on the barrier force norm", unit="m/s²", eq="§3.2.1", lo=0.0, lo_open=True
     )
-    k2o: float = param(2.0, doc="base obstacle repulsion gain", symbol="k2o", eq="§3.2.2", lo=0.0)
+    k2o: float = param(
+        5.0,
+        doc="base obstacle repulsion gain (ours, tuned with n)",
+        symbol="k2o",
+        eq="§3.2.2",
+        lo=0.0,
+    )
     k3o: float = param(1.0, doc="obstacle-speed gain factor", symbol="k3o", eq="§3.2.2", lo=0.0)
-    k4o: float = param(0.3, doc="damping in the obstacle term", symbol="k4o", eq="§3.2.2", lo=0.0)
-    n: float = param(0.3, doc="goal-distance exponent of U_o", symbol="n", eq="§3.2.2", lo=0.0)
-    k1f: float = param(1.0, doc="formation position gain", symbol="k1f", eq="§3.2.3", lo=0.0)
-    k2f: float = param(1.5, doc="formation velocity gain", symbol="k2f", eq="§3.2.3", lo=0.0)
+    k4o: float = param(
+        0.2, doc="damping in the obstacle term (ours, tuned)", symbol="k4o", eq="§3.2.2", lo=0.0
+    )
+    n: float = param(
+        0.15,
+        doc="goal-distance exponent of U_o; ρ_g^n is 2.1 at 150 m from the goal, 1.4 at 10 m "
+        "(ours, tuned with k2o)",
+        symbol="n",
+        eq="§3.2.2",
+        lo=0.0,
+    )
+    k1f: float = param(
+        1.5, doc="formation position gain (ours, tuned)", symbol="k1f", eq="§3.2.3", lo=0.0
+    )
+    k2f: float = param(
+        2.0, doc="formation velocity gain (ours, tuned)", symbol="k2f", eq="§3.2.3", lo=0.0
+    )
     a_i0: float = param(
         1.0,
         doc="weight h_i of the virtual leader for the UAVs that track it: U1 in the "
@@ -636,9 +669,18 @@ class ControllerConfig(Validated):
         eq="§3.3.3 (reconstruction)",
         choices=("exp", "power"),
     )
+    drag_ff: float = param(
+        1.0,
+        doc="fraction of the air drag at the leader's velocity, γ v_0 (dynamics.gamma; v_0 "
+        "from the observation), added to the command in both modes, so that tracking a moving "
+        "leader leaves no steady lag γ v_0 / k1f; 0 = the paper's law (ours, tuned)",
+        eq="§3.2.3, eq. 1",
+        lo=0.0,
+        hi=1.0,
+    )
     eta1: float = param(
-        0.5,
-        doc="complexity threshold for Mode 1",
+        0.47,
+        doc="complexity threshold for Mode 1 (ours, tuned)",
         symbol="η1",
         unit="1/m",
         eq="§3.3.3",
@@ -646,15 +688,17 @@ class ControllerConfig(Validated):
         lo_open=True,
     )
     eta_hyst: float = param(
-        0.0,
-        doc="hysteresis band on η, a fraction of η1 (0: the paper's rule, which its runs use)",
+        0.1,
+        doc="hysteresis band on η, a fraction of η1; 0 is the paper's rule, which its runs use "
+        "(ours, tuned: the band cuts the chattering of the swarm's mode)",
         eq="§3.3.3",
         lo=0.0,
         hi=1.0,
     )
     delta_f: float = param(
-        6.0,
-        doc="formation-error threshold for Mode 1",
+        6.5,
+        doc="formation-error threshold for Mode 1; above the largest slot distance ‖d_i‖ of the "
+        "5-UAV V (5.7 m), since Mode 2 pulls a UAV to the leader itself (ours, tuned)",
         symbol="δ_f",
         unit="m",
         eq="§3.3.3",
@@ -665,17 +709,31 @@ class ControllerConfig(Validated):
         0.1, doc="regulariser of η", symbol="ε", unit="m", eq="§3.3.3", lo=0.0, lo_open=True
     )
     k1max: float = param(1.0, doc="largest formation weight", symbol="k1max", eq="§3.3.3", lo=0.0)
-    k1min: float = param(0.2, doc="smallest formation weight", symbol="k1min", eq="§3.3.3", lo=0.0)
+    k1min: float = param(
+        0.4, doc="smallest formation weight (ours, tuned)", symbol="k1min", eq="§3.3.3", lo=0.0
+    )
     k2_0: float = param(1.0, doc="base inter-UAV weight", symbol="k2_0", eq="§3.3.3", lo=0.0)
-    k3_0: float = param(1.0, doc="base obstacle weight", symbol="k3_0", eq="§3.3.3", lo=0.0)
+    k3_0: float = param(
+        2.0, doc="base obstacle weight (ours, tuned)", symbol="k3_0", eq="§3.3.3", lo=0.0
+    )
     sigma: float = param(
         0.3, doc="sharpness of k_u3", symbol="σ", eq="§3.3.3", lo=0.0, lo_open=True
     )
     k_att1: float = param(
-        1.0, doc="Mode 2 attraction to the leader", symbol="k_att1", eq="§3.3.3", lo=0.0
+        0.9,
+        doc="Mode 2 attraction to the leader (ours, tuned)",
+        symbol="k_att1",
+        eq="§3.3.3",
+        lo=0.0,
     )
     k_att2: float = param(
-        3.0, doc="Mode 2 attraction to the nearest path point", symbol="k_att2", eq="§3.3.3", lo=0.0
+        4.5,
+        doc="Mode 2 attraction to the nearest path point; 5 k_att1, so that a UAV behind a wall is "
+        "funnelled along the path through a window rather than pulled at the leader beyond it "
+        "(ours, tuned)",
+        symbol="k_att2",
+        eq="§3.3.3",
+        lo=0.0,
     )
     rho_min: float = param(
         0.05,
@@ -709,7 +767,12 @@ class EnvConfig(Validated):
     settling rule that ends a successful episode is the ``metrics`` group's.
     """
 
-    max_cycles: int = param(4000, doc="steps before truncation", lo=1)
+    max_cycles: int = param(
+        6000,
+        doc="steps before truncation: 300 s at the default Δt, room for the paper's 158 s mission "
+        "with the waits for slower moving obstacles (ours)",
+        lo=1,
+    )
     k_neighbours: int = param(4, doc="neighbours in each observation", lo=0)
     k_obstacles: int = param(4, doc="obstacle points in each observation", lo=0)
     k_ranges: int = param(
