@@ -148,10 +148,11 @@ def test_hysteresis_keeps_emergency_mode_inside_the_band() -> None:
     # η just below η1 after Mode 2: with a 20 % band the UAV stays in Mode 2 (back only
     # below 0.8 η1); without a band (the paper's rule) it returns to Mode 1 at once
     cfg = Config(controller=dataclasses.replace(ControllerConfig(), eta_hyst=0.2))
+    paper = Config(controller=dataclasses.replace(ControllerConfig(), eta_hyst=0.0))
     d_near = 1.0 / (0.95 * cfg.controller.eta1) - cfg.controller.eps  # η = 0.95 η1
     near = _obs(np.zeros((1, 3)), np.zeros((1, 3)), obstacles=np.array([[d_near, 0, 0]]))
     close = _obs(np.zeros((1, 3)), np.zeros((1, 3)), obstacles=np.array([[0.5, 0, 0]]))
-    for hyst, want in ((cfg, 2), (CFG, 1)):
+    for hyst, want in ((cfg, 2), (paper, 1)):
         c = HierarchicalController(["uav_0"], LAYOUT, SCALE, hyst)
         c({"uav_0": close[0]})  # η > η1: Mode 2
         c({"uav_0": near[0]})
