@@ -97,3 +97,12 @@ def test_demo_rerun_without_a_path_removes_the_earlier_files(
     assert "error: scene 'paper_urban'" in capsys.readouterr().err
     assert not (out / "path.csv").exists() and not (out / "summary.json").exists()
     assert (out / "config.yaml").is_file()
+
+
+@pytest.mark.parametrize(
+    ("text", "seeds"), [("1", [0]), ("3", [0, 1, 2]), ("5-7", [5, 6, 7]), ("4-4", [4])]
+)
+def test_seed_range_reads_a_count_or_a_range(text: str, seeds: list[int]) -> None:
+    from uav_env.cli.common import seed_range
+
+    assert list(seed_range(text)) == seeds

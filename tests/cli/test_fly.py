@@ -98,6 +98,8 @@ def test_evaluate_usage_errors(
         (["table9"], "invalid choice"),
         (["generalisation", "--cities", "5-2"], "--cities '5-2"),
         (["table8", "--seeds", "0"], "--seeds: must be ≥ 1"),
+        (["table8", "--seeds", "5-2"], "--seeds: need 0 ≤ A ≤ B, got 5-2"),
+        (["table7", "--seeds", "five"], "--seeds: not N or A-B: 'five'"),
         (["table7", "--policy", "nope"], "--policy: 'nope'"),
     ],
 )

@@ -19,7 +19,7 @@ from uav_env.scenario.io import get_scene
 
 
 def test_table8_has_the_papers_groups() -> None:
-    eps, scenes = table8_episodes(2)
+    eps, scenes = table8_episodes(range(2))
     assert len(eps) == 16 and sorted({e.label for e in eps}) == list(PAPER_TABLE8)
     by = {e.label: e for e in eps if e.seed == 1}
     assert (by["F"].num_uavs, by["G"].num_uavs, by["H"].num_uavs) == (3, 7, 9)

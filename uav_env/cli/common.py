@@ -51,6 +51,20 @@ def number(
     return parse
 
 
+def seed_range(text: str) -> range:
+    """An argparse ``type``: ``N`` (the seeds 0 … N−1, N ≥ 1) or ``A-B`` (A … B, 0 ≤ A ≤ B)."""
+    head, sep, tail = text.partition("-")
+    try:
+        low, high = (int(head), int(tail)) if sep else (0, int(text) - 1)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not N or A-B: {text!r}") from None
+    if not sep and high < 0:
+        raise argparse.ArgumentTypeError(f"must be ≥ 1, got {text}")
+    if sep and not 0 <= low <= high:
+        raise argparse.ArgumentTypeError(f"need 0 ≤ A ≤ B, got {text}")
+    return range(low, high + 1)
+
+
 def add_policy_argument(
     ap: argparse.ArgumentParser, names: Collection[str], help: str = ""
 ) -> None:

@@ -1,15 +1,16 @@
 """The paper's formation experiments; results under ``--out``.
 
     uav-formation experiment formation table7 --seeds 5 --out runs/table7
-    uav-formation experiment formation table8 --seeds 5 --processes 2 --out runs/table8
+    uav-formation experiment formation table8 --seeds 5-9 --processes 2 --out runs/table8
     uav-formation experiment formation generalisation --cities 0-99 --out runs/generalisation
 
 ``table7``: the traditional APF against the improved controller on ``paper_urban`` (5 UAVs),
-``--seeds`` episodes each (``table7.md``, and each policy's ``episodes.csv`` in its own
-folder). ``table8``: groups A–H (standard; initial y ±5 m; obstacle speed ×0.7 / ×1.3; 3, 7,
-9 UAVs) with ``--policy`` (``table8.md``). ``generalisation``: one episode on every
-``random_city`` of ``--cities A-B`` (``generalisation.md``: success rate with its Wilson
-interval, every failure classified). Each table stands beside the paper's printed numbers.
+one episode per seed of ``--seeds`` (``N``: 0 … N−1; or ``A-B``) each (``table7.md``, and
+each policy's ``episodes.csv`` in its own folder). ``table8``: groups A–H (standard;
+initial y ±5 m; obstacle speed ×0.7 / ×1.3; 3, 7, 9 UAVs) with ``--policy``
+(``table8.md``). ``generalisation``: one episode on every ``random_city`` of ``--cities
+A-B`` (``generalisation.md``: success rate with its Wilson interval, every failure
+classified). Each table stands beside the paper's printed numbers.
 Every run streams its episodes, resumes with ``--resume`` and stops cleanly on Ctrl-C
 (exit 130).
 """
@@ -27,6 +28,7 @@ from uav_env.cli.common import (
     number,
     resolve_config,
     run_stoppable,
+    seed_range,
 )
 from uav_env.experiments import formation
 from uav_env.guidance.mission import parse_random_city
@@ -42,8 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     ap.add_argument("suite", choices=SUITES, help="which experiment")
     ap.add_argument(
-        "--seeds", type=number(int, 1), default=3, help="table7/table8: episodes per group"
-    )
+        "--seeds", type=seed_range, default=range(3),
+        help="table7/table8: the episode seeds of each group, N (0 … N-1) or A-B (default 3)",
+    )  # fmt: skip
     ap.add_argument("--cities", default="0-99", help="generalisation: random_city seeds A-B")
     add_policy_argument(ap, POLICIES, "table8/generalisation: ")
     ap.add_argument("--processes", type=number(int, 0), default=2, help="worker processes")
@@ -78,8 +81,8 @@ def main(argv: list[str] | None = None) -> int:
         return formation.generalisation(args.policy, factory, cities, out, progress=bar, **common)
 
     totals = {
-        "table7": args.seeds,
-        "table8": 8 * args.seeds,
+        "table7": 2 * len(args.seeds),
+        "table8": 8 * len(args.seeds),
         "generalisation": seeds[1] - seeds[0] + 1,
     }
     bar = ProgressBar(totals[args.suite], args.suite)

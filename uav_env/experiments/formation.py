@@ -107,15 +107,16 @@ def shifted_start(scene: Scene, num_uavs: int, dy: float) -> tuple[tuple[str, An
 
 
 def table8_episodes(
-    seeds: int, scene_name: str = "paper_urban"
+    seeds: Sequence[int], scene_name: str = "paper_urban"
 ) -> tuple[list[EpisodeSpec], dict[str, Scene]]:
-    """The episodes of Table 8's groups A–H (``seeds`` each) and the scenes they fly."""
+    """The episodes of Table 8's groups A–H (one per seed of ``seeds`` each) and the scenes
+    they fly."""
     scene = get_scene(scene_name)
     n0 = scene.formation.num_uavs
     slow, fast = scaled_obstacle_speed(scene, 0.7), scaled_obstacle_speed(scene, 1.3)
     scenes = {slow.name: slow, fast.name: fast}
     eps: list[EpisodeSpec] = []
-    for s in range(seeds):
+    for s in seeds:
         eps += [
             EpisodeSpec(scene_name, s, n0, label="A"),
             EpisodeSpec(scene_name, s, n0, label="B", options=shifted_start(scene, n0, 5.0)),
@@ -236,7 +237,7 @@ def generalisation_markdown(
 
 def table7(
     policies: Mapping[str, PolicyFactory],
-    seeds: int,
+    seeds: Sequence[int],
     out_dir: str | Path,
     *,
     config: Config | None = None,
@@ -246,13 +247,13 @@ def table7(
     progress: ProgressCallback | None = None,
     scene_name: str = "paper_urban",
 ) -> dict[str, list[dict[str, str]]]:
-    """Table 7: every policy on ``scene_name`` with its formation, ``seeds`` episodes each,
+    """Table 7: every policy on ``scene_name`` with its formation, one episode per seed each,
     into ``out_dir/<policy>/``; ``table7.md`` in ``out_dir``."""
     out = Path(out_dir)
     n0 = get_scene(scene_name).formation.num_uavs
     rows = {}
     for name, factory in policies.items():
-        eps = [EpisodeSpec(scene_name, s, n0, label=name) for s in range(seeds)]
+        eps = [EpisodeSpec(scene_name, s, n0, label=name) for s in seeds]
         rows[name] = evaluate(
             name, factory, eps, config=config, processes=processes, out_dir=out / name,
             resume=resume, run_timeout=run_timeout, progress=progress,
@@ -264,7 +265,7 @@ def table7(
 def table8(
     policy: str,
     factory: PolicyFactory,
-    seeds: int,
+    seeds: Sequence[int],
     out_dir: str | Path,
     *,
     config: Config | None = None,
@@ -273,7 +274,8 @@ def table8(
     run_timeout: float | None = None,
     progress: ProgressCallback | None = None,
 ) -> list[dict[str, str]]:
-    """Table 8's groups A–H with ``policy``, ``seeds`` episodes each; ``table8.md``."""
+    """Table 8's groups A–H with ``policy``, one episode per seed of ``seeds`` each;
+    ``table8.md``."""
     eps, scenes = table8_episodes(seeds)
     rows = evaluate(
         policy, factory, eps, config=config, scenes=scenes, processes=processes,
