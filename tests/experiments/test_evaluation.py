@@ -97,6 +97,24 @@ def test_evaluate_streams_rows_resumes_and_reports(small_scene_file: str, tmp_pa
                  resume=True)  # fmt: skip
 
 
+def test_an_episodes_plan_seed_gives_it_its_own_path(small_scene_file: str) -> None:
+    # Without a plan seed every seed of a scenario flies the config's one path (and a
+    # deterministic policy without start noise flies the same episode); with plan_seed = seed
+    # each seed plans its own path, and the leader, followed by the hovering UAVs' errors,
+    # goes another way.
+    from uav_env.config import override
+
+    cfg = override(Config(), {"env": {"max_cycles": 60}, "mission": {"planner": "rrt_star"},
+                         "planner": {"n_max": 400}})  # fmt: skip
+    same = [EpisodeSpec(small_scene_file, s, 3) for s in range(2)]
+    own = [EpisodeSpec(small_scene_file, s, 3, plan_seed=s + 7) for s in range(2)]
+    a = evaluate("hover", Hover.for_env, same, config=cfg, processes=1)
+    b = evaluate("hover", Hover.for_env, own, config=cfg, processes=1)
+    assert [r["plan_seed"] for r in a] == ["0", "0"] and [r["plan_seed"] for r in b] == ["7", "8"]
+    assert a[0]["mean_formation_error"] == a[1]["mean_formation_error"]
+    assert b[0]["mean_formation_error"] != b[1]["mean_formation_error"]
+
+
 def test_evaluate_in_worker_processes_gives_the_same_rows(small_scene_file: str) -> None:
     from uav_env.config import override
 

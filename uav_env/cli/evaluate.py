@@ -4,10 +4,11 @@
         --scenario random_city:0-99 --episodes 1 --processes 2 --out runs/eval
 
 ``--episodes K`` flies seeds 0 … K−1 of every scenario (``random_city:A-B`` is every city of
-the range). Writes ``episodes.csv`` (one row per episode, as it finishes), ``summary.md``
-(success rate with its Wilson 95 % interval, mean and 95 % interval of every metric, per
-scenario), ``run.yaml`` and the resolved ``config.yaml``. ``--resume`` flies only the
-episodes missing from ``episodes.csv``; Ctrl-C keeps every finished one (exit 130).
+the range); seed k resets the env with k and plans the global path with planner seed k.
+Writes ``episodes.csv`` (one row per episode, as it finishes), ``summary.md`` (success rate
+with its Wilson 95 % interval, mean and 95 % interval of every metric, per scenario),
+``run.yaml`` and the resolved ``config.yaml``. ``--resume`` flies only the episodes missing
+from ``episodes.csv``; Ctrl-C keeps every finished one (exit 130).
 """
 
 from __future__ import annotations
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         ap.error(str(exc))
     episodes = [
-        EpisodeSpec(s, k, args.num_uavs, formation=args.formation, label=s)
+        EpisodeSpec(s, k, args.num_uavs, formation=args.formation, label=s, plan_seed=k)
         for s in scenarios
         for k in range(args.episodes)
     ]

@@ -5,7 +5,8 @@
     uav-formation experiment formation generalisation --cities 0-99 --out runs/generalisation
 
 ``table7``: the traditional APF against the improved controller on ``paper_urban`` (5 UAVs),
-one episode per seed of ``--seeds`` (``N``: 0 … N−1; or ``A-B``) each (``table7.md``, and
+one episode per seed of ``--seeds`` (``N``: 0 … N−1; or ``A-B``; seed k resets the env with k
+and plans the global path with planner seed k) each (``table7.md``, and
 each policy's ``episodes.csv`` in its own folder). ``table8``: groups A–H (standard;
 initial y ±5 m; obstacle speed ×0.7 / ×1.3; 3, 7, 9 UAVs) with ``--policy``
 (``table8.md``). ``generalisation``: one episode on every ``random_city`` of ``--cities

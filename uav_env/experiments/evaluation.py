@@ -22,6 +22,7 @@ The harness imports no policy: the caller gives a *policy factory*, a picklable 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -177,8 +178,8 @@ class EpisodeSpec:
         label: a name of the episode's group (e.g. a Table 8 group), for the tables.
         options: the env's reset options as a tuple of items (e.g. disturbed start
             positions), hashable.
-        overrides: config overrides of this episode only (nested items), e.g. a scaled
-            obstacle speed.
+        plan_seed: the planner seed of this episode's global path (``None``: the config's
+            ``mission.plan_seed``, one path for every seed of a scenario).
     """
 
     scenario: str
@@ -187,7 +188,7 @@ class EpisodeSpec:
     formation: str | None = None
     label: str = ""
     options: tuple[tuple[str, Any], ...] = ()
-    overrides: tuple[tuple[str, Any], ...] = ()
+    plan_seed: int | None = None
 
 
 @dataclass(frozen=True)
@@ -205,6 +206,7 @@ COLUMNS = (
     "label",
     "scenario",
     "seed",
+    "plan_seed",
     "num_uavs",
     "policy",
     *METRICS,
@@ -219,11 +221,16 @@ OUTPUTS = ("episodes.csv", "run.yaml", "summary.md", "config.yaml")
 def _episode_row(task: _EvalTask) -> Row:
     """Worker: build the env and the policy, fly the episode, one row."""
     ep = task.episode
+    config = task.config
+    if ep.plan_seed is not None:
+        config = dataclasses.replace(
+            config, mission=dataclasses.replace(config.mission, plan_seed=ep.plan_seed)
+        )
     env = UAVFormationEnv(
         task.scene if task.scene is not None else ep.scenario,
         ep.num_uavs,
         formation=ep.formation,
-        config=task.config,
+        config=config,
     )
     try:
         policy = task.factory(env)
@@ -234,6 +241,7 @@ def _episode_row(task: _EvalTask) -> Row:
         "label": ep.label,
         "scenario": ep.scenario,
         "seed": ep.seed,
+        "plan_seed": config.mission.plan_seed,
         "num_uavs": ep.num_uavs,
         "policy": task.policy,
         "steps": len(result.trajectory.t) - 1,
@@ -254,8 +262,9 @@ def _failed_row(task: _EvalTask, reason: str) -> Row:
     ep = task.episode
     values: dict[str, Any] = dict.fromkeys(COLUMNS, "")
     values.update(
-        label=ep.label, scenario=ep.scenario, seed=ep.seed, num_uavs=ep.num_uavs,
-        policy=task.policy, failure=reason,
+        label=ep.label, scenario=ep.scenario, seed=ep.seed,
+        plan_seed=task.config.mission.plan_seed if ep.plan_seed is None else ep.plan_seed,
+        num_uavs=ep.num_uavs, policy=task.policy, failure=reason,
     )  # fmt: skip
     return Row(values)
 
@@ -311,7 +320,8 @@ def evaluate(
             "kind": "evaluate",
             "policy": policy,
             "episodes": [
-                [ep.label, ep.scenario, ep.seed, ep.num_uavs, ep.formation] for ep in episodes
+                [ep.label, ep.scenario, ep.seed, ep.plan_seed, ep.num_uavs, ep.formation]
+                for ep in episodes
             ],
             "config": to_dict(cfg),
             **dict(definition or {}),

@@ -19,6 +19,7 @@ module imports no policy.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -110,22 +111,24 @@ def table8_episodes(
     seeds: Sequence[int], scene_name: str = "paper_urban"
 ) -> tuple[list[EpisodeSpec], dict[str, Scene]]:
     """The episodes of Table 8's groups A–H (one per seed of ``seeds`` each) and the scenes
-    they fly."""
+    they fly. Seed ``s`` resets the env with ``s`` and plans the global path with planner
+    seed ``s``, so the seeds of a group fly different DASRRT* paths."""
     scene = get_scene(scene_name)
     n0 = scene.formation.num_uavs
     slow, fast = scaled_obstacle_speed(scene, 0.7), scaled_obstacle_speed(scene, 1.3)
     scenes = {slow.name: slow, fast.name: fast}
     eps: list[EpisodeSpec] = []
     for s in seeds:
+        ep = functools.partial(EpisodeSpec, seed=s, plan_seed=s)
         eps += [
-            EpisodeSpec(scene_name, s, n0, label="A"),
-            EpisodeSpec(scene_name, s, n0, label="B", options=shifted_start(scene, n0, 5.0)),
-            EpisodeSpec(scene_name, s, n0, label="C", options=shifted_start(scene, n0, -5.0)),
-            EpisodeSpec(slow.name, s, n0, label="D"),
-            EpisodeSpec(fast.name, s, n0, label="E"),
-            EpisodeSpec(scene_name, s, 3, formation=GROUP_SHAPES[3], label="F"),
-            EpisodeSpec(scene_name, s, 7, formation=GROUP_SHAPES[7], label="G"),
-            EpisodeSpec(scene_name, s, 9, formation=GROUP_SHAPES[9], label="H"),
+            ep(scene_name, num_uavs=n0, label="A"),
+            ep(scene_name, num_uavs=n0, label="B", options=shifted_start(scene, n0, 5.0)),
+            ep(scene_name, num_uavs=n0, label="C", options=shifted_start(scene, n0, -5.0)),
+            ep(slow.name, num_uavs=n0, label="D"),
+            ep(fast.name, num_uavs=n0, label="E"),
+            ep(scene_name, num_uavs=3, formation=GROUP_SHAPES[3], label="F"),
+            ep(scene_name, num_uavs=7, formation=GROUP_SHAPES[7], label="G"),
+            ep(scene_name, num_uavs=9, formation=GROUP_SHAPES[9], label="H"),
         ]
     return eps, scenes
 
@@ -247,13 +250,14 @@ def table7(
     progress: ProgressCallback | None = None,
     scene_name: str = "paper_urban",
 ) -> dict[str, list[dict[str, str]]]:
-    """Table 7: every policy on ``scene_name`` with its formation, one episode per seed each,
+    """Table 7: every policy on ``scene_name`` with its formation, one episode per seed each
+    (env and planner seed ``s``, as in :func:`table8_episodes`),
     into ``out_dir/<policy>/``; ``table7.md`` in ``out_dir``."""
     out = Path(out_dir)
     n0 = get_scene(scene_name).formation.num_uavs
     rows = {}
     for name, factory in policies.items():
-        eps = [EpisodeSpec(scene_name, s, n0, label=name) for s in seeds]
+        eps = [EpisodeSpec(scene_name, s, n0, label=name, plan_seed=s) for s in seeds]
         rows[name] = evaluate(
             name, factory, eps, config=config, processes=processes, out_dir=out / name,
             resume=resume, run_timeout=run_timeout, progress=progress,
