@@ -11,11 +11,9 @@ cities 1000–1029)::
     python scripts/tune_controller.py [--candidates first_gains final ...] [--processes 2]
 
 ``--shapes`` compares the 7- and 9-UAV shapes (V and wedge) on paper_urban plan seeds 0–4.
-``--held-out`` flies the defaults on seeds that were not tuned on: the Table 8 groups A–H on
-paper_urban plan seeds 5–9, the Table 7 ablations (traditional APF, no dual mode) on the
-standard group, and random cities 1100–1149::
-
-    python scripts/tune_controller.py --held-out [--plan-seeds 5 6 7 8 9] [--cities 1100 ...]
+The results on seeds the tuning did not use come from the formation experiments
+(``uav-formation experiment formation table7|table8|generalisation``,
+docs/results/formation.md).
 
 Set ``--cache-dir`` to keep the planned paths on disk between runs (planning is a few seconds
 per scene). A flight takes 4–9 s of CPU; ``--processes`` flights run at once.
@@ -74,63 +72,35 @@ CANDIDATES: dict[str, dict[str, dict[str, Any]]] = {
     "final": {},
 }  # fmt: skip
 
-#: Table 8 groups: name -> (change, number of UAVs, formation shape or None for the scene's)
-GROUPS: dict[str, tuple[str, int, str | None]] = {
-    "A standard": ("", 5, None),
-    "B y +5 m": ("y+5", 5, None),
-    "C y -5 m": ("y-5", 5, None),
-    "D obstacle speed x0.7": ("v0.7", 5, None),
-    "E obstacle speed x1.3": ("v1.3", 5, None),
-    "F 3 UAVs (V)": ("", 3, "v"),
-    "G 7 UAVs (wedge)": ("", 7, "wedge"),
-    "H 9 UAVs (wedge)": ("", 9, "wedge"),
-}
-
 
 @dataclasses.dataclass(frozen=True)
 class Flight:
-    """One flight to run: the scene (``paper_urban`` plan seed or random city), the change of
-    Table 8, the UAVs, the policy and the configuration overrides."""
+    """One flight to run: the scene (``paper_urban`` plan seed or random city), the UAVs, the
+    policy and the configuration overrides."""
 
     label: str
     overrides: dict[str, dict[str, Any]]
     plan_seed: int = 0
     city: int | None = None
-    change: str = ""
     num_uavs: int = 5
     formation: str | None = None
     policy: str = "hierarchical"
     cache_dir: str = ""
 
 
-def _env(f: Flight) -> tuple[Any, dict[str, Any] | None]:
-    """The env of a flight and its reset options."""
+def _env(f: Flight) -> Any:
+    """The env of a flight."""
     from uav_env import urban_formation_v1
-    from uav_env.scenario.io import get_scene
     from uav_env.scenario.random_city import random_city
 
     cfg = _with(f.overrides, mission={"plan_seed": f.plan_seed, "cache_dir": f.cache_dir})
     if f.city is not None:
         scene = random_city(f.city)
-        return urban_formation_v1.parallel_env(
-            scenario=scene, num_uavs=f.num_uavs, config=cfg
-        ), None
-    scene = get_scene("paper_urban")
-    options = None
-    if f.change.startswith("v"):  # dynamic-obstacle velocities scaled
-        k = float(f.change[1:])
-        moved = tuple(
-            dataclasses.replace(d, velocity=tuple(k * np.asarray(d.velocity)))
-            for d in scene.dynamic
-        )
-        scene = dataclasses.replace(scene, dynamic=moved)
-    elif f.change.startswith("y"):  # initial positions shifted in y
-        shift = np.array([0.0, float(f.change[1:]), 0.0])
-        options = {"positions": np.asarray(scene.formation.positions, dtype=np.float64) + shift}
+        return urban_formation_v1.parallel_env(scenario=scene, num_uavs=f.num_uavs, config=cfg)
     env = urban_formation_v1.parallel_env(
-        scenario=scene, num_uavs=f.num_uavs, formation=f.formation, config=cfg
+        scenario="paper_urban", num_uavs=f.num_uavs, formation=f.formation, config=cfg
     )
-    return env, options
+    return env
 
 
 def fly(f: Flight) -> dict[str, Any]:
@@ -138,10 +108,10 @@ def fly(f: Flight) -> dict[str, Any]:
     from baselines import POLICIES
     from uav_env.task.metrics import formation_summary, summary_kwargs
 
-    env, options = _env(f)
+    env = _env(f)
     policy = POLICIES[f.policy].for_env(env)
     t0 = time.perf_counter()
-    obs, _ = env.reset(seed=0, options=options)
+    obs, _ = env.reset(seed=0)
     policy.reset(0)
     dt = env.config.dynamics.dt
     waiting = 0.0
@@ -227,10 +197,6 @@ PAPER_COLS = ("success", "collisions", "mean err (m)", "worst err (m)", "time (s
               "min UAV (m)", "switches", "waiting (s)")  # fmt: skip
 CITY_COLS = ("success", "collisions", "trapped", "mean err (m)", "time (s)", "min obs (m)",
              "min UAV (m)")  # fmt: skip
-TABLE8_COLS = ("success", "collisions", "min UAV (m)", "min obs (m)", "mean err (m)",
-               "recovery (s)", "switches", "time (s)", "waiting (s)")  # fmt: skip
-TABLE7_COLS = ("success", "collisions", "trapped", "min obs (m)", "mean err (m)", "max osc (m)",
-               "time (s)")  # fmt: skip
 
 
 def tuning(args: argparse.Namespace) -> None:
@@ -280,61 +246,22 @@ def shapes(args: argparse.Namespace) -> None:
         _details(rows)
 
 
-def held_out(args: argparse.Namespace) -> None:
-    flights = [
-        Flight(g, {}, plan_seed=s, change=change, num_uavs=n, formation=shape,
-               cache_dir=args.cache_dir)
-        for g, (change, n, shape) in GROUPS.items()
-        for s in args.plan_seeds
-    ] + [
-        Flight("ablation", {}, plan_seed=s, policy=p, cache_dir=args.cache_dir)
-        for p in ("traditional_apf", "no_dual_mode")
-        for s in args.plan_seeds
-    ] + [Flight("city", {}, city=c, cache_dir=args.cache_dir) for c in args.cities]  # fmt: skip
-    rows = _run(flights, args.processes)
-    seeds = " ".join(map(str, args.plan_seeds))
-    _table(
-        f"Table 8 groups, paper_urban plan seeds {seeds} (defaults)",
-        [(g, [r for r in rows if r["label"] == g]) for g in GROUPS],
-        TABLE8_COLS,
-    )
-    _table(
-        f"Table 7, paper_urban, 5 UAVs, plan seeds {seeds}",
-        [("improved APF (hierarchical)", [r for r in rows if r["label"] == "A standard"])]
-        + [(p, [r for r in rows if r["policy"] == p]) for p in ("traditional_apf", "no_dual_mode")],
-        TABLE7_COLS,
-    )
-    _table(
-        f"random cities {args.cities[0]}–{args.cities[-1]} ({len(args.cities)}), 5 UAVs",
-        [("final", [r for r in rows if r["label"] == "city"])],
-        CITY_COLS,
-    )
-    if args.verbose:
-        _details(rows)
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    mode = ap.add_mutually_exclusive_group()
-    mode.add_argument("--held-out", action="store_true", help="the defaults on held-out seeds")
-    mode.add_argument("--shapes", action="store_true", help="7/9-UAV shapes on the tuning seeds")
+    ap.add_argument("--shapes", action="store_true", help="7/9-UAV shapes on the tuning seeds")
     ap.add_argument("--candidates", nargs="+", choices=list(CANDIDATES), help="subset to fly")
     ap.add_argument("--plan-seeds", type=int, nargs="+", default=None,
-                    help="paper_urban plan seeds (default 0–4; held-out 5–9)")  # fmt: skip
+                    help="paper_urban plan seeds (default 0–4)")  # fmt: skip
     ap.add_argument("--cities", type=int, nargs="+", default=None,
-                    help="random-city seeds (default 1000–1029; held-out 1100–1149)")  # fmt: skip
+                    help="random-city seeds (default 1000–1029)")  # fmt: skip
     ap.add_argument("--processes", type=int, default=2, help="flights at once")
     ap.add_argument("--cache-dir", default="", help="on-disk path cache (mission.cache_dir)")
     ap.add_argument("--verbose", action="store_true", help="print every flight")
     args = ap.parse_args(argv)
-    if args.plan_seeds is None:
-        args.plan_seeds = list(range(5, 10)) if args.held_out else list(range(5))
-    if args.cities is None:
-        args.cities = list(range(1100, 1150)) if args.held_out else list(range(1000, 1030))
+    args.plan_seeds = args.plan_seeds or list(range(5))
+    args.cities = args.cities or list(range(1000, 1030))
     t0 = time.perf_counter()
-    if args.held_out:
-        held_out(args)
-    elif args.shapes:
+    if args.shapes:
         shapes(args)
     else:
         tuning(args)

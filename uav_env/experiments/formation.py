@@ -58,8 +58,11 @@ PAPER_TABLE8: dict[str, tuple[str, float, float, float, float | None, int]] = {
     "G": ("7 UAVs", 0.3811, 1.0905, 3.5428, 0.8, 8),
     "H": ("9 UAVs", 0.4169, 1.3338, 3.5908, 0.75, 4),
 }
-#: the shapes of the Table 8 groups with other formation sizes (docs/results/formation.md)
-GROUP_SHAPES = {3: "v", 7: "v", 9: "v"}
+#: the shapes of the Table 8 groups with other formation sizes. The paper does not name them;
+#: the 7- and 9-UAV V puts its last slots 8.5 and 11.3 m from the leader, beyond δ_f
+#: (6.5 m), and failed every tuning flight; the wedge's farthest slots are 6.1 and 6.7 m
+#: away (docs/results/formation.md)
+GROUP_SHAPES = {3: "v", 7: "wedge", 9: "wedge"}
 
 TABLE7_METRICS = (
     "success",
