@@ -24,6 +24,7 @@ from uav_env.planning.metrics import resample_path as metrics_resample
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.smoothing import prune_path
 from uav_env.scenario.io import get_scene
+from uav_env.scenario.scene import Box, Scene
 from uav_env.sim.world import World
 
 OFF = {"module_b": False, "module_c": False, "module_d": False, "module_e": False}
@@ -88,8 +89,7 @@ def test_step_size_follows_the_nearest_nodes_clearance(wall_problem: PlanningPro
 
 
 def test_fallback_mode_steps_full_first_then_adaptive(wall_problem: PlanningProblem) -> None:
-    planner = DASRRTStar(PlannerConfig())  # default: step_mode = "fallback"
-    assert planner.config.step_mode == "fallback"
+    planner = DASRRTStar(PlannerConfig(step_mode="fallback"))
     planner._begin(wall_problem, np.random.default_rng(0))
     tree = planner.tree
     near_wall = tree.add(np.array([18.0, 8.0, 3.0]), 0, 16.0)  # 1.5 m from the wall face
@@ -115,7 +115,9 @@ def test_fallback_adds_the_adaptive_step_node_when_the_full_step_collides(
     wall_problem: PlanningProblem,
 ) -> None:
     world, margin = wall_problem.world, wall_problem.margin
-    planner = DASRRTStar(PlannerConfig(module_b=False, module_d=False, module_e=False))
+    planner = DASRRTStar(
+        PlannerConfig(module_b=False, module_d=False, module_e=False, step_mode="fallback")
+    )
     planner._begin(wall_problem, np.random.default_rng(0))
     q0 = np.array([16.9, 8.0, 3.0])  # 2.6 m in front of the wall face x = 19.5
     i = planner.tree.add(q0, 0, 15.0)
@@ -136,6 +138,62 @@ def test_fallback_adds_the_adaptive_step_node_when_the_full_step_collides(
     paper.sample = lambda: np.array([30.0, 8.0, 3.0])  # type: ignore[method-assign]
     paper.iterate()
     np.testing.assert_allclose(paper.tree.position(2), short, atol=1e-9)
+    # the default ("graze") does not retry: the full step ends 0.6 m from the face, inside
+    # δ_safe, so the shorter step would only stop in front of the wall
+    graze = DASRRTStar(PlannerConfig(module_b=False, module_d=False, module_e=False))
+    assert graze.config.step_mode == "graze"
+    graze._begin(wall_problem, np.random.default_rng(0))
+    graze.tree.add(q0, 0, 15.0)
+    assert graze.retry_steer(1, np.array([30.0, 8.0, 3.0])) is None
+    graze.sample = lambda: np.array([30.0, 8.0, 3.0])  # type: ignore[method-assign]
+    graze.iterate()
+    assert graze.tree.n == 2  # no node added
+
+
+def pillar_scene() -> Scene:
+    """A node at the origin (z = 5 m) between a wall 1 m below it (y ≤ −1) and a thin pillar
+    (x ∈ [1.45, 1.6], y ∈ [0.75, 0.9]) beside the +x direction, 1.63 m away."""
+    boxes = (
+        Box((5.0, -5.5, 5.0), (30.0, 9.0, 10.0)),  # y ∈ [−10, −1]
+        Box((1.525, 0.825, 5.0), (0.15, 0.15, 10.0)),  # the pillar
+    )
+    return box_scene("pillar", (-5, -10, 0), (15, 10, 10), (-3, 5, 5), (12, 5, 5), boxes)
+
+
+def test_graze_mode_retries_when_the_full_step_ends_free() -> None:
+    # Hand values: the node's clearance is 1.0 m (the wall face y = −1; the pillar's corner
+    # (1.45, 0.75) is 1.63 m away), so δ = 2 (1 − e^−0.8) = 1.101342 m. Toward +x the 2 m
+    # edge passes the pillar 0.75 m off (< δ_safe = 0.8 m): it collides, but its end (2, 0)
+    # is 0.85 m from the pillar: free, a graze. The 1.101 m edge ends 0.827 m from the
+    # pillar: free. So the retry adds the node at (1.101342, 0, 5).
+    world = World(pillar_scene())
+    try:
+        problem = PlanningProblem.from_world(world)
+        q0, q_rand = np.array([0.0, 0.0, 5.0]), np.array([10.0, 0.0, 5.0])
+        full = q0 + np.array([2.0, 0.0, 0.0])
+        step = 2.0 * (1.0 - math.exp(-0.8))
+        short = q0 + np.array([step, 0.0, 0.0])
+        assert not world.segment_free(q0, full, 0.8) and world.is_free(full[None, :], 0.8)[0]
+        assert world.segment_free(q0, short, 0.8)
+        graze = DASRRTStar(PlannerConfig(module_b=False, module_d=False, module_e=False))
+        graze._begin(problem, np.random.default_rng(0))
+        i = graze.tree.add(q0, 0, 6.0)
+        assert graze.node_clearance(i) == pytest.approx(1.0, abs=1e-3)
+        assert graze.adaptive_step_size(i) == pytest.approx(1.101342, abs=1e-3)
+        q = graze.retry_steer(i, q_rand)
+        assert q is not None
+        np.testing.assert_allclose(q, [graze.adaptive_step_size(i), 0.0, 5.0], atol=1e-12)
+        graze.sample = lambda: q_rand.copy()  # type: ignore[method-assign]
+        n = graze.tree.n
+        graze.iterate()
+        assert graze.tree.n == n + 1 and graze.tree.parent[n] == i
+        np.testing.assert_allclose(graze.tree.position(n), short, atol=2e-3)
+        # toward the wall (−y) the full step ends inside it: no retry, no clearance query
+        fresh = graze.tree.add(np.array([4.0, 0.5, 5.0]), 0, 9.0)
+        assert graze.retry_steer(fresh, np.array([4.0, -9.0, 5.0])) is None
+        assert math.isnan(graze.tree.clearance[fresh])
+    finally:
+        world.close()
 
 
 def test_dasrrt_params_are_validated_and_recorded() -> None:
@@ -143,9 +201,12 @@ def test_dasrrt_params_are_validated_and_recorded() -> None:
         PlannerConfig(step_mode="always")
     with pytest.raises(ValueError, match=r"planner.focus_out_of_box: 'wrap' is not one of"):
         override(Config(), {"planner": {"focus_out_of_box": "wrap"}})
+    with pytest.raises(ValueError, match=r"PlannerConfig.prune_rule: 'g' is not one of"):
+        PlannerConfig(prune_rule="g")
     s = DASRRTStar(PlannerConfig()).settings()
-    assert s["focus_out_of_box"] == "resample" and s["step_mode"] == "fallback"
+    assert s["focus_out_of_box"] == "resample" and s["step_mode"] == "graze"
     assert s["clearance_beyond_margin"] is False
+    assert s["prune_rule"] == "phi" and s["prune_edges"] is True
 
 
 def test_clearance_beyond_margin_shortens_the_step(wall_problem: PlanningProblem) -> None:
@@ -232,6 +293,94 @@ def test_live_nodes_all_lie_in_the_informed_ellipsoid(wall_problem: PlanningProb
     # the best path never loses a node to pruning
     best = planner._goal_nodes[int(np.argmin(planner.goal_link_costs()))]
     assert np.all(live[tree.path_to_root(best)])
+
+
+class CountingWorld:
+    """The world's edge checks, counted (segments per call)."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self.edges: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
+
+    def segment_free(self, a: np.ndarray, b: np.ndarray, margin: float) -> bool:
+        self.edges.append((tuple(np.asarray(a).tolist()), tuple(np.asarray(b).tolist())))
+        return self.world.segment_free(a, b, margin)
+
+    def segments_free(self, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
+        for x, y in zip(a, b, strict=True):
+            self.edges.append((tuple(x.tolist()), tuple(y.tolist())))
+        return self.world.segments_free(a, b, margin)
+
+    def clearance(self, points: np.ndarray, radius: float) -> np.ndarray:
+        return self.world.clearance(points, radius=radius)
+
+
+def _pruning_planner(
+    wall_problem: PlanningProblem, c_best: float, **cfg: object
+) -> tuple[DASRRTStar, CountingWorld]:
+    planner = DASRRTStar(PlannerConfig(**{**OFF, "module_d": True}, **cfg))  # type: ignore[arg-type]
+    planner._begin(wall_problem, np.random.default_rng(0))
+    planner.c_best = c_best  # as if a path of this cost had been found
+    counting = CountingWorld(wall_problem.world)
+    planner.world = counting  # type: ignore[assignment]
+    return planner, counting
+
+
+def test_choose_parent_skips_parents_that_cannot_beat_c_best(
+    wall_problem: PlanningProblem,
+) -> None:
+    # q_new = (12, 17, 5) is 27 m from the goal (38, 10, 3): √(26² + 7² + 2²) = 27.
+    # Through the nearest node A (cost 8, 2 m away) it costs 10; through B (cost 5, 2 m
+    # away) 7. With c_best = 33 no parent can do better than 33 − 27 = 6 m: B is not even
+    # checked and A stays the parent. With c_best = 40 the bound is 13 m: B is checked and
+    # taken.
+    q_new = np.array([12.0, 17.0, 5.0])
+    for c_best, checked, parent, cost in ((33.0, 0, "A", 10.0), (40.0, 1, "B", 7.0)):
+        planner, counting = _pruning_planner(wall_problem, c_best)
+        tree = planner.tree
+        a = tree.add(np.array([10.0, 17.0, 5.0]), 0, 8.0)
+        b = tree.add(np.array([14.0, 17.0, 5.0]), 0, 5.0)
+        near_idx, near_d = tree.near(q_new, planner.radius())
+        got, c = planner.choose_parent(q_new, a, near_idx, near_d)
+        assert len(counting.edges) == checked
+        assert got == {"A": a, "B": b}[parent] and c == pytest.approx(cost)
+    # without prune_edges B is checked even at c_best = 33
+    planner, counting = _pruning_planner(wall_problem, 33.0, prune_edges=False)
+    a = planner.tree.add(np.array([10.0, 17.0, 5.0]), 0, 8.0)
+    b = planner.tree.add(np.array([14.0, 17.0, 5.0]), 0, 5.0)
+    near_idx, near_d = planner.tree.near(q_new, planner.radius())
+    assert planner.choose_parent(q_new, a, near_idx, near_d)[0] == b
+    assert len(counting.edges) == 1
+
+
+def test_rewire_skips_rewires_that_cannot_beat_c_best(wall_problem: PlanningProblem) -> None:
+    # X = (6, 18, 4) is 33 m from the goal: √(32² + 8² + 1²) = 33. Rewired through the new
+    # node (cost 20, 2 m away) it would cost 22 < its 30, and a path through it at least
+    # 22 + 33 = 55 m. With c_best = 54 that cannot help: no edge check, X keeps its parent.
+    # With c_best = 56 it is checked and rewired.
+    for c_best, rewired in ((54.0, False), (56.0, True)):
+        planner, counting = _pruning_planner(wall_problem, c_best)
+        tree = planner.tree
+        x = tree.add(np.array([6.0, 18.0, 4.0]), 0, 30.0)
+        i_new = tree.add(np.array([6.0, 16.0, 4.0]), 0, 20.0)
+        near_idx, near_d = tree.near(tree.position(i_new), planner.radius())
+        planner.rewire(i_new, near_idx, near_d)
+        assert (len(counting.edges) == 1) is rewired
+        assert bool(tree.parent[x] == i_new) is rewired
+        assert tree.cost[x] == pytest.approx(22.0 if rewired else 30.0)
+
+
+def test_cost_rule_rejects_new_nodes_that_cannot_beat_c_best(
+    wall_problem: PlanningProblem,
+) -> None:
+    q = np.array([12.0, 17.0, 5.0])  # 27 m from the goal
+    planner, _ = _pruning_planner(wall_problem, 40.0, prune_rule="cost")
+    assert planner.admit_connected(q, 12.9)  # 39.9 ≤ 40
+    assert not planner.admit_connected(q, 13.1)  # 40.1 > 40
+    phi, _ = _pruning_planner(wall_problem, 40.0)  # the paper's rule: Φ alone decides
+    assert phi.admit_connected(q, 13.1)
+    planner.c_best = math.inf  # before the first solution every node is admitted
+    assert planner.admit_connected(q, 1e6)
 
 
 # ------------------------------------------------------------------------------- module E
@@ -398,3 +547,111 @@ def test_dasrrt_solves_paper_urban_at_the_papers_iteration_budget(
         straight = float(np.linalg.norm(urban_problem.goal - urban_problem.start))
         assert res.cost < 1.2 * straight
         assert max_turning_angle_deg(res.path) < 10.0
+
+
+# seeds of the statistical checks below: within the tuning seeds (100–149) of
+# docs/results/dasrrt_notes.md, none of the reported tables' seeds (0–49)
+STAT_SEEDS = range(100, 106)
+
+
+def _counted(problem: PlanningProblem, name: str, cfg: PlannerConfig, seed: int) -> tuple[int, int]:
+    """(live nodes, edge checks during the search) of one 7000-iteration run."""
+    planner = make_planner(name, cfg, snapshots=False)
+    assert isinstance(planner, RRTStar)
+    counting = CountingWorld(problem.world)
+    planner.post_process = lambda path: path  # type: ignore[method-assign]  # search only
+    orig = planner._begin
+
+    def begin(p: PlanningProblem, rng: np.random.Generator) -> None:
+        orig(p, rng)
+        planner.world = counting  # type: ignore[assignment]
+
+    planner._begin = begin  # type: ignore[method-assign]
+    res = planner.solve(problem, Budget(iterations=7000), np.random.default_rng(seed))
+    return res.num_nodes, len(counting.edges)
+
+
+@pytest.mark.slow
+def test_module_d_lowers_nodes_and_edge_checks_on_paper_urban(
+    urban_problem: PlanningProblem,
+) -> None:
+    # A and A+D draw the same samples; D can only discard nodes and skip edges. Measured on
+    # these seeds: nodes 0.93-0.99 of A's, edge checks 0.90-0.98 (docs/results/paper_urban.md)
+    a_cfg = PlannerConfig(**OFF)
+    d_cfg = PlannerConfig(**{**OFF, "module_d": True})
+    for seed in STAT_SEEDS:
+        nodes_a, edges_a = _counted(urban_problem, "dasrrt_star", a_cfg, seed)
+        nodes_d, edges_d = _counted(urban_problem, "dasrrt_star", d_cfg, seed)
+        assert nodes_d <= nodes_a and edges_d <= edges_a, f"seed {seed}"
+
+
+@pytest.mark.slow
+def test_node_ratios_against_rrt_star_on_paper_urban(urban_problem: PlanningProblem) -> None:
+    # Medians over a fixed seed set. B off, so that DASRRT* draws RRT*'s samples: on this map
+    # B's samples are near-uniform and only change the stream, and the node counts of
+    # unpaired streams differ by ±700 from run to run. The paper's Φ rule keeps the tree no
+    # larger than RRT*'s (0.98 here; 0.92 over 200 seeds with B); the branch-and-bound option
+    # brings it into the paper's range (0.67 here; 0.62 over 200 seeds; the paper 0.58).
+    rrt, phi, cost = [], [], []
+    for seed in range(100, 112):
+        rrt.append(_counted(urban_problem, "rrt_star", PlannerConfig(), seed)[0])
+        cfg = PlannerConfig(module_b=False)
+        phi.append(_counted(urban_problem, "dasrrt_star", cfg, seed)[0])
+        cfg = PlannerConfig(module_b=False, prune_rule="cost")
+        cost.append(_counted(urban_problem, "dasrrt_star", cfg, seed)[0])
+    assert np.median(phi) <= np.median(rrt)
+    assert np.median(cost) <= 0.75 * np.median(rrt)
+
+
+def gap_scene() -> Scene:
+    """40 × 30 × 16 m: a full-height wall at x = 20 m with one 4 m × 4 m window (y 20–24,
+    z 9–13; 2.4 m × 2.4 m of free space at the 0.8 m margin) off the start–goal line, and a
+    block in front of it."""
+    boxes = (
+        Box((20.0, 10.0, 8.0), (1.0, 20.0, 16.0)),  # y 0–20
+        Box((20.0, 27.0, 8.0), (1.0, 6.0, 16.0)),  # y 24–30
+        Box((20.0, 22.0, 4.5), (1.0, 4.0, 9.0)),  # sill, z 0–9
+        Box((20.0, 22.0, 14.5), (1.0, 4.0, 3.0)),  # lintel, z 13–16
+        Box((12.0, 15.0, 6.0), (4.0, 8.0, 12.0)),  # block in front of the wall
+    )
+    return box_scene("gap", (0, 0, 0), (40, 30, 16), (3, 10, 4), (37, 10, 4), boxes)
+
+
+@pytest.mark.slow
+def test_dasrrt_threads_a_4_m_gap_at_the_papers_budget() -> None:
+    # 30/30 seeds for both DASRRT* and RRT* at 7000 iterations (measured, seeds 0–29); at
+    # 1500 iterations both solve about 80 % (seeds 0–499; the two rates differ by noise)
+    scene = gap_scene()
+    world = World(scene)
+    try:
+        problem = PlanningProblem.from_world(world)
+        for seed in range(5):
+            res = _run(problem, PlannerConfig(), seed, 7000)
+            assert res.solved, f"seed {seed}"
+            assert analytic_path_clearance(scene, res.path) >= problem.margin - 1e-2
+    finally:
+        world.close()
+
+
+@pytest.mark.slow
+def test_the_envs_default_plan_on_paper_urban_succeeds(urban_problem: PlanningProblem) -> None:
+    # the mission layer's plan with every default (planner, seed, budget): on its first seed
+    # (measured: 155.4 m, max turn 5.7° on the 1 m resampled path)
+    from uav_env.guidance.mission import PathCache, mission_budget, plan_global_path
+
+    cfg = Config()
+    path, _key = plan_global_path(
+        urban_problem.world,
+        planner=cfg.mission.planner,
+        planner_config=cfg.planner,
+        budget=mission_budget(cfg),
+        seed=cfg.mission.plan_seed,
+        attempts=1,
+        cache=PathCache(),  # empty: planned here, not read from the process's cache
+    )
+    np.testing.assert_allclose(path[0], urban_problem.start)
+    np.testing.assert_allclose(path[-1], urban_problem.goal)
+    assert np.all(urban_problem.world.segments_free(path[:-1], path[1:], cfg.planner.delta_safe))
+    straight = float(np.linalg.norm(urban_problem.goal - urban_problem.start))
+    assert path_length(path) < 1.12 * straight
+    assert max_turning_angle_deg(metrics_resample(path, 1.0)) < 10.0

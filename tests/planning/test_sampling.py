@@ -207,6 +207,36 @@ def test_resampling_a_ball_that_holds_the_box_is_uniform_in_the_box() -> None:
         assert stats.kstest(q[:, k], stats.uniform(LO[k], HI[k] - LO[k]).cdf).pvalue > 1e-3
 
 
+def test_a_ball_that_holds_the_box_is_sampled_as_the_box_itself() -> None:
+    # the midpoint ball of paper_urban (r = 143 m) holds the whole box, so with λ = 1/3 every
+    # uniform proposal is accepted: the focus sample is the first one, the same three
+    # uniforms as sample_box draws (and no acceptance draw)
+    mid = np.array([73.5, 30.0, 5.0])
+    a, b = np.random.default_rng(11), np.random.default_rng(11)
+    for _ in range(200):
+        q = sample_focus_sphere(a, mid, 143.0, 1 / 3, LO, HI, out_of_box="resample")
+        np.testing.assert_allclose(q, sample_box(b, LO, HI), rtol=0, atol=1e-12)
+    # a ball that does not hold the box keeps the accept/reject test: the goal ball (the
+    # farthest box corner is 148.8 m away) draws 4 numbers a proposal
+    goal = np.array([145.0, 30.0, 5.0])
+    c = np.random.default_rng(11)
+    sample_focus_sphere(c, goal, 143.0, 1 / 3, LO, HI, out_of_box="resample")
+    d = np.random.default_rng(11)
+    d.random((8, 4))  # one batch of proposals
+    assert c.random() == d.random()
+
+
+def test_focus_radius_fraction_hand_values() -> None:
+    # r = R ι^λ: P(r ≤ R/2) = (1/2)^(1/λ): 1/8 for λ = 1/3, 1/4 for λ = 1/2, 1/2 for λ = 1
+    rng = np.random.default_rng(12)
+    c = np.array([75.0, 30.0, 10.0])
+    n = 20000
+    for lam, p in ((1 / 3, 0.125), (0.5, 0.25), (1.0, 0.5)):
+        q = np.array([sample_focus_sphere(rng, c, 8.0, lam, BIG_LO, BIG_HI) for _ in range(n)])
+        frac = float(np.mean(np.linalg.norm(q - c, axis=1) <= 4.0))
+        assert frac == pytest.approx(p, abs=4.0 * math.sqrt(p * (1 - p) / n))
+
+
 def test_resampling_keeps_the_radial_law_inside_the_box() -> None:
     # a ball well inside the box is never cut: resample and clamp give the same law (λ = 1)
     rng = np.random.default_rng(5)

@@ -107,8 +107,10 @@ class SafetyConfig(Validated):
 
 #: module B: what happens to focus samples outside the map box (PlannerConfig.focus_out_of_box).
 FOCUS_OUT_OF_BOX = ("clamp", "resample")
+#: module D rules for an inefficient new node (PlannerConfig.prune_rule).
+PRUNE_RULES = ("phi", "cost")
 #: module C step modes (PlannerConfig.step_mode).
-STEP_MODES = ("paper", "fallback")
+STEP_MODES = ("paper", "fallback", "graze")
 
 
 @dataclass(frozen=True)
@@ -259,11 +261,29 @@ class PlannerConfig(Validated):
         choices=FOCUS_OUT_OF_BOX,
     )
     step_mode: str = param(
-        "fallback",
+        "graze",
         doc="module C: 'paper' = every extension uses the adaptive step; 'fallback' = the "
-        "full step δ_max first and, only if its edge collides, the adaptive step",
+        "full step δ_max first and, only if its edge collides, the adaptive step; 'graze' = "
+        "as 'fallback', but no retry when the full step ends within δ_safe of an obstacle "
+        "(a shorter step would only stop in front of it)",
         eq="§3.1.2 (reconstruction)",
         choices=STEP_MODES,
+    )
+    prune_edges: bool = param(
+        True,
+        doc="module D: once a path of cost c_best exists, choose-parent and rewire skip the "
+        "edge checks whose cost-to-come plus the straight distance on to the goal reaches "
+        "c_best (no path through them can be shorter); false = only the paper's node rule",
+        eq="§3.1.3 (reconstruction)",
+    )
+    prune_rule: str = param(
+        "phi",
+        doc="module D: which new nodes are discarded once a path of cost c_best exists: "
+        "'phi' = Φ(q) = ‖q − q_start‖ + ‖q − q_goal‖ > c_best (the paper's eq. 14); 'cost' = "
+        "also those whose cost-to-come through the chosen parent plus ‖q − q_goal‖ exceeds "
+        "c_best (branch and bound, ours)",
+        eq="§3.1.3 (reconstruction)",
+        choices=PRUNE_RULES,
     )
     clearance_beyond_margin: bool = param(
         False,
@@ -860,6 +880,7 @@ class Config:
 
 __all__ = [
     "FOCUS_OUT_OF_BOX",
+    "PRUNE_RULES",
     "STEP_MODES",
     "APFParams",
     "BITStarConfig",

@@ -19,19 +19,27 @@ groups of paper Table 4 run from configuration; with all four off this is plain 
 (module A). The goal connection (goal extension within ``r_goal``, goal bias before the first
 solution) is the shared core's (``PlannerConfig.goal_connect_radius``, ``goal_bias``).
 
-Reconstructions (``PlannerConfig`` fields; docs/model.md §2.3–§2.4, the measurements behind
+Reconstructions (``PlannerConfig`` fields; docs/model.md §2.3–§2.5, the measurements behind
 them in docs/results/dasrrt_notes.md):
 
 * ``focus_out_of_box = "resample"`` (module B): focus samples outside the map box are drawn
   again (the paper's radial law restricted to ball ∩ box) instead of clamped to the box,
   because a ball larger than the map, as with the paper's ρ = 1, would otherwise pile the
   samples on the box faces. ``"clamp"`` is the paper's rule.
-* ``step_mode = "fallback"`` (module C): the full step δ_max first and the adaptive step only
-  as a retry when the full step's edge collides, i.e. shorter steps only where a full step
-  would collide. The printed rule (``"paper"``) also shortens the steps that point away from
-  a nearby wall, which slows the tree through narrow openings.
+* ``step_mode = "graze"`` (module C): the full step δ_max first, and the adaptive step as a
+  retry only when the full step's edge collides although its end point keeps δ_safe (the
+  edge grazes an obstacle). A full step that ends within δ_safe of an obstacle heads into
+  it; a shorter one would only stop in front of it, where the node then draws the samples
+  behind the obstacle. ``"fallback"`` retries after every collision; ``"paper"`` (the
+  printed rule) shortens every step from a node near an obstacle, also one pointing away.
 * ``clearance_beyond_margin = False`` (module C): ``d_obs`` is the distance to the obstacle
   surface, as printed, not the room left beyond the safety margin.
+* ``prune_edges = True`` (module D): with a solution of cost ``c_best``, choose-parent and
+  rewire skip every edge that gives a cost-to-come ``g`` with ``g + ‖q − q_goal‖ ≥ c_best``:
+  no path through it can be shorter than the best one (:meth:`DASRRTStar.cost_bound`).
+* ``prune_rule = "phi"`` (module D): the paper's Φ decides which new nodes are discarded;
+  ``"cost"`` also discards a new node whose cost-to-come plus ``‖q − q_goal‖`` exceeds
+  ``c_best`` (branch and bound, not the paper's rule).
 """
 
 from __future__ import annotations
@@ -85,12 +93,17 @@ class DASRRTStar(RRTStar):
     Args:
         config: common parameters, module switches, DASRRT* parameters and the
             reconstruction choices (``focus_out_of_box``, ``step_mode``,
-            ``clearance_beyond_margin``, ``smooth_spread``).
+            ``clearance_beyond_margin``, ``prune_edges``, ``prune_rule``, ``smooth_spread``).
         snapshots: record tree snapshots at 1/3, 2/3 and 3/3 of the iteration budget.
         **unknown: rejected with ``ValueError``.
     """
 
     name = "dasrrt_star"
+
+    def prepare(self) -> None:
+        """Start and goal as plain floats for the per-iteration Φ test (module D)."""
+        self._start_xyz = self.start.tolist()
+        self._goal_xyz = self.goal.tolist()
 
     # ------------------------------------------------------------------------ module B
 
@@ -138,29 +151,46 @@ class DASRRTStar(RRTStar):
 
     def step_size(self, i_near: int) -> float:
         """Adaptive step (module C, ``"paper"`` mode) from the nearest node's clearance, else
-        (C off, or ``"fallback"`` mode) δ_max."""
+        (C off, or the ``"fallback"`` and ``"graze"`` modes) δ_max."""
         cfg = self.config
-        if not cfg.module_c or cfg.step_mode == "fallback":
+        if not cfg.module_c or cfg.step_mode != "paper":
             return cfg.delta_max
         return self.adaptive_step_size(i_near)
 
     def retry_steer(self, i_near: int, q_rand: FloatArray) -> FloatArray | None:
-        """Module C, ``"fallback"`` mode: after the full step collided, the adaptive step.
+        """Module C, ``"fallback"`` and ``"graze"`` modes: after the full step collided, the
+        adaptive step.
 
         Returns the point the adaptive step reaches toward ``q_rand``, or ``None`` when there
-        is nothing different to try (C off, ``"paper"`` mode, or ``q_rand`` within the
-        adaptive step, in which case the full step already tried ``q_rand`` itself).
+        is nothing different to try: C off, ``"paper"`` mode, ``q_rand`` within the adaptive
+        step (the full step already tried ``q_rand`` itself), or, in ``"graze"`` mode, a full
+        step whose end point lies within δ_safe of an obstacle (the step heads into it, and
+        a shorter one would only stop in front of it).
         """
         cfg = self.config
-        if not cfg.module_c or cfg.step_mode != "fallback":
+        if not cfg.module_c or cfg.step_mode == "paper":
             return None
-        q_near = self.tree.position(i_near)
-        d = q_rand - q_near
-        dist = math.sqrt(float(d @ d))
+        # plain floats: this runs after every failed extension (≈ 4000 a plan on paper_urban)
+        x, y, z = self.tree.xyz[:, i_near].tolist()
+        rx, ry, rz = np.asarray(q_rand, dtype=np.float64).tolist()
+        dx, dy, dz = rx - x, ry - y, rz - z
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if cfg.step_mode == "graze":
+            full = min(dist, cfg.delta_max)
+            if full <= cfg.delta_min:
+                return None  # no adaptive step is shorter
+            f = full / dist
+            end = (x + dx * f, y + dy * f, z + dz * f)
+            # the zero-length edge at the end point: the point test through the edge check's
+            # analytic certificates (5 µs on paper_urban; World.is_free measures the
+            # distance, 33 µs)
+            if not self.world.segment_free(end, end, self.margin):
+                return None
         step = self.adaptive_step_size(i_near)
         if dist <= step or step >= min(dist, cfg.delta_max):
             return None
-        return np.asarray(q_near + d * (step / dist))
+        f = step / dist
+        return np.array([x + dx * f, y + dy * f, z + dz * f])
 
     # ------------------------------------------------------------------------ module D
 
@@ -168,8 +198,23 @@ class DASRRTStar(RRTStar):
         """Reject a new node whose Φ exceeds the best cost (module D)."""
         if not self.config.module_d or not math.isfinite(self.c_best):
             return True
-        phi = math.dist(q_new, self.start) + math.dist(q_new, self.goal)
+        q = q_new.tolist()
+        phi = math.dist(q, self._start_xyz) + math.dist(q, self._goal_xyz)
         return phi <= self.c_best + PHI_EPS
+
+    def admit_connected(self, q_new: FloatArray, cost: float) -> bool:
+        """Module D with ``prune_rule = "cost"``: reject a new node whose cost-to-come plus
+        the straight distance on to the goal exceeds the best cost (``"phi"``: always)."""
+        cfg = self.config
+        if not cfg.module_d or cfg.prune_rule != "cost" or not math.isfinite(self.c_best):
+            return True
+        return cost + math.dist(q_new.tolist(), self._goal_xyz) <= self.c_best + PHI_EPS
+
+    def cost_bound(self) -> float:
+        """Module D with ``prune_edges``: ``c_best``, so choose-parent and rewire skip the
+        edges through which no path can be shorter than the best one (else ``inf``)."""
+        cfg = self.config
+        return self.c_best if cfg.module_d and cfg.prune_edges else math.inf
 
     def on_best_improved(self, c_best: float) -> None:
         """Retire every node whose Φ exceeds the new best cost (module D)."""

@@ -12,14 +12,15 @@ beside the paper (docs/model.md §2.2, module A)::
             q_new = retry_steer(i_near, q_rand)    # once more, if the planner has a retry
         near    = near_nodes(q_new)                # live nodes within radius()
         parent  = choose_parent(q_new, i_near, near)   # cheapest free parent (else i_near)
+        if not admit_connected(q_new, cost): continue  # module D's cost rule (an option)
         i_new   = add node; rewire(i_new, near)    # propagate_cost_to_leaves on every rewire
         connect_goal(i_new); update_best()         # a node within ε_goal with a free edge;
                                                    # a node within r_goal: goal extension
     path = post_process(extract_path())            # module E; then re-checked collision-free
 
 Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``prepare``,
-``sample``, ``step_size``, ``steer``, ``retry_steer``, ``admit``, ``radius``,
-``on_best_improved``, ``select_goal_link`` and ``post_process``.
+``sample``, ``step_size``, ``steer``, ``retry_steer``, ``admit``, ``admit_connected``,
+``radius``, ``cost_bound``, ``on_best_improved``, ``select_goal_link`` and ``post_process``.
 
 Goal connection (``PlannerConfig.goal_connect_radius`` and ``goal_bias``): the paper's rule
 links a node within ``ε_goal`` of the goal by a free edge. On its own this leaves runs whose
@@ -220,6 +221,8 @@ class RRTStar(Planner):
                 return
         near_idx, near_d = tree.near(q_new, self.radius())
         parent, cost = self.choose_parent(q_new, i_near, near_idx, near_d)
+        if not self.admit_connected(q_new, cost):
+            return
         i_new = tree.add(q_new, parent, cost)
         self.rewire(i_new, near_idx, near_d)
         self.connect_goal(i_new)
@@ -265,8 +268,8 @@ class RRTStar(Planner):
     def retry_steer(self, i_near: int, q_rand: FloatArray) -> FloatArray | None:
         """A second, different ``q_new`` after the edge to :meth:`steer`'s point collided.
 
-        ``None`` (no retry) for plain RRT*; DASRRT* module C uses it in its ``"fallback"``
-        mode.
+        ``None`` (no retry) for plain RRT*; DASRRT* module C uses it in its ``"graze"`` and
+        ``"fallback"`` modes.
         """
         return None
 
@@ -274,9 +277,21 @@ class RRTStar(Planner):
         """Whether a new node at ``q_new`` may join the tree (always, for plain RRT*)."""
         return True
 
+    def admit_connected(self, q_new: FloatArray, cost: float) -> bool:
+        """Whether ``q_new`` joins the tree once its parent gives it ``cost`` (cost-to-come,
+        m): always, for plain RRT*."""
+        return True
+
     def radius(self) -> float:
         """Near-neighbour / rewire radius, m: the fixed r_rewire."""
         return self.config.r_rewire
+
+    def cost_bound(self) -> float:
+        """Bound on useful path costs, m: an edge is not checked in :meth:`choose_parent` or
+        :meth:`rewire` when the cost-to-come it gives plus the straight distance on to the
+        goal reaches it. ``inf`` (every edge is checked) for plain RRT*; DASRRT* module D
+        returns ``c_best``."""
+        return math.inf
 
     def on_best_improved(self, c_best: float) -> None:
         """Called whenever the best cost drops (to ``c_best``, m). No-op here."""
@@ -331,7 +346,13 @@ class RRTStar(Planner):
         d_near = math.dist(q_new, q_near)
         c_near = float(tree.cost[i_near]) + d_near
         total = tree.cost[near_idx] + near_d
-        cheaper = np.flatnonzero((total < c_near - COST_EPS) & (near_idx != i_near))
+        # a parent whose cost plus the straight rest to the goal reaches the bound cannot give
+        # a better solution: not worth an edge check (cost_bound() is inf for plain RRT*)
+        limit = c_near - COST_EPS
+        bound = self.cost_bound()
+        if bound < math.inf:
+            limit = min(limit, bound - math.dist(q_new, self.goal) - COST_EPS)
+        cheaper = np.flatnonzero((total < limit) & (near_idx != i_near))
         if cheaper.size == 0:
             return i_near, c_near
         order = cheaper[np.argsort(total[cheaper], kind="stable")]
@@ -364,6 +385,15 @@ class RRTStar(Planner):
         cand = near_idx[mask]
         dist = near_d[mask]
         q_new = tree.position(i_new)
+        bound = self.cost_bound()
+        if bound < math.inf:
+            # a rewire whose new cost plus the straight rest to the goal reaches the bound
+            # cannot give a better solution, now or later (the bound only falls)
+            rest = tree.xyz[:, cand] - self.goal[:, None]
+            useful = c_new + dist + np.sqrt(np.einsum("ij,ij->j", rest, rest)) < bound
+            if not np.any(useful):
+                return
+            cand, dist = cand[useful], dist[useful]
         free = self.edges_free(q_new, tree.xyz[:, cand].T)
         for j, dj in zip(cand[free].tolist(), dist[free].tolist(), strict=True):
             c = c_new + dj

@@ -152,25 +152,33 @@ def _focus_in_box_uniform_proposal(
     Falls back to the clamped centre-side point when nothing is accepted (a ball that
     misses the box).
     """
-    c = np.asarray(center, dtype=np.float64)
-    b_lo = np.maximum(lo, c - radius)
-    b_hi = np.minimum(hi, c + radius)
-    if np.any(b_lo > b_hi) or radius <= 0.0:
-        return np.asarray(np.minimum(np.maximum(c, lo), hi))
+    # plain floats throughout: numpy's per-call overhead on 3-vectors is most of the cost
+    cx, cy, cz = np.asarray(center, dtype=np.float64).tolist()
+    (lox, loy, loz), (hix, hiy, hiz) = lo.tolist(), hi.tolist()
+    lx, ly, lz = max(lox, cx - radius), max(loy, cy - radius), max(loz, cz - radius)
+    ux_, uy_, uz_ = min(hix, cx + radius), min(hiy, cy + radius), min(hiz, cz + radius)
+    if lx > ux_ or ly > uy_ or lz > uz_ or radius <= 0.0:
+        return np.array([min(max(cx, lox), hix), min(max(cy, loy), hiy), min(max(cz, loz), hiz)])
+    wx, wy, wz = ux_ - lx, uy_ - ly, uz_ - lz
     expo = 1.0 / lam - 3.0
+    if expo == 0.0:
+        # uniform in the ball: when the proposal box lies inside the ball every proposal is
+        # accepted, so the first one is the sample (the same law, without the test; on
+        # paper_urban with ρ = 1 the midpoint ball holds the whole map box)
+        fx, fy, fz = max(cx - lx, ux_ - cx), max(cy - ly, uy_ - cy), max(cz - lz, uz_ - cz)
+        if fx * fx + fy * fy + fz * fz <= radius * radius:
+            ux, uy, uz = rng.random(3).tolist()
+            return np.array([lx + wx * ux, ly + wy * uy, lz + wz * uz])
     # the acceptance is usually high: propose in small batches, same total number of tries;
     # the few proposals are tested in plain floats (faster than numpy on 8 rows)
     small = min(batch, UNIFORM_PROPOSAL_BATCH)
-    lx, ly, lz = b_lo.tolist()
-    wx, wy, wz = (b_hi - b_lo).tolist()
-    cx, cy, cz = c.tolist()
     for _ in range(max_batches * math.ceil(batch / small)):
         for ux, uy, uz, ua in rng.random((small, 4)).tolist():
             x, y, z = lx + wx * ux, ly + wy * uy, lz + wz * uz
             r = math.sqrt((x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2) / radius
             if r <= 1.0 and (expo <= 0.0 or ua < r**expo):
                 return np.array([x, y, z])
-    return np.asarray(np.minimum(np.maximum(c, lo), hi))
+    return np.array([min(max(cx, lox), hix), min(max(cy, loy), hiy), min(max(cz, loz), hiz)])
 
 
 def sample_hybrid_guided(
@@ -207,7 +215,7 @@ def sample_hybrid_guided(
     if rng.random() >= p_f:
         return sample_box(rng, lo, hi)
     center = goal if rng.random() < p_g else 0.5 * (start + goal)
-    radius = rho * float(np.linalg.norm(goal - start))
+    radius = rho * math.dist(goal, start)
     return sample_focus_sphere(rng, center, radius, lam, lo, hi, out_of_box=out_of_box)
 
 

@@ -1,9 +1,11 @@
 """Tree storage for the RRT* family: preallocated numpy arrays and vectorised neighbour search.
 
-Nodes live in structure-of-arrays form (one contiguous array per coordinate, so a squared
-distance to every node is three fused numpy passes, ≈ 20 µs at 7000 nodes). Capacity doubles
-when full. Each node keeps its parent, cost-to-come and a list of children, so a rewire can push
-its cost change down the subtree without scanning the whole tree.
+Nodes live in structure-of-arrays form (one contiguous array per coordinate). The squared
+distance to every searchable node is ``‖a‖² − 2 a·q + ‖q‖²`` with ``‖a‖²`` kept per node: one
+matrix-vector product, 5.5 µs at 3000 nodes against 9.5 µs for the three-pass difference
+(the rounding, ~1e-11 m² on a 150 m map, is clipped at 0). Capacity doubles when full.
+Each node keeps its parent, cost-to-come and a list of children, so a rewire can push its
+cost change down the subtree without scanning the whole tree.
 
 Nodes can be *retired* (module D of DASRRT*): they stay in the tree, so paths through them
 remain valid, but nearest / near searches no longer see them. The searchable ("active") nodes
@@ -58,6 +60,7 @@ class Tree:
         self.n = 0
         # compact copy of the active (live) nodes for searches
         self._act_xyz = np.zeros((3, capacity))
+        self._act_sq = np.zeros(capacity)  # ‖a‖² of each active node, m²
         self._act_idx: IntArray = np.zeros(capacity, dtype=np.int64)
         self._n_act = 0
         self.add(q, -1, 0.0)
@@ -88,6 +91,7 @@ class Tree:
         act = np.zeros((3, cap))
         act[:, : self._n_act] = self._act_xyz[:, : self._n_act]
         self._act_xyz = act
+        self._act_sq = np.concatenate([self._act_sq, np.zeros(cap // 2)])
         self._act_idx = np.concatenate([self._act_idx, np.zeros(cap // 2, dtype=np.int64)])
 
     def add(self, q: FloatArray, parent: int, cost: float) -> int:
@@ -112,6 +116,7 @@ class Tree:
         if parent >= 0:
             self.children[parent].append(i)
         self._act_xyz[:, self._n_act] = q
+        self._act_sq[self._n_act] = float(q @ q)
         self._act_idx[self._n_act] = i
         self._n_act += 1
         self.n += 1
@@ -132,8 +137,11 @@ class Tree:
 
     def _sqdist_active(self, q: FloatArray) -> FloatArray:
         m = self._n_act
-        a = self._act_xyz
-        return np.asarray((a[0, :m] - q[0]) ** 2 + (a[1, :m] - q[1]) ** 2 + (a[2, :m] - q[2]) ** 2)
+        d2 = q @ self._act_xyz[:, :m]
+        d2 *= -2.0
+        d2 += self._act_sq[:m]
+        d2 += float(q @ q)
+        return np.asarray(d2)
 
     def nearest(self, q: FloatArray) -> int:
         """Index of the live node closest to ``q`` (3,) (the root is always live)."""
@@ -152,7 +160,7 @@ class Tree:
         """
         d2 = self._sqdist_active(q)
         sel = np.flatnonzero(d2 <= radius * radius)
-        return self._act_idx[sel], np.sqrt(d2[sel])
+        return self._act_idx[sel], np.sqrt(np.maximum(d2[sel], 0.0))
 
     # ----------------------------------------------------------------------------------------
     # edits
@@ -205,6 +213,7 @@ class Tree:
             self._n_act = idx.size
             self._act_idx[: idx.size] = idx
             self._act_xyz[:, : idx.size] = self.xyz[:, idx]
+            self._act_sq[: idx.size] = np.einsum("ij,ij->j", self.xyz[:, idx], self.xyz[:, idx])
         return count
 
     def path_to_root(self, i: int) -> IntArray:
