@@ -51,11 +51,12 @@ ROW = {"label": "A", "scenario": "paper_urban", "seed": "0", "success": "True",
 def test_tables_put_ours_beside_the_paper() -> None:
     rows = [ROW, {**ROW, "seed": "1", "mean_formation_error": "3.5", "success": "False"}]
     t8 = table8_markdown(rows)
-    assert "| A | standard | 1/2 | 0 ± 0 | 0.8 ± 0 | 1.5 ± 0 | 3 ± 6.4 |" in t8
+    # mean [95 % t interval]; the error's interval 3 ± 6.35 is clipped at 0
+    assert "| A | standard | 1/2 | 0 [0, 0] | 0.8 [0.8, 0.8] | 1.5 [1.5, 1.5] | 3 [0, 9.35] |" in t8
     assert "| A | 0.5976 | 1.8961 | 4.15 | 3.3 | 4 |" in t8  # the paper's print
     t7 = table7_markdown({"hierarchical": rows})
     assert "| success | 1/2 | – | – |" in t7
-    assert "| mean_formation_error | 3 ± 6.4 | 6.9879 | 4.1844 |" in t7
+    assert "| mean_formation_error | 3 [0, 9.35] | 6.9879 | 4.1844 |" in t7
 
 
 @pytest.mark.parametrize(

@@ -31,6 +31,16 @@ def test_summary_ignores_unsolved_and_small_samples() -> None:
         summarize([1.0, 2.0], confidence=1.0)
 
 
+def test_summary_clips_the_interval_at_the_lower_bound() -> None:
+    # one collision in five episodes: the t interval 0.2 ± 0.555 reaches below zero collisions
+    free = summarize([0.0, 0.0, 1.0, 0.0, 0.0])
+    clipped = summarize([0.0, 0.0, 1.0, 0.0, 0.0], lower=0.0)
+    assert free.ci_low < 0.0 and clipped.ci_low == 0.0
+    assert (clipped.mean, clipped.std, clipped.ci_high) == (free.mean, free.std, free.ci_high)
+    # an interval above the bound is left alone
+    assert summarize([4.0, 5.0, 6.0], lower=0.0) == summarize([4.0, 5.0, 6.0])
+
+
 def test_welch_against_scipy_and_hand() -> None:
     a, b = [1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 4.0, 6.0, 8.0, 10.0]
     p = welch_p_value(a, b)

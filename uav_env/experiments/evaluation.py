@@ -390,7 +390,7 @@ def evaluation_table(rows: Sequence[Mapping[str, str]], by: str = "label") -> st
             "|---|---|---|---|",
         ]
         for metric in (*METRICS[1:], *TIMINGS):
-            s = summarize(_number(r.get(metric, "")) for r in ran)
+            s = summarize((_number(r.get(metric, "")) for r in ran), lower=0.0)
             ci = f"[{_fmt(s.ci_low)}, {_fmt(s.ci_high)}]" if s.n >= 2 else "n too small"
             lines.append(f"| {metric} | {_fmt(s.mean)} | {ci} | {s.n} |")
         lines.append("")

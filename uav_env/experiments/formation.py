@@ -137,16 +137,17 @@ def table8_episodes(
 
 
 def _cell(values: Sequence[str], metric: str) -> str:
-    """Mean (± half the 95 % interval) of a metric over episodes; booleans as counts."""
+    """Mean [95 % interval, clipped at 0: every metric is non-negative] of a metric over
+    episodes; booleans as counts."""
     if metric in ("success", "target_reached", "trapped"):
         yes = sum(v == "True" for v in values)
         return f"{yes}/{len(values)}"
-    s = summarize(_number(v) for v in values)
+    s = summarize((_number(v) for v in values), lower=0.0)
     if s.n == 0:
         return "–"
     if s.n == 1 or not math.isfinite(s.ci_high):
         return f"{s.mean:.3g}"
-    return f"{s.mean:.3g} ± {s.ci_high - s.mean:.2g}"
+    return f"{s.mean:.3g} [{s.ci_low:.3g}, {s.ci_high:.3g}]"
 
 
 def _paper(value: Any) -> str:
@@ -158,7 +159,7 @@ def _paper(value: Any) -> str:
 
 
 def table7_markdown(rows: Mapping[str, Sequence[Mapping[str, str]]]) -> str:
-    """Table 7: each policy's episodes (mean ± half the 95 % interval; counts of yes) beside
+    """Table 7: each policy's episodes (mean [95 % interval]; counts of yes) beside
     the paper's traditional / improved APF."""
     names = list(rows)
     head = ["metric", *names, "paper: traditional APF", "paper: improved APF"]
@@ -171,7 +172,7 @@ def table7_markdown(rows: Mapping[str, Sequence[Mapping[str, str]]]) -> str:
 
 
 def table8_markdown(rows: Sequence[Mapping[str, str]]) -> str:
-    """Table 8: one row per group (mean ± half the 95 % interval over its episodes; counts
+    """Table 8: one row per group (mean [95 % interval] over its episodes; counts
     of successes), the paper's standard-group figures in the last columns."""
     groups: dict[str, list[Mapping[str, str]]] = {}
     for r in rows:

@@ -23,11 +23,16 @@ class Summary:
     ci_high: float
 
 
-def summarize(values: Iterable[float], confidence: float = CONFIDENCE) -> Summary:
+def summarize(
+    values: Iterable[float], confidence: float = CONFIDENCE, *, lower: float | None = None
+) -> Summary:
     """Mean, sample std and the two-sided Student-t confidence interval of the mean.
 
-    ``CI = mean ± t_{(1+confidence)/2, n−1} · std / √n``. Non-finite values (unsolved runs)
-    are left out. With n = 1 the std and the interval are ``nan``; with n = 0 everything is.
+    ``CI = mean ± t_{(1+confidence)/2, n−1} · std / √n``, its low end raised to ``lower``
+    when given: the mean of a quantity that cannot be below ``lower`` (a distance, a count,
+    a time: 0) cannot be either, however few and spread the values. Non-finite values
+    (unsolved runs) are left out. With n = 1 the std and the interval are ``nan``; with n = 0
+    everything is.
 
     Raises:
         ValueError: ``confidence`` outside (0, 1).
@@ -44,7 +49,8 @@ def summarize(values: Iterable[float], confidence: float = CONFIDENCE) -> Summar
         return Summary(1, mean, nan, nan, nan)
     std = float(x.std(ddof=1))
     half = float(stats.t.ppf(0.5 + 0.5 * confidence, n - 1)) * std / math.sqrt(n)
-    return Summary(n, mean, std, mean - half, mean + half)
+    low = mean - half if lower is None else max(mean - half, lower)
+    return Summary(n, mean, std, low, mean + half)
 
 
 def welch_p_value(a: Iterable[float], b: Iterable[float]) -> float:

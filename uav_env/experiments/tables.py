@@ -70,7 +70,7 @@ def table2_markdown(records: Sequence[RunRecord], labels: Sequence[str] | None =
     for metric in METRICS:
         row = [_heading(metric)]
         for lb in labels:
-            s = summarize(_values(groups.get(lb, []), metric))
+            s = summarize(_values(groups.get(lb, []), metric), lower=0.0)
             row.append(f"{_fmt(s.mean)} ± {_fmt(s.std)} [{_fmt(s.ci_low)}, {_fmt(s.ci_high)}]")
         rows.append(row)
     title = "Mean ± std [95 % confidence interval] over solved runs (paper Table 2).\n\n"
