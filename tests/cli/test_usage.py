@@ -88,6 +88,19 @@ def test_a_missing_extra_names_its_install_command(
     assert install in err
     err = usage_error(demo.main, ["--set", "mission.planner=ompl_rrt_star"], capsys)
     assert install in err
+    from uav_env.cli import evaluate, experiment, fly, formation
+
+    never = tmp_path / "never"
+    mission = ["--set", "mission.planner=ompl_bit_star", "--out", str(never)]
+    for command, argv in (
+        (experiment.main, ["planners", "--planners", "ompl_rrt_star", "--runs-dir", str(never)]),
+        (fly.main, mission),
+        (evaluate.main, mission),
+        (formation.main, ["table8", *mission]),
+    ):
+        err = usage_error(command, argv, capsys)
+        assert "needs the optional 'ompl' extra" in err and install in err, command
+    assert not never.exists()
 
 
 def test_plan_refuses_a_goal_the_obstacles_close_off_and_draws_it(

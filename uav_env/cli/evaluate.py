@@ -17,6 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from uav_env.cli.checks import require_extras
 from uav_env.cli.common import (
     ProgressBar,
     add_config_arguments,
@@ -56,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in scenarios:
             check_scenario(s)
         cfg = resolve_config(args.config, args.sets)
+        require_extras([cfg.mission.planner])
     except ValueError as exc:
         ap.error(str(exc))
     episodes = [

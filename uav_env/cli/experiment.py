@@ -47,6 +47,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from uav_env.cli.checks import require_extras
 from uav_env.cli.common import STOPPED, add_config_arguments, sigterm_as_interrupt
 from uav_env.config import Config, PlannerOptions
 from uav_env.experiments.planning import (
@@ -201,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
         check_unique("--groups", args.groups)
         check_output_dir(out)
         run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
+        require_extras(run)
         config = resolve_run(args.config, run, sets=args.sets, options=args.option)
         scene = check_run(
             args.scene, config.planner, config.world, seeds=args.seeds,

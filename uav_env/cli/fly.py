@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from uav_env.cli.checks import require_extras
 from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
 from uav_env.config import Config, save_config
 from uav_env.env import UAVFormationEnv
@@ -206,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_scenario(args.scenario)
         cfg = resolve_config(args.config, args.sets)
+        require_extras([cfg.mission.planner])
         if args.formation is not None:
             from uav_env.control.formation import formation_offsets
 

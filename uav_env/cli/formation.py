@@ -22,6 +22,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from uav_env.cli.checks import require_extras
 from uav_env.cli.common import (
     ProgressBar,
     add_config_arguments,
@@ -63,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         seeds = parse_random_city(f"random_city:{args.cities}")
         assert seeds is not None
         cfg = resolve_config(args.config, args.sets)
+        require_extras([cfg.mission.planner])
     except ValueError as exc:
         ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
     out = Path(args.out or f"runs/{args.suite}")
