@@ -75,7 +75,15 @@ def test_failures_are_classified(change: dict[str, str], why: str) -> None:
 
 
 def test_generalisation_lists_every_failure() -> None:
-    rows = [ROW, {**ROW, "scenario": "random_city:3", "success": "False", "trapped": "True"}]
-    text = generalisation_markdown(rows)
+    trapped = {
+        "scenario": "random_city:3",
+        "success": "False",
+        "trapped": "True",
+        "min_obstacle_distance": "1.2499729517345375",
+        "flight_time": "300.00000000003",
+    }
+    text = generalisation_markdown([ROW, {**ROW, **trapped}])
     assert text.startswith("success: **1/2** = 50.0 %")
-    assert "| random_city:3 | 0 | trapped (no progress toward the goal) |" in text
+    assert (
+        "| random_city:3 | 0 | trapped (no progress toward the goal) | 0 | 1.25 | 300 | – |" in text
+    )

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from uav_env.config import Config
-from uav_env.experiments.evaluation import EpisodeSpec, PolicyFactory, _number, evaluate
+from uav_env.experiments.evaluation import EpisodeSpec, PolicyFactory, _fmt, _number, evaluate
 from uav_env.experiments.runner import ProgressCallback
 from uav_env.experiments.stats import summarize, wilson_interval
 from uav_env.scenario.io import get_scene
@@ -237,7 +237,8 @@ def generalisation_markdown(
         link = f"[top view](failures/{pic.name})" if pic is not None else "–"
         lines.append(
             f"| {r['scenario']} | {r['seed']} | {classify_failure(r)} | {r.get('collisions', '')} "
-            f"| {r.get('min_obstacle_distance', '')} | {r.get('flight_time', '')} | {link} |"
+            f"| {_fmt(_number(r.get('min_obstacle_distance', '')))} "
+            f"| {_fmt(_number(r.get('flight_time', '')))} | {link} |"
         )
     return "\n".join(lines) + "\n"
 
