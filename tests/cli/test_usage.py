@@ -5,6 +5,7 @@ shows each default once, and no planner run on a goal the obstacles close off.""
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -129,6 +130,23 @@ def test_help_shows_each_default_once(capsys: pytest.CaptureFixture[str]) -> Non
     assert "(default: None)" not in text and "(default: [])" not in text
     assert "default dasrrt_star" in text and text.count("dasrrt_star) (default") == 0
     assert "(default: paper_urban)" in text
+
+
+@pytest.mark.parametrize(
+    "argv", [["demo"], ["fly"], ["evaluate"], ["experiment", "planners"],
+             ["experiment", "formation", "table8"], ["plan"]],
+)  # fmt: skip
+def test_every_command_shows_each_default_once(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main.main([*argv, "--help"])
+    assert exc.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "(default: None)" not in text and "(default: [])" not in text
+    assert not re.search(r"default[^()]*\) \(default", text), text
+    if argv == ["fly"]:
+        assert "the episode's seed (default: 0)" in text  # a zero default is a default
 
 
 def test_no_pybullet_banner_unless_verbose() -> None:

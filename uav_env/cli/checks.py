@@ -38,7 +38,8 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         default = action.default
         if (
             "default" in text
-            or default in (None, False, [], argparse.SUPPRESS)
+            or any(default is x for x in (None, False, argparse.SUPPRESS))
+            or (isinstance(default, list) and not default)
             or action.nargs == 0
         ):
             return text

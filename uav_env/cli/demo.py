@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_env.cli.checks import require_extras
+from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
 from uav_env.cli.fly import check_scenario, fly_mission, metric_table
 from uav_env.planning.metrics import path_metrics
@@ -31,7 +31,11 @@ from uav_env.sim.world import World
 def main(argv: list[str] | None = None) -> int:
     from baselines import POLICIES
 
-    ap = argparse.ArgumentParser(prog="uav-formation demo", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="uav-formation demo",
+        description=__doc__.splitlines()[0],
+        formatter_class=HelpFormatter,
+    )
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     add_policy_argument(ap, POLICIES)
     ap.add_argument("--seed", type=number(int, 0), default=0, help="the episode's seed")

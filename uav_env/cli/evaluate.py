@@ -17,7 +17,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.checks import require_extras
+from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import (
     ProgressBar,
     add_config_arguments,
@@ -34,7 +34,11 @@ from uav_env.guidance.mission import expand_scenarios
 def main(argv: list[str] | None = None) -> int:
     from baselines import POLICIES
 
-    ap = argparse.ArgumentParser(prog="uav-formation evaluate", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="uav-formation evaluate",
+        description=__doc__.splitlines()[0],
+        formatter_class=HelpFormatter,
+    )
     add_policy_argument(ap, POLICIES)
     ap.add_argument("--scenario", action="append", default=[], help="scenario (repeatable): "
                     "shipped scene, scene file, random_city:SEED, random_city:A-B")  # fmt: skip

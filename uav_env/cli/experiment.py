@@ -47,7 +47,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from uav_env.cli.checks import require_extras
+from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import STOPPED, add_config_arguments, sigterm_as_interrupt
 from uav_env.config import Config, PlannerOptions
 from uav_env.experiments.planning import (
@@ -75,9 +75,7 @@ DEFAULT_PLANNERS = (
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument(
         "kind",
         choices=("planners", "ablation", "report"),

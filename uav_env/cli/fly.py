@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.cli.checks import require_extras
+from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
 from uav_env.config import Config, save_config
 from uav_env.env import UAVFormationEnv
@@ -191,7 +191,9 @@ def fly_mission(
 def main(argv: list[str] | None = None) -> int:
     from baselines import POLICIES
 
-    ap = argparse.ArgumentParser(prog="uav-formation fly", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        prog="uav-formation fly", description=__doc__.splitlines()[0], formatter_class=HelpFormatter
+    )
     ap.add_argument("--scenario", default="paper_urban", help="shipped scene, scene file, "
                     "random_city:SEED")  # fmt: skip
     ap.add_argument("--num-uavs", type=number(int, 1), default=5, help="follower UAVs (default 5)")

@@ -22,7 +22,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.checks import require_extras
+from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import (
     ProgressBar,
     add_config_arguments,
@@ -42,7 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     from baselines import POLICIES
 
     ap = argparse.ArgumentParser(
-        prog="uav-formation experiment formation", description=__doc__.splitlines()[0]
+        prog="uav-formation experiment formation",
+        description=__doc__.splitlines()[0],
+        formatter_class=HelpFormatter,
     )
     ap.add_argument("suite", choices=SUITES, help="which experiment")
     ap.add_argument(
