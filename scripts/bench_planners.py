@@ -8,16 +8,18 @@ resampled every 1 m (docs/model.md §2.8: comparable across planners). Target (i
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]
         [--seed-start 0] [--processes 1] [--planners rrt_star dasrrt_star ...]
-        [--groups A AB ... ABCDE] [--city SEED] [--config run.yaml]
+        [--groups A AB ... ABCDE] [--city SEED | --cities A-B] [--config run.yaml]
         [--set planner.lambda_p=0.0016 ...]
 
 ``--groups`` adds DASRRT* ablation rows (paper Table 4), e.g. ``AB`` = modules A and B.
-``--processes 2`` runs the seeds in two worker processes (each builds its own World; the times are
-still single-core times per run). ``--city SEED`` benchmarks ``random_city(seed)`` instead of
-``--scene``. ``--config`` is a configuration file (:func:`uav_env.config.load_config`): its
-``planner`` group and the comparison planners' own parameters (``planner_options``) apply
-to every row; ``--set GROUP.FIELD=VALUE`` overrides any field over the file's, as in every
-command (the group rows keep their module switches). A cell of a planner that solved no run
+``--processes 2`` runs the seeds in two worker processes (each builds its own World; the
+times are still single-core times per run). ``--city SEED`` benchmarks
+``random_city(seed)`` instead of ``--scene``; ``--cities A-B`` every city of the range (the
+rows pool the runs of all of them: cities × seeds per planner). ``--config`` is a
+configuration file (:func:`uav_env.config.load_config`): its ``planner`` group and the
+comparison planners' own parameters (``planner_options``) apply to every row; ``--set
+GROUP.FIELD=VALUE`` overrides any field over the file's, as in every command (the group
+rows keep their module switches). A cell of a planner that solved no run
 is ``–``, not ``nan``.
 """
 
@@ -32,7 +34,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import add_config_arguments, resolve_config
+from uav_env.cli.common import add_config_arguments, resolve_config, seed_range
 from uav_env.config import PlannerConfig, PlannerOptions, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
@@ -123,7 +125,11 @@ def _row(label: str, runs: list[Run]) -> str:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
-    ap.add_argument("--city", type=int, default=None, help="use random_city(SEED) instead")
+    where_ = ap.add_mutually_exclusive_group()
+    where_.add_argument("--city", type=int, default=None, help="use random_city(SEED) instead")
+    where_.add_argument(
+        "--cities", type=seed_range, default=None, help="every random_city of A-B (or 0 … N-1)"
+    )
     ap.add_argument("--iterations", type=int, default=7000, help="iteration budget per run")
     ap.add_argument("--seeds", type=int, default=5, help="runs per planner")
     ap.add_argument("--seed-start", type=int, default=0, help="first seed")
@@ -163,7 +169,13 @@ def main(argv: list[str] | None = None) -> None:
     jobs += [(f"dasrrt_star[{g}]", "dasrrt_star", c) for g, c in groups.items()]
     seeds = range(args.seed_start, args.seed_start + args.seeds)
 
-    where = f"random_city({args.city})" if args.city is not None else args.scene
+    cities: list[int | None] = list(args.cities) if args.cities is not None else [args.city]
+    if args.cities is not None:
+        where = f"random_city {args.cities.start}–{args.cities.stop - 1} ({len(args.cities)})"
+    elif args.city is not None:
+        where = f"random_city({args.city})"
+    else:
+        where = args.scene
     extra = f", config {args.config}" if args.config else ""
     extra += f", set {' '.join(args.sets)}" if args.sets else ""
     print(
@@ -173,11 +185,18 @@ def main(argv: list[str] | None = None) -> None:
         f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
         f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"
     )
-    init = (args.scene, args.city, base)
-    with ProcessPoolExecutor(args.processes, initializer=_init, initargs=init) as ex:
-        for label, name, config in jobs:
-            runs = list(ex.map(_one, [(name, config, options, s, args.iterations) for s in seeds]))
-            print(_row(label, runs), flush=True)
+    runs: dict[str, list[Run]] = {label: [] for label, _, _ in jobs}
+    for city in cities:  # one pool per scene: its workers build that scene's World
+        init = (args.scene, city, base)
+        with ProcessPoolExecutor(args.processes, initializer=_init, initargs=init) as ex:
+            for label, name, config in jobs:
+                work = [(name, config, options, s, args.iterations) for s in seeds]
+                runs[label] += ex.map(_one, work)
+                if len(cities) == 1:
+                    print(_row(label, runs[label]), flush=True)
+    if len(cities) > 1:
+        for label, _, _ in jobs:
+            print(_row(label, runs[label]), flush=True)
 
 
 if __name__ == "__main__":

@@ -74,6 +74,8 @@ def test_bench_planners_problem_takes_the_set_margin_and_goal_tolerance() -> Non
         (["--iterations", "-5"], "--iterations: must be ≥ 1, got -5"),
         (["--seeds", "0"], "--seeds: must be ≥ 1, got 0"),
         (["--scene", "paper_urbn"], "did you mean 'paper_urban'"),
+        (["--cities", "5-2"], "--cities: need 0 ≤ A ≤ B, got 5-2"),
+        (["--city", "1", "--cities", "1-2"], "not allowed with argument --city"),
     ],
 )
 def test_bench_planners_bad_arguments_are_usage_errors(

@@ -173,3 +173,15 @@ def test_bench_planners_runs_its_workers_through_the_dispatcher(
     assert main.main(argv) == 0
     row = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("rrt_star"))
     assert "nan" not in row
+
+
+def test_bench_planners_pools_the_runs_of_a_range_of_cities(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    argv = ["bench-planners", "--planners", "rrt_star", "--seeds", "2", "--iterations", "30",
+            "--cities", "3-5", "--processes", "1"]  # fmt: skip
+    assert main.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "scene random_city 3–5 (3), 30 iterations, seeds 0..1" in out
+    rows = [line.split() for line in out.splitlines() if line.startswith("rrt_star")]
+    assert len(rows) == 1 and rows[0][1].endswith("/6")  # 3 cities × 2 seeds in one row
