@@ -5,6 +5,7 @@ shows each default once, and no planner run on a goal the obstacles close off.""
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
 import subprocess
 import sys
@@ -16,6 +17,7 @@ from uav_env.cli import demo, main, plan
 from uav_env.cli.checks import INSTALL
 from uav_env.scenario.io import get_scene, save_scene
 from uav_env.scenario.scene import Box
+from uav_env.sim.native import QUIET_ENV
 
 
 def usage_error(run: object, argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
@@ -151,10 +153,26 @@ def test_every_command_shows_each_default_once(
 
 def test_no_pybullet_banner_unless_verbose() -> None:
     cmd = [sys.executable, "-m", "uav_env.cli.main", "plan", "--help"]
-    quiet = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    env = {k: v for k, v in os.environ.items() if k != QUIET_ENV}
+    quiet = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     assert quiet.returncode == 0 and "pybullet build time" not in quiet.stdout + quiet.stderr
-    loud = subprocess.run([*cmd, "--verbose"], capture_output=True, text=True, check=False)
+    loud = subprocess.run([*cmd, "--verbose"], capture_output=True, text=True, check=False, env=env)
     assert "pybullet build time" in loud.stdout + loud.stderr
+
+
+def test_spawned_workers_print_no_banner_either(tmp_path: Path) -> None:
+    # each worker process imports PyBullet anew; the quiet command line tells it to be quiet
+    cmd = [sys.executable, "-m", "uav_env.cli.main", "experiment", "planners", "--planners",
+           "rrt_star", "--seeds", "2", "--processes", "2", "--set", "planner.n_max=50",
+           "--runs-dir", str(tmp_path)]  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != QUIET_ENV}  # as a fresh shell has it
+    run = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
+    assert run.returncode == 0, run.stderr
+    assert (tmp_path / "planners" / "runs.csv").is_file()
+    assert "pybullet build time" not in run.stdout + run.stderr
+    loud = subprocess.run([*cmd, "--verbose"], capture_output=True, text=True, check=False,
+                          env={**env, QUIET_ENV: "1"})  # fmt: skip
+    assert (loud.stdout + loud.stderr).count("pybullet build time") >= 2  # and its workers
 
 
 def test_the_dispatcher_knows_import_city(capsys: pytest.CaptureFixture[str]) -> None:

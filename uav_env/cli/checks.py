@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import argparse
 import atexit
-import contextlib
 import os
 import sys
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
+
+from uav_env.sim.native import QUIET_ENV, import_pybullet
 
 #: how a source checkout installs an optional extra (the Makefile's own pip line)
 INSTALL = ".venv/bin/pip install -c constraints.txt -e '.[{extra}]'"
@@ -46,30 +47,14 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action) or text
 
 
-@contextlib.contextmanager
-def _native_output_to_devnull() -> Iterator[None]:
-    """Silence file descriptors 1 and 2 (what C code prints) for the block."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 1)
-            os.dup2(null.fileno(), 2)
-            yield
-    finally:
-        for fd, copy in zip((1, 2), saved, strict=True):
-            os.dup2(copy, fd)
-            os.close(copy)
-
-
 def quiet_native_libraries(*, at_exit: bool = True) -> None:
-    """Import PyBullet without its ``pybullet build time`` banner and, with ``at_exit``,
+    """Import PyBullet without its ``pybullet build time`` banner, here and in the worker
+    processes this one spawns (:mod:`uav_env.sim.native`), and, with ``at_exit``,
     drop the report that OMPL's bindings print on standard error at interpreter exit (only
     for a process that is a command line: it silences standard error after the last exit
     handler)."""
-    with _native_output_to_devnull():
-        import pybullet  # noqa: F401
+    os.environ[QUIET_ENV] = "1"  # the worker processes this one spawns inherit it
+    import_pybullet()
 
     if not at_exit:
         return

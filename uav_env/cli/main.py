@@ -19,6 +19,7 @@ at exit are dropped; ``--verbose`` (anywhere on the line) shows them.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from pathlib import Path
 
@@ -45,7 +46,11 @@ def main(argv: list[str] | None = None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     verbose = "--verbose" in args
     args = [a for a in args if a != "--verbose"]
-    if not verbose:
+    if verbose:  # and in the workers it spawns, whatever the environment said
+        from uav_env.sim.native import QUIET_ENV
+
+        os.environ.pop(QUIET_ENV, None)
+    else:
         from uav_env.cli.checks import quiet_native_libraries
 
         quiet_native_libraries(at_exit=argv is None)

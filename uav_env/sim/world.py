@@ -31,7 +31,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
-import pybullet as p
 
 from uav_env.config import WorldConfig
 from uav_env.scenario.io import validate_scene
@@ -46,6 +45,9 @@ from uav_env.sim.geometry import (
     read_obj_vertices_faces,
     winding_number,
 )
+from uav_env.sim.native import import_pybullet
+
+p = import_pybullet()
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]

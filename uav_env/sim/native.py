@@ -1,0 +1,45 @@
+"""PyBullet imported without its build banner when the command line asks for quiet.
+
+PyBullet's C code prints ``pybullet build time: …`` on standard output when the module is
+first imported. A quiet command line (every ``uav-formation`` command without
+``--verbose``) sets the environment variable :data:`QUIET_ENV` to ``"1"``; the worker
+processes it spawns inherit it, so their imports are quiet too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from collections.abc import Iterator
+from types import ModuleType
+
+#: set to "1" to import PyBullet without its banner (inherited by spawned workers)
+QUIET_ENV = "UAV_FORMATION_QUIET"
+
+
+@contextlib.contextmanager
+def native_output_to_devnull() -> Iterator[None]:
+    """Silence file descriptors 1 and 2 (what C code prints) for the block."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
+            yield
+    finally:
+        for fd, copy in zip((1, 2), saved, strict=True):
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+def import_pybullet() -> ModuleType:
+    """The ``pybullet`` module; its first import is silenced when :data:`QUIET_ENV` is "1"."""
+    if os.environ.get(QUIET_ENV) == "1" and "pybullet" not in sys.modules:
+        with native_output_to_devnull():
+            import pybullet
+    import pybullet
+
+    return pybullet
