@@ -205,6 +205,12 @@ def test_video_errors(tmp_path: Path) -> None:
 
         back = iio.imread(out, index=None)
         assert back.shape[0] == 5 and back.shape[-1] == 3
+        # a side that is no multiple of 16 is padded by its edge pixels, not rescaled
+        # (imageio warned and resized, e.g. the fly command's 720 × 387 frames)
+        odd = [np.full((40, 90, 3), 200, np.uint8)] * 2
+        back = iio.imread(write_video(odd, tmp_path / "odd.mp4"), index=None)
+        assert back.shape[1:] == (48, 96, 3)
+        assert abs(int(back[0, 20, 45, 0]) - 200) < 10 and abs(int(back[0, 46, 94, 0]) - 200) < 10
 
 
 def test_trajectory_npz_and_csv(tmp_path: Path) -> None:

@@ -67,7 +67,11 @@ def write_video(frames: list[ImageArray], path: str | Path, fps: float = 20.0) -
             f"{path}: writing .mp4 needs the 'imageio-ffmpeg' package; "
             "pip install imageio-ffmpeg, or write a .gif"
         )
-    iio.imwrite(path, np.stack(frames), extension=".mp4", fps=fps)
+    stack = np.stack(frames)  # H.264 wants sides in multiples of 16: pad, do not rescale
+    pad_h, pad_w = -stack.shape[1] % 16, -stack.shape[2] % 16
+    if pad_h or pad_w:
+        stack = np.pad(stack, ((0, 0), (0, pad_h), (0, pad_w), (0, 0)), mode="edge")
+    iio.imwrite(path, stack, extension=".mp4", fps=fps)
     return path
 
 
