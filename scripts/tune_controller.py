@@ -3,7 +3,9 @@
 The hierarchical controller (``baselines.HierarchicalController``) flies complete missions
 with 5 UAVs: ``paper_urban`` with the global path of each plan seed, and random cities
 (``random_city(seed)``, each with its own DASRRT* path). Every candidate is a set of
-configuration overrides on top of the defaults; ``final`` is the defaults themselves.
+configuration overrides on top of the defaults. ``final`` is the tuned gains with the
+hysteresis band 0.1 they were tuned with; ``final,eta_hyst=0`` is the defaults themselves
+(the reproductions run the paper's switching rule, without a band).
 
 Default (the tuning comparison, on the tuning seeds: paper_urban plan seeds 0–4, random
 cities 1000–1029)::
@@ -50,6 +52,9 @@ def _with(base: dict[str, dict[str, Any]], **groups: dict[str, Any]) -> dict[str
     return out
 
 
+#: the tuned gains as the search chose them: the defaults with the hysteresis band 0.1
+FINAL: dict[str, dict[str, Any]] = {"controller": {"eta_hyst": 0.1}}
+
 #: candidate name -> overrides of the defaults, in the order of the tuning table
 CANDIDATES: dict[str, dict[str, dict[str, Any]]] = {
     # the first hand-picked gains, and the same with the drag feed-forward alone
@@ -60,16 +65,17 @@ CANDIDATES: dict[str, dict[str, dict[str, Any]]] = {
         "controller": {
             "k1f": 1.5, "k2f": 2.0, "k1min": 0.38, "k2o": 4.52, "n": 0.3, "k3_0": 0.84,
             "k4o": 0.32, "eta1": 0.47, "delta_f": 6.67, "k_att1": 0.92, "k_att2": 2.85,
+            "eta_hyst": 0.1,
         },
         "leader": {"gamma1": 1.4, "k_form0": 0.57, "k_rep": 9.0},
     },
-    # the final gains with one of their choices undone
-    "final,drag_ff=0": {"controller": {"drag_ff": 0.0}},
-    "final,eta_hyst=0": {"controller": {"eta_hyst": 0.0}},
-    "final,k_att2=2.85": {"controller": {"k_att2": 2.85}},
-    "final,n=0.3,k2o=4.5": {"controller": {"n": 0.3, "k2o": 4.5}},
-    "final,k_rep=9": {"leader": {"k_rep": 9.0}},
-    "final": {},
+    # the final gains with one of their choices undone; without the band they are the defaults
+    "final,drag_ff=0": _with(FINAL, controller={"drag_ff": 0.0}),
+    "final,eta_hyst=0": {},
+    "final,k_att2=2.85": _with(FINAL, controller={"k_att2": 2.85}),
+    "final,n=0.3,k2o=4.5": _with(FINAL, controller={"n": 0.3, "k2o": 4.5}),
+    "final,k_rep=9": _with(FINAL, leader={"k_rep": 9.0}),
+    "final": FINAL,
 }  # fmt: skip
 
 

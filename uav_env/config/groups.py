@@ -708,9 +708,10 @@ class ControllerConfig(Validated):
         lo_open=True,
     )
     eta_hyst: float = param(
-        0.1,
+        0.0,
         doc="hysteresis band on η, a fraction of η1; 0 is the paper's rule, which its runs use "
-        "(ours, tuned: the band cuts the chattering of the swarm's mode)",
+        "and the reproductions keep (ours: 0.1 cuts the swarm's mode switches about fourfold, "
+        "docs/results/controller_tuning.md)",
         eq="§3.3.3",
         lo=0.0,
         hi=1.0,
