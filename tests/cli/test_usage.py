@@ -160,19 +160,24 @@ def test_no_pybullet_banner_unless_verbose() -> None:
     assert "pybullet build time" in loud.stdout + loud.stderr
 
 
-def test_spawned_workers_print_no_banner_either(tmp_path: Path) -> None:
-    # each worker process imports PyBullet anew; the quiet command line tells it to be quiet
+@pytest.mark.ompl
+def test_spawned_workers_print_no_banner_nor_leak_report(tmp_path: Path) -> None:
+    # each worker process imports PyBullet anew and OMPL's bindings report "leaked" objects
+    # when it exits; the quiet command line tells its workers to be quiet too
+    pytest.importorskip("ompl")
     cmd = [sys.executable, "-m", "uav_env.cli.main", "experiment", "planners", "--planners",
-           "rrt_star", "--seeds", "2", "--processes", "2", "--set", "planner.n_max=50",
-           "--runs-dir", str(tmp_path)]  # fmt: skip
+           "ompl_informed_rrt_star", "ompl_bit_star", "--seeds", "2", "--processes", "2",
+           "--set", "planner.n_max=200", "--runs-dir", str(tmp_path)]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k != QUIET_ENV}  # as a fresh shell has it
     run = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
     assert run.returncode == 0, run.stderr
     assert (tmp_path / "planners" / "runs.csv").is_file()
     assert "pybullet build time" not in run.stdout + run.stderr
+    assert "leaked" not in run.stderr
     loud = subprocess.run([*cmd, "--verbose"], capture_output=True, text=True, check=False,
                           env={**env, QUIET_ENV: "1"})  # fmt: skip
     assert (loud.stdout + loud.stderr).count("pybullet build time") >= 2  # and its workers
+    assert "leaked" in loud.stderr
 
 
 def test_the_dispatcher_knows_import_city(capsys: pytest.CaptureFixture[str]) -> None:

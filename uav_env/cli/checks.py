@@ -4,12 +4,10 @@ and quiet native libraries (PyBullet's banner, OMPL's binding leak report)."""
 from __future__ import annotations
 
 import argparse
-import atexit
 import os
-import sys
 from collections.abc import Iterable
 
-from uav_env.sim.native import QUIET_ENV, import_pybullet
+from uav_env.sim.native import QUIET_ENV, import_pybullet, silence_stderr_at_exit
 
 #: how a source checkout installs an optional extra (the Makefile's own pip line)
 INSTALL = ".venv/bin/pip install -c constraints.txt -e '.[{extra}]'"
@@ -56,15 +54,8 @@ def quiet_native_libraries(*, at_exit: bool = True) -> None:
     os.environ[QUIET_ENV] = "1"  # the worker processes this one spawns inherit it
     import_pybullet()
 
-    if not at_exit:
-        return
-
-    def _silence_exit() -> None:  # runs last of the atexit handlers (registered first)
-        sys.stderr.flush()
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), 2)
-
-    atexit.register(_silence_exit)
+    if at_exit:
+        silence_stderr_at_exit()
 
 
 __all__ = ["INSTALL", "HelpFormatter", "quiet_native_libraries", "require_extras"]

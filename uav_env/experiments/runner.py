@@ -79,6 +79,7 @@ from multiprocessing.connection import Connection, wait
 from typing import Any, TypeVar
 
 from uav_env.experiments.store import Key, RecordTable, Row
+from uav_env.sim.native import QUIET_ENV, silence_stderr_at_exit
 
 T = TypeVar("T")
 ProgressCallback = Callable[[int, int], None]  # (runs done, runs in total)
@@ -418,6 +419,8 @@ def _worker_main(
             ctypes.CDLL(None).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
         if os.getppid() != parent:  # the parent died before prctl
             return
+    if os.environ.get(QUIET_ENV) == "1":  # a quiet command line: no report at exit either
+        silence_stderr_at_exit()
     try:
         if initializer is not None:
             initializer(*initargs)

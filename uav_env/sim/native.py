@@ -1,13 +1,15 @@
 """PyBullet imported without its build banner when the command line asks for quiet.
 
 PyBullet's C code prints ``pybullet build time: …`` on standard output when the module is
-first imported. A quiet command line (every ``uav-formation`` command without
+first imported, and OMPL's bindings print a report of "leaked" functions on standard error
+when the interpreter exits. A quiet command line (every ``uav-formation`` command without
 ``--verbose``) sets the environment variable :data:`QUIET_ENV` to ``"1"``; the worker
-processes it spawns inherit it, so their imports are quiet too.
+processes it spawns inherit it, so their imports and exits are quiet too.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import sys
@@ -43,3 +45,15 @@ def import_pybullet() -> ModuleType:
     import pybullet
 
     return pybullet
+
+
+def silence_stderr_at_exit() -> None:
+    """Send standard error to /dev/null after the last exit handler (it is registered
+    first, so it runs last), before the interpreter's finalisation prints OMPL's report."""
+
+    def _silence() -> None:
+        sys.stderr.flush()
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 2)
+
+    atexit.register(_silence)
