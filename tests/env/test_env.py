@@ -256,6 +256,32 @@ def test_collision_terminates_agent_and_later_actions_are_ignored() -> None:
         env.close()
 
 
+def test_leaving_the_map_is_penalised_like_a_collision_and_never_pays() -> None:
+    # uav_2 climbs out of the 10 m high map box (lost once 2 m beyond it); the others hover.
+    # Its lost step costs the collision penalty, and its return until then stays below a
+    # hovering UAV's: leaving can never be a way to stop paying the formation penalty.
+    cfg = {"env": {"lost_margin": 2.0}}
+    env = make_small_env(max_cycles=400, config=cfg)
+    try:
+        env.reset(seed=0)
+        up = {**zeros(env), "uav_2": np.array([0.0, 0.0, 1.0], np.float32)}
+        returns = dict.fromkeys(env.agents, 0.0)
+        while "uav_2" in env.agents:
+            _, rew, term, trunc, infos = env.step({a: up[a] for a in env.agents})
+            for a, r in rew.items():
+                returns[a] += r
+            assert not any(trunc.values()), "uav_2 never left the map"
+        assert infos["uav_2"]["lost"] is True and infos["uav_2"]["collision"] is False
+        assert term["uav_2"] is True and not term["uav_0"]
+        assert env.positions[2, 2] > SMALL_SCENE.bounds_max[2] + 2.0
+        w = env.config.reward.w_collision
+        assert rew["uav_2"] < rew["uav_1"] - 0.9 * w  # the lost step pays the penalty
+        assert returns["uav_2"] < returns["uav_1"]
+        assert env.agents == ["uav_0", "uav_1"]
+    finally:
+        env.close()
+
+
 def test_collision_penalised_but_continues_when_configured() -> None:
     from uav_env.config import Config, override
 
