@@ -44,3 +44,21 @@ def test_readme_block_runs_as_pasted(
         pytest.skip(f"README.md:{line}: {why}")
     monkeypatch.chdir(tmp_path)
     exec(compile(code, f"README.md:{line}", "exec"), {"__name__": "readme"})
+
+
+def test_the_readme_scene_example_is_a_shipped_scene_that_loads() -> None:
+    # the README's YAML example names a mesh; the example and its mesh are shipped together
+    from uav_env.scenario.io import load_scene
+    from uav_env.sim.world import World
+
+    text = README.read_text(encoding="utf-8")
+    block = re.search(r"```yaml\n(name: two_towers\n.*?)```", text, re.S)
+    assert block is not None, "README.md lost its two_towers example"
+    example = README.parent / "docs" / "examples" / "two_towers.yaml"
+    assert block[1] == example.read_text(encoding="utf-8")
+    scene = load_scene(example)
+    world = World(scene)
+    try:  # the mesh is there and solid: the middle of the block is 3 m inside it
+        assert float(world.clearance([[45.0, 5.0, 6.0]])[0]) == pytest.approx(-3.0, abs=1e-6)
+    finally:
+        world.close()
