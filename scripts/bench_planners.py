@@ -34,7 +34,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import add_config_arguments, resolve_config, seed_range
+from uav_env.cli.common import add_config_arguments, number, resolve_config, seed_range
 from uav_env.config import PlannerConfig, PlannerOptions, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
@@ -93,13 +93,14 @@ def _init(scene: str, city: int | None, cfg: PlannerConfig) -> None:
     _WORKER["world"] = world
 
 
-def _one(job: tuple[str, PlannerConfig, PlannerOptions, int, int]) -> Run:
-    name, config, options, seed, iterations = job
+def _one(job: tuple[str, PlannerConfig, PlannerOptions, int, int, float | None]) -> Run:
+    name, config, options, seed, iterations, seconds = job
     problem = _WORKER["problem"]
     assert isinstance(problem, PlanningProblem)
     planner = make_planner(name, config, options=options)
     t0, c0 = time.perf_counter(), time.process_time()
-    res = planner.solve(problem, Budget(iterations=iterations), np.random.default_rng(seed))
+    budget = Budget(iterations=iterations, seconds=seconds)
+    res = planner.solve(problem, budget, np.random.default_rng(seed))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     turn = max_turning_angle_deg(res.path) if res.solved else math.nan
     turn1 = max_turning_angle_deg(resample_path(res.path, 1.0)) if res.solved else math.nan
@@ -131,6 +132,10 @@ def main(argv: list[str] | None = None) -> None:
         "--cities", type=seed_range, default=None, help="every random_city of A-B (or 0 … N-1)"
     )
     ap.add_argument("--iterations", type=int, default=7000, help="iteration budget per run")
+    ap.add_argument(
+        "--seconds", type=number(float, 0, strict=True), default=None,
+        help="wall-time cap per run, s (default: none)",
+    )  # fmt: skip
     ap.add_argument("--seeds", type=int, default=5, help="runs per planner")
     ap.add_argument("--seed-start", type=int, default=0, help="first seed")
     ap.add_argument("--processes", type=int, default=1, help="worker processes (≥ 1)")
@@ -179,7 +184,9 @@ def main(argv: list[str] | None = None) -> None:
     extra = f", config {args.config}" if args.config else ""
     extra += f", set {' '.join(args.sets)}" if args.sets else ""
     print(
-        f"scene {where}, {args.iterations} iterations, seeds {seeds.start}..{seeds.stop - 1}{extra}"
+        f"scene {where}, {args.iterations} iterations"
+        + (f" or {args.seconds} s" if args.seconds is not None else "")
+        + f", seeds {seeds.start}..{seeds.stop - 1}{extra}"
     )
     print(
         f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
@@ -190,7 +197,7 @@ def main(argv: list[str] | None = None) -> None:
         init = (args.scene, city, base)
         with ProcessPoolExecutor(args.processes, initializer=_init, initargs=init) as ex:
             for label, name, config in jobs:
-                work = [(name, config, options, s, args.iterations) for s in seeds]
+                work = [(name, config, options, s, args.iterations, args.seconds) for s in seeds]
                 runs[label] += ex.map(_one, work)
                 if len(cities) == 1:
                     print(_row(label, runs[label]), flush=True)

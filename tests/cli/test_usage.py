@@ -208,3 +208,31 @@ def test_bench_planners_pools_the_runs_of_a_range_of_cities(
     assert "scene random_city 3–5 (3), 30 iterations, seeds 0..1" in out
     rows = [line.split() for line in out.splitlines() if line.startswith("rrt_star")]
     assert len(rows) == 1 and rows[0][1].endswith("/6")  # 3 cities × 2 seeds in one row
+
+
+@pytest.mark.parametrize(
+    "argv", [["demo"], ["fly"], ["evaluate"], ["experiment", "planners"], ["plan"],
+             ["experiment", "formation", "table8"], ["bench-planners"]],
+)  # fmt: skip
+def test_every_command_that_plans_takes_iterations_and_seconds(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit):
+        main.main([*argv, "--help"])
+    text = capsys.readouterr().out
+    assert "--iterations" in text and "--seconds" in text
+    err = usage_error(main.main, [*argv, "--iterations", "0"], capsys)
+    assert "--iterations: must be ≥ 1, got 0" in err
+
+
+def test_iterations_and_seconds_are_the_plan_budget_after_the_set_items() -> None:
+    import argparse
+
+    from uav_env.cli.common import add_budget_arguments, add_config_arguments, budget_sets
+
+    ap = argparse.ArgumentParser()
+    add_budget_arguments(ap)
+    add_config_arguments(ap)
+    args = ap.parse_args(["--set", "planner.n_max=9", "--iterations", "50", "--seconds", "2"])
+    assert budget_sets(args) == ["planner.n_max=9", "planner.n_max=50", "mission.plan_seconds=2.0"]
+    assert budget_sets(ap.parse_args([])) == []

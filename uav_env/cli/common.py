@@ -32,6 +32,31 @@ def add_config_arguments(ap: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+def add_budget_arguments(ap: argparse.ArgumentParser) -> None:
+    """``--iterations N`` and ``--seconds S``: the global plan's budget, the same wherever a
+    planner runs (shorthands of ``--set planner.n_max=N`` and ``mission.plan_seconds=S``,
+    applied after the ``--set`` items; :func:`budget_sets`)."""
+    ap.add_argument(
+        "--iterations", type=number(int, 1), default=None,
+        help="planner iterations (default planner.n_max)",
+    )  # fmt: skip
+    ap.add_argument(
+        "--seconds", type=number(float, 0, strict=True), default=None,
+        help="planner wall-time cap, s (default: none)",
+    )  # fmt: skip
+
+
+def budget_sets(args: argparse.Namespace) -> list[str]:
+    """The ``--set`` items of the parsed ``args`` followed by those of ``--iterations`` and
+    ``--seconds`` (:func:`add_budget_arguments`)."""
+    sets = list(args.sets)
+    if args.iterations is not None:
+        sets.append(f"planner.n_max={args.iterations}")
+    if args.seconds is not None:
+        sets.append(f"mission.plan_seconds={args.seconds}")
+    return sets
+
+
 def number(
     kind: Callable[[str], float], low: float, *, strict: bool = False
 ) -> Callable[[str], Any]:

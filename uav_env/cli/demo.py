@@ -20,7 +20,14 @@ from pathlib import Path
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
+from uav_env.cli.common import (
+    add_budget_arguments,
+    add_config_arguments,
+    add_policy_argument,
+    budget_sets,
+    number,
+    resolve_config,
+)
 from uav_env.cli.fly import check_scenario, fly_mission, metric_table
 from uav_env.planning.metrics import path_metrics
 from uav_env.scenario.io import get_scene
@@ -39,14 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or scene file")
     add_policy_argument(ap, POLICIES)
     ap.add_argument("--seed", type=number(int, 0), default=0, help="the episode's seed")
-    ap.add_argument(
-        "--iterations", type=number(int, 1), default=None,
-        help="planner iterations (default planner.n_max)",
-    )  # fmt: skip
-    ap.add_argument(
-        "--seconds", type=number(float, 0, strict=True), default=None,
-        help="planner wall-time cap, s (default: none)",
-    )  # fmt: skip
+    add_budget_arguments(ap)
     ap.add_argument(
         "--gif-every", type=number(int, 0), default=10, help="a GIF frame every N steps (0: none)"
     )
@@ -57,13 +57,8 @@ def main(argv: list[str] | None = None) -> int:
         check_scenario(args.scene)
     except ValueError as exc:  # the check names fly's flag
         ap.error(str(exc).replace("--scenario", "--scene", 1))
-    sets = list(args.sets)
-    if args.iterations is not None:
-        sets.append(f"planner.n_max={args.iterations}")
-    if args.seconds is not None:
-        sets.append(f"mission.plan_seconds={args.seconds}")
     try:
-        cfg = resolve_config(args.config, sets)
+        cfg = resolve_config(args.config, budget_sets(args))
         require_extras([cfg.mission.planner])
         scene = get_scene(args.scene)
     except ValueError as exc:

@@ -20,8 +20,10 @@ from pathlib import Path
 from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import (
     ProgressBar,
+    add_budget_arguments,
     add_config_arguments,
     add_policy_argument,
+    budget_sets,
     number,
     resolve_config,
     run_stoppable,
@@ -54,13 +56,14 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     ap.add_argument("--resume", action="store_true", help="fly only the missing episodes")
     ap.add_argument("--out", default="runs/eval", help="output folder")
+    add_budget_arguments(ap)
     add_config_arguments(ap)
     args = ap.parse_args(argv)
     try:
         scenarios = expand_scenarios(args.scenario or ["paper_urban"])
         for s in scenarios:
             check_scenario(s)
-        cfg = resolve_config(args.config, args.sets)
+        cfg = resolve_config(args.config, budget_sets(args))
         require_extras([cfg.mission.planner])
     except ValueError as exc:
         ap.error(str(exc))

@@ -48,7 +48,7 @@ from typing import Any
 from tqdm import tqdm
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import STOPPED, add_config_arguments, sigterm_as_interrupt
+from uav_env.cli.common import STOPPED, add_config_arguments, number, sigterm_as_interrupt
 from uav_env.config import Config, PlannerOptions
 from uav_env.experiments.planning import (
     ABLATION_GROUPS,
@@ -111,6 +111,10 @@ def _parser() -> argparse.ArgumentParser:
         help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0: the field "
         "of its planner_options group (planners only; repeatable), applied after --set",
     )
+    ap.add_argument(
+        "--iterations", type=number(int, 1), default=None,
+        help="iterations per run (default planner.n_max; shorthand of --set planner.n_max=N)",
+    )  # fmt: skip
     ap.add_argument("--seconds", type=float, default=None, help="optional time cap per run, s")
     ap.add_argument(
         "--run-timeout",
@@ -201,7 +205,8 @@ def main(argv: list[str] | None = None) -> int:
         check_output_dir(out)
         run = args.planners if args.kind == "planners" else []  # ablation: DASRRT* only
         require_extras(run)
-        config = resolve_run(args.config, run, sets=args.sets, options=args.option)
+        sets = [*args.sets] + ([f"planner.n_max={args.iterations}"] if args.iterations else [])
+        config = resolve_run(args.config, run, sets=sets, options=args.option)
         scene = check_run(
             args.scene, config.planner, config.world, seeds=args.seeds,
             processes=args.processes, seconds=args.seconds, run_timeout=args.run_timeout,

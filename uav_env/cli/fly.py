@@ -25,7 +25,14 @@ from typing import Any
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import add_config_arguments, add_policy_argument, number, resolve_config
+from uav_env.cli.common import (
+    add_budget_arguments,
+    add_config_arguments,
+    add_policy_argument,
+    budget_sets,
+    number,
+    resolve_config,
+)
 from uav_env.config import Config, save_config
 from uav_env.env import UAVFormationEnv
 from uav_env.experiments.evaluation import EpisodeResult, run_episode
@@ -204,11 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         "--gif-every", type=number(int, 0), default=10, help="a GIF frame every N steps (0: none)"
     )
     ap.add_argument("--out", default="runs/fly", help="output folder")
+    add_budget_arguments(ap)
     add_config_arguments(ap)
     args = ap.parse_args(argv)
     try:
         check_scenario(args.scenario)
-        cfg = resolve_config(args.config, args.sets)
+        cfg = resolve_config(args.config, budget_sets(args))
         require_extras([cfg.mission.planner])
         if args.formation is not None:
             from uav_env.control.formation import formation_offsets

@@ -25,8 +25,10 @@ from pathlib import Path
 from uav_env.cli.checks import HelpFormatter, require_extras
 from uav_env.cli.common import (
     ProgressBar,
+    add_budget_arguments,
     add_config_arguments,
     add_policy_argument,
+    budget_sets,
     number,
     resolve_config,
     run_stoppable,
@@ -60,12 +62,13 @@ def main(argv: list[str] | None = None) -> int:
     )  # fmt: skip
     ap.add_argument("--resume", action="store_true", help="fly only the missing episodes")
     ap.add_argument("--out", default=None, help="output folder (default runs/<suite>)")
+    add_budget_arguments(ap)
     add_config_arguments(ap)
     args = ap.parse_args(argv)
     try:
         seeds = parse_random_city(f"random_city:{args.cities}")
         assert seeds is not None
-        cfg = resolve_config(args.config, args.sets)
+        cfg = resolve_config(args.config, budget_sets(args))
         require_extras([cfg.mission.planner])
     except ValueError as exc:
         ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
