@@ -8,6 +8,7 @@ Target (issue 4): ≥ 4,000 steps/s at N = 5 including the PyBullet perception q
 cost per step no worse than linear in N up to 20.
 
     python scripts/bench_env.py [--scene paper_urban] [--sizes 3 5 9 20] [--steps 2000]
+        [--iterations 7000] [--seconds S] [--config run.yaml] [--set GROUP.FIELD=VALUE ...]
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter
+from uav_env.cli.common import add_config_arguments, number, resolve_config
 
 
 def _time_steps(env: Any, actions: list[dict[str, np.ndarray]], seed: int) -> float:
@@ -54,10 +56,10 @@ def _median_rate(env: Any, steps: int, repeats: int, low: float, high: float) ->
     return statistics.median(rates)
 
 
-def _ours(scene: Any, n: int, path: np.ndarray, max_cycles: int) -> Any:
+def _ours(scene: Any, n: int, path: np.ndarray, max_cycles: int, config: Any) -> Any:
     from uav_env.env import UAVFormationEnv
 
-    return UAVFormationEnv(scene, n, path=path, max_cycles=max_cycles)
+    return UAVFormationEnv(scene, n, path=path, max_cycles=max_cycles, config=config)
 
 
 def _mpe(n: int, max_cycles: int) -> Any:
@@ -66,9 +68,11 @@ def _mpe(n: int, max_cycles: int) -> Any:
     return simple_spread_v4.parallel_env(N=n, continuous_actions=True, max_cycles=max_cycles)
 
 
-def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray, str]:
-    """The scene's global path from ``planner``, or the straight line if planning fails."""
-    from uav_env.config import MissionConfig, PlannerConfig
+def _global_path(
+    scene: Any, planner: str, iterations: int, seconds: float | None, config: Any
+) -> tuple[np.ndarray, str]:
+    """The scene's global path from ``planner`` (``config.planner``'s parameters), or the
+    straight line if planning fails."""
     from uav_env.guidance.mission import plan_global_path
     from uav_env.planning import Budget
     from uav_env.sim.world import World
@@ -76,9 +80,9 @@ def _global_path(scene: Any, planner: str, iterations: int) -> tuple[np.ndarray,
     world = World(scene)
     try:
         path, _ = plan_global_path(
-            world, planner=planner, planner_config=PlannerConfig(),
-            budget=Budget(iterations=iterations), seed=0,
-            attempts=MissionConfig().plan_attempts,
+            world, planner=planner, planner_config=config.planner,
+            budget=Budget(iterations=iterations, seconds=seconds), seed=0,
+            attempts=config.mission.plan_attempts,
         )  # fmt: skip
         return path, f"{planner} ({len(path)} waypoints)"
     except (RuntimeError, ValueError, ImportError) as exc:
@@ -96,12 +100,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="runs per size; median reported")
     ap.add_argument("--max-cycles", type=int, default=500, help="episode length")
     ap.add_argument("--planner", default="dasrrt_star", help="planner of the global path")
-    ap.add_argument("--plan-iterations", type=int, default=7000, help="planner iterations")
+    ap.add_argument("--iterations", type=int, default=7000, help="planner iterations")
+    ap.add_argument(
+        "--seconds", type=number(float, 0, strict=True), default=None,
+        help="planner wall-time cap, s (default: none)",
+    )  # fmt: skip
     ap.add_argument("--no-mpe", action="store_true", help="skip the MPE2 comparison")
+    add_config_arguments(ap)
     args = ap.parse_args(argv)
     for flag, value in (
         ("--steps", args.steps), ("--repeats", args.repeats), ("--max-cycles", args.max_cycles),
-        ("--plan-iterations", args.plan_iterations), *(("--sizes", n) for n in args.sizes),
+        ("--iterations", args.iterations), *(("--sizes", n) for n in args.sizes),
     ):  # fmt: skip
         if value < 1:
             ap.error(f"{flag}: must be ≥ 1, got {value}")
@@ -110,9 +119,10 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         scene = get_scene(args.scene)
+        cfg = resolve_config(args.config, args.sets)
     except ValueError as exc:
         ap.error(str(exc))
-    path, path_note = _global_path(scene, args.planner, args.plan_iterations)
+    path, path_note = _global_path(scene, args.planner, args.iterations, args.seconds, cfg)
     have_mpe = not args.no_mpe
     if have_mpe:
         try:
@@ -129,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     print(head)
     print("-" * len(head))
     for n in args.sizes:
-        env = _ours(scene, n, path, args.max_cycles)
+        env = _ours(scene, n, path, args.max_cycles, cfg)
         ours = _median_rate(env, args.steps, args.repeats, -1.0, 1.0)
         env.close()
         row = f"{n:>3} | {ours:>12.0f} | {1e6 / ours:>8.1f} | {1e6 / ours / n:>9.1f}"

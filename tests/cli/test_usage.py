@@ -51,6 +51,8 @@ def test_demo_usage_errors_name_the_flag(
         (["--repeats", "0"], "--repeats: must be ≥ 1, got 0"),
         (["--sizes", "3", "0"], "--sizes: must be ≥ 1, got 0"),
         (["--scene", "nope"], "unknown scene 'nope'"),
+        (["--iterations", "0"], "--iterations: must be ≥ 1, got 0"),
+        (["--set", "env.nope=1"], "nope"),
     ],
 )
 def test_bench_env_usage_errors_name_the_flag(
@@ -212,7 +214,7 @@ def test_bench_planners_pools_the_runs_of_a_range_of_cities(
 
 @pytest.mark.parametrize(
     "argv", [["demo"], ["fly"], ["evaluate"], ["experiment", "planners"], ["plan"],
-             ["experiment", "formation", "table8"], ["bench-planners"]],
+             ["experiment", "formation", "table8"], ["bench-planners"], ["bench-env"]],
 )  # fmt: skip
 def test_every_command_that_plans_takes_iterations_and_seconds(
     argv: list[str], capsys: pytest.CaptureFixture[str]
