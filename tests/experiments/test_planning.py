@@ -35,6 +35,7 @@ from uav_env.experiments.records import CSV_COLUMNS, read_runs_csv
 from uav_env.experiments.store import prepare_output_dir, read_manifest
 from uav_env.planning import make_planner
 from uav_env.planning.base import Budget, PlanningProblem
+from uav_env.scenario.scene import Box
 from uav_env.sim.world import World
 
 matplotlib.use("Agg")
@@ -158,6 +159,20 @@ def test_check_run_rejects_what_would_fail_every_run_before_any_starts() -> None
     with pytest.raises(ValueError, match=r"problem\.start: .* is in collision"):
         run_ablation_experiment(SCENE, seeds=1, config=crowded, groups=["A"], processes=2)
     assert check_run(SCENE, SMALL) is SCENE
+
+
+def test_an_experiment_refuses_a_closed_off_goal_before_any_run(tmp_path: Path) -> None:
+    # the tiny scene's wall leaves a 3 m gap at y > 9; a second wall closes it: every run
+    # would spend its budget, so the experiment stops before the first (nothing written)
+    plug = Box(center=(15.0, 10.5, 3.0), size=(1.0, 3.0, 6.0))
+    closed = dataclasses.replace(SCENE, name="closed", static=(*SCENE.static, plug))
+    with pytest.raises(ValueError, match=r"cannot be reached from the start at margin 0\.5 m"):
+        check_run(closed, SMALL)
+    out = tmp_path / "never"
+    with pytest.raises(ValueError, match="cannot be reached"):
+        run_planner_experiment(closed, ["rrt_star"], seeds=2, config=SMALL, processes=0,
+                               out_dir=out)  # fmt: skip
+    assert not out.exists()
 
 
 def test_experiments_use_the_world_settings_and_record_them(tmp_path: Path) -> None:
