@@ -3,6 +3,8 @@ option, every policy with the default gains, and a full paper_urban mission (slo
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
 import pytest
@@ -85,20 +87,37 @@ def test_every_policy_flies_with_the_default_gains(name: str) -> None:
     env.close()
 
 
-@pytest.mark.slow
-def test_paper_urban_mission_on_a_held_out_plan_seed() -> None:
-    """The standard mission of paper §5.2 (Table 8 A) with the default gains, on paper_urban
-    plan seed 5, which the gains were not tuned on (docs/results/controller_tuning.md)."""
+def _paper_urban_summary(policy_name: str) -> dict[str, Any]:
+    """The episode summary of ``policy_name`` flying paper_urban's 5-UAV mission on plan seed
+    5, which the gains were not tuned on (docs/results/controller_tuning.md)."""
     env = urban_formation_v1.parallel_env(
         scenario="paper_urban", num_uavs=5, config={"mission": {"plan_seed": 5}}
     )
-    policy = HierarchicalController.for_env(env)
+    policy = POLICIES[policy_name].for_env(env)
     obs, _ = env.reset(seed=0)
     while env.agents:
         obs, *_ = env.step(policy(obs))
     s = env.episode_summary
     env.close()
     assert s is not None
+    return s
+
+
+@pytest.mark.slow
+def test_paper_urban_mission_on_a_held_out_plan_seed() -> None:
+    """The standard mission of paper §5.2 (Table 8 A) with the default gains."""
+    s = _paper_urban_summary("hierarchical")
     assert s["success"]
     assert s["collisions"] == 0
     assert s["mean_formation_error"] <= 3.0
+
+
+@pytest.mark.slow
+def test_the_traditional_apf_loses_on_table_7s_metrics() -> None:
+    """Paper Table 7: the traditional APF does not reach the target and comes closer to the
+    obstacles than the improved controller (ours by collisions, not by being trapped:
+    docs/results/formation.md)."""
+    improved, traditional = (_paper_urban_summary(n) for n in ("hierarchical", "traditional_apf"))
+    assert improved["target_reached"] and not traditional["target_reached"]
+    assert traditional["min_obstacle_distance"] < improved["min_obstacle_distance"]
+    assert traditional["collisions"] > improved["collisions"] == 0
