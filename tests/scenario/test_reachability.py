@@ -48,10 +48,12 @@ def test_an_empty_map_is_connected_on_the_first_grid() -> None:
 
 @pytest.mark.parametrize("thickness", [4.0, 1.0, 0.2])
 def test_a_wall_across_the_map_is_proved_to_disconnect(thickness: float) -> None:
-    # a thin wall is invisible on a coarse grid: the check refines until it proves it
+    # a wall thinner than the cells escapes the centre clearance test; the corner test (every
+    # corner of a cell within the margin of the wall) proves it on the first, coarse grid
     report = rc.reachability(corridor(wall(thickness)), MARGIN, first_cells=200)
     assert report.status == "disconnected"
-    assert (len(report.resolutions) > 1) == (thickness < 1.0)
+    assert report.resolutions[0] > 1.0 > thickness or thickness >= 1.0
+    assert len(report.resolutions) == 1
     assert report.enclosed in ("start", "goal")
     assert report.blocking_min is not None and report.blocking_max is not None
     assert report.blocking_min[0] <= 10.0 <= report.blocking_max[0]
@@ -154,3 +156,28 @@ def test_planning_refuses_an_unreachable_goal_before_any_planner_runs() -> None:
             seed=0, cache=PathCache(),
         )  # fmt: skip
     assert planner.calls == 1 and len(path) == 3
+
+
+@pytest.mark.parametrize("thickness", [1.5, 2.0])
+def test_a_thin_wall_across_a_large_map_is_proved_to_disconnect(thickness: float) -> None:
+    # 400 m x 400 m x 40 m: the finest grid the cell cap allows has 1.47 m cells, and a
+    # full-height wall under 3 m thick was 'unknown'; the corner test proves any wall whose
+    # band within the margin (thickness + 2 x 0.8 m) holds a whole cell wherever the cell
+    # boundaries fall, i.e. at least two cells wide: 1.34 m and thicker here
+    big = Scene(
+        name="big",
+        bounds_min=(0.0, 0.0, 0.0),
+        bounds_max=(400.0, 400.0, 40.0),
+        start=(5.0, 5.0, 5.0),
+        goal=(395.0, 395.0, 5.0),
+        formation=Formation(((5.0, 5.0, 5.0),), ((0.0, 0.0, 0.0),)),
+        static=(Box(center=(200.0, 200.0, 20.0), size=(thickness, 400.0, 40.0)),),
+    )
+    report = rc.reachability(big, MARGIN)
+    assert report.status == "disconnected"
+    assert report.blocking_min is not None and report.blocking_max is not None
+    assert report.blocking_min[0] <= 200.0 <= report.blocking_max[0]
+    gap = dataclasses.replace(
+        big, static=(Box(center=(200.0, 198.0, 20.0), size=(thickness, 396.0, 40.0)),)
+    )  # a 4 m gap at y = 396–400 (against the map's side: it needs ≥ the margin)
+    assert rc.reachability(gap, MARGIN).status == "connected"

@@ -229,6 +229,49 @@ def clearance_field(
     return field_
 
 
+def cell_cover_field(
+    shapes: Sequence[Shape],
+    origin: FloatArray,
+    shape: tuple[int, int, int],
+    step: FloatArray,
+    cap: float,
+) -> FloatArray:
+    """(nx, ny, nz) per cell (centre ``origin + step * ijk``, edges ``step``): the smallest, over
+    the convex obstacles (boxes and cylinders), of the largest signed distance from the cell's
+    eight corners to that obstacle, capped at ``cap``, m.
+
+    The distance to a convex set is a convex function, so over a box it is largest at a
+    corner: a value below ``m`` proves that every point of the cell lies within ``m`` of one
+    obstacle (a sharper test than the centre's clearance minus the half-diagonal, which a
+    wall thinner than a cell escapes). Meshes, which may be concave, are left out. A cell
+    whose centre is farther than ``cap`` from a shape has a corner as far (the centre is
+    their mean), so each shape is evaluated on the cells of its bounding box grown by
+    ``cap`` only, as in :func:`clearance_field`; the cost is eight times that of one
+    clearance evaluation there.
+    """
+    n = np.asarray(shape, dtype=np.int64)
+    field_ = np.full(shape, cap, dtype=np.float64)
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    corners = 0.5 * signs * step  # (8, 3) offsets of a cell's corners from its centre
+    for s in shapes:
+        if isinstance(s, Mesh):
+            continue
+        box = _aabb(s, None)
+        lo = np.maximum(np.ceil((box[0] - cap - origin) / step - 1e-9), 0).astype(int)
+        hi = np.minimum(np.floor((box[1] + cap - origin) / step + 1e-9), n - 1).astype(int)
+        if np.any(hi < lo):
+            continue
+        axes = [origin[k] + step[k] * np.arange(lo[k], hi[k] + 1) for k in range(3)]
+        xx, yy, zz = np.meshgrid(*axes, indexing="ij")
+        pts = np.stack([xx, yy, zz], axis=-1).reshape(-1, 3)
+        d = np.full(len(pts), -np.inf)
+        for c in corners:
+            np.maximum(d, _signed_distance(s, pts + c, None), out=d)
+        block = field_[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1]
+        np.minimum(block, d.reshape(xx.shape), out=block)
+    return field_
+
+
 def occupancy_grid(
     scene: Scene,
     resolution: float,

@@ -13,7 +13,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from uav_env.scenario.occupancy import clearance_field
+from uav_env.scenario.occupancy import cell_cover_field, clearance_field
 from uav_env.scenario.scene import Scene
 
 FloatArray = npt.NDArray[np.float64]
@@ -133,7 +133,10 @@ def reachability(
     point with clearance ≥ ``margin`` (*blocked*) and one with ``c ≥ margin + r`` holds only
     such points (*clear*). A path keeping the margin crosses cells that are not blocked, each
     touching the next (26-neighbours): if no chain of non-blocked cells joins the start's
-    cell to the goal's, **no path exists** (``disconnected``). If a chain of clear
+    cell to the goal's, **no path exists** (``disconnected``). Before a grid is refined, a
+    cell all of whose corners lie within ``margin`` of one box or cylinder is blocked too
+    (the distance to a convex obstacle is convex: :func:`~uav_env.scenario.occupancy.
+    cell_cover_field`), which proves walls thinner than the cells. If a chain of clear
     face-neighbours joins them, the polyline through their centres keeps the margin
     (``connected``). Otherwise the edge is halved and the check repeated, until a grid would
     exceed ``max_cells`` cells or its edge would go below ``finest`` (then ``unknown``).
@@ -200,6 +203,13 @@ def reachability(
                 return Reachability(
                     "connected", margin, tried[-1], tuple(tried), time.perf_counter() - t0
                 )
+        # undecided: before halving, the sharper test that a cell lies within the margin of
+        # one convex obstacle everywhere (a wall thinner than the cells, which the centre's
+        # clearance misses)
+        passable &= cell_cover_field(shapes, origin, n, step, margin) >= margin - _ROUNDING
+        labels, _ = ndimage.label(passable, structure=cube)
+        if labels[a] == 0 or labels[b] == 0 or labels[a] != labels[b]:
+            return _disconnected(scene, margin, tried, t0, origin, step, labels, passable, a, b)
         h = float(step.max()) / 2.0
         cells = float(np.prod(np.ceil(scene.extent / h - 1e-9)))
         if h < finest or cells > max_cells:
@@ -208,6 +218,9 @@ def reachability(
             )
 
 
+#: distances this close below the margin are not taken as proof that a cell is blocked
+#: (a corridor of exactly the margin stays undecided rather than closed by a rounding error)
+_ROUNDING = 1e-9
 _CUBE = ndimage.generate_binary_structure(3, 3)
 _WALL_STEPS = 64  # how far (in cells) the two fronts of _thinnest_wall grow at most
 
