@@ -12,7 +12,8 @@ cities 1000–1029)::
 
     python scripts/tune_controller.py [--candidates first_gains final ...] [--processes 2]
 
-``--shapes`` compares the 7- and 9-UAV shapes (V and wedge) on paper_urban plan seeds 0–4.
+``--shapes`` compares the 7- and 9-UAV shapes (V and wedge) with the ``final`` gains on
+paper_urban plan seeds 0–4.
 The results on seeds the tuning did not use come from the formation experiments
 (``uav-formation experiment formation table7|table8|generalisation``,
 docs/results/formation.md).
@@ -156,6 +157,11 @@ def _mean(xs: Sequence[float]) -> float:
     return statistics.fmean(xs) if xs else math.nan
 
 
+def _f(x: float, digits: int) -> str:
+    """``x`` to ``digits`` decimals, or ``–`` when there is none (e.g. no successful flight)."""
+    return f"{x:.{digits}f}" if math.isfinite(x) else "–"
+
+
 def _row(rows: Sequence[dict[str, Any]]) -> dict[str, str]:
     """Aggregate figures of some flights (means over the flights; time over the successes)."""
     ok = [r for r in rows if r["success"]]
@@ -163,15 +169,15 @@ def _row(rows: Sequence[dict[str, Any]]) -> dict[str, str]:
         "success": f"{len(ok)}/{len(rows)}",
         "collisions": str(sum(r["collisions"] for r in rows)),
         "trapped": str(sum(r["trapped"] for r in rows)),
-        "mean err (m)": f"{_mean([r['mean_formation_error'] for r in rows]):.2f}",
+        "mean err (m)": _f(_mean([r["mean_formation_error"] for r in rows]), 2),
         "worst err (m)": f"{max(r['mean_formation_error'] for r in rows):.2f}",
-        "time (s)": f"{_mean([r['flight_time'] for r in ok]):.0f}",
+        "time (s)": _f(_mean([r["flight_time"] for r in ok]), 0),
         "min obs (m)": f"{min(r['min_obstacle_distance'] for r in rows):.2f}",
         "min UAV (m)": f"{min(r['min_uav_distance'] for r in rows):.2f}",
-        "switches": f"{_mean([r['mode_switches'] for r in rows]):.0f}",
-        "recovery (s)": f"{_mean([r['recovery_time'] for r in rows]):.1f}",
-        "max osc (m)": f"{_mean([r['max_oscillation'] for r in rows]):.3f}",
-        "waiting (s)": f"{_mean([r['waiting'] for r in rows]):.1f}",
+        "switches": _f(_mean([r["mode_switches"] for r in rows]), 0),
+        "recovery (s)": _f(_mean([r["recovery_time"] for r in rows]), 1),
+        "max osc (m)": _f(_mean([r["max_oscillation"] for r in rows]), 3),
+        "waiting (s)": _f(_mean([r["waiting"] for r in rows]), 1),
     }
 
 
@@ -234,7 +240,7 @@ def tuning(args: argparse.Namespace) -> None:
 
 def shapes(args: argparse.Namespace) -> None:
     flights = [
-        Flight(f"{n} UAVs {shape}", {}, plan_seed=s, num_uavs=n, formation=shape,
+        Flight(f"{n} UAVs {shape}", FINAL, plan_seed=s, num_uavs=n, formation=shape,
                cache_dir=args.cache_dir)
         for n in (7, 9)
         for shape in ("v", "wedge")
