@@ -153,6 +153,24 @@ def _check_resolution(resolution: float) -> None:
         raise ValueError(f"resolution: must be a finite number > 0, got {resolution!r}")
 
 
+def _nodes_near(
+    box: FloatArray, reach: float, origin: FloatArray, step: FloatArray, n: IntArray
+) -> tuple[tuple[slice, slice, slice], FloatArray, tuple[int, ...]] | None:
+    """The lattice nodes ``origin + step * ijk`` (``n`` per axis) inside the (2, 3) box
+    ``box`` grown by ``reach``: ``(window, points, block shape)`` — the index window of the
+    sub-block, its (M, 3) node positions in C order, the sub-block's shape — or ``None`` when
+    no node lies there. The nodes outside are farther than ``reach`` from anything in
+    ``box``, which is why each obstacle is evaluated on its own sub-block only."""
+    lo = np.maximum(np.ceil((box[0] - reach - origin) / step - 1e-9), 0).astype(int)
+    hi = np.minimum(np.floor((box[1] + reach - origin) / step + 1e-9), n - 1).astype(int)
+    if np.any(hi < lo):
+        return None
+    axes = [origin[k] + step[k] * np.arange(lo[k], hi[k] + 1) for k in range(3)]
+    xx, yy, zz = np.meshgrid(*axes, indexing="ij")
+    window = (slice(lo[0], hi[0] + 1), slice(lo[1], hi[1] + 1), slice(lo[2], hi[2] + 1))
+    return window, np.stack([xx, yy, zz], axis=-1).reshape(-1, 3), xx.shape
+
+
 def _rasterise(
     shapes: Sequence[Shape],
     origin: FloatArray,
@@ -177,17 +195,10 @@ def _rasterise(
     occ = np.zeros(shape, dtype=bool)
     for s in shapes:
         tris = mesh_triangles(s) if isinstance(s, Mesh) else None
-        box = _aabb(s, tris)
-        lo = np.maximum(np.ceil((box[0] - margin - origin) / h - 1e-9), 0).astype(int)
-        hi = np.minimum(np.floor((box[1] + margin - origin) / h + 1e-9), n - 1).astype(int)
-        if np.any(hi < lo):
-            continue
-        axes = [origin[k] + h[k] * np.arange(lo[k], hi[k] + 1) for k in range(3)]
-        xx, yy, zz = np.meshgrid(*axes, indexing="ij")
-        pts = np.stack([xx, yy, zz], axis=-1).reshape(-1, 3)
-        hit = (_signed_distance(s, pts, tris) < margin).reshape(xx.shape)
-        block = occ[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1]
-        block |= hit
+        near = _nodes_near(_aabb(s, tris), margin, origin, h, n)
+        if near is not None:
+            window, pts, block = near
+            occ[window] |= (_signed_distance(s, pts, tris) < margin).reshape(block)
     return occ
 
 
@@ -215,17 +226,11 @@ def clearance_field(
     field_ = np.full(shape, cap, dtype=np.float64)
     for s in shapes:
         tris = mesh_triangles(s) if isinstance(s, Mesh) else None
-        box = _aabb(s, tris)
-        lo = np.maximum(np.ceil((box[0] - cap - origin) / step - 1e-9), 0).astype(int)
-        hi = np.minimum(np.floor((box[1] + cap - origin) / step + 1e-9), n - 1).astype(int)
-        if np.any(hi < lo):
-            continue
-        axes = [origin[k] + step[k] * np.arange(lo[k], hi[k] + 1) for k in range(3)]
-        xx, yy, zz = np.meshgrid(*axes, indexing="ij")
-        pts = np.stack([xx, yy, zz], axis=-1).reshape(-1, 3)
-        d = _signed_distance(s, pts, tris).reshape(xx.shape)
-        block = field_[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1]
-        np.minimum(block, d, out=block)
+        near = _nodes_near(_aabb(s, tris), cap, origin, step, n)
+        if near is not None:
+            window, pts, block = near
+            d = _signed_distance(s, pts, tris).reshape(block)
+            np.minimum(field_[window], d, out=field_[window])
     return field_
 
 
@@ -254,21 +259,13 @@ def cell_cover_field(
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     corners = 0.5 * signs * step  # (8, 3) offsets of a cell's corners from its centre
     for s in shapes:
-        if isinstance(s, Mesh):
-            continue
-        box = _aabb(s, None)
-        lo = np.maximum(np.ceil((box[0] - cap - origin) / step - 1e-9), 0).astype(int)
-        hi = np.minimum(np.floor((box[1] + cap - origin) / step + 1e-9), n - 1).astype(int)
-        if np.any(hi < lo):
-            continue
-        axes = [origin[k] + step[k] * np.arange(lo[k], hi[k] + 1) for k in range(3)]
-        xx, yy, zz = np.meshgrid(*axes, indexing="ij")
-        pts = np.stack([xx, yy, zz], axis=-1).reshape(-1, 3)
-        d = np.full(len(pts), -np.inf)
-        for c in corners:
-            np.maximum(d, _signed_distance(s, pts + c, None), out=d)
-        block = field_[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1]
-        np.minimum(block, d.reshape(xx.shape), out=block)
+        near = None if isinstance(s, Mesh) else _nodes_near(_aabb(s, None), cap, origin, step, n)
+        if near is not None:
+            window, pts, block = near
+            d = np.full(len(pts), -np.inf)
+            for c in corners:
+                np.maximum(d, _signed_distance(s, pts + c, None), out=d)
+            np.minimum(field_[window], d.reshape(block), out=field_[window])
     return field_
 
 

@@ -184,7 +184,6 @@ def reachability(
     shapes = list(scene.static)
     tried: list[float] = []
     six = ndimage.generate_binary_structure(3, 1)
-    cube = ndimage.generate_binary_structure(3, 3)
     while True:
         origin, step, n = cell_tiling(scene, h)
         tried.append(float(step.max()))
@@ -193,8 +192,8 @@ def reachability(
         a = _cell_of(scene, step, n, ends["start"])
         b = _cell_of(scene, step, n, ends["goal"])
         passable = c >= margin - r
-        labels, _ = ndimage.label(passable, structure=cube)
-        if labels[a] == 0 or labels[b] == 0 or labels[a] != labels[b]:
+        labels = _apart(passable, a, b)
+        if labels is not None:
             return _disconnected(scene, margin, tried, t0, origin, step, labels, passable, a, b)
         clear = c >= margin + r
         if clear[a] and clear[b]:
@@ -207,8 +206,8 @@ def reachability(
         # one convex obstacle everywhere (a wall thinner than the cells, which the centre's
         # clearance misses)
         passable &= cell_cover_field(shapes, origin, n, step, margin) >= margin - _ROUNDING
-        labels, _ = ndimage.label(passable, structure=cube)
-        if labels[a] == 0 or labels[b] == 0 or labels[a] != labels[b]:
+        labels = _apart(passable, a, b)
+        if labels is not None:
             return _disconnected(scene, margin, tried, t0, origin, step, labels, passable, a, b)
         h = float(step.max()) / 2.0
         cells = float(np.prod(np.ceil(scene.extent / h - 1e-9)))
@@ -216,6 +215,13 @@ def reachability(
             return Reachability(
                 "unknown", margin, tried[-1], tuple(tried), time.perf_counter() - t0
             )
+
+
+def _apart(passable: BoolArray, a: tuple[int, ...], b: tuple[int, ...]) -> IntArray | None:
+    """The 26-connected components of ``passable`` when the cells ``a`` and ``b`` are not in
+    the same one (either may be blocked), else ``None``."""
+    labels, _ = ndimage.label(passable, structure=_CUBE)
+    return labels if labels[a] == 0 or labels[b] == 0 or labels[a] != labels[b] else None
 
 
 #: distances this close below the margin are not taken as proof that a cell is blocked
