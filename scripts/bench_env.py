@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter
-from uav_env.cli.common import add_config_arguments, number, resolve_config
+from uav_env.cli.common import add_budget_arguments, add_config_arguments, resolve_config
 
 
 def _time_steps(env: Any, actions: list[dict[str, np.ndarray]], seed: int) -> float:
@@ -100,17 +100,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=5, help="runs per size; median reported")
     ap.add_argument("--max-cycles", type=int, default=500, help="episode length")
     ap.add_argument("--planner", default="dasrrt_star", help="planner of the global path")
-    ap.add_argument("--iterations", type=int, default=7000, help="planner iterations")
-    ap.add_argument(
-        "--seconds", type=number(float, 0, strict=True), default=None,
-        help="planner wall-time cap, s (default: none)",
-    )  # fmt: skip
+    add_budget_arguments(ap, iterations=7000)
     ap.add_argument("--no-mpe", action="store_true", help="skip the MPE2 comparison")
     add_config_arguments(ap)
     args = ap.parse_args(argv)
     for flag, value in (
         ("--steps", args.steps), ("--repeats", args.repeats), ("--max-cycles", args.max_cycles),
-        ("--iterations", args.iterations), *(("--sizes", n) for n in args.sizes),
+        *(("--sizes", n) for n in args.sizes),
     ):  # fmt: skip
         if value < 1:
             ap.error(f"{flag}: must be ≥ 1, got {value}")

@@ -34,7 +34,12 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import add_config_arguments, number, resolve_config, seed_range
+from uav_env.cli.common import (
+    add_budget_arguments,
+    add_config_arguments,
+    resolve_config,
+    seed_range,
+)
 from uav_env.config import PlannerConfig, PlannerOptions, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
 from uav_env.planning.metrics import max_turning_angle_deg, resample_path
@@ -131,11 +136,7 @@ def main(argv: list[str] | None = None) -> None:
     where_.add_argument(
         "--cities", type=seed_range, default=None, help="every random_city of A-B (or 0 … N-1)"
     )
-    ap.add_argument("--iterations", type=int, default=7000, help="iteration budget per run")
-    ap.add_argument(
-        "--seconds", type=number(float, 0, strict=True), default=None,
-        help="wall-time cap per run, s (default: none)",
-    )  # fmt: skip
+    add_budget_arguments(ap, iterations=7000)
     ap.add_argument("--seeds", type=int, default=5, help="runs per planner")
     ap.add_argument("--seed-start", type=int, default=0, help="first seed")
     ap.add_argument("--processes", type=int, default=1, help="worker processes (≥ 1)")
@@ -151,7 +152,7 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     try:
         for flag, value, low in (
-            ("--iterations", args.iterations, 1), ("--seeds", args.seeds, 1),
+            ("--seeds", args.seeds, 1),
             ("--seed-start", args.seed_start, 0), ("--processes", args.processes, 1),
         ):  # fmt: skip
             if value < low:

@@ -32,18 +32,38 @@ def add_config_arguments(ap: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
-def add_budget_arguments(ap: argparse.ArgumentParser) -> None:
-    """``--iterations N`` and ``--seconds S``: the global plan's budget, the same wherever a
-    planner runs (shorthands of ``--set planner.n_max=N`` and ``mission.plan_seconds=S``,
-    applied after the ``--set`` items; :func:`budget_sets`)."""
+def add_budget_arguments(
+    ap: argparse.ArgumentParser, *, iterations: int | None = None, seconds: bool = True
+) -> None:
+    """``--iterations N`` and ``--seconds S``: a planner's budget, the same wherever a planner
+    runs. For the commands that fly a mission they are shorthands of ``--set
+    planner.n_max=N`` and ``mission.plan_seconds=S``, applied after the ``--set`` items
+    (:func:`budget_sets`); a benchmark gives its own default ``iterations``; ``seconds=False``
+    leaves ``--seconds`` to a command whose time cap means something else."""
     ap.add_argument(
-        "--iterations", type=number(int, 1), default=None,
-        help="planner iterations (default planner.n_max)",
+        "--iterations", type=number(int, 1), default=iterations,
+        help="planner iterations" + (" (default planner.n_max)" if iterations is None else ""),
     )  # fmt: skip
-    ap.add_argument(
-        "--seconds", type=number(float, 0, strict=True), default=None,
-        help="planner wall-time cap, s (default: none)",
-    )  # fmt: skip
+    if seconds:
+        ap.add_argument(
+            "--seconds", type=number(float, 0, strict=True), default=None,
+            help="planner wall-time cap, s (default: none)",
+        )  # fmt: skip
+
+
+def resolve_mission_config(args: argparse.Namespace) -> Config:
+    """The configuration of a command that flies a mission: :func:`resolve_config` of
+    ``--config`` and the ``--set`` items with :func:`budget_sets`, its planner's optional
+    extra checked (:func:`~uav_env.cli.checks.require_extras`).
+
+    Raises:
+        ValueError: a bad file or item, or the planner's extra not installed (named).
+    """
+    from uav_env.cli.checks import require_extras
+
+    cfg = resolve_config(args.config, budget_sets(args))
+    require_extras([cfg.mission.planner])
+    return cfg
 
 
 def budget_sets(args: argparse.Namespace) -> list[str]:

@@ -19,14 +19,13 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, require_extras
+from uav_env.cli.checks import HelpFormatter
 from uav_env.cli.common import (
     add_budget_arguments,
     add_config_arguments,
     add_policy_argument,
-    budget_sets,
     number,
-    resolve_config,
+    resolve_mission_config,
 )
 from uav_env.cli.fly import check_scenario, fly_mission, metric_table
 from uav_env.planning.metrics import path_metrics
@@ -58,8 +57,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # the check names fly's flag
         ap.error(str(exc).replace("--scenario", "--scene", 1))
     try:
-        cfg = resolve_config(args.config, budget_sets(args))
-        require_extras([cfg.mission.planner])
+        cfg = resolve_mission_config(args)
         scene = get_scene(args.scene)
     except ValueError as exc:
         ap.error(str(exc))

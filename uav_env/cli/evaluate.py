@@ -17,15 +17,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.checks import HelpFormatter, require_extras
+from uav_env.cli.checks import HelpFormatter
 from uav_env.cli.common import (
     ProgressBar,
     add_budget_arguments,
     add_config_arguments,
     add_policy_argument,
-    budget_sets,
     number,
-    resolve_config,
+    resolve_mission_config,
     run_stoppable,
 )
 from uav_env.cli.fly import check_scenario
@@ -63,8 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         scenarios = expand_scenarios(args.scenario or ["paper_urban"])
         for s in scenarios:
             check_scenario(s)
-        cfg = resolve_config(args.config, budget_sets(args))
-        require_extras([cfg.mission.planner])
+        cfg = resolve_mission_config(args)
     except ValueError as exc:
         ap.error(str(exc))
     episodes = [

@@ -48,7 +48,12 @@ from typing import Any
 from tqdm import tqdm
 
 from uav_env.cli.checks import HelpFormatter, require_extras
-from uav_env.cli.common import STOPPED, add_config_arguments, number, sigterm_as_interrupt
+from uav_env.cli.common import (
+    STOPPED,
+    add_budget_arguments,
+    add_config_arguments,
+    sigterm_as_interrupt,
+)
 from uav_env.config import Config, PlannerOptions
 from uav_env.experiments.planning import (
     ABLATION_GROUPS,
@@ -111,10 +116,7 @@ def _parser() -> argparse.ArgumentParser:
         help="a comparison planner's own parameter, e.g. rrt_star_apf.k_apf=2.0: the field "
         "of its planner_options group (planners only; repeatable), applied after --set",
     )
-    ap.add_argument(
-        "--iterations", type=number(int, 1), default=None,
-        help="iterations per run (default planner.n_max; shorthand of --set planner.n_max=N)",
-    )  # fmt: skip
+    add_budget_arguments(ap, seconds=False)  # --seconds is the per-run time cap below
     ap.add_argument("--seconds", type=float, default=None, help="optional time cap per run, s")
     ap.add_argument(
         "--run-timeout",

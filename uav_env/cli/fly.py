@@ -24,14 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, require_extras
+from uav_env.cli.checks import HelpFormatter
 from uav_env.cli.common import (
     add_budget_arguments,
     add_config_arguments,
     add_policy_argument,
-    budget_sets,
     number,
-    resolve_config,
+    resolve_mission_config,
 )
 from uav_env.config import Config, save_config
 from uav_env.env import UAVFormationEnv
@@ -216,8 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         check_scenario(args.scenario)
-        cfg = resolve_config(args.config, budget_sets(args))
-        require_extras([cfg.mission.planner])
+        cfg = resolve_mission_config(args)
         if args.formation is not None:
             from uav_env.control.formation import formation_offsets
 

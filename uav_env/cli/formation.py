@@ -22,15 +22,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from uav_env.cli.checks import HelpFormatter, require_extras
+from uav_env.cli.checks import HelpFormatter
 from uav_env.cli.common import (
     ProgressBar,
     add_budget_arguments,
     add_config_arguments,
     add_policy_argument,
-    budget_sets,
     number,
-    resolve_config,
+    resolve_mission_config,
     run_stoppable,
     seed_range,
 )
@@ -68,8 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         seeds = parse_random_city(f"random_city:{args.cities}")
         assert seeds is not None
-        cfg = resolve_config(args.config, budget_sets(args))
-        require_extras([cfg.mission.planner])
+        cfg = resolve_mission_config(args)
     except ValueError as exc:
         ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
     out = Path(args.out or f"runs/{args.suite}")
