@@ -222,16 +222,7 @@ def clearance_field(
     (nodes outside are farther than ``cap`` from it), so the cost follows the obstacles'
     volume, not the map's.
     """
-    n = np.asarray(shape, dtype=np.int64)
-    field_ = np.full(shape, cap, dtype=np.float64)
-    for s in shapes:
-        tris = mesh_triangles(s) if isinstance(s, Mesh) else None
-        near = _nodes_near(_aabb(s, tris), cap, origin, step, n)
-        if near is not None:
-            window, pts, block = near
-            d = _signed_distance(s, pts, tris).reshape(block)
-            np.minimum(field_[window], d, out=field_[window])
-    return field_
+    return _min_distance_field(shapes, origin, shape, step, cap, np.zeros((1, 3)), meshes=True)
 
 
 def cell_cover_field(
@@ -254,18 +245,40 @@ def cell_cover_field(
     ``cap`` only, as in :func:`clearance_field`; the cost is eight times that of one
     clearance evaluation there.
     """
-    n = np.asarray(shape, dtype=np.int64)
-    field_ = np.full(shape, cap, dtype=np.float64)
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     corners = 0.5 * signs * step  # (8, 3) offsets of a cell's corners from its centre
+    return _min_distance_field(shapes, origin, shape, step, cap, corners, meshes=False)
+
+
+def _min_distance_field(
+    shapes: Sequence[Shape],
+    origin: FloatArray,
+    shape: tuple[int, int, int],
+    step: FloatArray,
+    cap: float,
+    offsets: FloatArray,
+    *,
+    meshes: bool,
+) -> FloatArray:
+    """(nx, ny, nz): the smallest over the shapes (meshes only with ``meshes``) of the largest
+    signed distance from the points ``node + offsets`` ((K, 3)) to the shape, capped at
+    ``cap``, m; each shape on the nodes within ``cap`` of its bounding box (:func:`_nodes_near`;
+    offsets shorter than the distance to a node outside do not reach it either, for the
+    corners of :func:`cell_cover_field` because the node is their mean)."""
+    n = np.asarray(shape, dtype=np.int64)
+    field_ = np.full(shape, cap, dtype=np.float64)
     for s in shapes:
-        near = None if isinstance(s, Mesh) else _nodes_near(_aabb(s, None), cap, origin, step, n)
-        if near is not None:
-            window, pts, block = near
-            d = np.full(len(pts), -np.inf)
-            for c in corners:
-                np.maximum(d, _signed_distance(s, pts + c, None), out=d)
-            np.minimum(field_[window], d.reshape(block), out=field_[window])
+        if isinstance(s, Mesh) and not meshes:
+            continue
+        tris = mesh_triangles(s) if isinstance(s, Mesh) else None
+        near = _nodes_near(_aabb(s, tris), cap, origin, step, n)
+        if near is None:
+            continue
+        window, pts, block = near
+        d = _signed_distance(s, pts + offsets[0], tris)
+        for off in offsets[1:]:
+            np.maximum(d, _signed_distance(s, pts + off, tris), out=d)
+        np.minimum(field_[window], d.reshape(block), out=field_[window])
     return field_
 
 
