@@ -22,17 +22,25 @@ from uav_env.sim.world import World
 MARGIN = 0.8
 
 
-def corridor(*static: Box) -> Scene:
-    """A 20 m x 6 m x 4 m corridor from x = 1 to x = 19 along its middle."""
+def box_map(
+    name: str, top: tuple[float, float, float], start: tuple[float, float, float],
+    goal: tuple[float, float, float], *static: Box,
+) -> Scene:  # fmt: skip
+    """A map box from the origin to ``top`` with one UAV flying ``start`` → ``goal``."""
     return Scene(
-        name="corridor",
+        name=name,
         bounds_min=(0.0, 0.0, 0.0),
-        bounds_max=(20.0, 6.0, 4.0),
-        start=(1.0, 3.0, 2.0),
-        goal=(19.0, 3.0, 2.0),
-        formation=Formation(((1.0, 3.0, 2.0),), ((0.0, 0.0, 0.0),)),
+        bounds_max=top,
+        start=start,
+        goal=goal,
+        formation=Formation((start,), ((0.0, 0.0, 0.0),)),
         static=static,
     )
+
+
+def corridor(*static: Box) -> Scene:
+    """A 20 m x 6 m x 4 m corridor from x = 1 to x = 19 along its middle."""
+    return box_map("corridor", (20.0, 6.0, 4.0), (1.0, 3.0, 2.0), (19.0, 3.0, 2.0), *static)
 
 
 def wall(thickness: float, gap: float = 0.0) -> Box:
@@ -164,15 +172,8 @@ def test_a_thin_wall_across_a_large_map_is_proved_to_disconnect(thickness: float
     # full-height wall under 3 m thick was 'unknown'; the corner test proves any wall whose
     # band within the margin (thickness + 2 x 0.8 m) holds a whole cell wherever the cell
     # boundaries fall, i.e. at least two cells wide: 1.34 m and thicker here
-    big = Scene(
-        name="big",
-        bounds_min=(0.0, 0.0, 0.0),
-        bounds_max=(400.0, 400.0, 40.0),
-        start=(5.0, 5.0, 5.0),
-        goal=(395.0, 395.0, 5.0),
-        formation=Formation(((5.0, 5.0, 5.0),), ((0.0, 0.0, 0.0),)),
-        static=(Box(center=(200.0, 200.0, 20.0), size=(thickness, 400.0, 40.0)),),
-    )
+    wall_ = Box(center=(200.0, 200.0, 20.0), size=(thickness, 400.0, 40.0))
+    big = box_map("big", (400.0, 400.0, 40.0), (5.0, 5.0, 5.0), (395.0, 395.0, 5.0), wall_)
     report = rc.reachability(big, MARGIN)
     assert report.status == "disconnected"
     assert report.blocking_min is not None and report.blocking_max is not None
