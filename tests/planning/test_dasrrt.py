@@ -25,7 +25,7 @@ from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.smoothing import prune_path
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.scene import Box, Scene
-from uav_env.sim.world import World
+from uav_env.sim.world import SegmentStatus, World
 
 OFF = {"module_b": False, "module_c": False, "module_d": False, "module_e": False}
 SEEDS = range(4)
@@ -305,6 +305,10 @@ class CountingWorld:
     def segment_free(self, a: np.ndarray, b: np.ndarray, margin: float) -> bool:
         self.edges.append((tuple(np.asarray(a).tolist()), tuple(np.asarray(b).tolist())))
         return self.world.segment_free(a, b, margin)
+
+    def segment_status(self, a: np.ndarray, b: np.ndarray, margin: float) -> SegmentStatus:
+        self.edges.append((tuple(np.asarray(a).tolist()), tuple(np.asarray(b).tolist())))
+        return self.world.segment_status(a, b, margin)
 
     def segments_free(self, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
         for x, y in zip(a, b, strict=True):

@@ -23,7 +23,7 @@ from uav_env.sim.geometry import (
     cylinder_signed_distance,
     primitive_signed_distance,
 )
-from uav_env.sim.world import World
+from uav_env.sim.world import SegmentStatus, World
 
 # PyBullet's narrowphase answers within a millimetre of the analytic distance here.
 TOL = 2e-3
@@ -149,6 +149,55 @@ def test_segment_through_thin_wall_and_long_segments() -> None:
     assert w.segment_free([5.0, 5.0, 5.0], [5.0, 5.0, 5.0], 0.8)
     assert not w.segment_free([9.5, 5.0, 5.0], [9.5, 5.0, 5.0], 0.8)
     w.close()
+
+
+def test_segment_status_is_segment_free_of_the_segment_and_of_its_end(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``segment_status`` answers what ``segment_free(a, b)`` and ``segment_free(b, b)``
+    answer, for boxes (yawed), cylinders and a mesh, and the hand cases by name."""
+    obj = _unit_cube_obj(tmp_path)
+    worlds = [
+        World(
+            _tiny_scene(
+                static=(
+                    Box((6.0, 14.0, 10.0), (4.0, 3.0, 6.0), 0.6),
+                    Cylinder((14.0, 6.0, 10.0), 1.5, 8.0),
+                )
+            )
+        ),
+        World(_tiny_scene(static=(Mesh(obj, (4.0, 4.0, 4.0), (8.0, 8.0, 8.0)),))),
+    ]
+    rng = np.random.default_rng(5)
+    a = rng.uniform(2.0, 18.0, (800, 3))
+    d = rng.normal(size=(800, 3))
+    b = a + rng.uniform(0.0, 4.0, (800, 1)) * d / np.linalg.norm(d, axis=1)[:, None]
+    for w in worlds:
+        got = [w.segment_status(a[i], b[i], 0.8) for i in range(len(a))]
+        want = [
+            SegmentStatus.FREE
+            if w.segment_free(a[i], b[i], 0.8)
+            else SegmentStatus.END_BLOCKED
+            if not w.segment_free(b[i], b[i], 0.8)
+            else SegmentStatus.GRAZES
+            for i in range(len(a))
+        ]
+        assert got == want
+        assert {SegmentStatus.FREE, SegmentStatus.END_BLOCKED, SegmentStatus.GRAZES} <= set(got)
+    wall = World(_tiny_scene(static=(Box((10.0, 10.0, 10.0), (0.2, 20.0, 20.0)),)))
+    status = wall.segment_status
+    assert status([5.0, 10.0, 10.0], [8.0, 10.0, 10.0], 0.8) == SegmentStatus.FREE
+    assert status([5.0, 10.0, 10.0], [9.5, 10.0, 10.0], 0.8) == SegmentStatus.END_BLOCKED
+    assert status([5.0, 10.0, 10.0], [15.0, 10.0, 10.0], 0.8) == SegmentStatus.GRAZES
+    assert status([9.5, 10.0, 10.0], [5.0, 10.0, 10.0], 0.8) == SegmentStatus.GRAZES  # a in it
+    with pytest.raises(ValueError, match=r"^b: not finite"):
+        status([5.0, 10.0, 10.0], [math.nan, 10.0, 10.0], 0.8)
+    with pytest.raises(ValueError, match=r"^a: expected 3 numbers"):
+        status([5.0, 10.0], [8.0, 10.0, 10.0], 0.8)
+    with pytest.raises(ValueError, match=r"^margin: must be ≥ 0"):
+        status([5.0, 10.0, 10.0], [8.0, 10.0, 10.0], -0.1)
+    empty = World(_tiny_scene())
+    assert empty.segment_status([1.0, 1.0, 1.0], [2.0, 2.0, 2.0], 0.8) == SegmentStatus.FREE
+    for x in (*worlds, wall, empty):
+        x.close()
 
 
 def test_ray_cast_hits_boxes() -> None:

@@ -52,6 +52,7 @@ import numpy.typing as npt
 from uav_env.planning.rrt_star import RRTStar
 from uav_env.planning.sampling import sample_box, sample_hybrid_guided
 from uav_env.planning.smoothing import prune_path, smooth_path
+from uav_env.sim.world import SegmentStatus
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -104,6 +105,9 @@ class DASRRTStar(RRTStar):
         """Start and goal as plain floats for the per-iteration Φ test (module D)."""
         self._start_xyz = self.start.tolist()
         self._goal_xyz = self.goal.tolist()
+        # whether the end of the extension that extension_free found blocked is itself within
+        # δ_safe (None: no such check pending); retry_steer reads and clears it
+        self._end_blocked: bool | None = None
 
     # ------------------------------------------------------------------------ module B
 
@@ -157,6 +161,19 @@ class DASRRTStar(RRTStar):
             return cfg.delta_max
         return self.adaptive_step_size(i_near)
 
+    def extension_free(self, q_near: FloatArray, q_new: FloatArray) -> bool:
+        """The extension check; in module C's ``"graze"`` mode it also records whether
+        ``q_new`` itself is within δ_safe of an obstacle (:meth:`World.segment_status`: one
+        broadphase query for both answers), for :meth:`retry_steer`."""
+        cfg = self.config
+        if not cfg.module_c or cfg.step_mode != "graze":
+            return self.edge_free(q_near, q_new)
+        status = self.world.segment_status(q_near, q_new, self.margin)
+        self._end_blocked = (
+            None if status == SegmentStatus.FREE else (status == SegmentStatus.END_BLOCKED)
+        )
+        return status == SegmentStatus.FREE
+
     def retry_steer(self, i_near: int, q_rand: FloatArray) -> FloatArray | None:
         """Module C, ``"fallback"`` and ``"graze"`` modes: after the full step collided, the
         adaptive step.
@@ -168,6 +185,7 @@ class DASRRTStar(RRTStar):
         a shorter one would only stop in front of it).
         """
         cfg = self.config
+        end_blocked, self._end_blocked = self._end_blocked, None  # the memo serves one retry
         if not cfg.module_c or cfg.step_mode == "paper":
             return None
         # plain floats: this runs after every failed extension (≈ 4000 a plan on paper_urban)
@@ -176,15 +194,13 @@ class DASRRTStar(RRTStar):
         dx, dy, dz = rx - x, ry - y, rz - z
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         if cfg.step_mode == "graze":
-            full = min(dist, cfg.delta_max)
-            if full <= cfg.delta_min:
+            if min(dist, cfg.delta_max) <= cfg.delta_min:
                 return None  # no adaptive step is shorter
-            f = full / dist
-            end = (x + dx * f, y + dy * f, z + dz * f)
-            # the zero-length edge at the end point: the point test through the edge check's
-            # analytic certificates (5 µs on paper_urban; World.is_free measures the
-            # distance, 33 µs)
-            if not self.world.segment_free(end, end, self.margin):
+            if end_blocked is None:  # not called right after extension_free: test the end
+                f = min(dist, cfg.delta_max) / dist
+                end = (x + dx * f, y + dy * f, z + dz * f)
+                end_blocked = not self.world.segment_free(end, end, self.margin)
+            if end_blocked:  # the full step's end point is within δ_safe of an obstacle
                 return None
         step = self.adaptive_step_size(i_near)
         if dist <= step or step >= min(dist, cfg.delta_max):

@@ -8,7 +8,7 @@ beside the paper (docs/model.md §2.2, module A)::
         i_near  = nearest(q_rand)
         q_new   = steer(i_near, q_rand)            # step δ = step_size(i_near)
         if not admit(q_new): continue              # module D rejects inefficient nodes
-        if edge i_near → q_new collides:           # checked before any other edge
+        if edge i_near → q_new collides:           # extension_free, before any other edge
             q_new = retry_steer(i_near, q_rand)    # once more, if the planner has a retry
         near    = near_nodes(q_new)                # live nodes within radius()
         parent  = choose_parent(q_new, i_near, near)   # cheapest free parent (else i_near)
@@ -19,8 +19,9 @@ beside the paper (docs/model.md §2.2, module A)::
     path = post_process(extract_path())            # module E; then re-checked collision-free
 
 Subclasses (DASRRT*, Informed RRT*, RRT*-APF, RRT*-PRIME) override the hooks ``prepare``,
-``sample``, ``step_size``, ``steer``, ``retry_steer``, ``admit``, ``admit_connected``,
-``radius``, ``cost_bound``, ``on_best_improved``, ``select_goal_link`` and ``post_process``.
+``sample``, ``step_size``, ``steer``, ``extension_free``, ``retry_steer``, ``admit``,
+``admit_connected``, ``radius``, ``cost_bound``, ``on_best_improved``, ``select_goal_link``
+and ``post_process``.
 
 Goal connection (``PlannerConfig.goal_connect_radius`` and ``goal_bias``): the paper's rule
 links a node within ``ε_goal`` of the goal by a free edge. On its own this leaves runs whose
@@ -215,7 +216,7 @@ class RRTStar(Planner):
         # The edge from the nearest node first: in cluttered scenes most extensions fail
         # here, and then neither the near search nor any other edge is worth doing.
         q_near = tree.position(i_near)
-        if not self.edge_free(q_near, q_new):
+        if not self.extension_free(q_near, q_new):
             q_new = self.retry_steer(i_near, q_rand)
             if q_new is None or not self.admit(q_new) or not self.edge_free(q_near, q_new):
                 return
@@ -309,6 +310,14 @@ class RRTStar(Planner):
     def edge_free(self, a: FloatArray, b: FloatArray) -> bool:
         """Whether the single segment ``a → b`` ((3,) each) is free (margin included)."""
         return self.world.segment_free(a, b, self.margin)
+
+    def extension_free(self, q_near: FloatArray, q_new: FloatArray) -> bool:
+        """Whether the extension edge ``q_near → q_new`` is free: :meth:`edge_free`.
+
+        A hook, so that a planner whose :meth:`retry_steer` needs more than a yes or no
+        (DASRRT*'s ``"graze"`` mode: is ``q_new`` itself clear?) gets it from the same check.
+        """
+        return self.edge_free(q_near, q_new)
 
     def edges_free(self, a: FloatArray, b: FloatArray) -> npt.NDArray[np.bool_]:
         """(M,) whether each segment ``a[i] → b[i]`` ((M, 3), broadcastable) is free."""

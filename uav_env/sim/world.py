@@ -21,6 +21,7 @@ vectorised RL wrappers get independent clients; :meth:`close` is idempotent.
 from __future__ import annotations
 
 import contextlib
+import enum
 import math
 import os
 import sys
@@ -56,6 +57,18 @@ IntArray = npt.NDArray[np.int64]
 #: :meth:`World._sweep_hits` without PyBullet; Bullet's closest points are good to < 2 mm
 #: (tests/test_world.py), so both always agree.
 _CERTIFICATE_TOL = 5e-3
+#: :meth:`World._sweep_hits` results: a hit certified at the sweep's end point ``b``, any
+#: other hit (0 = no hit).
+_HIT_AT_END = 1
+_HIT = 2
+
+
+class SegmentStatus(enum.IntEnum):
+    """What :meth:`World.segment_status` finds on a segment ``a → b``."""
+
+    FREE = 0  #: the segment keeps the margin
+    END_BLOCKED = 1  #: the end point ``b`` does not
+    GRAZES = 2  #: ``b`` does, the segment does not (it clips an obstacle on its way)
 
 
 class _Sweep(NamedTuple):
@@ -722,7 +735,7 @@ class World:
         centre = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]
         return _Sweep(shape, centre, _z_to_direction_quaternion(d), a, b, 0.5 * axis)
 
-    def _sweep_hits(self, cid: int, obstacle: int, sweep: _Sweep, margin: float) -> bool:
+    def _sweep_hits(self, cid: int, obstacle: int, sweep: _Sweep, margin: float) -> int:
         """Whether ``obstacle`` comes closer than ``margin`` to the capsule ``sweep``.
 
         Boxes and cylinders are first tried with two exact certificates on their analytic
@@ -730,21 +743,31 @@ class World:
         with φ ≥ half-length + margin clears the whole capsule. Each applies only
         :data:`_CERTIFICATE_TOL` away from the boundary; the rest goes to PyBullet's closest
         points. For a mesh an end point inside it (winding number) is a hit first.
+
+        Returns:
+            0 if the obstacle keeps ``margin``; :data:`_HIT_AT_END` if the end point ``b`` is
+            certified within ``margin`` of it (inside it, for a mesh); :data:`_HIT` for any
+            other hit (``b`` may still be within the margin).
         """
         prim = self._sdf[obstacle]
         if prim is not None:
             limit = margin - _CERTIFICATE_TOL
             phi = primitive_signed_distance
-            if phi(prim, sweep.a) < limit or phi(prim, sweep.b) < limit:
-                return True
+            if phi(prim, sweep.b) < limit:
+                return _HIT_AT_END
+            if phi(prim, sweep.a) < limit:
+                return _HIT
             if phi(prim, sweep.centre) >= sweep.half + margin + _CERTIFICATE_TOL:
-                return False
+                return 0
         else:
             # a mesh is a surface to PyBullet: a segment wholly inside it touches no triangle,
             # so an end point inside (winding number) is a hit of its own
-            ends = np.array([sweep.a, sweep.b])
-            if np.any(np.abs(winding_number(ends, self._mesh_triangles[obstacle])) > 0.5):
-                return True
+            ends = np.array([sweep.b, sweep.a])
+            inside = np.abs(winding_number(ends, self._mesh_triangles[obstacle])) > 0.5
+            if inside[0]:
+                return _HIT_AT_END
+            if inside[1]:
+                return _HIT
         r0 = self.config.probe_radius
         res = p.getClosestPoints(
             bodyA=self._bodies[obstacle],
@@ -755,7 +778,7 @@ class World:
             collisionShapeOrientationB=sweep.orn,
             physicsClientId=cid,
         )
-        return any(r[8] + r0 < margin for r in res)
+        return _HIT if any(r[8] + r0 < margin for r in res) else 0
 
     def segment_free(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> bool:
         """Whether the single segment ``a → b`` ((3,) each, m) keeps a clearance ≥ ``margin``.
@@ -784,6 +807,50 @@ class World:
             return True
         sweep = self._sweep(cid, (ax, ay, az), (bx, by, bz))
         return not any(self._sweep_hits(cid, o, sweep, margin) for o in obstacles)
+
+    def segment_status(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> SegmentStatus:
+        """:meth:`segment_free` that also says, for a blocked segment, whether its end is.
+
+        The answers are those of :meth:`segment_free` ``(a, b)`` and ``(b, b)``, mostly for
+        the price of the first: a blocked segment is most often blocked by the end point's
+        own certificate (φ(b) < margin), which answers both; only a segment blocked
+        elsewhere makes the second call.
+
+        Returns:
+            :attr:`SegmentStatus.FREE` (the segment keeps ``margin``),
+            :attr:`SegmentStatus.END_BLOCKED` (``b`` itself does not), or
+            :attr:`SegmentStatus.GRAZES` (``b`` does, the segment does not).
+
+        Raises:
+            ValueError: as :meth:`segment_free`.
+        """
+        ax, ay, az = _point3(a, "a")
+        bx, by, bz = _point3(b, "b")
+        if not margin >= 0.0:
+            raise ValueError(f"margin: must be ≥ 0, got {margin}")
+        if self.num_obstacles == 0:
+            return SegmentStatus.FREE
+        cid = self._connect()
+        obstacles = self._overlapping(
+            cid,
+            [min(ax, bx) - margin, min(ay, by) - margin, min(az, bz) - margin],
+            [max(ax, bx) + margin, max(ay, by) + margin, max(az, bz) + margin],
+        )
+        if not obstacles:
+            return SegmentStatus.FREE
+        sweep = self._sweep(cid, (ax, ay, az), (bx, by, bz))
+        for o in obstacles:
+            hit = self._sweep_hits(cid, o, sweep, margin)
+            if hit == _HIT_AT_END:
+                return SegmentStatus.END_BLOCKED
+            if hit:
+                break
+        else:
+            return SegmentStatus.FREE
+        end = (bx, by, bz)
+        if not self.segment_free(end, end, margin):
+            return SegmentStatus.END_BLOCKED
+        return SegmentStatus.GRAZES
 
     # --------------------------------------------------------------------------- rays
 
@@ -828,4 +895,4 @@ class World:
         return RayHits(fraction, point, normal, ids)
 
 
-__all__ = ["ObstacleHits", "RayHits", "World"]
+__all__ = ["ObstacleHits", "RayHits", "SegmentStatus", "World"]
