@@ -1,4 +1,4 @@
-"""Benchmark the World queries on a scene: closest obstacles, segment checks, ray batches.
+"""Benchmark the World queries on a scene: closest obstacles, segment checks, rays, clearance.
 
 Prints a table of per-query costs (median over repeats). Targets (issue 2): a closest-obstacle
 query ≤ 30 µs per point within 5 m (batches of 5 points, the formation), a 2 m edge check
@@ -79,6 +79,15 @@ def main(argv: list[str] | None = None) -> None:
     def rays() -> object:
         return world.ray_cast(lidar_o, lidar_e)
 
+    # a path across the map resampled every 0.2 m (DASRRT* module E's point checks)
+    path = np.linspace(np.asarray(scene.start), np.asarray(scene.goal), 800)
+
+    def clearance_path() -> object:
+        return world.clearance(path, radius=0.8)
+
+    def clearance1() -> object:  # DASRRT* module C's d_obs of one node
+        return world.clearance(free[next(it) % len(free)][None, :], radius=6.25)
+
     r = args.repeats
     rows = [
         (
@@ -102,6 +111,13 @@ def main(argv: list[str] | None = None) -> None:
         ),
         ("segments_free, batch of 64 2 m edges", "per edge", _median_us(edges64, 100, 64, r), 20.0),
         ("ray_cast, batch of 320 rays of 5 m", "per ray", _median_us(rays, 50, 320, r), None),
+        ("clearance, 1 point, r = 6.25 m", "per point", _median_us(clearance1, 400, 1, r), None),
+        (
+            "clearance, 800 path points, r = 0.8 m",
+            "per point",
+            _median_us(clearance_path, 20, 800, r),
+            None,
+        ),
     ]
     counts = ", ".join(f"{k}: {v}" for k, v in sorted(scene.counts().items()))
     print(f"scene {scene.name} ({counts}); median of {r} repeats")

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 
 from tests.config.blocking import returns_promptly
-from uav_env.sim.geometry import read_obj_vertices_faces
+from uav_env.sim.geometry import (
+    box_primitive,
+    cylinder_primitive,
+    primitive_signed_distance,
+    primitives_signed_distance,
+    read_obj_vertices_faces,
+)
 
 CUBE = Path(__file__).resolve().parents[1] / "scenario" / "data" / "unit_cube.obj"
 
@@ -102,3 +108,21 @@ def test_a_fifo_is_refused_without_blocking(tmp_path: Path) -> None:
 def test_a_missing_mesh(tmp_path: Path) -> None:
     missing = tmp_path / "nope.obj"
     assert _error(missing) == f"{missing}: cannot read mesh (No such file or directory)"
+
+
+def test_the_batch_primitive_distance_is_the_scalar_one() -> None:
+    rng = np.random.default_rng(8)
+    prims = [
+        box_primitive((1.0, 2.0, 3.0), (4.0, 2.0, 6.0), 0.7),
+        box_primitive((-3.0, 0.0, 1.0), (1.0, 1.0, 1.0)),
+        cylinder_primitive((2.0, -2.0, 0.0), 1.5, 4.0),
+    ]
+    which = [prims[k] for k in rng.integers(0, 3, 600)]
+    pts = np.array([pr[1:4] for pr in which]) + rng.uniform(-3.5, 3.5, (600, 3))
+    want = np.array([primitive_signed_distance(pr, q) for pr, q in zip(which, pts, strict=True)])
+    got = primitives_signed_distance(which, pts)
+    assert (want < 0).sum() > 20 and (want > 0).sum() > 300
+    np.testing.assert_allclose(got, want, rtol=0.0, atol=1e-12)
+    assert primitives_signed_distance([], np.zeros((0, 3))).shape == (0,)
+    with pytest.raises(ValueError, match=r"^points: 2 rows for 1 primitives"):
+        primitives_signed_distance(prims[:1], pts[:2])

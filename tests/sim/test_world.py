@@ -74,6 +74,25 @@ def test_closest_distances_match_analytic(world: World, block_scene: Scene) -> N
     np.testing.assert_allclose(hits.normal[ok], expect, atol=1e-2)
 
 
+def test_clearance_is_the_analytic_distance_capped_at_the_radius(
+    world: World, block_scene: Scene
+) -> None:
+    # boxes and cylinders: exactly the analytic signed distance, inside points included, and
+    # PyBullet's closest points agree with it within its tolerance
+    rng = np.random.default_rng(4)
+    pts = np.concatenate(
+        [rng.uniform([0, 0, 0], [150, 60, 20], (2000, 3)), [s.center for s in block_scene.static]]
+    )
+    ref = analytic_distances(block_scene, pts).min(axis=0)
+    for radius in (0.5, 5.0, math.inf):
+        got = world.clearance(pts, radius=radius)
+        np.testing.assert_allclose(got, np.minimum(ref, radius), rtol=0.0, atol=1e-9)
+    hits = world.closest_obstacles(pts, radius=5.0).distance
+    seen = np.isfinite(hits) & (ref > 0.05)
+    assert seen.sum() > 500
+    np.testing.assert_allclose(world.clearance(pts, 5.0)[seen], hits[seen], atol=TOL)
+
+
 def test_inside_points_have_negative_distance(world: World, block_scene: Scene) -> None:
     centres = np.array([s.center for s in block_scene.static])
     d = world.clearance(centres, radius=5.0)

@@ -110,6 +110,35 @@ def primitive_signed_distance(prim: Primitive, q: Sequence[float]) -> float:
     return math.sqrt(max(er, 0.0) ** 2 + max(ez, 0.0) ** 2) + min(max(er, ez), 0.0)
 
 
+def primitives_signed_distance(prims: Sequence[Primitive], points: npt.ArrayLike) -> FloatArray:
+    """Signed distance from ``points[i]`` to ``prims[i]``, vectorised (negative inside).
+
+    The batch twin of :func:`primitive_signed_distance`, for many (point, primitive) pairs
+    at once (the world's clearance queries).
+
+    Args:
+        prims: P :data:`Primitive` tuples (boxes and cylinders mixed).
+        points: (P, 3) query points, m.
+
+    Returns:
+        (P,) signed distance, m.
+    """
+    q = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    rows = np.array([(*pr, 0.0, 0.0, 0.0)[:9] for pr in prims], dtype=np.float64).reshape(-1, 9)
+    if rows.shape[0] != q.shape[0]:
+        raise ValueError(f"points: {q.shape[0]} rows for {rows.shape[0]} primitives")
+    d = q - rows[:, 1:4]
+    box = rows[:, 0] == 0.0
+    c, s = rows[:, 7], rows[:, 8]
+    ex = np.where(box, np.abs(c * d[:, 0] + s * d[:, 1]), np.hypot(d[:, 0], d[:, 1])) - rows[:, 4]
+    ey = np.where(box, np.abs(c * d[:, 1] - s * d[:, 0]) - rows[:, 5], -np.inf)
+    ez = np.abs(d[:, 2]) - np.where(box, rows[:, 6], rows[:, 5])
+    outside = np.sqrt(
+        np.maximum(ex, 0.0) ** 2 + np.maximum(ey, 0.0) ** 2 + np.maximum(ez, 0.0) ** 2
+    )
+    return np.asarray(outside + np.minimum(np.maximum(np.maximum(ex, ey), ez), 0.0))
+
+
 def box_aabb(center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0) -> FloatArray:
     """(2, 3) axis-aligned bounds [min, max] of a yawed box, m."""
     half = 0.5 * np.asarray(size, dtype=np.float64)

@@ -43,6 +43,7 @@ from uav_env.sim.geometry import (
     cylinder_aabb,
     cylinder_primitive,
     primitive_signed_distance,
+    primitives_signed_distance,
     read_obj_vertices_faces,
     winding_number,
 )
@@ -505,11 +506,15 @@ class World:
                 oi.extend(found)
             return qi, oi
         a = self._aabb
-        overlap = np.all(
-            (lo[:, None, :] <= a[None, :, 1, :]) & (hi[:, None, :] >= a[None, :, 0, :]), axis=2
+        # x first on the whole (M, K) table, then y and z only on the pairs that overlap in x
+        # (a few per query in a city): the full 3-axis table costs ~10x more on 800 queries
+        q_idx, o_idx = np.nonzero(
+            (lo[:, None, 0] <= a[None, :, 1, 0]) & (hi[:, None, 0] >= a[None, :, 0, 0])
         )
-        q_idx, o_idx = np.nonzero(overlap)
-        return q_idx.tolist(), o_idx.tolist()
+        keep = np.all(
+            (lo[q_idx, 1:] <= a[o_idx, 1, 1:]) & (hi[q_idx, 1:] >= a[o_idx, 0, 1:]), axis=1
+        )
+        return q_idx[keep].tolist(), o_idx[keep].tolist()
 
     def _overlapping(self, cid: int, lo: list[float], hi: list[float]) -> list[int]:
         """Obstacles whose AABBs overlap the box ``[lo, hi]`` (PyBullet's broadphase)."""
@@ -618,6 +623,9 @@ class World:
     def clearance(self, points: npt.ArrayLike, radius: float = math.inf) -> FloatArray:
         """Signed distance from each point to the nearest obstacle surface (negative inside).
 
+        Boxes and cylinders give their exact analytic distance (vectorised over every
+        point–obstacle pair the broadphase finds), meshes PyBullet's closest points.
+
         Args:
             points: (M, 3) query points, m.
             radius: look no farther; points with nothing closer get ``radius``.
@@ -626,7 +634,24 @@ class World:
             (M,) clearance, m.
         """
         q = _as_points(points)
-        d = np.minimum(self.closest_obstacles(q, radius).distance, radius)
+        d = np.full(len(q), float(radius))
+        r_box = min(radius, 1e9)
+        qi, oi = self._candidates(q - r_box, q + r_box)
+        cid = self._connect() if qi else -1
+        prim_q: list[int] = []
+        prims: list[Primitive] = []
+        for j, o in zip(qi, oi, strict=True):
+            prim = self._sdf[o]
+            if prim is None:  # a mesh: PyBullet's closest points
+                hit = self._point_distance(cid, o, q[j], radius)
+                if hit is not None and hit[0] < d[j]:
+                    d[j] = hit[0]
+            else:
+                prim_q.append(j)
+                prims.append(prim)
+        if prims:  # boxes and cylinders: their exact analytic distance, all pairs at once
+            idx = np.asarray(prim_q, dtype=np.int64)
+            np.minimum.at(d, idx, primitives_signed_distance(prims, q[idx]))
         if not self._mesh_triangles:
             return d
         deep = (d > 0) & self._inside_meshes(q)  # inside a mesh, farther than radius from it
