@@ -3,8 +3,11 @@
 Each planner runs once per seed (seeds ``S..S+N−1``, iteration budget, each run on one core)
 and the table shows the median over the runs (path length, first-solution time and turning
 angles over the solved runs only). ``turn1m °`` is the maximum turning angle of the path
-resampled every 1 m (docs/model.md §2.8: comparable across planners). Target (issue 3): on
-``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s and RRT* ≤ 2.5 s.
+resampled every 1 m (docs/model.md §2.8: comparable across planners). ``Φ-box %`` is the share
+of the map box inside DASRRT* module D's ellipsoid ``Φ ≤ c_best`` at the tree's final best
+cost (:func:`uav_env.planning.metrics.ellipse_share`): what D can retire is the rest.
+Target (issue 3): on ``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s
+and RRT* ≤ 2.5 s.
 
     python scripts/bench_planners.py [--scene paper_urban] [--iterations 7000] [--seeds 5]
         [--seed-start 0] [--processes 1] [--planners rrt_star dasrrt_star ...]
@@ -42,7 +45,7 @@ from uav_env.cli.common import (
 )
 from uav_env.config import PlannerConfig, PlannerOptions, override
 from uav_env.planning import PLANNERS, Budget, PlanningProblem, make_planner
-from uav_env.planning.metrics import max_turning_angle_deg, resample_path
+from uav_env.planning.metrics import ellipse_share, max_turning_angle_deg, resample_path
 from uav_env.scenario.io import get_scene
 from uav_env.sim.world import World
 
@@ -55,8 +58,8 @@ DEFAULT_PLANNERS = [
 ]
 
 #: one run's numbers: solved, wall s, cpu s, first-solution s, length m, nodes, max turn °,
-#: max turn on the 1 m resampled path °.
-Run = tuple[bool, float, float, float, float, int, float, float]
+#: max turn on the 1 m resampled path °, share of the box inside Φ ≤ the tree's best cost.
+Run = tuple[bool, float, float, float, float, int, float, float, float]
 
 _WORKER: dict[str, object] = {}
 
@@ -110,7 +113,12 @@ def _one(job: tuple[str, PlannerConfig, PlannerOptions, int, int, float | None])
     turn = max_turning_angle_deg(res.path) if res.solved else math.nan
     turn1 = max_turning_angle_deg(resample_path(res.path, 1.0)) if res.solved else math.nan
     first = res.time_first_solution
-    return (res.solved, wall, cpu, first, res.cost, res.num_nodes, turn, turn1)
+    trace = res.best_cost_trace
+    share = math.nan
+    if res.solved and trace.size and math.isfinite(trace[-1]):
+        p = problem
+        share = ellipse_share(p.bounds_min, p.bounds_max, p.start, p.goal, float(trace[-1]))
+    return (res.solved, wall, cpu, first, res.cost, res.num_nodes, turn, turn1, share)
 
 
 def _row(label: str, runs: list[Run]) -> str:
@@ -122,9 +130,11 @@ def _row(label: str, runs: list[Run]) -> str:
     nodes = _median([float(r[5]) for r in runs])
     turn = _median([r[6] for r in ok])
     turn1 = _median([r[7] for r in ok])
+    share = _median([100.0 * r[8] for r in ok if not math.isnan(r[8])])
     return (
         f"{label:<22} {len(ok):>2}/{len(runs):<2} {wall:>7.3f} {cpu:>7.3f} {_cell(first, 7, 3)} "
-        f"{_cell(length, 8, 2)} {nodes:>6.0f} {_cell(turn, 6, 1)} {_cell(turn1, 7, 1)}"
+        f"{_cell(length, 8, 2)} {nodes:>6.0f} {_cell(turn, 6, 1)} {_cell(turn1, 7, 1)} "
+        f"{_cell(share, 6, 1)}"
     )
 
 
@@ -191,7 +201,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(
         f"{'planner':<22} {'ok':>5} {'wall s':>7} {'cpu s':>7} {'first s':>7} "
-        f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7}"
+        f"{'length m':>8} {'nodes':>6} {'turn °':>6} {'turn1m °':>7} {'Φ-box %':>6}"
     )
     runs: dict[str, list[Run]] = {label: [] for label, _, _ in jobs}
     for city in cities:  # one pool per scene: its workers build that scene's World

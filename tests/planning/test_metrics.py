@@ -13,6 +13,7 @@ from uav_env.planning.metrics import (
     PathMetrics,
     check_path,
     dedupe,
+    ellipse_share,
     max_turning_angle_deg,
     mean_curvature,
     menger_curvatures,
@@ -139,3 +140,20 @@ def test_check_path_against_world(wall_world: World) -> None:
     assert not check_path(wall_world, np.zeros((0, 3)), 0.8)
     with pytest.raises(ValueError, match="margin"):
         check_path(wall_world, around, -1.0)
+
+
+def test_ellipse_share_against_the_spheroid_volume() -> None:
+    # foci (±3, 0, 0), c_best = 10: a prolate spheroid with a = 5, b = 4, volume 4/3 π a b²
+    # = 335.1 m³, wholly inside the 12 × 10 × 10 m box (1200 m³): share 0.2793
+    lo, hi = np.array([-6.0, -5.0, -5.0]), np.array([6.0, 5.0, 5.0])
+    start, goal = np.array([-3.0, 0.0, 0.0]), np.array([3.0, 0.0, 0.0])
+    share = ellipse_share(lo, hi, start, goal, 10.0, samples=200_000)
+    assert share == pytest.approx(4.0 / 3.0 * np.pi * 5 * 16 / 1200.0, abs=0.005)
+    assert ellipse_share(lo, hi, start, goal, 10.0) == ellipse_share(lo, hi, start, goal, 10.0)
+    assert ellipse_share(lo, hi, start, goal, 6.0) == 0.0  # c_best = c_min: a segment
+    assert ellipse_share(lo, hi, start, goal, 100.0) == 1.0
+    assert ellipse_share(lo, hi, start, goal, np.inf) == 1.0
+    with pytest.raises(ValueError, match=r"samples must be ≥ 1, got 0"):
+        ellipse_share(lo, hi, start, goal, 10.0, samples=0)
+    with pytest.raises(ValueError, match=r"c_best is NaN"):
+        ellipse_share(lo, hi, start, goal, np.nan)

@@ -285,3 +285,48 @@ __all__ = [
     "resample_path",
     "turning_angles_deg",
 ]
+
+
+def ellipse_share(
+    lo: npt.ArrayLike,
+    hi: npt.ArrayLike,
+    start: npt.ArrayLike,
+    goal: npt.ArrayLike,
+    c_best: float,
+    samples: int = 20000,
+    seed: int = 0,
+) -> float:
+    """Share of the map box inside DASRRT* module D's ellipsoid ``Φ(q) ≤ c_best``.
+
+    ``Φ(q) = ‖q − q_start‖ + ‖q − q_goal‖`` (docs/model.md §2.5): the region module D keeps
+    once a path of cost ``c_best`` exists; what it can retire is the rest of the box. A
+    Monte Carlo estimate on ``samples`` uniform points of its own generator (``seed``), so
+    the same arguments give the same share (standard error ≤ 0.5 / √samples).
+
+    Args:
+        lo: (3,) lower corner of the map box, m.
+        hi: (3,) upper corner, m.
+        start: (3,) ``q_start``, m.
+        goal: (3,) ``q_goal``, m.
+        c_best: best path cost, m (``inf``: the whole box).
+        samples: Monte Carlo points (≥ 1).
+        seed: their generator's seed.
+
+    Returns:
+        The share in [0, 1].
+
+    Raises:
+        ValueError: ``samples`` < 1 or ``c_best`` NaN.
+    """
+    if samples < 1:
+        raise ValueError(f"ellipse share: samples must be ≥ 1, got {samples}")
+    if np.isnan(c_best):
+        raise ValueError("ellipse share: c_best is NaN")
+    if not np.isfinite(c_best):
+        return 1.0
+    lo_, hi_ = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    q = lo_ + (hi_ - lo_) * np.random.default_rng(seed).random((samples, 3))
+    phi = np.linalg.norm(q - np.asarray(start), axis=1) + np.linalg.norm(
+        q - np.asarray(goal), axis=1
+    )
+    return float(np.mean(phi <= c_best))
