@@ -1,11 +1,13 @@
 """Benchmark the RRT* family and DASRRT* on a scene: time, path length, nodes, success.
 
-Each planner runs once per seed (seeds ``S..S+N−1``, iteration budget, each run on one core)
-and the table shows the median over the runs (path length, first-solution time and turning
-angles over the solved runs only). ``turn1m °`` is the maximum turning angle of the path
-resampled every 1 m (docs/model.md §2.8: comparable across planners). ``Φ-box %`` is the share
-of the map box inside DASRRT* module D's ellipsoid ``Φ ≤ c_best`` at the tree's final best
-cost (:func:`uav_env.planning.metrics.ellipse_share`): what D can retire is the rest.
+Each planner runs once per seed (seeds ``S..S+N−1``, iteration budget, each run on one
+core), the rows' runs of one seed one after the other (so that a load that comes and goes
+on a shared machine falls on every row alike), and the table shows the median over the
+runs (path length, first-solution time and turning angles over the solved runs only).
+``turn1m °`` is the maximum turning angle of the path resampled every 1 m (docs/model.md
+§2.8: comparable across planners). ``Φ-box %`` is the share of the map box inside DASRRT*
+module D's ellipsoid ``Φ ≤ c_best`` at the tree's final best cost
+(:func:`uav_env.planning.metrics.ellipse_share`): what D can retire is the rest.
 Target (issue 3): on ``paper_urban`` at 7000 iterations, DASRRT* median wall time ≤ 1.0 s
 and RRT* ≤ 2.5 s.
 
@@ -95,9 +97,11 @@ def _init(scene: str, city: int | None, cfg: PlannerConfig) -> None:
         world = World(random_city(city))
     else:
         world = World(get_scene(scene))
-    _WORKER["problem"] = PlanningProblem.from_world(
-        world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe
-    )
+    problem = PlanningProblem.from_world(world, goal_tolerance=cfg.eps_goal, margin=cfg.delta_safe)
+    # a short plan first, so that no row's first run pays for the world's caches (its swept
+    # shapes are made on first use)
+    make_planner("rrt_star", cfg).solve(problem, Budget(iterations=500), np.random.default_rng(0))
+    _WORKER["problem"] = problem
     _WORKER["world"] = world
 
 
@@ -206,15 +210,19 @@ def main(argv: list[str] | None = None) -> None:
     runs: dict[str, list[Run]] = {label: [] for label, _, _ in jobs}
     for city in cities:  # one pool per scene: its workers build that scene's World
         init = (args.scene, city, base)
+        # seed by seed, every row's run of a seed after the other's, so that the rows share
+        # whatever else the machine is doing (a row after row order lets a load that comes
+        # and goes favour one of them)
+        work = [
+            (label, (name, config, options, s, args.iterations, args.seconds))
+            for s in seeds
+            for label, name, config in jobs
+        ]
         with ProcessPoolExecutor(args.processes, initializer=_init, initargs=init) as ex:
-            for label, name, config in jobs:
-                work = [(name, config, options, s, args.iterations, args.seconds) for s in seeds]
-                runs[label] += ex.map(_one, work)
-                if len(cities) == 1:
-                    print(_row(label, runs[label]), flush=True)
-    if len(cities) > 1:
-        for label, _, _ in jobs:
-            print(_row(label, runs[label]), flush=True)
+            for (label, _job), run in zip(work, ex.map(_one, [w for _, w in work]), strict=True):
+                runs[label].append(run)
+    for label, _, _ in jobs:
+        print(_row(label, runs[label]), flush=True)
 
 
 if __name__ == "__main__":
