@@ -86,9 +86,13 @@ def test_an_undecidable_passage_is_unknown_not_an_error() -> None:
     rc.require_reachable(corridor(wall(1.0, gap=MARGIN)), MARGIN)  # does not raise
 
 
-def test_the_answers_agree_with_a_fine_occupancy_grid() -> None:
+@pytest.mark.parametrize("max_cells", [rc.REACH_MAX_CELLS, 4000])
+def test_the_answers_agree_with_a_fine_occupancy_grid(max_cells: int) -> None:
+    # max_cells 4000 stops halving the whole grid at 0.4 m cells: the undecided scenes are
+    # then decided (or not) by refining their undecided cells only, with the same proofs
     rng = np.random.default_rng(3)
-    for _ in range(6):
+    decided = refined = 0
+    for _ in range(12):
         boxes = [
             Box(
                 center=(float(rng.uniform(3, 17)), float(rng.uniform(0, 6)), 2.0),
@@ -99,13 +103,17 @@ def test_the_answers_agree_with_a_fine_occupancy_grid() -> None:
         s = corridor(*boxes)
         if oc.clearance(s, [s.start, s.goal]).min() < MARGIN:
             continue
-        report = rc.reachability(s, MARGIN)
+        report = rc.reachability(s, MARGIN, first_cells=200, max_cells=max_cells)
         grid, origin = oc.occupancy_grid(s, 0.1, MARGIN)
         a = oc.point_cell(grid, origin, 0.1, s.start)
         b = oc.point_cell(grid, origin, 0.1, s.goal)
         fine = a is not None and b is not None and oc.connected(grid, a, b)
         if report.status != "unknown":
             assert (report.status == "connected") == fine
+            decided += 1
+            refined += report.refined_cells > 0
+    assert decided >= 6
+    assert refined > 0 if max_cells < rc.REACH_MAX_CELLS else refined == 0
 
 
 def test_paper_urban_is_connected_and_closing_both_routes_is_found() -> None:
@@ -166,19 +174,58 @@ def test_planning_refuses_an_unreachable_goal_before_any_planner_runs() -> None:
     assert planner.calls == 1 and len(path) == 3
 
 
-@pytest.mark.parametrize("thickness", [1.5, 2.0])
+@pytest.mark.parametrize("thickness", [2.0, 1.5, 1.0, 0.2])
 def test_a_thin_wall_across_a_large_map_is_proved_to_disconnect(thickness: float) -> None:
-    # 400 m x 400 m x 40 m: the finest grid the cell cap allows has 1.47 m cells, and a
-    # full-height wall under 3 m thick was 'unknown'; the corner test proves any wall whose
-    # band within the margin (thickness + 2 x 0.8 m) holds a whole cell wherever the cell
-    # boundaries fall, i.e. at least two cells wide: 1.34 m and thicker here
+    # 400 m x 400 m x 40 m: the finest grid the cell cap allows has 1.47 m cells; the corner
+    # test proves any wall whose band within the margin (thickness + 2 x 0.8 m) holds a whole
+    # cell wherever the cell boundaries fall, i.e. at least two cells wide: 1.34 m and
+    # thicker here. Thinner walls (1 m, 0.2 m) are proved by refining the undecided cells
+    # along the wall only (0.74 m cells), not the whole map
     wall_ = Box(center=(200.0, 200.0, 20.0), size=(thickness, 400.0, 40.0))
     big = box_map("big", (400.0, 400.0, 40.0), (5.0, 5.0, 5.0), (395.0, 395.0, 5.0), wall_)
     report = rc.reachability(big, MARGIN)
     assert report.status == "disconnected"
     assert report.blocking_min is not None and report.blocking_max is not None
     assert report.blocking_min[0] <= 200.0 <= report.blocking_max[0]
-    gap = dataclasses.replace(
-        big, static=(Box(center=(200.0, 198.0, 20.0), size=(thickness, 396.0, 40.0)),)
-    )  # a 4 m gap at y = 396–400 (against the map's side: it needs ≥ the margin)
-    assert rc.reachability(gap, MARGIN).status == "connected"
+    assert report.blocking_max[0] - report.blocking_min[0] <= thickness + 4.0
+    assert report.enclosed_volume == pytest.approx(400.0 * 400.0 * 40.0 / 2, rel=0.02)
+    if thickness < 1.34:
+        # refined locally: a band a few cells wide along the wall, a fraction of the map
+        assert 0 < report.refined_cells * 8 < rc.REACH_MAX_CELLS
+        assert report.refined_factor == 2 and report.resolution < 0.75
+    else:
+        assert report.refined_cells == 0 and report.refined_factor == 1
+    for gap in (4.0, 2.0):  # a gap at y = 400 - gap .. 400 (against the map's side: ≥ margin)
+        width = 400.0 - gap
+        wall_ = Box(center=(200.0, width / 2, 20.0), size=(thickness, width, 40.0))
+        report = rc.reachability(dataclasses.replace(big, static=(wall_,)), MARGIN)
+        assert report.status == "connected"
+        # 2 m: no 1.47 m cell in the gap is clear; 0.74 m cells along the wall are
+        assert (report.refined_cells > 0) == (gap == 2.0)
+
+
+def skewed_wall(thickness: float, gap: float = 0.0) -> Box:
+    """:func:`wall` at x = 10.6, where the band within the margin of a 0.2 m wall holds no
+    whole cell of the 1.33 m grid of ``first_cells=200``."""
+    width = 6.0 - gap
+    return Box(center=(10.6, width / 2, 2.0), size=(thickness, width, 4.0))
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.5])
+def test_a_capped_grid_refines_only_the_cells_along_the_wall(gap: float) -> None:
+    s = corridor(skewed_wall(0.2, gap))
+    whole = rc.reachability(s, MARGIN, first_cells=200)
+    assert whole.status == "disconnected" and whole.refined_cells == 0
+    assert whole.resolutions[0] > whole.resolution  # the whole grid was halved
+    # 1500 cells: halving the whole 225-cell grid (1620 cells) is refused; refining the
+    # 45 undecided cells along the wall into 8 each is not
+    local = rc.reachability(s, MARGIN, first_cells=200, max_cells=1500)
+    assert local.status == "disconnected"
+    assert local.refined_cells == 45 and local.refined_factor == 2
+    assert local.resolutions == whole.resolutions
+    assert local.blocking_min is not None and local.blocking_max is not None
+    assert local.blocking_min[0] <= 10.6 <= local.blocking_max[0]
+    assert local.region_xy.shape == (15, 5) and local.blocking_xy.any()
+    # fewer cells than the undecided ones would take: undecided, not wrong
+    capped = rc.reachability(s, MARGIN, first_cells=200, max_cells=300)
+    assert capped.status == "unknown" and capped.refined_cells == 0

@@ -282,6 +282,77 @@ def _min_distance_field(
     return field_
 
 
+def clearance_at(shapes: Sequence[Shape], points: FloatArray, cap: float) -> FloatArray:
+    """(M,) clearance of scattered points, capped at ``cap``, m: :func:`clearance_field` for
+    points that are no lattice (the cells :func:`~uav_env.scenario.reachability.reachability`
+    refines locally).
+
+    Args:
+        shapes: the obstacles.
+        points: (M, 3) points, m.
+        cap: largest clearance computed, m.
+    """
+    return _min_distance_points(shapes, points, cap, np.zeros((1, 3)), meshes=True)
+
+
+def cell_cover_at(
+    shapes: Sequence[Shape], centres: FloatArray, step: FloatArray, cap: float
+) -> FloatArray:
+    """(M,) :func:`cell_cover_field` of scattered cells: per cell (centre ``centres[i]``, (3,)
+    edges ``step``), the smallest over the boxes and cylinders of the largest signed distance
+    from its eight corners to the obstacle, capped at ``cap``, m.
+
+    Args:
+        shapes: the obstacles (meshes are left out).
+        centres: (M, 3) cell centres, m.
+        step: (3,) cell edges, m.
+        cap: largest value computed, m.
+    """
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+    return _min_distance_points(shapes, centres, cap, 0.5 * signs * step, meshes=False)
+
+
+def _min_distance_points(
+    shapes: Sequence[Shape],
+    points: FloatArray,
+    cap: float,
+    offsets: FloatArray,
+    *,
+    meshes: bool,
+) -> FloatArray:
+    """:func:`_min_distance_field` on (M, 3) scattered ``points`` instead of a lattice: each
+    shape on the points within ``cap`` of its bounding box only (found by sorting the
+    points along x once and bisecting), so the cost follows the obstacles near the points."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    order = np.argsort(pts[:, 0], kind="stable")
+    sorted_pts = pts[order]
+    xs = sorted_pts[:, 0]
+    out = np.full(len(pts), cap, dtype=np.float64)
+    for s in shapes:
+        if isinstance(s, Mesh) and not meshes:
+            continue
+        tris = mesh_triangles(s) if isinstance(s, Mesh) else None
+        box = _aabb(s, tris)
+        i0 = int(np.searchsorted(xs, box[0, 0] - cap, side="left"))
+        i1 = int(np.searchsorted(xs, box[1, 0] + cap, side="right"))
+        if i1 <= i0:
+            continue
+        yz = sorted_pts[i0:i1, 1:]
+        near = np.all((yz >= box[0, 1:] - cap) & (yz <= box[1, 1:] + cap), axis=1)
+        sel = i0 + np.flatnonzero(near)
+        if sel.size == 0:
+            continue
+        p = sorted_pts[sel]
+        d = _signed_distance(s, p + offsets[0], tris)
+        for off in offsets[1:]:
+            np.maximum(d, _signed_distance(s, p + off, tris), out=d)
+        np.minimum(out[sel], d, out=d)
+        out[sel] = d
+    result = np.empty_like(out)
+    result[order] = out
+    return result
+
+
 def occupancy_grid(
     scene: Scene,
     resolution: float,
@@ -591,7 +662,10 @@ def path_length(points: npt.ArrayLike) -> float:
 
 
 __all__ = [
+    "cell_cover_at",
+    "cell_cover_field",
     "clearance",
+    "clearance_at",
     "clearance_field",
     "connected",
     "free_fraction",
