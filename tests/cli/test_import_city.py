@@ -133,3 +133,25 @@ def test_unknown_inputs_and_out_suffix_are_usage_errors(
         with pytest.raises(SystemExit) as exc:
             import_city.main(argv)
         assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_a_yawed_box_across_the_bounds_becomes_a_clipped_prism(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # centre and half sizes, z up: a yawed box across x = 40 and one wholly inside
+    csv = tmp_path / "yawed.csv"
+    csv.write_text("x,y,z,hx,hy,hz,yaw\n40,10,5,4,2,5,0.6\n20,10,5,2,1,5,0.6\n", "utf-8")
+    out = tmp_path / "city.yaml"
+    argv = [str(csv), "--bounds", "0", "0", "0", "40", "20", "10", "--start", "5", "3", "5",
+            "--goal", "35", "17", "5", "--num-uavs", "1", "--out", str(out)]  # fmt: skip
+    assert import_city.main(argv) == 0
+    assert "kept 2 of 2 obstacles (1 box, 1 mesh)" in capsys.readouterr().out
+    scene = load_scene(out)
+    mesh, box = scene.static  # in the CSV's order
+    assert isinstance(box, Box) and box.yaw == pytest.approx(0.6)
+    assert isinstance(mesh, Mesh) and mesh.path == tmp_path / "city_meshes" / "cropped_00000.obj"
+    verts = np.asarray(
+        [line.split()[1:] for line in mesh.path.read_text().splitlines() if line[:2] == "v "],
+        dtype=float,
+    )
+    assert verts[:, 0].max() <= 40.0 + 1e-9 and verts[:, 0].min() < 40.0 - 3.0

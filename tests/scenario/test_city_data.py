@@ -9,10 +9,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shapely.geometry import MultiPoint, Point, Polygon
 
 from uav_env.scenario import occupancy as oc
 from uav_env.scenario import reachability as rc
-from uav_env.scenario.crop import choose_endpoints, crop, crop_shapes
+from uav_env.scenario.crop import (
+    CYLINDER_SIDES,
+    choose_endpoints,
+    crop,
+    crop_shapes,
+    shape_footprint,
+)
 from uav_env.scenario.footprints import (
     clip_footprints,
     footprint_obstacles,
@@ -23,7 +30,7 @@ from uav_env.scenario.footprints import (
 )
 from uav_env.scenario.importers import read_city_csv
 from uav_env.scenario.io import load_scene, save_scene, scene_from_dict
-from uav_env.scenario.scene import Box, Cylinder, Formation, Mesh, Scene
+from uav_env.scenario.scene import Box, Cylinder, Formation, Mesh, Scene, StaticShape
 
 ORIGIN = (47.6062, -122.3321)
 
@@ -270,8 +277,8 @@ def test_crop_shapes_clips_boxes_and_drops_what_is_outside() -> None:
     shapes = [
         Box(center=(0, 0, 5), size=(10, 10, 10)),  # crosses x = 2 and z = 8
         Box(center=(50, 0, 5), size=(2, 2, 2)),  # outside
-        Box(center=(0, 0, 5), size=(2, 2, 20), yaw=0.3),  # yawed: cut in height only
-        Cylinder(center=(1, 1, 5), radius=0.5, height=20),
+        Box(center=(0, 0, 5), size=(2, 2, 20), yaw=0.3),  # yawed, inside across: height only
+        Cylinder(center=(1, 1, 5), radius=0.5, height=20),  # inside across: height only
     ]
     got = crop_shapes(shapes, (-10, -10, 0), (2, 10, 8))
     assert got[0] == Box(center=(-1.5, 0.0, 4.0), size=(7.0, 10.0, 8.0))
@@ -279,6 +286,84 @@ def test_crop_shapes_clips_boxes_and_drops_what_is_outside() -> None:
     assert got[2] == Cylinder(center=(1.0, 1.0, 4.0), radius=0.5, height=8.0)
     with pytest.raises(ValueError, match="bounds: max must exceed min"):
         crop_shapes(shapes, (0, 0, 0), (0, 1, 1))
+
+
+def prism(mesh: StaticShape) -> tuple[Polygon, float, float, np.ndarray]:
+    """The outline (the convex hull of the vertices seen from above), base, top and (V, 3)
+    vertices of a convex prism mesh."""
+    assert isinstance(mesh, Mesh)
+    verts = oc.mesh_triangles(mesh).reshape(-1, 3)
+    outline = MultiPoint([tuple(v) for v in verts[:, :2]]).convex_hull
+    return outline, float(verts[:, 2].min()), float(verts[:, 2].max()), verts
+
+
+def test_a_yawed_box_across_a_side_keeps_exactly_its_part_inside(tmp_path: Path) -> None:
+    # a 4 m x 2 m box turned 45° about its centre on the edge x = 0: the edge halves it (the
+    # rectangle is symmetric about its centre), so 4 m² stay inside, from z = 0 to 8
+    shape = Box(center=(0.0, 0.0, 5.0), size=(4.0, 2.0, 20.0), yaw=math.pi / 4)
+    (got,) = crop_shapes([shape], (-10, -10, 0), (0, 10, 8), mesh_dir=tmp_path / "m")
+    outline, base, top, verts = prism(got)
+    # the .obj keeps coordinates to 1 µm (write_obj): areas and volumes to about 1e-6
+    assert outline.area == pytest.approx(4.0, rel=1e-6)
+    assert (base, top) == pytest.approx((0.0, 8.0))
+    assert verts[:, 0].max() <= 1e-9  # nothing outside the bounds
+    # the part kept is the real box's: the corners inside, on the right side of x = 0
+    c, s = math.cos(math.pi / 4), math.sin(math.pi / 4)
+    for u, v in ((-2, -1), (-2, 1), (2, -1), (2, 1)):
+        x, y = c * u - s * v, s * u + c * v
+        if x < 0:
+            assert outline.buffer(1e-6).contains(Point(x, y))
+    assert got.path.parent == tmp_path / "m" and got.path.name == "cropped_00000.obj"
+    # the mesh's volume is the outline's area times the height (closed, outward-facing)
+    tris = oc.mesh_triangles(got)
+    volume = np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1], tris[:, 2])).sum() / 6
+    assert volume == pytest.approx(4.0 * 8.0, rel=1e-6)
+
+
+def test_a_cylinder_across_a_side_keeps_a_polygon_holding_the_real_half_disc(
+    tmp_path: Path,
+) -> None:
+    shape = Cylinder(center=(0.0, 0.0, 5.0), radius=2.0, height=20.0)
+    (got,) = crop_shapes([shape], (-10, -10, 0), (0, 10, 8), mesh_dir=tmp_path)
+    outline, base, top, verts = prism(got)
+    half_disc = math.pi * 2.0**2 / 2
+    # conservative: never less than the true clipped disc, and at most the 32-gon's excess
+    # (the cut x = 0 runs through two of its vertices: exactly half the 32-gon; 1 µm .obj)
+    sides = CYLINDER_SIDES
+    excess = sides * math.tan(math.pi / sides) / math.pi
+    assert half_disc < outline.area == pytest.approx(half_disc * excess, rel=1e-6)
+    angles = np.linspace(0.5 * math.pi, 1.5 * math.pi, 721)
+    arc = [(2.0 * math.cos(a), 2.0 * math.sin(a)) for a in angles]
+    assert outline.buffer(1e-6).contains(Polygon(arc))  # the real half-disc is inside (1 µm)
+    assert verts[:, 0].max() <= 1e-9 and (base, top) == pytest.approx((0.0, 8.0))
+
+
+def test_shapes_wholly_inside_across_stay_what_they_are(tmp_path: Path) -> None:
+    shapes = [
+        Box(center=(5.0, 5.0, 5.0), size=(4.0, 2.0, 4.0), yaw=0.7),
+        Cylinder(center=(5.0, 5.0, 5.0), radius=2.0, height=4.0),
+    ]
+    assert crop_shapes(shapes, (0, 0, 0), (10, 10, 10), mesh_dir=tmp_path) == shapes
+    assert list(tmp_path.iterdir()) == []  # no mesh written
+
+
+def test_an_obstacle_cut_across_without_a_mesh_folder_is_an_error(tmp_path: Path) -> None:
+    shapes = [
+        Box(center=(5.0, 5.0, 5.0), size=(2.0, 2.0, 2.0), yaw=0.2),
+        Cylinder(center=(10.0, 5.0, 5.0), radius=2.0, height=4.0),
+    ]
+    with pytest.raises(ValueError, match=r"crop: obstacle 1 \(a cylinder at \[10.0, 5.0, 5.0\]\) "
+                       r"crosses a side .* give mesh_dir"):  # fmt: skip
+        crop_shapes(shapes, (0, 0, 0), (10, 10, 10))
+    scene = Scene("s", (0, 0, 0), (20, 10, 10), (1, 1, 1), (2, 2, 2),
+                  Formation(((1, 1, 1),), ((0, 0, 0),)), static=tuple(shapes))  # fmt: skip
+    with pytest.raises(ValueError, match="give mesh_dir"):
+        crop(scene, (0, 0, 0), (10, 10, 10))
+    assert list(tmp_path.iterdir()) == []
+    cropped = crop(scene, (0, 0, 0), (10, 10, 10), mesh_dir=tmp_path / "m")
+    assert cropped.static[0] == shapes[0] and isinstance(cropped.static[1], Mesh)
+    with pytest.raises(ValueError, match="sides: must be ≥ 3"):
+        shape_footprint(shapes[1], sides=2)
 
 
 def test_crop_a_scene_keeps_or_moves_the_mission() -> None:

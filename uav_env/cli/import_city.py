@@ -283,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     given = len(shapes) + len(footprints)
     kept_fp = clip_footprints(footprints, lo, hi)
     mesh_dir = out.with_name(f"{out.stem}_meshes")
-    static = crop_shapes(shapes, lo, hi) + footprint_obstacles(kept_fp, mesh_dir)
+    static = crop_shapes(shapes, lo, hi, mesh_dir=mesh_dir) + footprint_obstacles(kept_fp, mesh_dir)
     name = args.name or out.stem
     try:
         if args.auto_endpoints:

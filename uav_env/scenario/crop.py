@@ -1,11 +1,15 @@
 """Crop a city to a map box, and choose a start and a goal the free space connects.
 
 * :func:`crop_shapes` / :func:`crop` — keep the obstacles that meet a box and clip them to
-  it. An axis-aligned box (yaw a multiple of π/2) is clipped exactly; a yawed box and a
-  cylinder are clipped exactly in height and kept whole across the sides (their part outside
-  the map is never flown through: planners and the env stay inside the bounds); a mesh that
-  meets the box is kept whole. Building footprints are clipped exactly before they become
-  meshes (:func:`uav_env.scenario.footprints.clip_footprints`).
+  it. An axis-aligned box (yaw a multiple of π/2) is clipped exactly and stays a box. A
+  yawed box or a cylinder wholly inside the box across the sides stays what it is, clipped
+  in height; one that crosses a side becomes the prism over its footprint clipped to the
+  box (:func:`shape_footprint`: the rotated rectangle, or for a cylinder the regular
+  polygon of :data:`CYLINDER_SIDES` sides circumscribed about its circle, so the clipped
+  obstacle never leaves out a point of the real one), cut by shapely and written as a mesh
+  by :func:`uav_env.scenario.footprints.footprint_obstacles`, as building footprints are
+  (:func:`uav_env.scenario.footprints.clip_footprints`). A mesh that meets the box is kept
+  whole.
 * :func:`choose_endpoints` — two points far apart at a flight altitude that the free space
   provably joins (a chain of occupancy cells whose every point keeps the margin, see
   :func:`uav_env.scenario.reachability.reachability`), with a V formation behind the start.
@@ -17,12 +21,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
+from shapely.geometry import Polygon
 
+from uav_env.scenario.footprints import Footprint, clip_footprints, footprint_obstacles
 from uav_env.scenario.occupancy import clearance_field, shape_aabb
 from uav_env.scenario.random_city import v_formation
 from uav_env.scenario.reachability import cell_tiling
@@ -32,6 +39,10 @@ FloatArray = npt.NDArray[np.float64]
 
 #: cells of the grid :func:`choose_endpoints` searches (about; memory and time bound)
 ENDPOINT_CELLS = 1_000_000
+#: sides of the regular polygon that stands for a cylinder's circle when the cylinder is cut
+#: across the sides of a map box: circumscribed (its edges touch the circle), so it holds the
+#: whole disc; its area exceeds the disc's by N·tan(π/N)/π − 1, 0.32 % for 32 sides
+CYLINDER_SIDES = 32
 
 
 def _bounds(bounds_min: npt.ArrayLike, bounds_max: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -62,28 +73,66 @@ def _axis_aligned(yaw: float) -> bool:
     return abs(quarter - round(quarter)) < 1e-9
 
 
+def shape_footprint(shape: Box | Cylinder, *, sides: int = CYLINDER_SIDES) -> Footprint:
+    """The prism a box or a cylinder is: its outline seen from above (a box's rotated
+    rectangle; a cylinder's circle as the regular polygon of ``sides`` sides circumscribed
+    about it, a vertex at angle 0) from its base to its top, m.
+
+    Raises:
+        ValueError: fewer than 3 sides.
+    """
+    if sides < 3:
+        raise ValueError(f"sides: must be ≥ 3, got {sides}")
+    cx, cy, cz = shape.center
+    if isinstance(shape, Box):
+        hx, hy, half = 0.5 * shape.size[0], 0.5 * shape.size[1], 0.5 * shape.size[2]
+        c, s = math.cos(shape.yaw), math.sin(shape.yaw)
+        local = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+        ring = [(cx + c * u - s * v, cy + s * u + c * v) for u, v in local]
+        kind = "box"
+    else:
+        half = 0.5 * shape.height
+        reach = shape.radius / math.cos(math.pi / sides)  # the vertices of the circumscribed
+        angles = 2.0 * math.pi * np.arange(sides) / sides
+        ring = [(cx + reach * math.cos(a), cy + reach * math.sin(a)) for a in angles]
+        kind = "cylinder"
+    return Footprint(Polygon(ring), cz - half, cz + half, kind, "shape")
+
+
 def crop_shapes(
-    shapes: Sequence[StaticShape], bounds_min: npt.ArrayLike, bounds_max: npt.ArrayLike
+    shapes: Sequence[StaticShape],
+    bounds_min: npt.ArrayLike,
+    bounds_max: npt.ArrayLike,
+    *,
+    mesh_dir: str | os.PathLike[str] | None = None,
+    prefix: str = "cropped",
 ) -> list[StaticShape]:
     """The static obstacles that meet the box ``[bounds_min, bounds_max]``, clipped to it.
 
     A shape that only touches the box (no volume inside) is dropped. See the module
-    docstring for how each kind is clipped.
+    docstring for how each kind is clipped: a yawed box or a cylinder that crosses a side
+    of the box becomes a prism mesh ``mesh_dir/<prefix>_<k>.obj`` (``k`` counts those
+    meshes from 0).
 
     Args:
         shapes: the obstacles.
         bounds_min: (3,) lower corner, m.
         bounds_max: (3,) upper corner, m.
+        mesh_dir: folder of the meshes of the obstacles cut across the sides (made when one
+            is needed).
+        prefix: file-name prefix of those meshes.
 
     Returns:
         The kept (clipped) obstacles, in the given order.
 
     Raises:
-        ValueError: corners that are not finite or not ordered; an unreadable mesh.
+        ValueError: corners that are not finite or not ordered; an unreadable mesh; a yawed
+            box or a cylinder crossing a side without ``mesh_dir`` (nothing is written).
     """
     lo, hi = _bounds(bounds_min, bounds_max)
-    out: list[StaticShape] = []
-    for shape in shapes:
+    out: list[StaticShape | int] = []  # an int: the index of a cut footprint
+    cut: list[Footprint] = []
+    for i, shape in enumerate(shapes):
         box = shape_aabb(shape)
         a, b = np.maximum(box[0], lo), np.minimum(box[1], hi)
         if np.any(b - a <= 1e-9):
@@ -92,7 +141,8 @@ def crop_shapes(
             out.append(shape)
         elif isinstance(shape, Box) and _axis_aligned(shape.yaw):
             out.append(Box(center=_vec(0.5 * (a + b)), size=_vec(b - a)))
-        else:  # a yawed box or a cylinder: exact in height, whole across the sides
+        elif np.all(box[0, :2] >= lo[:2]) and np.all(box[1, :2] <= hi[:2]):
+            # a yawed box or a cylinder inside across the sides: exact in height
             z0, z1 = a[2], b[2]
             centre = (shape.center[0], shape.center[1], float(0.5 * (z0 + z1)))
             if isinstance(shape, Box):
@@ -100,7 +150,20 @@ def crop_shapes(
                 out.append(Box(center=centre, size=size, yaw=shape.yaw))
             else:
                 out.append(Cylinder(center=centre, radius=shape.radius, height=float(z1 - z0)))
-    return out
+        else:  # crosses a side: the prism over its clipped footprint
+            if mesh_dir is None:
+                kind = "yawed box" if isinstance(shape, Box) else "cylinder"
+                raise ValueError(
+                    f"crop: obstacle {i} (a {kind} at {list(shape.center)}) crosses a side of "
+                    f"the box {lo.tolist()}..{hi.tolist()}; its clipped part is a prism mesh: "
+                    "give mesh_dir, the folder to write it to"
+                )
+            parts = clip_footprints([shape_footprint(shape)], lo, hi)
+            for part in parts:  # one (the footprint is convex), or none for a sliver
+                out.append(len(cut))
+                cut.append(part)
+    made = footprint_obstacles(cut, mesh_dir, prefix=prefix) if mesh_dir is not None else []
+    return [made[x] if isinstance(x, int) else x for x in out]
 
 
 def crop(
@@ -111,6 +174,7 @@ def crop(
     start: Sequence[float] | None = None,
     goal: Sequence[float] | None = None,
     formation: Formation | None = None,
+    mesh_dir: str | os.PathLike[str] | None = None,
 ) -> Scene:
     """The scene cut to a new map box: its static obstacles cropped (:func:`crop_shapes`),
     its dynamic obstacles kept, its metadata kept.
@@ -123,14 +187,16 @@ def crop(
         goal: (3,) new goal, m (default the scene's).
         formation: the formation (default: the scene's when the start is kept, else its
             offsets placed at the new start).
+        mesh_dir: folder of the prism meshes of the yawed boxes and cylinders cut across the
+            sides (:func:`crop_shapes`).
 
     Returns:
         The cropped scene, not yet validated (:func:`~uav_env.scenario.io.validate_scene`
         or :func:`~uav_env.scenario.io.save_scene` checks it).
 
     Raises:
-        ValueError: bad corners, or a start or goal outside the new box (named, with the
-            remedy).
+        ValueError: bad corners, a start or goal outside the new box (named, with the
+            remedy), or an obstacle that needs a mesh without ``mesh_dir``.
     """
     lo, hi = _bounds(bounds_min, bounds_max)
     new_start = _vec(start if start is not None else scene.start)
@@ -154,7 +220,7 @@ def crop(
         start=new_start,
         goal=new_goal,
         formation=formation,
-        static=tuple(crop_shapes(scene.static, lo, hi)),
+        static=tuple(crop_shapes(scene.static, lo, hi, mesh_dir=mesh_dir)),
         source=None,
     )
 
@@ -276,4 +342,12 @@ def v_formation_towards(start: Vec3, goal: Vec3, num_uavs: int, spacing: float) 
     return Formation(positions=positions, offsets=offsets)
 
 
-__all__ = ["ENDPOINT_CELLS", "choose_endpoints", "crop", "crop_shapes", "v_formation_towards"]
+__all__ = [
+    "CYLINDER_SIDES",
+    "ENDPOINT_CELLS",
+    "choose_endpoints",
+    "crop",
+    "crop_shapes",
+    "shape_footprint",
+    "v_formation_towards",
+]
