@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, quiet_native_libraries
+from uav_env.cli.checks import HelpFormatter, run_script
 from uav_env.config import PlannerConfig
 from uav_env.scenario.crop import crop_shapes
 from uav_env.scenario.importers import read_city_csv
@@ -159,5 +159,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    quiet_native_libraries()
-    main()
+    raise SystemExit(run_script(main))

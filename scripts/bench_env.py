@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter
+from uav_env.cli.checks import HelpFormatter, run_script
 from uav_env.cli.common import add_budget_arguments, add_config_arguments, resolve_config
 
 
@@ -149,4 +149,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_script(main))

@@ -35,6 +35,7 @@ from subprocess import DEVNULL
 
 import numpy as np
 
+from uav_env.cli.checks import HelpFormatter, run_script
 from uav_env.config import PlannerConfig
 from uav_env.experiments.planner_worker import (
     RunTask,
@@ -126,7 +127,7 @@ def _cli(args: argparse.Namespace, name: str, *extra: str) -> list[str]:
     return [
         sys.executable, "-m", "uav_env.cli.experiment", "planners", "--scene", args.scene,
         "--seeds", str(args.seeds), "--processes", str(args.processes), "--planners",
-        *args.planners, "--runs-dir", args.out, "--name", name, *extra,
+        *args.planners, "--out", str(Path(args.out) / name), *extra,
     ]  # fmt: skip
 
 
@@ -170,9 +171,7 @@ def resume(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__.splitlines()[0], formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("mode", nargs="?", default="overhead", choices=("overhead", "resume"))
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
     ap.add_argument("--planners", nargs="+", default=["rrt_star", "dasrrt_star"], help="names")
@@ -192,4 +191,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_script(main))

@@ -15,6 +15,8 @@ import argparse
 import statistics
 import time
 
+from uav_env.cli.checks import run_script
+
 
 def _one(policy_name: str, num_uavs: int, seed: int) -> tuple[float, float, float, int, bool]:
     from baselines import POLICIES
@@ -65,4 +67,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_script(main))

@@ -33,7 +33,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, require_extras
+from uav_env.cli.checks import HelpFormatter, require_extras, run_script
 from uav_env.cli.common import (
     add_budget_arguments,
     add_config_arguments,
@@ -208,4 +208,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_script(main))

@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, quiet_native_libraries
+from uav_env.cli.checks import HelpFormatter, run_script
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.reachability import Reachability, reachability
 from uav_env.scenario.scene import Box, Formation, Scene
@@ -103,5 +103,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    quiet_native_libraries()
-    main()
+    raise SystemExit(run_script(main))

@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter
+from uav_env.cli.checks import HelpFormatter, run_script
 from uav_env.scenario.io import get_scene
 from uav_env.sim.world import World
 
@@ -114,4 +114,4 @@ def main(argv: list[str] | None = None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(run_script(main))

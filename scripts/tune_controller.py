@@ -35,6 +35,8 @@ from typing import Any
 
 import numpy as np
 
+from uav_env.cli.checks import run_script
+
 #: the gains of commit abc1593 (the first hand-picked ones), as overrides of the defaults
 FIRST_GAINS: dict[str, dict[str, Any]] = {
     "controller": {
@@ -282,4 +284,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(run_script(main))

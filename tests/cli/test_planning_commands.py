@@ -23,11 +23,18 @@ def test_cli_scripts_write_results(tmp_path: Path, capsys: pytest.CaptureFixture
     scene_file, runs = cli_inputs(tmp_path, small=SMALL_RUN)
     overrides = runs["small"]
     argv = ["planners", "--scene", str(scene_file), "--config", str(overrides), "--seeds", "2",
-            "--processes", "1", "--planners", "bit_star", "--runs-dir", str(tmp_path),
-            "--name", "cli"]  # fmt: skip
+            "--processes", "1", "--planners", "bit_star",
+            "--out", str(tmp_path / "cli")]  # fmt: skip
     assert experiment.main(argv) == 0
     assert "| solved runs | 2/2 |" in capsys.readouterr().out
     assert len(read_runs_csv(tmp_path / "cli" / "runs.csv")) == 2
+    # --out is the run folder, given once: not with the older --runs-dir / --name
+    for extra in (["--name", "x"], ["--runs-dir", str(tmp_path / "parent")]):
+        with pytest.raises(SystemExit) as exc:
+            experiment.main([*argv[:-2], "--out", str(tmp_path / "twice"), *extra])
+        assert exc.value.code == 2
+        assert "--out: the run folder, given once" in capsys.readouterr().err
+        assert not (tmp_path / "twice").exists() and not (tmp_path / "parent").exists()
     out = tmp_path / "plan"
     argv = ["--scene", str(scene_file), "--config", str(overrides), "--planner", "bit_star",
             "--out", str(out)]  # fmt: skip

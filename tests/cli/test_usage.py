@@ -136,21 +136,69 @@ def test_help_shows_each_default_once(capsys: pytest.CaptureFixture[str]) -> Non
     assert "(default: paper_urban)" in text
 
 
-@pytest.mark.parametrize(
-    "argv", [["demo"], ["fly"], ["evaluate"], ["experiment", "planners"],
-             ["experiment", "formation", "table8"], ["plan"]],
-)  # fmt: skip
+#: a default shown as repr() shows a Python list or tuple: [3, 5, 9, 20], ['rrt_star', ...]
+PYTHON_SEQUENCE = re.compile(
+    r"default:? [\[(](?:-?[\d.]+|'[^']*')(?:, (?:-?[\d.]+|'[^']*'))*,?[\])]"
+)
+
+
+def test_the_dispatcher_lists_every_subcommand() -> None:
+    found = main.subcommands()
+    assert [c] if (c := ["experiment", "formation"]) in found else False
+    assert {"demo", "plan", "import-city", "bench-env", "bench-planners", "bench-world"} <= {
+        argv[0] for argv in found
+    }
+    assert len(found) == len(main.COMMANDS) + len(main.BENCHMARKS) + len(main.NESTED)
+
+
+@pytest.mark.parametrize("argv", main.subcommands(), ids=" ".join)
 def test_every_command_shows_each_default_once(
     argv: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
+    # every subcommand the dispatcher runs (discovered, not listed here): each default
+    # shown once, lists as they are typed (3 5 9 20), and --processes, never --jobs
     with pytest.raises(SystemExit) as exc:
         main.main([*argv, "--help"])
     assert exc.value.code == 0
     text = " ".join(capsys.readouterr().out.split())
+    assert text.startswith("usage: ")
     assert "(default: None)" not in text and "(default: [])" not in text
     assert not re.search(r"default[^()]*\) \(default", text), text
+    assert not PYTHON_SEQUENCE.search(text), PYTHON_SEQUENCE.search(text)
+    assert "--jobs" not in text
     if argv == ["fly"]:
         assert "the episode's seed (default: 0)" in text  # a zero default is a default
+    if argv == ["bench-env"]:
+        assert "(default: 3 5 9 20)" in text
+    if argv == ["bench-planners"]:
+        assert "(default: rrt_star informed_rrt_star rrt_star_apf rrt_star_prime" in text
+
+
+def test_the_python_sequence_pattern_finds_reprs_not_usage() -> None:
+    for shown in ("(default: [3, 5, 9, 20])", "(default: ['rrt_star', 'dasrrt_star'])",
+                  "(default: ('a',))", "default [0.5, -1.0]"):  # fmt: skip
+        assert PYTHON_SEQUENCE.search(shown), shown
+    for fine in ("[--sizes SIZES [SIZES ...]]", "(default: 3 5 9 20)", "[-h]", "local (0, 0)",
+                 "(default: runs/KIND)"):  # fmt: skip
+        assert not PYTHON_SEQUENCE.search(fine), fine
+
+
+def test_a_script_run_as_a_file_is_quiet_unless_verbose(tmp_path: Path) -> None:
+    env = {k: v for k, v in os.environ.items() if k != QUIET_ENV}  # as a fresh shell has it
+    for script in sorted(Path("scripts").glob("bench_*.py")):
+        run = subprocess.run([sys.executable, str(script), "--help"], capture_output=True,
+                             text=True, check=False, env=env)  # fmt: skip
+        assert run.returncode == 0, (script, run.stderr)
+        assert "pybullet build time" not in run.stdout + run.stderr, script
+        assert not PYTHON_SEQUENCE.search(" ".join(run.stdout.split())), script
+    # a run that builds a World, quiet, then with --verbose (anywhere on the line)
+    argv = [sys.executable, "scripts/bench_world.py", "--repeats", "1"]
+    quiet = subprocess.run(argv, capture_output=True, text=True, check=False, env=env)
+    assert quiet.returncode == 0 and "pybullet build time" not in quiet.stdout + quiet.stderr
+    assert "closest_obstacles" in quiet.stdout
+    loud = subprocess.run([*argv[:2], "--verbose", *argv[2:]], capture_output=True, text=True,
+                          check=False, env=env)  # fmt: skip
+    assert loud.returncode == 0 and "pybullet build time" in loud.stdout + loud.stderr
 
 
 def test_no_pybullet_banner_unless_verbose() -> None:

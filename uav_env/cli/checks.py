@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import argparse
 import os
-from collections.abc import Iterable
+import sys
+from collections.abc import Callable, Iterable, Sequence
 
 from uav_env.sim.native import QUIET_ENV, import_pybullet, silence_stderr_at_exit
 
@@ -30,7 +31,8 @@ def require_extras(planners: Iterable[str]) -> None:
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """``(default: X)`` once, and only where it says something: not for flags, empty or
-    ``None`` defaults, nor where the help text already names its default."""
+    ``None`` defaults, nor where the help text already names its default; a list or tuple
+    as the command line takes it, ``3 5 9 20`` (not ``[3, 5, 9, 20]``)."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         text = action.help or ""
@@ -42,6 +44,9 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
             or action.nargs == 0
         ):
             return text
+        if isinstance(default, list | tuple):
+            shown = " ".join(str(x) for x in default).replace("%", "%%")
+            return f"{text} (default: {shown})"
         return super()._get_help_string(action) or text
 
 
@@ -58,4 +63,32 @@ def quiet_native_libraries(*, at_exit: bool = True) -> None:
         silence_stderr_at_exit()
 
 
-__all__ = ["INSTALL", "HelpFormatter", "quiet_native_libraries", "require_extras"]
+def quiet_unless_verbose(args: Sequence[str], *, at_exit: bool = True) -> list[str]:
+    """``args`` without ``--verbose``; quiet native libraries
+    (:func:`quiet_native_libraries`) unless it was there, in which case PyBullet is
+    imported at once with its banner, and the banner and OMPL's exit report show in the
+    workers too, whatever the environment said."""
+    if "--verbose" in args:
+        os.environ.pop(QUIET_ENV, None)
+        import_pybullet()
+        return [a for a in args if a != "--verbose"]
+    quiet_native_libraries(at_exit=at_exit)
+    return list(args)
+
+
+def run_script(main: Callable[[list[str]], object]) -> int:
+    """Run a script's ``main`` on the command line's arguments as ``uav-formation`` runs its
+    commands: quiet by default, ``--verbose`` (anywhere on the line) shows PyBullet's banner
+    and OMPL's exit report. Returns ``main``'s exit status (``None``: 0)."""
+    status = main(quiet_unless_verbose(sys.argv[1:]))
+    return int(status) if isinstance(status, int) else 0
+
+
+__all__ = [
+    "INSTALL",
+    "HelpFormatter",
+    "quiet_native_libraries",
+    "quiet_unless_verbose",
+    "require_extras",
+    "run_script",
+]

@@ -1,12 +1,16 @@
-"""Monte Carlo planner experiments of paper Tables 2–4; results under ``runs/<name>/``.
+"""Monte Carlo planner experiments of paper Tables 2–4; results in the run folder ``--out``.
 
-    uav-formation experiment planners --scene paper_urban --seeds 50 --processes 2 --name cmp
+    uav-formation experiment planners --scene paper_urban --seeds 50 --processes 2 --out runs/cmp
     uav-formation experiment planners --planners rrt_star bit_star dasrrt_star --seeds 5
-    uav-formation experiment ablation --scene paper_urban --seeds 50 --name ablation
+    uav-formation experiment ablation --scene paper_urban --seeds 50 --out runs/ablation
     uav-formation experiment planners --planners rrt_star_apf --option rrt_star_apf.k_apf=2.0
     uav-formation experiment ablation --seeds 20 --set planner.n_max=3000
-    uav-formation experiment planners --seeds 200 --name cmp --resume --run-timeout 120
+    uav-formation experiment planners --seeds 200 --out runs/cmp --resume --run-timeout 120
     uav-formation experiment report runs/cmp
+
+``--out DIR`` is the run folder, as for every command (default ``runs/<kind>``: ``runs/planners``
+or ``runs/ablation``); the older ``--runs-dir PARENT --name NAME`` (the folder
+``PARENT/NAME``) still works, but not together with ``--out``.
 
 ``--config`` takes a configuration file (:func:`uav_env.config.load_config`): its
 ``planner`` group (the common parameters, DASRRT*'s modules and reconstruction choices) and
@@ -130,8 +134,15 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="run only the runs missing from the folder's runs.csv (same configuration)",
     )
-    ap.add_argument("--name", default=None, help="run name (default: the experiment kind)")
-    ap.add_argument("--runs-dir", default="runs", help="parent folder of the results")
+    ap.add_argument(
+        "--out", default=None, metavar="DIR", help="the run folder (default: runs/KIND)"
+    )
+    ap.add_argument(
+        "--name", default=None, help="the run folder is RUNS_DIR/NAME (instead of --out)"
+    )
+    ap.add_argument(
+        "--runs-dir", default=None, help="parent folder of --name (instead of --out; default runs)"
+    )
     return ap
 
 
@@ -189,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.kind == "report":
         return _report(ap, args.folder)
     if args.folder is not None:
-        ap.error(f"{args.folder}: only report takes a folder (the results go to --runs-dir)")
+        ap.error(f"{args.folder}: only report takes a folder (the results go to --out)")
     if args.option and args.kind != "planners":
         ap.error("--option: only the planners experiment takes planner options")
     if args.planners is not None and args.kind != "planners":
@@ -200,7 +211,12 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--groups: only the ablation experiment takes module groups")
     args.planners = args.planners or list(DEFAULT_PLANNERS)
     args.groups = args.groups or list(ABLATION_GROUPS)
-    out = Path(args.runs_dir) / (args.name or args.kind)
+    if args.out is not None and (args.name is not None or args.runs_dir is not None):
+        ap.error("--out: the run folder, given once: --out DIR, or --runs-dir and --name")
+    if args.out is not None:
+        out = Path(args.out)
+    else:
+        out = Path(args.runs_dir or "runs") / (args.name or args.kind)
     try:
         check_unique("--planners", args.planners)
         check_unique("--groups", args.groups)

@@ -19,7 +19,6 @@ at exit are dropped; ``--verbose`` (anywhere on the line) shows them.
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 from pathlib import Path
 
@@ -38,22 +37,23 @@ BENCHMARKS = {
     "bench-planners": "bench_planners.py",
     "bench-env": "bench_env.py",
 }
+#: subcommands of a subcommand -> their modules (``experiment formation …``)
+NESTED = {("experiment", "formation"): "uav_env.cli.formation"}
 SCRIPTS_DIR = Path(__file__).resolve().parents[2] / "scripts"
+
+
+def subcommands() -> list[list[str]]:
+    """Every command line prefix the dispatcher runs (``["demo"]``, ``["bench-env"]``,
+    ``["experiment", "formation"]``, …), in the order of :data:`COMMANDS`,
+    :data:`BENCHMARKS`, :data:`NESTED`."""
+    return [[c] for c in COMMANDS] + [[b] for b in BENCHMARKS] + [list(k) for k in NESTED]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Dispatch ``argv[0]`` to its script's ``main``; return the exit status."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    verbose = "--verbose" in args
-    args = [a for a in args if a != "--verbose"]
-    if verbose:  # and in the workers it spawns, whatever the environment said
-        from uav_env.sim.native import QUIET_ENV
+    from uav_env.cli.checks import quiet_unless_verbose
 
-        os.environ.pop(QUIET_ENV, None)
-    else:
-        from uav_env.cli.checks import quiet_native_libraries
-
-        quiet_native_libraries(at_exit=argv is None)
+    args = quiet_unless_verbose(sys.argv[1:] if argv is None else argv, at_exit=argv is None)
     known = [*COMMANDS, *BENCHMARKS]
     if not args or args[0] in ("-h", "--help") or args[0] not in known:
         print(__doc__.strip())
@@ -74,9 +74,10 @@ def main(argv: list[str] | None = None) -> int:
             sys.path.insert(0, root)
         bench = importlib.import_module(f"scripts.{script.stem}")
         return int(bench.main() or 0)
-    if args[0] == "experiment" and args[1:2] == ["formation"]:
-        sys.argv = ["uav-formation experiment formation", *args[2:]]
-        module = importlib.import_module("uav_env.cli.formation")
+    nested = next((k for k in NESTED if tuple(args[: len(k)]) == k), None)
+    if nested is not None:
+        sys.argv = [f"uav-formation {' '.join(nested)}", *args[len(nested) :]]
+        module = importlib.import_module(NESTED[nested])
     else:
         module = importlib.import_module(COMMANDS[args[0]])
     status = module.main()  # each command's argparse reads the sys.argv set above

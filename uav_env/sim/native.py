@@ -15,6 +15,7 @@ import os
 import sys
 from collections.abc import Iterator
 from types import ModuleType
+from typing import Any
 
 #: set to "1" to import PyBullet without its banner (inherited by spawned workers)
 QUIET_ENV = "UAV_FORMATION_QUIET"
@@ -45,6 +46,20 @@ def import_pybullet() -> ModuleType:
     import pybullet
 
     return pybullet
+
+
+class LazyPyBullet:
+    """Stands for the ``pybullet`` module and imports it (:func:`import_pybullet`) at the
+    first attribute read, so a module that binds ``p = LazyPyBullet()`` can be imported
+    (a command's ``--help``, a script's argument checks) before the command line says
+    whether to be quiet. The first read copies the module's attributes onto the instance:
+    later reads are plain attribute look-ups, as fast as the module's own."""
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__"):  # copy, pickle and introspection probes: not pybullet's
+            raise AttributeError(name)
+        self.__dict__.update(vars(import_pybullet()))
+        return self.__dict__[name] if name in self.__dict__ else super().__getattribute__(name)
 
 
 def silence_stderr_at_exit() -> None:

@@ -45,9 +45,9 @@ from uav_env.sim.geometry import (
     read_obj_vertices_faces,
     winding_number,
 )
-from uav_env.sim.native import import_pybullet
+from uav_env.sim.native import LazyPyBullet
 
-p = import_pybullet()
+p: Any = LazyPyBullet()  # imported at the first use: a quiet command line is set by then
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
