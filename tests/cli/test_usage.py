@@ -144,7 +144,7 @@ PYTHON_SEQUENCE = re.compile(
 
 def test_the_dispatcher_lists_every_subcommand() -> None:
     found = main.subcommands()
-    assert [c] if (c := ["experiment", "formation"]) in found else False
+    assert ["experiment", "formation"] in found
     assert {"demo", "plan", "import-city", "bench-env", "bench-planners", "bench-world"} <= {
         argv[0] for argv in found
     }
