@@ -193,6 +193,8 @@ def test_a_thin_wall_across_a_large_map_is_proved_to_disconnect(thickness: float
         # refined locally: a band a few cells wide along the wall, a fraction of the map
         assert 0 < report.refined_cells * 8 < rc.REACH_MAX_CELLS
         assert report.refined_factor == 2 and report.resolution < 0.75
+        text = report.describe("scene 'big'")
+        assert f"1.5 m grid refined to 0.74 m in {report.refined_cells} cells" in text
     else:
         assert report.refined_cells == 0 and report.refined_factor == 1
     for gap in (4.0, 2.0):  # a gap at y = 400 - gap .. 400 (against the map's side: ≥ margin)

@@ -88,6 +88,12 @@ class Reachability:
     def describe(self, name: str) -> str:
         """One sentence for an error message or a report, naming the scene ``name``."""
         grid = f"{self.resolution:.2g} m grid, {self.seconds:.2f} s"
+        if self.refined_cells:
+            coarse = self.resolution * self.refined_factor
+            grid = (
+                f"{coarse:.2g} m grid refined to {self.resolution:.2g} m in "
+                f"{self.refined_cells} cells, {self.seconds:.2f} s"
+            )
         if self.status == "connected":
             return f"{name}: start and goal are connected at margin {self.margin:g} m ({grid})"
         if self.status == "unknown":
