@@ -69,6 +69,25 @@ def test_a_cached_path_that_collides_is_never_handed_out(tmp_path: Path) -> None
     world.close()
 
 
+def test_a_planned_path_that_collides_is_not_stored(tmp_path: Path) -> None:
+    # a planner may return a path the cache's re-check refuses (this test planner ignores
+    # obstacles); storing it would only make the next lookup warn and plan again
+    world = World(SMALL_SCENE)
+    cfg = Config()
+    through_a_building = np.array([[4.0, 10.0, 5.0], [15.0, 2.5, 5.0], [36.0, 10.0, 5.0]])
+    planner = StraightLinePlanner(path=through_a_building)
+    cache = PathCache(tmp_path)
+    for calls in (1, 2):
+        path, key = plan_global_path(
+            world, planner=planner, planner_config=cfg.planner, budget=Budget(iterations=1),
+            seed=0, cache=cache,
+        )  # fmt: skip
+        np.testing.assert_array_equal(path, through_a_building)  # the planner's answer
+        assert cache.get(key) is None and planner.calls == calls  # not stored: no warning
+    assert not list(tmp_path.iterdir())
+    world.close()
+
+
 def test_the_env_replans_after_its_mesh_is_edited(tmp_path: Path) -> None:
     from uav_env.env import UAVFormationEnv
 

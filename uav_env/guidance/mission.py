@@ -261,7 +261,11 @@ def plan_global_path(
         if result.solved and len(result.path) >= 2:
             path = validate_path(result.path, what=f"planner {name!r} result")
             key = plan_key(scene, name, planner_config, options, budget, s)
-            cache.put(key, path)
+            # the cache holds only paths its own re-check accepts, so a planner that
+            # returns a colliding path (a test's straight line, say) is not stored to be
+            # refused on the next lookup
+            if world.segments_free(path[:-1], path[1:], planner_config.delta_safe).all():
+                cache.put(key, path)
             return path.copy(), key
     raise RuntimeError(
         f"scene {scene.name!r}: planner {name!r} found no path with seeds "
