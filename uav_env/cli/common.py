@@ -13,7 +13,9 @@ from pathlib import Path
 from types import FrameType
 from typing import Any, TypeVar
 
+from uav_env.cli.checks import INSTALL
 from uav_env.config import Config, load_config, override, parse_set_items
+from uav_env.experiments.evaluation import PolicyFactory
 from uav_env.experiments.runner import Interrupted
 
 T = TypeVar("T")
@@ -110,19 +112,76 @@ def seed_range(text: str) -> range:
     return range(low, high + 1)
 
 
+#: ``--policy ppo:DIR``: a model that ``uav-formation train`` wrote into ``DIR``
+LEARNED = "ppo:"
+
+
 def add_policy_argument(
-    ap: argparse.ArgumentParser, names: Collection[str], help: str = ""
+    ap: argparse.ArgumentParser, names: Collection[str], help: str = "", *, learned: bool = False
 ) -> None:
-    """``--policy NAME`` (default ``hierarchical``), one of ``names``."""
+    """``--policy NAME`` (default ``hierarchical``), one of ``names``; with ``learned`` also
+    ``ppo:DIR``, a folder that holds a trained model."""
 
     def parse(text: str) -> str:
+        if learned and text.startswith(LEARNED):
+            folder = Path(text[len(LEARNED) :])
+            if not (folder / "model.zip").is_file():
+                raise argparse.ArgumentTypeError(
+                    f"{text!r}: {folder} holds no model.zip (train one with "
+                    f"uav-formation train --out {folder})"
+                )
+            return text
         if text not in names:
-            raise argparse.ArgumentTypeError(f"{text!r}: unknown (known: {', '.join(names)})")
+            more = f", or {LEARNED}DIR" if learned else ""
+            raise argparse.ArgumentTypeError(f"{text!r}: unknown (known: {', '.join(names)}{more})")
         return text
 
+    more = f", or {LEARNED}DIR (a model of uav-formation train)" if learned else ""
     ap.add_argument(
-        "--policy", type=parse, default="hierarchical", help=f"{help}one of {', '.join(names)}"
-    )
+        "--policy", type=parse, default="hierarchical",
+        help=f"{help}one of {', '.join(names)}{more}",
+    )  # fmt: skip
+
+
+def policy_factory(spec: str, config: Config | None = None) -> PolicyFactory:
+    """The ``env -> policy`` of a ``--policy`` value: a scripted policy of
+    :data:`baselines.POLICIES`, or ``ppo:DIR`` (:class:`agents.ppo.PPOFactory`, picklable).
+
+    With ``config``, a learned policy's observation size is checked against the one that
+    configuration gives (before any episode flies).
+
+    Raises:
+        ValueError: the ``clients`` extra is missing (with its install command), the folder
+            is not a trained model, or the model's observation size is not the config's.
+    """
+    if not spec.startswith(LEARNED):
+        from baselines import POLICIES
+
+        return POLICIES[spec].for_env
+    try:
+        from agents.ppo import PPOFactory, read_training
+    except ImportError:
+        raise ValueError(
+            f"--policy {spec}: needs the optional 'clients' extra (stable-baselines3, torch, "
+            f"SuperSuit), which is not installed; in a checkout: {INSTALL.format(extra='clients')}"
+        ) from None
+    folder = spec[len(LEARNED) :]
+    meta = read_training(folder)
+    if config is not None:
+        from uav_env.task.observation import ObservationLayout
+
+        e = config.env
+        size = ObservationLayout(
+            k_neighbours=e.k_neighbours, k_obstacles=e.k_obstacles, n_lidar=e.n_lidar,
+            k_ranges=e.k_ranges,
+        ).size  # fmt: skip
+        if list(meta["observation_shape"]) != [size]:
+            raise ValueError(
+                f"--policy {spec}: the model observes {meta['observation_shape'][0]} numbers "
+                f"per UAV, this configuration gives {size} (fly it with its own config: "
+                f"--config {folder}/config.yaml)"
+            )
+    return PPOFactory(folder)
 
 
 def resolve_config(path: str | None, sets: Sequence[str]) -> Config:

@@ -24,6 +24,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_factory,
     resolve_mission_config,
     run_stoppable,
 )
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__.splitlines()[0],
         formatter_class=HelpFormatter,
     )
-    add_policy_argument(ap, POLICIES)
+    add_policy_argument(ap, POLICIES, learned=True)
     ap.add_argument("--scenario", action="append", default=[], help="scenario (repeatable): "
                     "shipped scene, scene file, random_city:SEED, random_city:A-B")  # fmt: skip
     ap.add_argument(
@@ -63,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in scenarios:
             check_scenario(s)
         cfg = resolve_mission_config(args)
+        factory = policy_factory(args.policy, cfg)
     except ValueError as exc:
         ap.error(str(exc))
     episodes = [
@@ -72,7 +74,6 @@ def main(argv: list[str] | None = None) -> int:
     ]
     out = Path(args.out)
     bar = ProgressBar(len(episodes), f"evaluate {args.policy}")
-    factory = POLICIES[args.policy].for_env
 
     def job() -> list[dict[str, str]]:
         return evaluate(

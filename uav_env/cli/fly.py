@@ -30,6 +30,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_factory,
     resolve_mission_config,
 )
 from uav_env.config import Config, save_config
@@ -126,7 +127,8 @@ def fly_mission(
     Args:
         scenario: a scenario name (shipped scene, file, ``random_city:SEED``).
         num_uavs: follower UAVs.
-        policy_name: a key of :data:`baselines.POLICIES`.
+        policy_name: a key of :data:`baselines.POLICIES`, or ``ppo:DIR``
+            (:func:`uav_env.cli.common.policy_factory`).
         config: the run's configuration.
         out: the output folder.
         seed: the episode's seed.
@@ -140,7 +142,6 @@ def fly_mission(
         RuntimeError: no global path was found for the scenario (nothing but the config is
             written then, and an earlier run's files are gone).
     """
-    from baselines import POLICIES
     from uav_env.experiments.formation_plots import plot_flight
 
     prepare_output_dir(out, OUTPUTS)
@@ -162,7 +163,7 @@ def fly_mission(
             capture_s += time.perf_counter() - t0
 
     try:
-        policy = POLICIES[policy_name].for_env(env)
+        policy = policy_factory(policy_name)(env)
         result = run_episode(env, policy, seed, on_step=capture if gif_every else None)
         result.summary["wall_time_s"] -= capture_s
         mission = env.mission
@@ -204,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
                     "random_city:SEED")  # fmt: skip
     ap.add_argument("--num-uavs", type=number(int, 1), default=5, help="follower UAVs (default 5)")
     ap.add_argument("--formation", default=None, help="v, line, wedge or diamond")
-    add_policy_argument(ap, POLICIES)
+    add_policy_argument(ap, POLICIES, learned=True)
     ap.add_argument("--seed", type=number(int, 0), default=0, help="the episode's seed")
     ap.add_argument(
         "--gif-every", type=number(int, 0), default=10, help="a GIF frame every N steps (0: none)"
@@ -216,6 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         check_scenario(args.scenario)
         cfg = resolve_mission_config(args)
+        policy_factory(args.policy, cfg)  # a learned policy: the extra, its folder, its size
         if args.formation is not None:
             from uav_env.control.formation import formation_offsets
 

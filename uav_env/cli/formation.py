@@ -29,6 +29,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_factory,
     resolve_mission_config,
     run_stoppable,
     seed_range,
@@ -53,7 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         help="table7/table8: the episode seeds of each group, N (0 … N-1) or A-B (default 3)",
     )  # fmt: skip
     ap.add_argument("--cities", default="0-99", help="generalisation: random_city seeds A-B")
-    add_policy_argument(ap, POLICIES, "table8/generalisation: ")
+    add_policy_argument(ap, POLICIES, "table8/generalisation: ", learned=True)
     ap.add_argument("--processes", type=number(int, 0), default=2, help="worker processes")
     ap.add_argument(
         "--run-timeout", type=number(float, 0, strict=True), default=None,
@@ -68,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         seeds = parse_random_city(f"random_city:{args.cities}")
         assert seeds is not None
         cfg = resolve_mission_config(args)
+        factory = policy_factory(args.policy, cfg)
     except ValueError as exc:
         ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
     out = Path(args.out or f"runs/{args.suite}")
@@ -80,7 +82,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.suite == "table7":
             policies = {n: POLICIES[n].for_env for n in ("traditional_apf", "hierarchical")}
             return formation.table7(policies, args.seeds, out, progress=bar, **common)
-        factory = POLICIES[args.policy].for_env
         if args.suite == "table8":
             return formation.table8(args.policy, factory, args.seeds, out, progress=bar, **common)
         cities = range(seeds[0], seeds[1] + 1)

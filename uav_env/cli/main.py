@@ -8,6 +8,7 @@
     uav-formation experiment formation table7|table8|generalisation ...   # uav_env.cli.formation
     uav-formation evaluate [...]                   # uav_env.cli.evaluate
     uav-formation import-city INPUT... --out city.yaml [...]   # uav_env.cli.import_city
+    uav-formation train [...]                      # uav_env.cli.train (PPO, agents.ppo)
     uav-formation bench-world|bench-planners|bench-env [...]   # scripts/bench_*.py
 
 Each subcommand forwards its remaining arguments to its module's ``main``; ``--help`` works
@@ -30,6 +31,7 @@ COMMANDS = {
     "plan": "uav_env.cli.plan",
     "experiment": "uav_env.cli.experiment",
     "import-city": "uav_env.cli.import_city",
+    "train": "uav_env.cli.train",
 }
 #: benchmark subcommands -> scripts of the checkout (not installed: they are not a package)
 BENCHMARKS = {
