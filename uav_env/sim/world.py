@@ -816,12 +816,24 @@ class World:
         Raises:
             ValueError: ``a`` or ``b`` is not three finite numbers, or ``margin`` < 0.
         """
+        found = self._segment_candidates(a, b, margin)
+        if found is None:
+            return True
+        cid, obstacles, sweep = found
+        return not any(self._sweep_hits(cid, o, sweep, margin) for o in obstacles)
+
+    def _segment_candidates(
+        self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float
+    ) -> tuple[int, list[int], _Sweep] | None:
+        """The single-segment checks' common part: ``a`` and ``b`` checked, the obstacles
+        PyBullet's broadphase finds in the margin-grown box and the capsule of ``a → b``;
+        ``None`` when no obstacle is near (the segment is free)."""
         ax, ay, az = _point3(a, "a")
         bx, by, bz = _point3(b, "b")
         if not margin >= 0.0:
             raise ValueError(f"margin: must be ≥ 0, got {margin}")
         if self.num_obstacles == 0:
-            return True
+            return None
         cid = self._connect()
         obstacles = self._overlapping(
             cid,
@@ -829,9 +841,8 @@ class World:
             [max(ax, bx) + margin, max(ay, by) + margin, max(az, bz) + margin],
         )
         if not obstacles:
-            return True
-        sweep = self._sweep(cid, (ax, ay, az), (bx, by, bz))
-        return not any(self._sweep_hits(cid, o, sweep, margin) for o in obstacles)
+            return None
+        return cid, obstacles, self._sweep(cid, (ax, ay, az), (bx, by, bz))
 
     def segment_status(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> SegmentStatus:
         """:meth:`segment_free` that also says, for a blocked segment, whether its end is.
@@ -849,21 +860,10 @@ class World:
         Raises:
             ValueError: as :meth:`segment_free`.
         """
-        ax, ay, az = _point3(a, "a")
-        bx, by, bz = _point3(b, "b")
-        if not margin >= 0.0:
-            raise ValueError(f"margin: must be ≥ 0, got {margin}")
-        if self.num_obstacles == 0:
+        found = self._segment_candidates(a, b, margin)
+        if found is None:
             return SegmentStatus.FREE
-        cid = self._connect()
-        obstacles = self._overlapping(
-            cid,
-            [min(ax, bx) - margin, min(ay, by) - margin, min(az, bz) - margin],
-            [max(ax, bx) + margin, max(ay, by) + margin, max(az, bz) + margin],
-        )
-        if not obstacles:
-            return SegmentStatus.FREE
-        sweep = self._sweep(cid, (ax, ay, az), (bx, by, bz))
+        cid, obstacles, sweep = found
         for o in obstacles:
             hit = self._sweep_hits(cid, o, sweep, margin)
             if hit == _HIT_AT_END:
@@ -872,7 +872,7 @@ class World:
                 break
         else:
             return SegmentStatus.FREE
-        end = (bx, by, bz)
+        end = sweep.b
         if not self.segment_free(end, end, margin):
             return SegmentStatus.END_BLOCKED
         return SegmentStatus.GRAZES
