@@ -10,7 +10,8 @@ shows, here with its settings, seeds and files fixed:
 * :func:`train_ppo` — train on an env instance, write ``model.zip``, ``training.yaml``
   (what was trained on what: settings, number of UAVs, spaces, budget), ``config.yaml``
   (the env's whole configuration, as ``uav-formation --config`` reads it) and
-  ``progress.csv`` (SB3's per-rollout log: ``rollout/ep_rew_mean`` and the losses).
+  ``progress.csv`` (SB3's per-rollout log: ``rollout/ep_rew_mean`` and the losses) and
+  ``training.png`` (:func:`plot_training`, the learning curve).
 * :class:`PPOPolicy` — a trained model as a :class:`uav_env.experiments.evaluation.Policy`
   (greedy actions, every UAV in one batch), so the evaluation harness, ``uav-formation
   evaluate --policy ppo:DIR`` and the paper's formation metrics apply to it unchanged.
@@ -244,6 +245,8 @@ def train_ppo(
             **dict(describe or {}),
         }
         _write_yaml(out / META_FILE, meta)
+        if returns:  # a learning curve needs finished episodes
+            plot_training(out)
     venv.close()
     return result
 
@@ -284,6 +287,65 @@ def read_training(model_dir: str | Path) -> dict[str, Any]:
     if not isinstance(meta, dict) or "observation_shape" not in meta:
         raise ValueError(f"{d / META_FILE}: no observation_shape: not written by train_ppo")
     return meta
+
+
+def plot_training(model_dir: str | Path, out: str | Path | None = None) -> Path:
+    """Draw a run's learning curve from its ``progress.csv``: the mean return and the
+    mean episode length of the last ≤ 100 finished slot-episodes, per rollout.
+
+    Args:
+        model_dir: a :func:`train_ppo` folder.
+        out: the PNG (default ``model_dir/training.png``).
+
+    Returns:
+        The PNG's path.
+
+    Raises:
+        ValueError: no ``progress.csv``, or no rollout in it finished an episode.
+    """
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = Path(model_dir)
+    rows: list[tuple[float, float, float]] = []
+    try:
+        with (d / PROGRESS_FILE).open(encoding="utf-8") as f:
+            for r in csv.DictReader(f):
+                if r.get("rollout/ep_rew_mean"):
+                    rows.append(
+                        (
+                            float(r["time/total_timesteps"]),
+                            float(r["rollout/ep_rew_mean"]),
+                            float(r["rollout/ep_len_mean"]),
+                        )
+                    )
+    except OSError as exc:
+        raise ValueError(f"{d / PROGRESS_FILE}: unreadable ({exc})") from None
+    if not rows:
+        raise ValueError(f"{d / PROGRESS_FILE}: no rollout finished an episode")
+    t, ret, length = (np.array(c) for c in zip(*rows, strict=True))
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+    a1.plot(t, ret)
+    a1.set_ylabel("mean return")
+    a2.plot(t, length * float(_dt_of(d)))
+    a2.set_ylabel("mean episode length, s")
+    a2.set_xlabel("samples (UAV steps)")
+    fig.suptitle(f"PPO training, {d.name}")
+    fig.tight_layout()
+    png = Path(out) if out is not None else d / "training.png"
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return png
+
+
+def _dt_of(model_dir: Path) -> float:
+    from uav_env.config import load_config
+
+    return float(load_config(model_dir / CONFIG_FILE).dynamics.dt)
 
 
 class PPOPolicy:
@@ -361,6 +423,7 @@ __all__ = [
     "PPOPolicy",
     "PPOSettings",
     "PPOTraining",
+    "plot_training",
     "read_training",
     "train_ppo",
     "vector_env",

@@ -26,6 +26,7 @@ from agents.ppo import (  # noqa: E402 - after the skip-or-require of the client
     PPOFactory,
     PPOPolicy,
     PPOSettings,
+    plot_training,
     read_training,
     train_ppo,
 )
@@ -57,6 +58,7 @@ def test_training_runs_past_episode_ends_and_writes_what_it_trained(tmp_path: Pa
         rows = list(csv.DictReader(f))
     assert len(rows) == 3  # one row per rollout
     assert all(math.isfinite(float(r["rollout/ep_rew_mean"])) for r in rows)
+    assert (out / "training.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"  # the curve
     env.close()
 
 
@@ -96,6 +98,9 @@ def test_a_model_for_other_spaces_or_no_model_is_refused_by_name(tmp_path: Path)
     (tmp_path / "empty").mkdir()
     with pytest.raises(ValueError, match=r"empty: not a trained PPO model folder \(no model"):
         PPOPolicy.load(tmp_path / "empty")
+    (tmp_path / "m" / "progress.csv").write_text("time/total_timesteps,rollout/ep_rew_mean\n64,\n")
+    with pytest.raises(ValueError, match=r"progress\.csv: no rollout finished an episode"):
+        plot_training(tmp_path / "m")
     (tmp_path / "m" / "training.yaml").write_text("- just a list\n")
     with pytest.raises(ValueError, match=r"training\.yaml: no observation_shape"):
         read_training(tmp_path / "m")

@@ -6,8 +6,8 @@
 One network for every UAV (:mod:`agents.ppo`). ``--set ppo.FIELD=VALUE`` sets a training
 setting (:class:`agents.ppo.PPOSettings`: ``n_steps``, ``batch_size``, ``learning_rate``,
 ``gamma``, ``net_arch=[128,128]``, …); every other ``--set`` item and ``--config`` set the env
-as in every command. Writes ``model.zip``, ``training.yaml``, ``config.yaml`` and
-``progress.csv``; fly or evaluate the result with ``--policy ppo:DIR``. Needs the ``clients``
+as in every command. Writes ``model.zip``, ``training.yaml``, ``config.yaml``,
+``progress.csv`` and ``training.png`` (the learning curve); fly or evaluate the result with ``--policy ppo:DIR``. Needs the ``clients``
 extra.
 """
 
@@ -107,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
         f"trained PPO on {args.scenario}, {args.num_uavs} UAVs: {run.timesteps} samples in "
         f"{run.wall_time_s:.0f} s, last mean return {run.last_mean_return:.2f}"
     )
-    print(f"wrote {out}/ (model.zip, training.yaml, config.yaml, progress.csv)")
+    print(f"wrote {out}/ (model.zip, training.yaml, config.yaml, progress.csv, training.png)")
     return 0
 
 
