@@ -7,8 +7,8 @@ One network for every UAV (:mod:`agents.ppo`). ``--set ppo.FIELD=VALUE`` sets a 
 setting (:class:`agents.ppo.PPOSettings`: ``n_steps``, ``batch_size``, ``learning_rate``,
 ``gamma``, ``net_arch=[128,128]``, …); every other ``--set`` item and ``--config`` set the env
 as in every command. Writes ``model.zip``, ``training.yaml``, ``config.yaml``,
-``progress.csv`` and ``training.png`` (the learning curve); fly or evaluate the result with ``--policy ppo:DIR``. Needs the ``clients``
-extra.
+``progress.csv`` and ``training.png`` (the learning curve); fly or evaluate the result with
+``--policy ppo:DIR``. Needs the ``clients`` extra.
 """
 
 from __future__ import annotations
