@@ -253,12 +253,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._all_rows = list(range(n))
         ecfg = cfg.env
-        self.layout = ObservationLayout(
-            k_neighbours=ecfg.k_neighbours,
-            k_obstacles=ecfg.k_obstacles,
-            n_lidar=ecfg.n_lidar,
-            k_ranges=ecfg.k_ranges,
-        )
+        self.layout = ObservationLayout.from_config(cfg)
         low = np.asarray(self.layout.low, dtype=np.float32)
         high = np.asarray(self.layout.high, dtype=np.float32)
         self.observation_spaces = {

@@ -170,11 +170,7 @@ def policy_factory(spec: str, config: Config | None = None) -> PolicyFactory:
     if config is not None:
         from uav_env.task.observation import ObservationLayout
 
-        e = config.env
-        size = ObservationLayout(
-            k_neighbours=e.k_neighbours, k_obstacles=e.k_obstacles, n_lidar=e.n_lidar,
-            k_ranges=e.k_ranges,
-        ).size  # fmt: skip
+        size = ObservationLayout.from_config(config).size
         if list(meta["observation_shape"]) != [size]:
             raise ValueError(
                 f"--policy {spec}: the model observes {meta['observation_shape'][0]} numbers "

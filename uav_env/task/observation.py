@@ -151,6 +151,15 @@ class ObservationLayout:
     _low64: FloatArray = field(init=False, repr=False, compare=False)
     _high64: FloatArray = field(init=False, repr=False, compare=False)
 
+    @classmethod
+    def from_config(cls, cfg: Config) -> ObservationLayout:
+        """The layout the env builds from ``cfg.env`` (its slot counts)."""
+        e = cfg.env
+        return cls(
+            k_neighbours=e.k_neighbours, k_obstacles=e.k_obstacles, n_lidar=e.n_lidar,
+            k_ranges=e.k_ranges,
+        )  # fmt: skip
+
     def __post_init__(self) -> None:
         for name in ("k_neighbours", "k_obstacles", "n_lidar", "k_ranges"):
             value = getattr(self, name)
