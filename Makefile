@@ -63,7 +63,8 @@ format: $(VENV)/.stamp-dev
 	$(BIN)/ruff format $(SRC)
 	$(BIN)/ruff check --fix $(SRC)
 
-type: $(VENV)/.stamp-dev
+# the clients extra too: agents.ppo is type-checked against stable-baselines3 and torch
+type: $(VENV)/.stamp-clients
 	$(BIN)/mypy
 
 $(VENV)/.stamp-bench: $(VENV)/.stamp-dev
