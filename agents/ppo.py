@@ -46,7 +46,7 @@ try:
     import torch
     from pettingzoo.utils.wrappers import BlackDeathParallelV4
     from stable_baselines3 import PPO
-    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.logger import Logger, configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecEnv, VecMonitor
 except ImportError as exc:  # pragma: no cover - the clients extra is installed in CI
@@ -186,10 +186,12 @@ def train_ppo(
 
     Args:
         env: the env to train on (its configuration, scenario and number of UAVs are the
-            task); it is reset with ``settings.seed`` first and then stepped by SuperSuit.
-        settings: the run (default :class:`PPOSettings`).
-        out_dir: where ``model.zip``, ``training.yaml`` and ``progress.csv`` go (created;
-            ``None`` writes nothing).
+            task); it is reset with ``settings.seed`` first, then stepped by SuperSuit, and
+            closed at the end (by the vector env).
+        settings: the run (default :class:`PPOSettings`); sets torch's thread count for
+            this process to ``settings.torch_threads``.
+        out_dir: where ``model.zip``, ``training.yaml``, ``config.yaml``, ``progress.csv``
+            and ``training.png`` go (created; ``None`` writes nothing).
         describe: more to record in ``training.yaml`` (e.g. the scenario's name and the
             command line).
 
@@ -219,7 +221,9 @@ def train_ppo(
         device="cpu",
         verbose=0,
     )
-    model.set_logger(configure(str(out) if out is not None else None, ["csv"] if out else []))
+    # progress.csv in the run folder; without one no logger output at all (SB3's configure
+    # would make a folder in the temporary directory)
+    model.set_logger(configure(str(out), ["csv"]) if out is not None else Logger(None, []))
     t0 = time.perf_counter()
     model.learn(total_timesteps=s.total_timesteps)
     wall = time.perf_counter() - t0

@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import math
 import pickle
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -62,7 +63,10 @@ def test_training_runs_past_episode_ends_and_writes_what_it_trained(tmp_path: Pa
     env.close()
 
 
-def test_the_same_seed_trains_the_same_weights() -> None:
+def test_the_same_seed_trains_the_same_weights(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where SB3 would put its logs
     runs = [
         train_ppo(make_small_env(max_cycles=MAX_CYCLES), PPOSettings(**{**vars(TINY), "seed": s}))
         for s in (0, 0, 1)
@@ -70,6 +74,7 @@ def test_the_same_seed_trains_the_same_weights() -> None:
     same, other = _weights(runs[0].model), _weights(runs[1].model)
     assert all(np.array_equal(a, b) for a, b in zip(same, other, strict=True))
     assert not all(np.array_equal(a, b) for a, b in zip(same, _weights(runs[2].model), strict=True))
+    assert not list(tmp_path.iterdir())  # no out_dir: nothing written anywhere
 
 
 def test_the_trained_model_flies_an_episode_as_a_policy(tmp_path: Path) -> None:
