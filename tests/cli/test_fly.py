@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import imageio.v3 as iio
 import pytest
 
 from tests.env.envkit import SMALL_SCENE
@@ -35,6 +36,8 @@ def test_fly_writes_summary_trajectory_pictures_and_gif(scene_file: str, tmp_pat
     for name in ("trajectory.csv", "trajectory.npz", "diagnostics.npz", "path.csv",
                  "trajectories_top.png", "modes.png", "weights.png", "flight.gif"):  # fmt: skip
         assert (out / name).stat().st_size > 0, name
+    # a frame after the reset and after steps 10, 20 and 30
+    assert iio.imread(out / "flight.gif", index=None).shape[0] == 4
 
 
 @pytest.mark.parametrize(

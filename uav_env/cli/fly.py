@@ -152,15 +152,20 @@ def fly_mission(
     )  # fmt: skip
     frames: list[np.ndarray] = []
     capture_s = 0.0
+    calls = 0  # run_episode calls capture after the reset and after every step
 
     def capture(e: UAVFormationEnv) -> None:
-        nonlocal capture_s
-        if gif_every and len(e.trajectory().t) % gif_every == 1:
+        # a frame after the reset and then every gif_every steps; counted here, not from
+        # e.trajectory(), which builds the whole recording (quadratic over an episode: 13 s
+        # of a 3,000-step demo)
+        nonlocal capture_s, calls
+        if gif_every and calls % gif_every == 0:
             t0 = time.perf_counter()
             frame = e.render()
             if frame is not None:
                 frames.append(frame)
             capture_s += time.perf_counter() - t0
+        calls += 1
 
     try:
         policy = policy_factory(policy_name)(env)
