@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.clients.clientkit import client
 from tests.env.envkit import SMALL_SCENE
 from uav_env.cli import evaluate, fly, train
 from uav_env.scenario.io import save_scene
@@ -29,7 +30,7 @@ def scene_file(tmp_path_factory: pytest.TempPathFactory) -> str:
 
 @pytest.fixture(scope="module")
 def model_dir(scene_file: str, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    pytest.importorskip("stable_baselines3", reason="needs the 'clients' extra")
+    client("stable_baselines3", "clients")  # skip without it; an error where make test asks
     out = tmp_path_factory.mktemp("ppo")
     argv = ["--scenario", scene_file, "--num-uavs", "3", *TINY, *FAST, "--out", str(out)]
     printed = io.StringIO()
@@ -91,7 +92,7 @@ def test_train_usage_errors_write_nothing(
     argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     if "PPOSettings" in message:
-        pytest.importorskip("stable_baselines3", reason="needs the 'clients' extra")
+        client("stable_baselines3", "clients")
     with pytest.raises(SystemExit) as exc:
         train.main([*argv, "--out", str(tmp_path / "never")])
     assert exc.value.code == 2 and message in capsys.readouterr().err
