@@ -49,10 +49,14 @@ ROW = {"label": "A", "scenario": "paper_urban", "seed": "0", "success": "True",
 
 
 def test_tables_put_ours_beside_the_paper() -> None:
-    rows = [ROW, {**ROW, "seed": "1", "mean_formation_error": "3.5", "success": "False"}]
+    second = {"seed": "1", "mean_formation_error": "3.5", "success": "False",
+              "order_parameter": "0.75"}  # fmt: skip
+    rows = [ROW, {**ROW, **second}]
     t8 = table8_markdown(rows)
     # mean [95 % t interval]; the error's interval 3 ± 6.35 is clipped at 0
     assert "| A | standard | 1/2 | 0 [0, 0] | 0.8 [0.8, 0.8] | 1.5 [1.5, 1.5] | 3 [0, 9.35] |" in t8
+    # the order parameter's 0.85 ± 1.27 at 0 and at its bound 1
+    assert "| 0.85 [0, 1] |" in t8
     assert "| A | 0.5976 | 1.8961 | 4.15 | 3.3 | 4 |" in t8  # the paper's print
     t7 = table7_markdown({"hierarchical": rows})
     assert "| success | 1/2 | – | – |" in t7

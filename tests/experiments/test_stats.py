@@ -41,6 +41,16 @@ def test_summary_clips_the_interval_at_the_lower_bound() -> None:
     assert summarize([4.0, 5.0, 6.0], lower=0.0) == summarize([4.0, 5.0, 6.0])
 
 
+def test_summary_clips_the_interval_at_the_upper_bound() -> None:
+    # an order parameter (≤ 1) of five episodes: mean 0.846, the t interval reaches 1.07
+    values = [0.6, 1.0, 0.95, 0.7, 0.98]
+    free = summarize(values)
+    clipped = summarize(values, lower=0.0, upper=1.0)
+    assert free.ci_high > 1.0 and clipped.ci_high == 1.0
+    assert (clipped.mean, clipped.std, clipped.ci_low) == (free.mean, free.std, free.ci_low)
+    assert summarize([0.4, 0.5, 0.6], upper=1.0) == summarize([0.4, 0.5, 0.6])
+
+
 def test_welch_against_scipy_and_hand() -> None:
     a, b = [1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 4.0, 6.0, 8.0, 10.0]
     p = welch_p_value(a, b)

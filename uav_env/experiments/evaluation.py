@@ -78,6 +78,8 @@ METRICS = (
 )
 #: timings of an episode row, s
 TIMINGS = ("sim_time_s", "plan_time_s", "wall_time_s")
+#: metrics bounded above (their intervals are clipped there; every metric is ≥ 0)
+UPPER_BOUNDS = {"order_parameter": 1.0}
 
 
 @dataclass(frozen=True)
@@ -390,7 +392,8 @@ def evaluation_table(rows: Sequence[Mapping[str, str]], by: str = "label") -> st
             "|---|---|---|---|",
         ]
         for metric in (*METRICS[1:], *TIMINGS):
-            s = summarize((_number(r.get(metric, "")) for r in ran), lower=0.0)
+            values = (_number(r.get(metric, "")) for r in ran)
+            s = summarize(values, lower=0.0, upper=UPPER_BOUNDS.get(metric))
             ci = f"[{_fmt(s.ci_low)}, {_fmt(s.ci_high)}]" if s.n >= 2 else "n too small"
             lines.append(f"| {metric} | {_fmt(s.mean)} | {ci} | {s.n} |")
         lines.append("")

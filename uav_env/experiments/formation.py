@@ -28,7 +28,14 @@ from typing import Any
 import numpy as np
 
 from uav_env.config import Config
-from uav_env.experiments.evaluation import EpisodeSpec, PolicyFactory, _fmt, _number, evaluate
+from uav_env.experiments.evaluation import (
+    UPPER_BOUNDS,
+    EpisodeSpec,
+    PolicyFactory,
+    _fmt,
+    _number,
+    evaluate,
+)
 from uav_env.experiments.runner import ProgressCallback
 from uav_env.experiments.stats import summarize, wilson_interval
 from uav_env.scenario.io import get_scene
@@ -137,12 +144,12 @@ def table8_episodes(
 
 
 def _cell(values: Sequence[str], metric: str) -> str:
-    """Mean [95 % interval, clipped at 0: every metric is non-negative] of a metric over
-    episodes; booleans as counts."""
+    """Mean [95 % interval, clipped at 0: every metric is non-negative; and at the upper
+    bound of one that has it] of a metric over episodes; booleans as counts."""
     if metric in ("success", "target_reached", "trapped"):
         yes = sum(v == "True" for v in values)
         return f"{yes}/{len(values)}"
-    s = summarize((_number(v) for v in values), lower=0.0)
+    s = summarize((_number(v) for v in values), lower=0.0, upper=UPPER_BOUNDS.get(metric))
     if s.n == 0:
         return "–"
     if s.n == 1 or not math.isfinite(s.ci_high):

@@ -24,13 +24,18 @@ class Summary:
 
 
 def summarize(
-    values: Iterable[float], confidence: float = CONFIDENCE, *, lower: float | None = None
+    values: Iterable[float],
+    confidence: float = CONFIDENCE,
+    *,
+    lower: float | None = None,
+    upper: float | None = None,
 ) -> Summary:
     """Mean, sample std and the two-sided Student-t confidence interval of the mean.
 
     ``CI = mean ± t_{(1+confidence)/2, n−1} · std / √n``, its low end raised to ``lower``
     when given: the mean of a quantity that cannot be below ``lower`` (a distance, a count,
-    a time: 0) cannot be either, however few and spread the values. Non-finite values
+    a time: 0) cannot be either, however few and spread the values; likewise its high end
+    lowered to ``upper`` (the order parameter: 1). Non-finite values
     (unsolved runs) are left out. With n = 1 the std and the interval are ``nan``; with n = 0
     everything is.
 
@@ -50,7 +55,8 @@ def summarize(
     std = float(x.std(ddof=1))
     half = float(stats.t.ppf(0.5 + 0.5 * confidence, n - 1)) * std / math.sqrt(n)
     low = mean - half if lower is None else max(mean - half, lower)
-    return Summary(n, mean, std, low, mean + half)
+    high = mean + half if upper is None else min(mean + half, upper)
+    return Summary(n, mean, std, low, high)
 
 
 def welch_p_value(a: Iterable[float], b: Iterable[float]) -> float:
