@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, run_script
+from uav_env.cli.common import number
 from uav_env.config import PlannerConfig
 from uav_env.scenario.crop import crop_shapes
 from uav_env.scenario.importers import read_city_csv
@@ -133,16 +134,16 @@ def run_once(folder: Path, obstacles: int, seed: int) -> dict[str, tuple[float, 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
-    ap.add_argument("--obstacles", type=int, default=5000, help="box colliders in the city")
-    ap.add_argument("--repeats", type=int, default=3, help="repeats; the median is reported")
-    ap.add_argument("--seed", type=int, default=0, help="seed of the city and of the planner")
+    ap.add_argument(
+        "--obstacles", type=number(int, 1), default=5000, help="box colliders in the city"
+    )
+    ap.add_argument(
+        "--repeats", type=number(int, 1), default=3, help="repeats; the median is reported"
+    )
+    ap.add_argument(
+        "--seed", type=number(int, 0), default=0, help="seed of the city and of the planner"
+    )
     args = ap.parse_args(argv)
-    if args.obstacles < 1:
-        ap.error(f"--obstacles: must be ≥ 1, got {args.obstacles}")
-    if args.repeats < 1:
-        ap.error(f"--repeats: must be ≥ 1, got {args.repeats}")
-    if args.seed < 0:
-        ap.error(f"--seed: must be ≥ 0, got {args.seed}")
     runs = []
     with tempfile.TemporaryDirectory(prefix="bench_cities_") as tmp:
         for _ in range(args.repeats):

@@ -19,6 +19,7 @@ import time
 import numpy as np
 
 from uav_env.cli.checks import HelpFormatter, run_script
+from uav_env.cli.common import number
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.reachability import Reachability, reachability
 from uav_env.scenario.scene import Box, Formation, Scene
@@ -63,16 +64,14 @@ def wall(thickness: float) -> Box:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
-    ap.add_argument("--boxes", type=int, default=300, help="random boxes on the 400 m map")
-    ap.add_argument("--repeats", type=int, default=3, help="repeats; the median is reported")
-    ap.add_argument("--margin", type=float, default=0.8, help="clearance checked, m")
+    ap.add_argument(
+        "--boxes", type=number(int, 0), default=300, help="random boxes on the 400 m map"
+    )
+    ap.add_argument(
+        "--repeats", type=number(int, 1), default=3, help="repeats; the median is reported"
+    )
+    ap.add_argument("--margin", type=number(float, 0), default=0.8, help="clearance checked, m")
     args = ap.parse_args(argv)
-    if args.boxes < 0:
-        ap.error(f"--boxes: must be ≥ 0, got {args.boxes}")
-    if args.repeats < 1:
-        ap.error(f"--repeats: must be ≥ 1, got {args.repeats}")
-    if not args.margin >= 0:
-        ap.error(f"--margin: must be ≥ 0, got {args.margin}")
     boxes = random_boxes(args.boxes)
     scenes = [
         (f"400 m, {args.boxes} boxes", big_map("boxes", boxes)),

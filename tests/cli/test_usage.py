@@ -286,3 +286,25 @@ def test_iterations_and_seconds_are_the_plan_budget_after_the_set_items() -> Non
     args = ap.parse_args(["--set", "planner.n_max=9", "--iterations", "50", "--seconds", "2"])
     assert budget_sets(args) == ["planner.n_max=9", "planner.n_max=50", "mission.plan_seconds=2.0"]
     assert budget_sets(ap.parse_args([])) == []
+
+
+@pytest.mark.parametrize(
+    ("script", "argv", "message"),
+    [
+        ("bench_cities", ["--obstacles", "0"], "--obstacles: must be ≥ 1, got 0"),
+        ("bench_cities", ["--repeats", "0"], "--repeats: must be ≥ 1, got 0"),
+        ("bench_cities", ["--seed", "-1"], "--seed: must be ≥ 0, got -1"),
+        ("bench_reachability", ["--boxes", "-1"], "--boxes: must be ≥ 0, got -1"),
+        ("bench_reachability", ["--repeats", "0"], "--repeats: must be ≥ 1, got 0"),
+        ("bench_reachability", ["--margin", "nan"], "--margin: must be ≥ 0, got nan"),
+    ],
+)
+def test_the_city_benchmarks_refuse_bad_arguments_by_flag(
+    script: str, argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import importlib
+
+    main = importlib.import_module(f"scripts.{script}").main
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2 and message in capsys.readouterr().err
