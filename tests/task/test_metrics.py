@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -12,6 +13,7 @@ from uav_env.config import Config, MetricsConfig, PlannerConfig, SafetyConfig
 from uav_env.task.metrics import (
     Trajectory,
     formation_summary,
+    lost_box_of,
     min_pairwise_distance,
     nearest_neighbour_distance,
     order_parameter,
@@ -161,6 +163,80 @@ def test_a_crashed_uav_never_arrives_and_success_needs_no_collision() -> None:
     touched[60, 1] = 0.5  # a graze below δ_safe = 0.8 m, everyone arrives
     s3 = formation_summary(_straight(steps, min_obs_dist=touched), **KW)
     assert s3["target_reached"] is True and s3["success"] is False and s3["collisions"] == 1
+
+
+#: the map box of the synthetic flights enlarged by a 1 m lost margin: y within ±6 m
+BOX = lost_box_of((-5.0, -5.0, -5.0), (25.0, 5.0, 5.0), 1.0)
+
+
+def _leaves_after_arriving(steps: int = 250, start: int = 210) -> Trajectory:
+    """Every UAV at its slot at the goal from step 200; then UAV 2 drifts off in −y at
+    0.5 m per step from step ``start`` (y = −6.5, past the box's −6 m, at ``start`` + 8) and
+    is dead from the next step, as the env ends a lost UAV's episode in the step it is lost."""
+    base = _straight(steps)
+    p, alive = base.p.copy(), base.alive.copy()
+    k = np.arange(steps - start)
+    p[start:, 2, 1] = -2.0 - 0.5 * (k + 1)
+    gone = start + 9  # the first step after the one it is lost in
+    p[gone:, 2] = p[gone - 1, 2]  # finished UAVs stay where they ended
+    alive[gone:, 2] = False
+    e_p = p - (base.leader_p[:, None, :] + D)
+    return _straight(steps, p=p, e_p=e_p, alive=alive, lost_box=BOX)
+
+
+def test_a_uav_that_leaves_the_map_is_lost_and_the_mission_no_success() -> None:
+    traj = _leaves_after_arriving()
+    flags = traj.lost_flags()
+    assert flags is not None
+    # lost exactly at the step it is more than 1 m past the map's y = −5 (y = −6.5 < −6)
+    assert np.flatnonzero(flags[:, 2]).tolist() == [218]
+    assert not flags[:, :2].any()
+    s = formation_summary(traj, **KW)
+    assert s["lost"] == 1 and s["collisions"] == 0
+    assert s["target_reached"] is True and s["success"] is False
+    # the same flight without the box: the loss is unknown (None), not 0
+    unknown = formation_summary(dataclasses.replace(traj, lost_box=None), **KW)
+    assert unknown["lost"] is None and unknown["success"] is True
+    assert formation_summary(_straight(lost_box=BOX), **KW)["lost"] == 0
+
+
+def test_lost_is_the_strict_box_test_on_flying_uavs_counted_once_per_uav() -> None:
+    steps = 20
+    p = _straight(steps).p.copy()
+    alive = np.ones((steps, 3), dtype=bool)
+    p[:, 0, 1] = 6.0  # UAV 0 on the box's face all along: not outside it
+    p[5:9, 1, 2] = 6.0 + 1e-9  # UAV 1 just above the top for 4 steps (still flying): once
+    p[12:, 2, 1] = -30.0  # UAV 2 far outside, but only after it stopped flying
+    alive[12:, 2] = False
+    s = formation_summary(_straight(steps, p=p, alive=alive, lost_box=BOX), **KW)
+    assert s["lost"] == 1
+    flags = _straight(steps, p=p, alive=alive, lost_box=BOX).lost_flags()
+    assert flags is not None and flags.sum(axis=0).tolist() == [0, 4, 0]
+
+
+def test_the_lost_box_is_the_map_box_grown_by_the_margin() -> None:
+    np.testing.assert_array_equal(
+        lost_box_of((0, 0, 0), (150, 60, 20), 20.0), [[-20, -20, -20], [170, 80, 40]]
+    )
+    with pytest.raises(ValueError, match=r"margin: must be a finite number ≥ 0, got -1"):
+        lost_box_of((0, 0, 0), (1, 1, 1), -1.0)
+    with pytest.raises(ValueError, match=r"lost_box_of: the bounds must be two finite \(3,\)"):
+        lost_box_of((0, 0), (1, 1), 1.0)
+    with pytest.raises(ValueError, match=r"lost_box_of: the bounds must be two finite"):
+        lost_box_of((0, 0, float("nan")), (1, 1, 1), 1.0)
+
+
+@pytest.mark.parametrize(
+    ("box", "match"),
+    [
+        (np.zeros((3, 3)), r"trajectory\.lost_box: expected a finite \(2, 3\) array"),
+        (np.array([[0, 0, 0], [1, np.inf, 1]]), r"trajectory\.lost_box: expected a finite"),
+        (np.array([[0, 5, 0], [1, 1, 1]]), r"lower corner \[0\.0, 5\.0, 0\.0\] above the upper"),
+    ],
+)
+def test_a_bad_lost_box_is_refused(box: np.ndarray, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        _straight(5, lost_box=box)
 
 
 def test_recovery_time_after_mode_switch() -> None:

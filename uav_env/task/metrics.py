@@ -11,8 +11,13 @@ Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *sl
   *every* UAV is flying and within ``goal_tolerance`` of its slot (a UAV that crashed or was
   lost never arrives); ``flight_time`` is the time of the first such step from ``t[0]`` (the
   whole duration when never reached).
-* ``success`` — ``target_reached`` with no collision at all (the mission as the paper counts
-  it: every UAV at its slot at the goal, none lost, none touched).
+* ``success`` — ``target_reached`` with no collision at all and no UAV lost (the mission as
+  the paper counts it: every UAV at its slot at the goal, none lost, none touched).
+* ``lost`` — the number of UAVs that left the map: a UAV is lost at a step where it flies
+  outside the trajectory's ``lost_box`` (the scene's bounds enlarged by ``env.lost_margin``
+  on every side, :func:`lost_box_of`), the test the env's sensing makes on the same positions
+  (its ``lost`` info; the env ends that UAV's episode there, so each counts once). ``None``
+  when the trajectory has no ``lost_box`` (then ``success`` cannot rule a lost UAV out).
 * ``collisions`` — number of collision onsets: a UAV's obstacle distance dropping below
   ``delta_safe`` (``obstacle_collisions``) plus a pair's distance dropping below ``r_s``
   (``uav_collisions``); a contact lasting several steps counts once.
@@ -53,6 +58,40 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
+def lost_box_of(bounds_min: npt.ArrayLike, bounds_max: npt.ArrayLike, margin: float) -> FloatArray:
+    """The box a UAV must stay inside not to be lost: the map box enlarged by ``margin``.
+
+    The same arithmetic as the env's own box (``bounds_min − margin``, ``bounds_max +
+    margin`` in float64), so a trajectory's :meth:`Trajectory.lost_flags` are exactly the
+    env's per-step ``lost`` infos.
+
+    Args:
+        bounds_min: (3,) the scene's lower map corner, m.
+        bounds_max: (3,) its upper corner, m.
+        margin: ``env.lost_margin``, m, ≥ 0.
+
+    Returns:
+        (2, 3): the lower corner, then the upper one, m.
+
+    Raises:
+        ValueError: a corner not (3,) and finite, or a bad margin.
+    """
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"margin: must be a finite number ≥ 0, got {margin!r}")
+    lo = np.asarray(bounds_min, dtype=np.float64) - margin
+    hi = np.asarray(bounds_max, dtype=np.float64) + margin
+    if (
+        lo.shape != (3,)
+        or hi.shape != (3,)
+        or not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)))
+    ):
+        raise ValueError(
+            f"lost_box_of: the bounds must be two finite (3,) corners, got {lo.tolist()} and "
+            f"{hi.tolist()}"
+        )
+    return np.stack([lo, hi])
+
+
 def summary_kwargs(cfg: Config) -> dict[str, Any]:
     """Keyword arguments of :func:`formation_summary` from the run's configuration: the
     goal tolerance ``planner.eps_goal``, the safety distances and the ``metrics`` group."""
@@ -83,6 +122,9 @@ class Trajectory:
         modes: (T, N) int controller modes (1 = formation), or None.
         alive: (T, N) bool.
         goal: (3,) goal, m.
+        lost_box: optional (2, 3) lower and upper corner of the box a flying UAV must stay
+            inside (:func:`lost_box_of`: the map box enlarged by ``env.lost_margin``), m; what
+            ``lost`` of :func:`formation_summary` is counted against (``None``: unknown).
     """
 
     t: FloatArray
@@ -94,6 +136,7 @@ class Trajectory:
     modes: npt.NDArray[np.int64] | None
     alive: BoolArray
     goal: FloatArray
+    lost_box: FloatArray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=np.float64)
@@ -137,6 +180,16 @@ class Trajectory:
                     f"{modes.shape} {modes.dtype}"
                 )
             conv["modes"] = modes.astype(np.int64)
+        if self.lost_box is not None:
+            box = np.asarray(self.lost_box, dtype=np.float64)
+            if box.shape != (2, 3) or not np.all(np.isfinite(box)):
+                raise ValueError(f"trajectory.lost_box: expected a finite (2, 3) array, got {box}")
+            if np.any(box[0] > box[1]):
+                raise ValueError(
+                    f"trajectory.lost_box: lower corner {box[0].tolist()} above the upper "
+                    f"{box[1].tolist()}"
+                )
+            conv["lost_box"] = box
         for name, value in conv.items():
             object.__setattr__(self, name, value)
 
@@ -149,6 +202,16 @@ class Trajectory:
     def num_uavs(self) -> int:
         """N."""
         return int(self.p.shape[1])
+
+    def lost_flags(self) -> BoolArray | None:
+        """(T, N) whether each UAV is lost at each step: flying and outside :attr:`lost_box`
+        (``p < lo`` or ``p > hi`` on some axis, as the env's sensing tests it); ``None``
+        without a box."""
+        if self.lost_box is None:
+            return None
+        lo, hi = self.lost_box
+        outside = ((self.p < lo) | (self.p > hi)).any(axis=2)
+        return np.asarray(self.alive & outside)
 
 
 # ------------------------------------------------------------------------------ per step
@@ -318,10 +381,11 @@ def formation_summary(
 
     Returns:
         A JSON-friendly mapping with the keys ``target_reached``, ``success``, ``collisions``,
-        ``obstacle_collisions``, ``uav_collisions``, ``min_uav_distance``,
-        ``min_obstacle_distance``, ``mean_formation_error``, ``recovery_time``,
-        ``recovery_times``, ``unrecovered``, ``mode_switches``, ``uav_mode_switches``,
-        ``trapped``, ``max_oscillation``, ``order_parameter``, ``flight_time``.
+        ``lost`` (``None`` without the trajectory's ``lost_box``), ``obstacle_collisions``,
+        ``uav_collisions``, ``min_uav_distance``, ``min_obstacle_distance``,
+        ``mean_formation_error``, ``recovery_time``, ``recovery_times``, ``unrecovered``,
+        ``mode_switches``, ``uav_mode_switches``, ``trapped``, ``max_oscillation``,
+        ``order_parameter``, ``flight_time``, ``num_steps``.
 
     Raises:
         ValueError: a threshold out of range (named).
@@ -378,6 +442,8 @@ def formation_summary(
     obs_alive = np.where(alive, traj.min_obs_dist, np.inf)
     min_obs = float(obs_alive.min()) if obs_alive.size else math.inf
     mean_err = float(err[alive].mean()) if alive.any() else math.nan
+    lost_flags = traj.lost_flags()
+    lost = None if lost_flags is None else int(lost_flags.any(axis=0).sum())
 
     # modes and recovery
     mode_switches: int | None = None
@@ -426,8 +492,9 @@ def formation_summary(
 
     return {
         "target_reached": target_reached,
-        "success": target_reached and obstacle_collisions + uav_collisions == 0,
+        "success": target_reached and obstacle_collisions + uav_collisions == 0 and not lost,
         "collisions": obstacle_collisions + uav_collisions,
+        "lost": lost,
         "obstacle_collisions": obstacle_collisions,
         "uav_collisions": uav_collisions,
         "min_uav_distance": min_uav,
@@ -449,6 +516,7 @@ def formation_summary(
 __all__ = [
     "Trajectory",
     "formation_summary",
+    "lost_box_of",
     "min_pairwise_distance",
     "nearest_neighbour_distance",
     "order_parameter",

@@ -135,6 +135,8 @@ class VideoRecorder:
 
 
 _TRAJ_ARRAYS = ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive", "goal")
+#: the arrays a trajectory may lack (``None``): written and read back when present
+_OPTIONAL_ARRAYS = ("modes", "lost_box")
 
 
 class TrajectoryRecorder:
@@ -146,12 +148,21 @@ class TrajectoryRecorder:
 
     def __init__(self) -> None:
         self._goal = np.zeros(3)
+        self._lost_box: npt.NDArray[np.float64] | None = None
         self._rows: dict[str, list[Any]] = {}
         self.clear(self._goal)
 
-    def clear(self, goal: npt.ArrayLike) -> None:
-        """Start a new episode towards ``goal`` ((3,), m)."""
+    def clear(self, goal: npt.ArrayLike, lost_box: npt.ArrayLike | None = None) -> None:
+        """Start a new episode towards ``goal`` ((3,), m).
+
+        Args:
+            goal: (3,) the mission's goal, m.
+            lost_box: optional (2, 3) box a flying UAV must stay inside, m
+                (:func:`uav_env.task.metrics.lost_box_of`), given to the trajectory so that
+                its summary counts the UAVs that left the map (``None``: not counted).
+        """
         self._goal = np.asarray(goal, dtype=np.float64).copy()
+        self._lost_box = None if lost_box is None else np.array(lost_box, dtype=np.float64)
         self._rows = {k: [] for k in ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive")}
 
     def __len__(self) -> int:
@@ -202,16 +213,20 @@ class TrajectoryRecorder:
             modes=None if modes is None else np.asarray(modes, dtype=np.int64),
             alive=np.stack(rows["alive"]),
             goal=self._goal.copy(),
+            lost_box=None if self._lost_box is None else self._lost_box.copy(),
         )
 
 
 def save_trajectory_npz(traj: Trajectory, path: str | Path) -> Path:
-    """Write every array of ``traj`` to a compressed ``.npz`` file (``modes`` if present)."""
+    """Write every array of ``traj`` to a compressed ``.npz`` file (``modes`` and
+    ``lost_box`` if present)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = {name: np.asarray(getattr(traj, name)) for name in _TRAJ_ARRAYS}
-    if traj.modes is not None:
-        data["modes"] = np.asarray(traj.modes)
+    for name in _OPTIONAL_ARRAYS:
+        value = getattr(traj, name)
+        if value is not None:
+            data[name] = np.asarray(value)
     np.savez_compressed(path, **data)  # type: ignore[arg-type]
     return path
 
@@ -229,29 +244,31 @@ def load_trajectory_npz(path: str | Path) -> Trajectory:
             if missing:
                 raise ValueError(f"{path}: not a trajectory file, missing {missing}")
             fields = {k: np.array(z[k]) for k in _TRAJ_ARRAYS}
-            modes = np.array(z["modes"]) if "modes" in z.files else None
+            optional = {k: np.array(z[k]) if k in z.files else None for k in _OPTIONAL_ARRAYS}
     except OSError as exc:
         raise ValueError(f"{path}: cannot read ({exc})") from exc
     known = {f.name for f in dataclasses.fields(Trajectory)}
-    kwargs: dict[str, Any] = {k: v for k, v in fields.items() if k in known}
-    if "modes" in known:
-        kwargs["modes"] = modes
+    kwargs: dict[str, Any] = {k: v for k, v in {**fields, **optional}.items() if k in known}
     return Trajectory(**kwargs)
 
 
 CSV_COLUMNS = (
     "step", "t", "uav", "alive", "x", "y", "z", "vx", "vy", "vz", "ex", "ey", "ez",
-    "formation_error", "min_obstacle_distance", "leader_x", "leader_y", "leader_z",
+    "formation_error", "min_obstacle_distance", "leader_x", "leader_y", "leader_z", "lost",
 )  # fmt: skip
 
 
 def save_trajectory_csv(traj: Trajectory, path: str | Path) -> Path:
-    """Write one row per (time step, UAV) with the columns :data:`CSV_COLUMNS`."""
+    """Write one row per (time step, UAV) with the columns :data:`CSV_COLUMNS`: ``alive`` and
+    ``lost`` are 1/0 (``lost``: flying outside the trajectory's ``lost_box``, empty without
+    one), positions m, velocities m/s, errors and distances m."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     p, v, e = np.asarray(traj.p), np.asarray(traj.v), np.asarray(traj.e_p)
     steps, n = p.shape[:2]
     err = np.linalg.norm(e, axis=2)
+    flags = traj.lost_flags()
+    lost = np.full((steps, n), "") if flags is None else flags.astype(np.int64).astype(str)
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(CSV_COLUMNS)
@@ -262,7 +279,7 @@ def save_trajectory_csv(traj: Trajectory, path: str | Path) -> Path:
                     k, f"{traj.t[k]:.6g}", i, int(bool(traj.alive[k, i])),
                     *(f"{x:.6g}" for x in p[k, i]), *(f"{x:.6g}" for x in v[k, i]),
                     *(f"{x:.6g}" for x in e[k, i]), f"{err[k, i]:.6g}",
-                    f"{traj.min_obs_dist[k, i]:.6g}", *(f"{x:.6g}" for x in lp),
+                    f"{traj.min_obs_dist[k, i]:.6g}", *(f"{x:.6g}" for x in lp), lost[k, i],
                 ])  # fmt: skip
     return path
 
