@@ -3,6 +3,7 @@ runs that write what the docs say."""
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -29,8 +30,10 @@ def test_fly_writes_summary_trajectory_pictures_and_gif(scene_file: str, tmp_pat
     assert fly.main([*argv, "--out", str(out)]) == 1  # 30 steps do not reach the goal
     summary = json.loads((out / "summary.json").read_text())
     assert summary["policy"] == "hierarchical" and summary["num_uavs"] == 3
-    assert summary["success"] is False and summary["collisions"] == 0
+    assert summary["success"] is False and summary["collisions"] == 0 and summary["lost"] == 0
     assert summary["sim_time_s"] == pytest.approx(1.5)
+    table = (out / "summary.md").read_text()
+    assert "| collisions | 0 |\n| UAVs lost (left the map) | 0 |" in table
     for key in ("mode_switches", "recovery_time", "wall_time_s", "plan_time_s"):
         assert key in summary
     for name in ("trajectory.csv", "trajectory.npz", "diagnostics.npz", "path.csv",
@@ -71,8 +74,35 @@ def test_evaluate_streams_and_summarises(scene_file: str, tmp_path: Path) -> Non
     assert evaluate.main(argv) == 0
     lines = (out / "episodes.csv").read_text().splitlines()
     assert len(lines) == 3
-    assert "success: **0/2**" in (out / "summary.md").read_text()
+    assert "| success | **0/2** = 0 % (Wilson 95 %" in (out / "summary.md").read_text()
     assert evaluate.main([*argv, "--resume"]) == 0  # nothing to fly again
+
+
+def test_evaluate_puts_policies_side_by_side_and_refuses_a_resume_with_others(
+    scene_file: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "eval"
+    argv = ["--scenario", scene_file, "--episodes", "2", "--num-uavs", "3", "--processes", "1",
+            *FAST, "--out", str(out)]  # fmt: skip
+    both = ["--policy", "hierarchical", "--policy", "traditional_apf"]
+    assert evaluate.main([*argv, *both]) == 0
+    rows = list(csv.DictReader((out / "episodes.csv").open()))
+    assert [(r["seed"], r["policy"]) for r in rows] == [
+        ("0", "hierarchical"), ("0", "traditional_apf"), ("1", "hierarchical"),
+        ("1", "traditional_apf"),
+    ]  # fmt: skip
+    assert {r["lost"] for r in rows} == {"0"}
+    summary = (out / "summary.md").read_text()
+    assert "| metric | hierarchical | traditional_apf |" in summary
+    assert "| episodes with a UAV lost | 0/2 | 0/2 |" in summary
+    assert "| metric | hierarchical | traditional_apf |" in capsys.readouterr().out
+    assert evaluate.main([*argv, *both, "--resume"]) == 0
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main([*argv, "--policy", "traditional_apf", "--resume"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2
+    assert "policies (stored ['hierarchical', 'traditional_apf'], given ['traditional_apf'])" in err
+    assert len(list(csv.DictReader((out / "episodes.csv").open()))) == 4  # kept
 
 
 @pytest.mark.parametrize(
@@ -84,6 +114,11 @@ def test_evaluate_streams_and_summarises(scene_file: str, tmp_path: Path) -> Non
         (["--run-timeout", "0"], "--run-timeout: must be > 0"),
         (["--run-timeout", "nan"], "--run-timeout: must be > 0, got nan"),
         (["--processes", "-1"], "--processes: must be ≥ 0, got -1"),
+        (
+            ["--policy", "hierarchical", "--policy", "hierarchical"],
+            "--policy: hierarchical given more than once",
+        ),
+        (["--policy", "hierarchical", "--policy", "ppo:nowhere"], "nowhere holds no model.zip"),
     ],
 )
 def test_evaluate_usage_errors(
@@ -104,6 +139,10 @@ def test_evaluate_usage_errors(
         (["table8", "--seeds", "5-2"], "--seeds: need 0 ≤ A ≤ B, got 5-2"),
         (["table7", "--seeds", "five"], "--seeds: not N or A-B: 'five'"),
         (["table7", "--policy", "nope"], "--policy: 'nope'"),
+        (
+            ["table8", "--policy", "no_dual_mode", "--policy", "no_dual_mode"],
+            "--policy: no_dual_mode given more than once",
+        ),
     ],
 )
 def test_formation_experiment_usage_errors(
@@ -113,3 +152,33 @@ def test_formation_experiment_usage_errors(
         formation.main([*argv, "--out", str(tmp_path / "never")])
     assert exc.value.code == 2 and message in capsys.readouterr().err
     assert not (tmp_path / "never").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "flown"),
+    [
+        (["table7"], ["traditional_apf", "hierarchical"]),
+        (["table7", "--policy", "hierarchical"], ["traditional_apf", "hierarchical"]),
+        (["table7", "--policy", "no_dual_mode"],
+         ["traditional_apf", "hierarchical", "no_dual_mode"]),
+        (["table8"], ["hierarchical"]),
+        (["table8", "--policy", "no_dual_mode", "--policy", "hierarchical"],
+         ["no_dual_mode", "hierarchical"]),
+        (["generalisation", "--cities", "3-4", "--policy", "traditional_apf"], ["traditional_apf"]),
+    ],
+)  # fmt: skip
+def test_formation_experiments_fly_every_policy_given(
+    argv: list[str], flown: list[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from uav_env.experiments import formation as suites
+
+    seen: dict[str, list[str]] = {}
+
+    def fake(policies: dict[str, object], _what: object, out: Path, **_kw: object) -> None:
+        seen["policies"] = list(policies)
+        (out / f"{argv[0]}.md").parent.mkdir(parents=True, exist_ok=True)
+        (out / f"{argv[0]}.md").write_text("table\n")
+
+    monkeypatch.setattr(suites, argv[0], fake)
+    assert formation.main([*argv, "--out", str(tmp_path / "out")]) == 0
+    assert seen["policies"] == flown

@@ -58,3 +58,17 @@ class NaNPolicy(Hover):
     @classmethod
     def for_env(cls, env: UAVFormationEnv) -> NaNPolicy:
         return cls()
+
+
+class Climb(Hover):
+    """Full upward acceleration for ``uav_2`` (off the top of the map), the others hover."""
+
+    def __call__(self, observations: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        out = super().__call__(observations)
+        if "uav_2" in out:
+            out["uav_2"] = np.array([0.0, 0.0, 1.0], dtype=np.float32)
+        return out
+
+    @classmethod
+    def for_env(cls, env: UAVFormationEnv) -> Climb:
+        return cls()

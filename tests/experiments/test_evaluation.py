@@ -9,20 +9,21 @@ import numpy as np
 import pytest
 
 from tests.env.envkit import SMALL_PATH, SMALL_SCENE
-from tests.experiments.policies import Hover, NaNPolicy, ScriptedModes
+from tests.experiments.policies import Climb, Hover, NaNPolicy, ScriptedModes
 from uav_env.config import Config
 from uav_env.env import UAVFormationEnv
 from uav_env.experiments.evaluation import (
     EpisodeSpec,
     Policy,
     evaluate,
+    evaluate_policies,
     evaluation_table,
     run_episode,
 )
 from uav_env.experiments.stats import wilson_interval
 from uav_env.guidance.mission import expand_scenarios, parse_random_city
 from uav_env.scenario.io import save_scene
-from uav_env.task.metrics import formation_summary, summary_kwargs
+from uav_env.task.metrics import formation_summary, lost_box_of, summary_kwargs
 
 
 def _env(max_cycles: int = 30) -> UAVFormationEnv:
@@ -36,6 +37,9 @@ def test_a_hovering_policy_gives_the_envs_own_summary() -> None:
     result = run_episode(env, policy, seed=4)
     assert policy.seed == 4
     want = formation_summary(env.trajectory(), **summary_kwargs(env.config))
+    assert want["lost"] is None  # the env's own trajectory has no lost box ...
+    assert result.summary["lost"] == 0  # ... the harness gives it the mission's
+    want["lost"] = 0
     for k, v in want.items():
         got = result.summary[k]
         assert got == v or (isinstance(v, float) and math.isnan(v) and math.isnan(got)), k
@@ -58,6 +62,39 @@ def test_the_policys_modes_reach_the_summary_aligned_with_the_steps() -> None:
     assert result.summary["uav_mode_switches"] == 3
     assert result.diagnostics["mode"].shape == (31, 3)
     env.close()
+
+
+def _climbing_env() -> UAVFormationEnv:
+    # uav_2 climbs out of SMALL_SCENE's 10 m high map box, 1 m past it at step 41
+    return UAVFormationEnv(
+        SMALL_SCENE, 3, path=SMALL_PATH, max_cycles=80, config={"env": {"lost_margin": 1.0}}
+    )
+
+
+def test_a_uav_flown_off_the_map_is_counted_lost_as_the_env_saw_it() -> None:
+    # the env's own per-step `lost` infos, flown by hand ...
+    env = _climbing_env()
+    obs, infos = env.reset(seed=0)
+    seen = [[infos[a]["lost"] for a in env.possible_agents]]
+    policy = Climb()
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy(obs))
+        seen.append([bool(infos.get(a, {}).get("lost", False)) for a in env.possible_agents])
+    env.close()
+    # ... are the flags of the harness's trajectory, and its summary counts that UAV
+    env = _climbing_env()
+    result = run_episode(env, Climb(), seed=0)
+    env.close()
+    flags = result.trajectory.lost_flags()
+    assert flags is not None and flags.tolist() == seen
+    assert np.flatnonzero(flags[:, 2]).tolist() == [41] and not flags[:, :2].any()
+    assert result.summary["lost"] == 1
+    assert result.summary["collisions"] == 0 and result.summary["success"] is False
+    box = result.trajectory.lost_box
+    assert box is not None
+    np.testing.assert_array_equal(
+        box, lost_box_of(SMALL_SCENE.bounds_min, SMALL_SCENE.bounds_max, 1.0)
+    )
 
 
 def test_a_policy_that_gives_nan_is_an_error_not_a_zero() -> None:
@@ -86,7 +123,8 @@ def test_evaluate_streams_rows_resumes_and_reports(small_scene_file: str, tmp_pa
     assert len(text) == 4 and text[0].startswith("label,scenario,seed")
     assert (out / "config.yaml").is_file() and (out / "run.yaml").is_file()
     summary = (out / "summary.md").read_text()
-    assert "success: **0/3**" in summary and "mean_formation_error" in summary
+    assert "| metric | hover |" in summary and "| success | **0/3** = 0 % (Wilson 95 %" in summary
+    assert "| mean_formation_error |" in summary
     # a resume runs nothing again (the rows are read back) and a changed config is refused
     again = evaluate("hover", Hover.for_env, eps, config=cfg, processes=1, out_dir=out,
                      resume=True)  # fmt: skip
@@ -132,6 +170,44 @@ def test_evaluate_in_worker_processes_gives_the_same_rows(small_scene_file: str)
 def test_evaluate_rejects_no_episodes() -> None:
     with pytest.raises(ValueError, match="at least one episode"):
         evaluate("hover", Hover.for_env, [])
+    with pytest.raises(ValueError, match="at least one policy"):
+        evaluate_policies({}, [EpisodeSpec("paper_urban", 0)])
+
+
+def test_policies_fly_the_same_episodes_side_by_side_and_resume(
+    small_scene_file: str, tmp_path: Path
+) -> None:
+    from uav_env.config import override
+
+    cfg = override(Config(), {"env": {"max_cycles": 50, "lost_margin": 1.0},
+                         "mission": {"planner": "rrt_star"},
+                         "planner": {"n_max": 400}})  # fmt: skip
+    eps = [EpisodeSpec(small_scene_file, s, 3, label="small", plan_seed=s) for s in range(2)]
+    out = tmp_path / "eval"
+    policies = {"hover": Hover.for_env, "climb": Climb.for_env}
+    rows = evaluate_policies(policies, eps, config=cfg, processes=1, out_dir=out)
+    # each episode by every policy, in turn, with the same seed and planner seed
+    assert [(r["seed"], r["policy"]) for r in rows] == [
+        ("0", "hover"), ("0", "climb"), ("1", "hover"), ("1", "climb")
+    ]  # fmt: skip
+    assert all(r["plan_seed"] == r["seed"] for r in rows)
+    assert [r["lost"] for r in rows] == ["0", "1", "0", "1"]
+    assert {r["collisions"] for r in rows} == {"0"} and {r["success"] for r in rows} == {"False"}
+    header = (out / "episodes.csv").read_text().splitlines()[0].split(",")
+    assert "policy" in header and header[header.index("collisions") + 1] == "lost"
+    summary = (out / "summary.md").read_text()
+    assert "| metric | hover | climb |" in summary
+    assert "| episodes with a UAV lost | 0/2 | 2/2 |" in summary
+    # the climbing policy's 0 collisions stand beside its lost UAVs, row by row
+    assert "| collisions | 0 [0, 0] | 0 [0, 0] |\n| lost | 0 [0, 0] | 1 [1, 1] |" in summary
+    again = evaluate_policies(policies, eps, config=cfg, processes=1, out_dir=out, resume=True)
+    assert again == rows
+    with pytest.raises(
+        ValueError, match=r"policies \(stored \['hover', 'climb'\], given \['hover'\]\)"
+    ):
+        evaluate_policies(
+            {"hover": Hover.for_env}, eps, config=cfg, processes=1, out_dir=out, resume=True
+        )
 
 
 def test_wilson_interval_by_hand() -> None:
@@ -152,8 +228,30 @@ def test_the_report_counts_failures_apart() -> None:
         {"label": "A", "success": "", "failure": "worker died (signal 11)"},
     ]
     text = evaluation_table(rows)
-    assert "success: **1/2**" in text and "1 failed runs" in text
-    assert "| mean_formation_error | 3 | [" in text
+    assert "| episodes | 2 (+ 1 failed run) |" in text
+    lo, hi = wilson_interval(1, 2)
+    assert f"| success | **1/2** = 50 % (Wilson 95 % [{100 * lo:.3g}, {100 * hi:.3g}] %) |" in text
+    # mean 3 m, the t interval 3 ± 12.7 · 1.41 / √2 clipped at 0
+    assert "| mean_formation_error | 3 [0, 15.7] |" in text
+
+
+def test_the_report_has_a_column_per_policy_and_says_how_many_define_a_metric() -> None:
+    rows = [
+        {"label": "A", "policy": "ours", "success": "True", "lost": "0", "recovery_time": "2.0",
+         "failure": ""},
+        {"label": "A", "policy": "ours", "success": "True", "lost": "0", "recovery_time": "",
+         "failure": ""},
+        {"label": "A", "policy": "ppo:runs/x", "success": "False", "lost": "3",
+         "recovery_time": "", "failure": ""},
+        {"label": "B", "policy": "ours", "success": "False", "lost": "1", "failure": ""},
+    ]  # fmt: skip
+    text = evaluation_table(rows)
+    a, b = text.split("### B")
+    assert a.startswith("### A") and "| metric | ours | ppo:runs/x |" in a
+    assert "| episodes with a UAV lost | 0/2 | 1/1 |" in a
+    assert "| lost | 0 [0, 0] | 3 |" in a  # one episode: the mean without an interval
+    assert "| recovery_time | 2 (n = 1) | – |" in a  # one of two episodes switched back
+    assert "| metric | ours |" in b and "| episodes with a UAV lost | 1/1 |" in b
 
 
 @pytest.mark.parametrize(

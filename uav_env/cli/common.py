@@ -117,10 +117,17 @@ LEARNED = "ppo:"
 
 
 def add_policy_argument(
-    ap: argparse.ArgumentParser, names: Collection[str], help: str = "", *, learned: bool = False
+    ap: argparse.ArgumentParser,
+    names: Collection[str],
+    help: str = "",
+    *,
+    learned: bool = False,
+    repeat: bool = False,
 ) -> None:
     """``--policy NAME`` (default ``hierarchical``), one of ``names``; with ``learned`` also
-    ``ppo:DIR``, a folder that holds a trained model."""
+    ``ppo:DIR``, a folder that holds a trained model. With ``repeat`` the flag may be given
+    more than once: ``args.policy`` is then the list of the given values, ``None`` without
+    any (:func:`policy_list` checks it)."""
 
     def parse(text: str) -> str:
         if learned and text.startswith(LEARNED):
@@ -138,9 +145,26 @@ def add_policy_argument(
 
     more = f", or {LEARNED}DIR (a model of uav-formation train)" if learned else ""
     ap.add_argument(
-        "--policy", type=parse, default="hierarchical",
-        help=f"{help}one of {', '.join(names)}{more}",
+        "--policy", type=parse, action="append" if repeat else "store",
+        default=None if repeat else "hierarchical",
+        help=f"{help}one of {', '.join(names)}{more}" + ("; repeatable" if repeat else ""),
     )  # fmt: skip
+
+
+def policy_list(
+    given: Sequence[str] | None, default: Sequence[str] = ("hierarchical",)
+) -> list[str]:
+    """The policies of a repeatable ``--policy`` (:func:`add_policy_argument` with
+    ``repeat``): the given ones in order, ``default`` when none was given.
+
+    Raises:
+        ValueError: a policy given twice (named).
+    """
+    policies = list(given) if given else list(default)
+    twice = sorted({p for p in policies if policies.count(p) > 1})
+    if twice:
+        raise ValueError(f"--policy: {', '.join(twice)} given more than once")
+    return policies
 
 
 def policy_factory(spec: str, config: Config | None = None) -> PolicyFactory:

@@ -1,14 +1,19 @@
-"""Evaluate a policy over scenarios and seeds; results streamed to ``--out``.
+"""Evaluate one or more policies over scenarios and seeds; results streamed to ``--out``.
 
     uav-formation evaluate --policy hierarchical --scenario paper_urban \\
         --scenario random_city:0-99 --episodes 1 --processes 2 --out runs/eval
+    uav-formation evaluate --policy hierarchical --policy ppo:runs/ppo --episodes 10
 
 ``--episodes K`` flies seeds 0 … K−1 of every scenario (``random_city:A-B`` is every city of
 the range); seed k resets the env with k and plans the global path with planner seed k.
-Writes ``episodes.csv`` (one row per episode, as it finishes), ``summary.md`` (success rate
-with its Wilson 95 % interval, mean and 95 % interval of every metric, per scenario),
-``run.yaml`` and the resolved ``config.yaml``. ``--resume`` flies only the episodes missing
-from ``episodes.csv``; Ctrl-C keeps every finished one (exit 130).
+``--policy`` is repeatable (default ``hierarchical``): every policy flies every episode.
+Writes ``episodes.csv`` (one row per episode and policy, as it finishes; its ``policy``
+column), ``summary.md`` (per scenario, a column per policy: success rate with its Wilson
+95 % interval, the episodes in which a UAV left the map, mean and 95 % interval of every
+metric), ``run.yaml`` and the resolved ``config.yaml``. ``--resume`` flies only the episodes
+missing from ``episodes.csv`` (with the same policies, in the same order, and the same
+configuration; anything else is refused, naming it); Ctrl-C keeps every finished one
+(exit 130).
 """
 
 from __future__ import annotations
@@ -25,11 +30,12 @@ from uav_env.cli.common import (
     add_policy_argument,
     number,
     policy_factory,
+    policy_list,
     resolve_mission_config,
     run_stoppable,
 )
 from uav_env.cli.fly import check_scenario
-from uav_env.experiments.evaluation import EpisodeSpec, evaluate, evaluation_table
+from uav_env.experiments.evaluation import EpisodeSpec, evaluate_policies, evaluation_table
 from uav_env.guidance.mission import expand_scenarios
 
 
@@ -41,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__.splitlines()[0],
         formatter_class=HelpFormatter,
     )
-    add_policy_argument(ap, POLICIES, learned=True)
+    add_policy_argument(ap, POLICIES, learned=True, repeat=True)
     ap.add_argument("--scenario", action="append", default=[], help="scenario (repeatable): "
                     "shipped scene, scene file, random_city:SEED, random_city:A-B")  # fmt: skip
     ap.add_argument(
@@ -64,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
         for s in scenarios:
             check_scenario(s)
         cfg = resolve_mission_config(args)
-        factory = policy_factory(args.policy, cfg)
+        names = policy_list(args.policy)
+        factories = {name: policy_factory(name, cfg) for name in names}
     except ValueError as exc:
         ap.error(str(exc))
     episodes = [
@@ -73,11 +80,11 @@ def main(argv: list[str] | None = None) -> int:
         for k in range(args.episodes)
     ]
     out = Path(args.out)
-    bar = ProgressBar(len(episodes), f"evaluate {args.policy}")
+    bar = ProgressBar(len(episodes) * len(names), f"evaluate {' '.join(names)}")
 
     def job() -> list[dict[str, str]]:
-        return evaluate(
-            args.policy, factory, episodes, config=cfg, processes=args.processes,
+        return evaluate_policies(
+            factories, episodes, config=cfg, processes=args.processes,
             out_dir=out, resume=args.resume, run_timeout=args.run_timeout, progress=bar,
         )  # fmt: skip
 
@@ -87,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(str(exc))
     if rows is None:
         return status
-    # one block for all episodes, then one per scenario when there are several
+    # one block of all episodes, a column per policy (summary.md has one block per scenario)
     print(evaluation_table([{**r, "label": ""} for r in rows]))
     print(f"wrote {out}/ (summary.md per scenario)")
     return 0

@@ -3,10 +3,12 @@
     uav-formation fly --scenario paper_urban --num-uavs 5 --policy hierarchical --out runs/fly
     uav-formation fly --scenario random_city:7 --policy traditional_apf --set env.init_noise=0.3
 
-Writes to ``--out``: ``summary.json`` (every metric of the episode, ``success``,
-``sim_time_s``, ``plan_time_s`` and ``wall_time_s`` = planning + flight without the
-pictures), ``trajectory.csv`` / ``trajectory.npz``, ``diagnostics.npz`` (the policy's mode,
-η and weights per step and UAV), ``path.csv``, the pictures of
+Writes to ``--out``: ``summary.json`` (every metric of the episode, ``success``, ``lost``
+(the UAVs that left the map by more than ``env.lost_margin``; a mission with one lost is
+never a success), ``sim_time_s``, ``plan_time_s`` and ``wall_time_s`` = planning + flight
+without the pictures), ``summary.md`` (the table of the paper's Table 8 columns, the lost
+UAVs beside the collisions), ``trajectory.csv`` / ``trajectory.npz``, ``diagnostics.npz``
+(the policy's mode, η and weights per step and UAV), ``path.csv``, the pictures of
 :mod:`uav_env.experiments.formation_plots`, ``flight.gif`` (and ``flight.mp4`` with the
 ``video`` extra) and the resolved ``config.yaml``.
 """
@@ -52,6 +54,7 @@ OUTPUTS = (
 TABLE = (
     ("success", "success", ""),
     ("collisions", "collisions", ""),
+    ("lost", "UAVs lost (left the map)", ""),
     ("min_uav_distance", "min UAV distance", "m"),
     ("min_obstacle_distance", "min obstacle distance", "m"),
     ("mean_formation_error", "average formation error", "m"),

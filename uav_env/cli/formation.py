@@ -3,17 +3,22 @@
     uav-formation experiment formation table7 --seeds 5 --out runs/table7
     uav-formation experiment formation table8 --seeds 5-9 --processes 2 --out runs/table8
     uav-formation experiment formation generalisation --cities 0-99 --out runs/generalisation
+    uav-formation experiment formation table8 --policy hierarchical --policy ppo:runs/ppo
 
 ``table7``: the traditional APF against the improved controller on ``paper_urban`` (5 UAVs),
 one episode per seed of ``--seeds`` (``N``: 0 … N−1; or ``A-B``; seed k resets the env with k
-and plans the global path with planner seed k) each (``table7.md``, and
-each policy's ``episodes.csv`` in its own folder). ``table8``: groups A–H (standard;
-initial y ±5 m; obstacle speed ×0.7 / ×1.3; 3, 7, 9 UAVs) with ``--policy``
-(``table8.md``). ``generalisation``: one episode on every ``random_city`` of ``--cities
-A-B`` (``generalisation.md``: success rate with its Wilson interval, every failure
-classified). Each table stands beside the paper's printed numbers.
-Every run streams its episodes, resumes with ``--resume`` and stops cleanly on Ctrl-C
-(exit 130).
+and plans the global path with planner seed k) each, and every other ``--policy`` beside
+them (``table7.md``: a column per policy). ``table8``: groups A–H (standard; initial y ±5 m;
+obstacle speed ×0.7 / ×1.3; 3, 7, 9 UAVs) with each ``--policy`` (``table8.md``: a row per
+group and policy). ``generalisation``: one episode on every ``random_city`` of ``--cities
+A-B`` with each ``--policy`` (``generalisation.md``: success rate with its Wilson interval
+per policy, every failure classified). ``--policy`` is repeatable (table8 and
+generalisation default to ``hierarchical``): a learned policy flies beside this project's
+controller with ``--policy hierarchical --policy ppo:DIR``. Each table stands beside the
+paper's printed numbers and counts the UAVs that left the map (``lost``) beside the
+collisions. Every run writes one ``episodes.csv`` (a ``policy`` column) and ``summary.md``,
+streams its episodes, resumes with ``--resume`` (the same policies, or it is refused) and
+stops cleanly on Ctrl-C (exit 130).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from uav_env.cli.common import (
     add_policy_argument,
     number,
     policy_factory,
+    policy_list,
     resolve_mission_config,
     run_stoppable,
     seed_range,
@@ -54,7 +60,10 @@ def main(argv: list[str] | None = None) -> int:
         help="table7/table8: the episode seeds of each group, N (0 … N-1) or A-B (default 3)",
     )  # fmt: skip
     ap.add_argument("--cities", default="0-99", help="generalisation: random_city seeds A-B")
-    add_policy_argument(ap, POLICIES, "table8/generalisation: ", learned=True)
+    add_policy_argument(
+        ap, POLICIES, "table7: beside traditional_apf and hierarchical; table8/generalisation "
+        "(default hierarchical): ", learned=True, repeat=True,
+    )  # fmt: skip
     ap.add_argument("--processes", type=number(int, 0), default=2, help="worker processes")
     ap.add_argument(
         "--run-timeout", type=number(float, 0, strict=True), default=None,
@@ -69,7 +78,11 @@ def main(argv: list[str] | None = None) -> int:
         seeds = parse_random_city(f"random_city:{args.cities}")
         assert seeds is not None
         cfg = resolve_mission_config(args)
-        factory = policy_factory(args.policy, cfg)
+        names = policy_list(args.policy)
+        if args.suite == "table7":  # the paper's two columns, then every other one
+            extra = [n for n in names if n not in formation.TABLE7_POLICIES]
+            names = [*formation.TABLE7_POLICIES, *extra]
+        factories = {name: policy_factory(name, cfg) for name in names}
     except ValueError as exc:
         ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
     out = Path(args.out or f"runs/{args.suite}")
@@ -80,23 +93,21 @@ def main(argv: list[str] | None = None) -> int:
 
     def job() -> object:
         if args.suite == "table7":
-            policies = {n: POLICIES[n].for_env for n in ("traditional_apf", "hierarchical")}
-            return formation.table7(policies, args.seeds, out, progress=bar, **common)
+            return formation.table7(factories, args.seeds, out, progress=bar, **common)
         if args.suite == "table8":
-            return formation.table8(args.policy, factory, args.seeds, out, progress=bar, **common)
+            return formation.table8(factories, args.seeds, out, progress=bar, **common)
         cities = range(seeds[0], seeds[1] + 1)
-        return formation.generalisation(args.policy, factory, cities, out, progress=bar, **common)
+        return formation.generalisation(factories, cities, out, progress=bar, **common)
 
-    totals = {
-        "table7": 2 * len(args.seeds),
+    episodes = {
+        "table7": len(args.seeds),
         "table8": 8 * len(args.seeds),
         "generalisation": seeds[1] - seeds[0] + 1,
     }
-    bar = ProgressBar(totals[args.suite], args.suite)
-    table = "traditional_apf/episodes.csv" if args.suite == "table7" else "episodes.csv"
+    bar = ProgressBar(episodes[args.suite] * len(names), args.suite)
     name = f"{args.suite}.md"
     try:
-        result, status = run_stoppable(job, bar, out, table)
+        result, status = run_stoppable(job, bar, out)
     except ValueError as exc:  # a refused resume, checked before any episode
         ap.error(str(exc))
     if result is None:

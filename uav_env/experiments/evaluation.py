@@ -4,16 +4,20 @@ A *policy* is anything with ``reset(seed)`` and ``__call__(observations) -> acti
 (:class:`Policy`); one that also has ``diagnostics()`` returning per-call arrays with a
 ``"mode"`` entry (the scripted controllers of :mod:`baselines` do) gets the mode-switch and
 recovery metrics too. The harness owns the episode summary: the env's trajectory plus the
-policy's modes, summarised by :func:`uav_env.task.metrics.formation_summary` with the run's
-configuration, and the timings.
+policy's modes and the mission's lost box (the map box enlarged by ``env.lost_margin``, so
+that the UAVs that left the map are counted), summarised by
+:func:`uav_env.task.metrics.formation_summary` with the run's configuration, and the timings.
 
 * :func:`run_episode` flies one episode of an env with a policy and returns an
   :class:`EpisodeResult` (summary, trajectory, diagnostics).
-* :func:`evaluate` flies many episodes — scenarios × seeds — in worker processes through the
-  experiment runner (:mod:`uav_env.experiments.runner`): every finished episode is one row of
-  ``episodes.csv`` at once, a run resumes, Ctrl-C stops cleanly, a crashing episode is a
-  failed row. :func:`write_evaluation_report` derives ``summary.md`` (success rate with its
-  Wilson 95 % interval, mean and 95 % interval of every metric) from the rows.
+* :func:`evaluate_policies` flies many episodes — scenarios × seeds — with one or more
+  policies, each episode by every policy, in worker processes through the experiment runner
+  (:mod:`uav_env.experiments.runner`): every finished episode is one row of ``episodes.csv``
+  at once (its ``policy`` column names who flew it), a run resumes, Ctrl-C stops cleanly, a
+  crashing episode is a failed row. :func:`evaluate` is the same for one policy.
+  :func:`write_evaluation_report` derives ``summary.md`` from the rows: per label a table
+  with a column per policy — the success rate with its Wilson 95 % interval, the episodes
+  with a UAV lost, and the mean [95 % interval] of every metric.
 
 The harness imports no policy: the caller gives a *policy factory*, a picklable callable
 ``env -> policy`` (e.g. ``HierarchicalController.for_env``), so :mod:`uav_env` stays free of
@@ -38,7 +42,7 @@ from uav_env.env import UAVFormationEnv
 from uav_env.experiments.runner import ProgressCallback, run_tasks
 from uav_env.experiments.stats import summarize, wilson_interval
 from uav_env.experiments.store import RecordTable, Row, start_run
-from uav_env.task.metrics import Trajectory, formation_summary, summary_kwargs
+from uav_env.task.metrics import Trajectory, formation_summary, lost_box_of, summary_kwargs
 
 ObsArray = npt.NDArray[np.float32]
 
@@ -63,6 +67,7 @@ METRICS = (
     "success",
     "target_reached",
     "collisions",
+    "lost",
     "obstacle_collisions",
     "uav_collisions",
     "min_uav_distance",
@@ -88,10 +93,12 @@ class EpisodeResult:
 
     Attributes:
         summary: every metric of :func:`formation_summary` (modes from the policy's
-            diagnostics when it has them) plus ``sim_time_s`` (simulated seconds),
+            diagnostics when it has them; ``lost`` counted against the mission's lost box)
+            plus ``sim_time_s`` (simulated seconds),
             ``plan_time_s`` (the reset, global planning included, s) and ``wall_time_s``
             (reset and flight, s).
-        trajectory: the recorded episode, with the policy's modes.
+        trajectory: the recorded episode, with the policy's modes and the lost box (the
+            scene's map box enlarged by ``env.lost_margin``).
         diagnostics: the policy's per-step arrays, each (T, N) (empty without
             ``diagnostics()``), aligned with the trajectory's T steps.
     """
@@ -157,6 +164,10 @@ def run_episode(
     diag = _aligned(raw, steps)
     modes = diag.get("mode")
     traj = env.trajectory(modes=None if modes is None else modes.astype(np.int64))
+    if traj.lost_box is None:  # the env's box: its sensing's lost flags, on the same positions
+        scene = env.mission.scene
+        box = lost_box_of(scene.bounds_min, scene.bounds_max, env.config.env.lost_margin)
+        traj = dataclasses.replace(traj, lost_box=box)
     summary = formation_summary(traj, **summary_kwargs(env.config))
     summary.update(
         sim_time_s=float(traj.t[-1] - traj.t[0]), plan_time_s=plan_time, wall_time_s=wall
@@ -275,6 +286,22 @@ def evaluate(
     policy: str,
     factory: PolicyFactory,
     episodes: Sequence[EpisodeSpec],
+    **kwargs: Any,
+) -> list[dict[str, str]]:
+    """:func:`evaluate_policies` with one policy: ``{policy: factory}``.
+
+    Args:
+        policy: the policy's name (the ``policy`` column of the rows).
+        factory: picklable ``env -> policy``.
+        episodes: the episodes.
+        **kwargs: the keyword arguments of :func:`evaluate_policies`.
+    """
+    return evaluate_policies({policy: factory}, episodes, **kwargs)
+
+
+def evaluate_policies(
+    policies: Mapping[str, PolicyFactory],
+    episodes: Sequence[EpisodeSpec],
     *,
     config: Config | None = None,
     scenes: Mapping[str, Any] | None = None,
@@ -285,11 +312,16 @@ def evaluate(
     progress: ProgressCallback | None = None,
     definition: Mapping[str, Any] | None = None,
 ) -> list[dict[str, str]]:
-    """Fly every episode with the policy, in worker processes; one row per episode.
+    """Fly every episode with every policy, in worker processes; one row per episode and
+    policy.
+
+    The episodes are flown in order, each by every policy in turn (a stopped run holds the
+    same episodes of each policy, give or take one), with the same seed, start and global
+    path for every policy.
 
     Args:
-        policy: the policy's name (a column of the rows).
-        factory: picklable ``env -> policy`` (spawned workers import it by name).
+        policies: name → picklable ``env -> policy`` (spawned workers import it by name),
+            in the order of the report's columns; the name is the rows' ``policy`` column.
         episodes: the episodes, distinct (label, scenario, seed, num_uavs).
         config: the run's configuration (default: the defaults).
         scenes: optional scenario name → :class:`~uav_env.scenario.scene.Scene` to fly
@@ -297,30 +329,40 @@ def evaluate(
         processes: worker processes (≤ 1: in this process).
         out_dir: where ``episodes.csv`` (streamed), ``run.yaml``, ``config.yaml`` and
             ``summary.md`` go (nothing is written when ``None``).
-        resume: keep the episodes already in ``out_dir``'s ``episodes.csv``.
+        resume: keep the episodes already in ``out_dir``'s ``episodes.csv``; the stored
+            policies (their names, in order) must be these, as the rest of the definition.
         run_timeout: an episode's wall-time limit, s (over it: a failed row).
         progress: ``progress(done, total)`` after every episode.
         definition: more of what decides the results, stored for resume checks.
 
     Returns:
-        The rows (values as strings), in episode order.
+        The rows (values as strings), in episode order, the policies of an episode in the
+        order of ``policies``.
 
     Raises:
-        ValueError: no episodes, repeated ones, a resume with another definition.
+        ValueError: no policy, no episodes, repeated ones, a resume with another definition
+            (another list of policies included: the message names the stored and the given
+            one).
         RuntimeError: an episode raised (the finished ones are kept).
         Interrupted: Ctrl-C (the finished episodes are kept).
     """
+    if not policies:
+        raise ValueError("policies: give at least one policy")
     if not episodes:
         raise ValueError("episodes: give at least one episode")
     cfg = config if config is not None else Config()
     scenes = dict(scenes or {})
-    tasks = [_EvalTask(policy, factory, cfg, ep, scenes.get(ep.scenario)) for ep in episodes]
+    tasks = [
+        _EvalTask(name, factory, cfg, ep, scenes.get(ep.scenario))
+        for ep in episodes
+        for name, factory in policies.items()
+    ]
     table = None
     if out_dir is not None:
         out = Path(out_dir)
         spec = {
             "kind": "evaluate",
-            "policy": policy,
+            "policies": list(policies),
             "episodes": [
                 [ep.label, ep.scenario, ep.seed, ep.plan_seed, ep.num_uavs, ep.formation]
                 for ep in episodes
@@ -367,43 +409,95 @@ def _fmt(x: float) -> str:
     return f"{x:.3g}" if abs(x) < 1000 else f"{x:.0f}"
 
 
+def by_policy(rows: Sequence[Mapping[str, str]]) -> dict[str, list[Mapping[str, str]]]:
+    """The rows of each policy (its ``policy`` column; ``""`` without one), in the order the
+    policies first appear."""
+    out: dict[str, list[Mapping[str, str]]] = {}
+    for r in rows:
+        out.setdefault(r.get("policy", ""), []).append(r)
+    return out
+
+
+def lost_episodes(rows: Sequence[Mapping[str, str]]) -> int:
+    """How many of the episode rows lost a UAV (their ``lost`` count > 0)."""
+    return sum(_number(r.get("lost", "")) > 0 for r in rows)
+
+
+def success_cell(rows: Sequence[Mapping[str, str]]) -> str:
+    """``**k/n** = p % (Wilson 95 % [lo, hi] %)`` of the rows that ran (failed runs apart)."""
+    ran = [r for r in rows if not r.get("failure")]
+    wins = sum(r.get("success") == "True" for r in ran)
+    lo, hi = wilson_interval(wins, len(ran))
+    return (
+        f"**{wins}/{len(ran)}** = {_fmt(100 * wins / max(len(ran), 1))} % "
+        f"(Wilson 95 % [{_fmt(100 * lo)}, {_fmt(100 * hi)}] %)"
+    )
+
+
+def metric_cell(rows: Sequence[Mapping[str, str]], metric: str) -> str:
+    """``mean [95 % interval]`` of ``metric`` over the rows that ran (a t interval, clipped
+    at 0 and at the metric's upper bound); ``(n = k)`` when only k of them define it; the
+    mean alone below two values; ``–`` with none."""
+    ran = [r for r in rows if not r.get("failure")]
+    s = summarize(
+        (_number(r.get(metric, "")) for r in ran), lower=0.0, upper=UPPER_BOUNDS.get(metric)
+    )
+    if s.n == 0:
+        return "–"
+    text = f"{_fmt(s.mean)} [{_fmt(s.ci_low)}, {_fmt(s.ci_high)}]" if s.n >= 2 else _fmt(s.mean)
+    return text + (f" (n = {s.n})" if s.n != len(ran) else "")
+
+
+def _episodes_cell(ran: int, total: int) -> str:
+    """``ran`` episodes, and the failed runs among ``total`` when there are any."""
+    failed = total - ran
+    return f"{ran}" + (f" (+ {failed} failed run{'s' * (failed != 1)})" if failed else "")
+
+
 def evaluation_table(rows: Sequence[Mapping[str, str]], by: str = "label") -> str:
-    """The markdown summary of episode rows, one block per ``by`` value: the success rate
-    with its Wilson 95 % interval, failed runs counted apart, and the mean [95 % interval]
-    of every metric over the episodes that ran (t interval; "n too small" below 2)."""
+    """The markdown summary of episode rows: one block per ``by`` value, in it one column per
+    policy (the ``policy`` column, in the order the policies first appear).
+
+    Each column: the episodes and the failed runs (a crash or a timeout, counted apart), the
+    success rate with its Wilson 95 % interval, the episodes that lost a UAV (left the map),
+    and the mean [95 % interval] of every metric over the episodes that ran (a t interval;
+    ``(n = k)`` when only k episodes define the metric, e.g. no recovery without a switch).
+    """
     groups: dict[str, list[Mapping[str, str]]] = {}
     for r in rows:
         groups.setdefault(r.get(by, ""), []).append(r)
     lines = []
     for name, group in groups.items():
-        ran = [r for r in group if not r.get("failure")]
-        failed = len(group) - len(ran)
-        wins = sum(r.get("success") == "True" for r in ran)
-        lo, hi = wilson_interval(wins, len(ran))
-        title = name or "all episodes"
-        lines += [
-            f"### {title}",
-            "",
-            f"success: **{wins}/{len(ran)}** ({_fmt(100 * wins / max(len(ran), 1))} %, "
-            f"Wilson 95 % [{_fmt(100 * lo)}, {_fmt(100 * hi)}] %)"
-            + (f"; {failed} failed runs (crash or timeout)" if failed else ""),
-            "",
-            "| metric | mean | 95 % interval | n |",
-            "|---|---|---|---|",
+        policies = by_policy(group)
+        ran = {p: [r for r in g if not r.get("failure")] for p, g in policies.items()}
+        head = ["metric", *(p or "policy" for p in policies)]
+        body = [
+            ["episodes", *(_episodes_cell(len(ran[p]), len(g)) for p, g in policies.items())],
+            ["success", *(success_cell(g) for g in policies.values())],
+            ["episodes with a UAV lost", *(f"{lost_episodes(r)}/{len(r)}" for r in ran.values())],
         ]
         for metric in (*METRICS[1:], *TIMINGS):
-            values = (_number(r.get(metric, "")) for r in ran)
-            s = summarize(values, lower=0.0, upper=UPPER_BOUNDS.get(metric))
-            ci = f"[{_fmt(s.ci_low)}, {_fmt(s.ci_high)}]" if s.n >= 2 else "n too small"
-            lines.append(f"| {metric} | {_fmt(s.mean)} | {ci} | {s.n} |")
-        lines.append("")
+            body.append([metric, *(metric_cell(g, metric) for g in policies.values())])
+        lines += [
+            f"### {name or 'all episodes'}",
+            "",
+            "| " + " | ".join(head) + " |",
+            "|" + "---|" * len(head),
+            *("| " + " | ".join(row) + " |" for row in body),
+            "",
+        ]
     return "\n".join(lines)
 
 
 def write_evaluation_report(rows: Sequence[Mapping[str, str]], path: str | Path) -> Path:
     """Write :func:`evaluation_table` of ``rows`` to ``path`` (markdown)."""
     path = Path(path)
-    path.write_text("# Evaluation\n\n" + evaluation_table(rows), encoding="utf-8")
+    note = (
+        "Per policy: the success rate with its Wilson 95 % interval (failed runs apart), the "
+        "episodes in which a UAV left the map (`lost`), and the mean [95 % interval] of every "
+        "metric over the episodes that ran.\n\n"
+    )
+    path.write_text("# Evaluation\n\n" + note + evaluation_table(rows), encoding="utf-8")
     return path
 
 
@@ -414,8 +508,13 @@ __all__ = [
     "EpisodeSpec",
     "Policy",
     "PolicyFactory",
+    "by_policy",
     "evaluate",
+    "evaluate_policies",
     "evaluation_table",
+    "lost_episodes",
+    "metric_cell",
     "run_episode",
+    "success_cell",
     "write_evaluation_report",
 ]

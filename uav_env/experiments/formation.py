@@ -2,18 +2,23 @@
 (groups A–H) and a generalisation run over generated cities.
 
 Each suite is a list of :class:`~uav_env.experiments.evaluation.EpisodeSpec` flown by
-:func:`~uav_env.experiments.evaluation.evaluate` (streamed to ``episodes.csv``, resumable),
-then summarised beside the paper's printed numbers:
+:func:`~uav_env.experiments.evaluation.evaluate_policies` with one or more policies, each
+episode by every policy (streamed to one ``episodes.csv`` with a ``policy`` column,
+resumable), then summarised with the policies side by side and beside the paper's printed
+numbers:
 
 * :func:`table7` — ``paper_urban``, 5 UAVs, the traditional APF against the improved
-  controller (``table7.md``);
+  controller, and any other policy beside them (``table7.md``: a column per policy);
 * :func:`table8` — ``paper_urban`` groups A standard, B/C initial y +5 / −5 m, D/E obstacle
-  speed ×0.7 / ×1.3, F/G/H 3 / 7 / 9 UAVs (``table8.md``);
-* :func:`generalisation` — ``random_city:A-B`` cities, success rate with its Wilson interval,
-  the failures classified (``generalisation.md``).
+  speed ×0.7 / ×1.3, F/G/H 3 / 7 / 9 UAVs (``table8.md``: a row per group and policy);
+* :func:`generalisation` — ``random_city:A-B`` cities, success rate with its Wilson interval
+  per policy, the failures classified (``generalisation.md``).
 
-Policies come as factories from the caller (the CLI passes :mod:`baselines`' ones), so this
-module imports no policy.
+Every table counts the UAVs that left the map (``lost``) beside the collisions, and a
+mission with a UAV lost is never a success.
+
+Policies come as factories from the caller (the CLI passes :mod:`baselines`' ones and the
+learned ones), so this module imports no policy.
 """
 
 from __future__ import annotations
@@ -34,10 +39,13 @@ from uav_env.experiments.evaluation import (
     PolicyFactory,
     _fmt,
     _number,
-    evaluate,
+    by_policy,
+    evaluate_policies,
+    lost_episodes,
+    success_cell,
 )
 from uav_env.experiments.runner import ProgressCallback
-from uav_env.experiments.stats import summarize, wilson_interval
+from uav_env.experiments.stats import summarize
 from uav_env.scenario.io import get_scene
 from uav_env.scenario.scene import Scene
 
@@ -65,6 +73,8 @@ PAPER_TABLE8: dict[str, tuple[str, float, float, float, float | None, int]] = {
     "G": ("7 UAVs", 0.3811, 1.0905, 3.5428, 0.8, 8),
     "H": ("9 UAVs", 0.4169, 1.3338, 3.5908, 0.75, 4),
 }
+#: the policies Table 7 always flies: the paper's two columns (others go beside them)
+TABLE7_POLICIES = ("traditional_apf", "hierarchical")
 #: the shapes of the Table 8 groups with other formation sizes. The paper does not name them;
 #: the 7- and 9-UAV V puts its last slots 8.5 and 11.3 m from the leader, beyond δ_f
 #: (6.5 m), and failed every tuning flight; the wedge's farthest slots are 6.1 and 6.7 m
@@ -75,6 +85,7 @@ TABLE7_METRICS = (
     "success",
     "target_reached",
     "collisions",
+    "lost",
     "min_obstacle_distance",
     "mean_formation_error",
     "trapped",
@@ -84,6 +95,7 @@ TABLE7_METRICS = (
 TABLE8_METRICS = (
     "success",
     "collisions",
+    "lost",
     "min_uav_distance",
     "min_obstacle_distance",
     "mean_formation_error",
@@ -167,7 +179,8 @@ def _paper(value: Any) -> str:
 
 def table7_markdown(rows: Mapping[str, Sequence[Mapping[str, str]]]) -> str:
     """Table 7: each policy's episodes (mean [95 % interval]; counts of yes) beside
-    the paper's traditional / improved APF."""
+    the paper's traditional / improved APF; ``lost`` (UAVs that left the map) beside the
+    collisions."""
     names = list(rows)
     head = ["metric", *names, "paper: traditional APF", "paper: improved APF"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -175,23 +188,28 @@ def table7_markdown(rows: Mapping[str, Sequence[Mapping[str, str]]]) -> str:
         cells = [_cell([r.get(m, "") for r in rows[n] if not r.get("failure")], m) for n in names]
         paper = PAPER_TABLE7.get(m, (None, None))
         lines.append(f"| {m} | " + " | ".join([*cells, _paper(paper[0]), _paper(paper[1])]) + " |")
+    failed = [str(sum(1 for r in rows[n] if r.get("failure"))) for n in names]
+    lines.append("| failed runs | " + " | ".join([*failed, "–", "–"]) + " |")
     return "\n".join(lines) + "\n"
 
 
 def table8_markdown(rows: Sequence[Mapping[str, str]]) -> str:
-    """Table 8: one row per group (mean [95 % interval] over its episodes; counts
-    of successes), the paper's standard-group figures in the last columns."""
-    groups: dict[str, list[Mapping[str, str]]] = {}
-    for r in rows:
-        if not r.get("failure"):
-            groups.setdefault(r["label"], []).append(r)
-    head = ["group", "what", *TABLE8_METRICS, "failed runs"]
+    """Table 8: one row per group and policy (mean [95 % interval] over its episodes; counts
+    of successes; ``lost``, the UAVs that left the map, beside the collisions), the paper's
+    figures below."""
+    policies = list(by_policy(rows))
+    head = ["group", "what", "policy", *TABLE8_METRICS, "failed runs"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for g, (what, *_paper_vals) in PAPER_TABLE8.items():
-        ran = groups.get(g, [])
-        failed = sum(1 for r in rows if r["label"] == g and r.get("failure"))
-        cells = [_cell([r.get(m, "") for r in ran], m) for m in TABLE8_METRICS]
-        lines.append(f"| {g} | {what} | " + " | ".join(cells) + f" | {failed} |")
+        for policy in policies:
+            mine = [r for r in rows if r["label"] == g and r.get("policy", "") == policy]
+            ran = [r for r in mine if not r.get("failure")]
+            cells = [_cell([r.get(m, "") for r in ran], m) for m in TABLE8_METRICS]
+            lines.append(
+                f"| {g} | {what} | {policy or '–'} | "
+                + " | ".join(cells)
+                + f" | {len(mine) - len(ran)} |"
+            )
     paper_head = ["group", "min UAV distance m", "min obstacle distance m",
                   "average formation error m", "recovery time s", "mode switches"]  # fmt: skip
     lines += ["", "The paper's Table 8 (zero collisions in every group):", "",
@@ -202,16 +220,23 @@ def table8_markdown(rows: Sequence[Mapping[str, str]]) -> str:
 
 
 def classify_failure(row: Mapping[str, str]) -> str:
-    """Why an episode did not succeed, from its row: a crash of the run, a collision, a
-    trapped formation, or the time limit."""
+    """Why an episode did not succeed, from its row: a crash of the run; else every one of a
+    collision between UAVs, a collision with an obstacle and UAVs lost (left the map) that
+    happened (joined by "; "); else a trapped formation, or the time limit."""
     if row.get("failure"):
         return f"run failed: {row['failure']}"
     if row.get("success") == "True":
         return "success"
+    causes = []
     if _number(row.get("uav_collisions", "")) > 0:
-        return "collision between UAVs"
+        causes.append("collision between UAVs")
     if _number(row.get("obstacle_collisions", "")) > 0:
-        return "collision with an obstacle"
+        causes.append("collision with an obstacle")
+    lost = _number(row.get("lost", ""))
+    if lost > 0:
+        causes.append(f"{lost:g} UAV{'s' * (lost != 1)} lost (left the map)")
+    if causes:
+        return "; ".join(causes)
     if row.get("trapped") == "True":
         return "trapped (no progress toward the goal)"
     if row.get("target_reached") == "True":
@@ -220,30 +245,36 @@ def classify_failure(row: Mapping[str, str]) -> str:
 
 
 def generalisation_markdown(
-    rows: Sequence[Mapping[str, str]], pictures: Mapping[str, Path] | None = None
+    rows: Sequence[Mapping[str, str]],
+    pictures: Mapping[tuple[str, str, str], Path] | None = None,
 ) -> str:
-    """Success rate over the cities with its Wilson 95 % interval and every failure
-    classified (with its picture, when drawn)."""
+    """Per policy the success rate over the cities with its Wilson 95 % interval and the
+    episodes that lost a UAV, then every failure classified (with its picture, when drawn;
+    ``pictures`` maps (policy, scenario, seed) to it)."""
     pictures = pictures or {}
-    ran = [r for r in rows if not r.get("failure")]
-    wins = sum(r.get("success") == "True" for r in ran)
-    lo, hi = wilson_interval(wins, len(ran)) if ran else (math.nan, math.nan)
-    lines = [
-        f"success: **{wins}/{len(ran)}** = {100 * wins / max(len(ran), 1):.1f} % "
-        f"(Wilson 95 % [{100 * lo:.1f}, {100 * hi:.1f}] %), "
-        f"{len(rows) - len(ran)} runs failed (crash or timeout)",
+    lines = []
+    for policy, mine in by_policy(rows).items():
+        ran = [r for r in mine if not r.get("failure")]
+        who = f" of {policy}" if policy else ""
+        lines.append(
+            f"- success{who}: {success_cell(mine)}; a UAV lost in {lost_episodes(ran)}/"
+            f"{len(ran)} episodes; {len(mine) - len(ran)} runs failed (crash or timeout)"
+        )
+    lines += [
         "",
-        "| scenario | seed | why | collisions | min obstacle distance m | flight time s "
-        "| picture |",
-        "|---|---|---|---|---|---|---|",
+        "| policy | scenario | seed | why | collisions | lost | min obstacle distance m "
+        "| flight time s | picture |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.get("success") == "True":
             continue
-        pic = pictures.get(r["scenario"])
+        policy = r.get("policy", "")
+        pic = pictures.get((policy, r["scenario"], r["seed"]))
         link = f"[top view](failures/{pic.name})" if pic is not None else "–"
         lines.append(
-            f"| {r['scenario']} | {r['seed']} | {classify_failure(r)} | {r.get('collisions', '')} "
+            f"| {policy or '–'} | {r['scenario']} | {r['seed']} | {classify_failure(r)} "
+            f"| {r.get('collisions', '')} | {r.get('lost', '')} "
             f"| {_fmt(_number(r.get('min_obstacle_distance', '')))} "
             f"| {_fmt(_number(r.get('flight_time', '')))} | {link} |"
         )
@@ -263,24 +294,26 @@ def table7(
     scene_name: str = "paper_urban",
 ) -> dict[str, list[dict[str, str]]]:
     """Table 7: every policy on ``scene_name`` with its formation, one episode per seed each
-    (env and planner seed ``s``, as in :func:`table8_episodes`),
-    into ``out_dir/<policy>/``; ``table7.md`` in ``out_dir``."""
+    (env and planner seed ``s``, as in :func:`table8_episodes`), into ``out_dir``
+    (``episodes.csv`` with a ``policy`` column, ``summary.md``, ``table7.md``).
+
+    Returns:
+        policy → its rows, in the order of ``policies``.
+    """
     out = Path(out_dir)
     n0 = get_scene(scene_name).formation.num_uavs
-    rows = {}
-    for name, factory in policies.items():
-        eps = [EpisodeSpec(scene_name, s, n0, label=name, plan_seed=s) for s in seeds]
-        rows[name] = evaluate(
-            name, factory, eps, config=config, processes=processes, out_dir=out / name,
-            resume=resume, run_timeout=run_timeout, progress=progress,
-        )  # fmt: skip
-    (out / "table7.md").write_text(table7_markdown(rows), encoding="utf-8")
-    return rows
+    eps = [EpisodeSpec(scene_name, s, n0, label=scene_name, plan_seed=s) for s in seeds]
+    rows = evaluate_policies(
+        policies, eps, config=config, processes=processes, out_dir=out, resume=resume,
+        run_timeout=run_timeout, progress=progress, definition={"suite": "table7"},
+    )  # fmt: skip
+    grouped = {name: [r for r in rows if r["policy"] == name] for name in policies}
+    (out / "table7.md").write_text(table7_markdown(grouped), encoding="utf-8")
+    return grouped
 
 
 def table8(
-    policy: str,
-    factory: PolicyFactory,
+    policies: Mapping[str, PolicyFactory],
     seeds: Sequence[int],
     out_dir: str | Path,
     *,
@@ -290,11 +323,11 @@ def table8(
     run_timeout: float | None = None,
     progress: ProgressCallback | None = None,
 ) -> list[dict[str, str]]:
-    """Table 8's groups A–H with ``policy``, one episode per seed of ``seeds`` each;
+    """Table 8's groups A–H with every policy, one episode per seed of ``seeds`` each;
     ``table8.md``."""
     eps, scenes = table8_episodes(seeds)
-    rows = evaluate(
-        policy, factory, eps, config=config, scenes=scenes, processes=processes,
+    rows = evaluate_policies(
+        policies, eps, config=config, scenes=scenes, processes=processes,
         out_dir=out_dir, resume=resume, run_timeout=run_timeout, progress=progress,
         definition={"suite": "table8", "shapes": GROUP_SHAPES},
     )  # fmt: skip
@@ -303,8 +336,7 @@ def table8(
 
 
 def generalisation(
-    policy: str,
-    factory: PolicyFactory,
+    policies: Mapping[str, PolicyFactory],
     cities: Sequence[int],
     out_dir: str | Path,
     *,
@@ -315,44 +347,57 @@ def generalisation(
     run_timeout: float | None = None,
     progress: ProgressCallback | None = None,
 ) -> list[dict[str, str]]:
-    """``policy`` on ``random_city:k`` for every k of ``cities`` (seed k), one episode each;
-    ``generalisation.md``."""
+    """Every policy on ``random_city:k`` for every k of ``cities`` (seed k), one episode each;
+    ``generalisation.md``, and the top view of every failure in ``failures/``."""
     eps = [EpisodeSpec(f"random_city:{k}", k, num_uavs, label="random_city") for k in cities]
-    rows = evaluate(
-        policy, factory, eps, config=config, processes=processes, out_dir=out_dir,
+    rows = evaluate_policies(
+        policies, eps, config=config, processes=processes, out_dir=out_dir,
         resume=resume, run_timeout=run_timeout, progress=progress,
         definition={"suite": "generalisation"},
     )  # fmt: skip
     out = Path(out_dir)
-    drawn = draw_failures(rows, factory, out / "failures", num_uavs=num_uavs, config=config)
+    drawn = draw_failures(rows, policies, out / "failures", num_uavs=num_uavs, config=config)
     (out / "generalisation.md").write_text(generalisation_markdown(rows, drawn), encoding="utf-8")
     return rows
 
 
+def picture_name(policy: str, scenario: str, seed: str) -> str:
+    """The file name of a failure's top view: the policy, scenario and seed with every
+    character but letters, digits, ``-`` and ``.`` as ``_`` (``ppo:runs/a`` →
+    ``ppo_runs_a``)."""
+    safe = "".join(c if c.isalnum() or c in "-." else "_" for c in f"{policy}_{scenario}")
+    return f"{safe}_seed{seed}.png"
+
+
 def draw_failures(
     rows: Sequence[Mapping[str, str]],
-    factory: PolicyFactory,
+    policies: Mapping[str, PolicyFactory],
     folder: Path,
     *,
     num_uavs: int = 5,
     config: Config | None = None,
-) -> dict[str, Path]:
-    """Fly every episode that did not succeed again (episodes are deterministic) and draw
-    its top view into ``folder``; scenario name → picture. Runs that crashed their worker
-    are not flown again."""
+) -> dict[tuple[str, str, str], Path]:
+    """Fly every episode that did not succeed again with its policy (episodes are
+    deterministic) and draw its top view into ``folder`` (:func:`picture_name`);
+    (policy, scenario, seed) → picture. Runs that crashed their worker are not flown again.
+
+    Raises:
+        KeyError: a row's policy is not in ``policies``.
+    """
     from uav_env.env import UAVFormationEnv
     from uav_env.experiments.evaluation import run_episode
     from uav_env.experiments.formation_plots import plot_trajectories_top
 
-    drawn: dict[str, Path] = {}
+    drawn: dict[tuple[str, str, str], Path] = {}
     for r in rows:
         if r.get("success") == "True" or r.get("failure"):
             continue
+        factory = policies[r["policy"]]
         env = UAVFormationEnv(r["scenario"], num_uavs, config=config)
         try:
             result = run_episode(env, factory(env), int(r["seed"]))
-            name = f"{r['scenario'].replace(':', '_')}_seed{r['seed']}.png"
-            drawn[r["scenario"]] = plot_trajectories_top(
+            name = picture_name(r["policy"], r["scenario"], r["seed"])
+            drawn[(r["policy"], r["scenario"], r["seed"])] = plot_trajectories_top(
                 env.mission.scene, result.trajectory, np.asarray(env.mission.path), folder / name
             )
         finally:
@@ -364,10 +409,12 @@ __all__ = [
     "GROUP_SHAPES",
     "PAPER_TABLE7",
     "PAPER_TABLE8",
+    "TABLE7_POLICIES",
     "classify_failure",
     "draw_failures",
     "generalisation",
     "generalisation_markdown",
+    "picture_name",
     "scaled_obstacle_speed",
     "shifted_start",
     "table7",
