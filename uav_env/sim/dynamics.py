@@ -52,12 +52,14 @@ def saturate_norm(x: npt.ArrayLike, limit: float, *, check: bool = True) -> Floa
         _check_limit(limit, "limit")
         x = _as_vectors(x, "x")
     a = np.asarray(x)
+    if limit == 0.0:
+        return np.asarray(a * 0.0)  # every row to norm 0
     # ‖x‖ as np.linalg.norm computes it (sqrt of the add-reduced squares), without its
     # per-call dispatch overhead; the result is bit-identical.
     norm = np.sqrt(np.add.reduce(a * a, axis=-1, keepdims=True))
-    # scale = min(1, limit / ‖x‖); rows with ‖x‖ = 0 keep scale 1.
-    scale = np.minimum(1.0, limit / np.where(norm > 0.0, norm, 1.0))
-    return np.asarray(a * scale)
+    # scale = min(1, limit / ‖x‖) (1 on a zero row) as limit / max(‖x‖, limit): the same
+    # numbers (limit / limit = 1), in two operations instead of four
+    return np.asarray(a * (limit / np.maximum(norm, limit)))
 
 
 def _check_limit(value: float, name: str) -> None:
