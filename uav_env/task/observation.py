@@ -430,21 +430,22 @@ def encode_observations(
     slot_scales = _neighbour_scales(comm, vs, ps)
     anchor = obs[:, sl["anchor"]]
     np.subtract(table[ANCHOR], own, out=anchor[:, 0:9])
-    np.divide(anchor[:, 0:9], slot_scales, out=anchor[:, 0:9])
-    rel_anchor = pa[ANCHOR] - pa
+    rel_anchor = anchor[:, 0:3]  # p_U1 − p_i, m (not yet scaled)
     seen = np.sqrt(np.add.reduce(rel_anchor * rel_anchor, axis=1)) <= comm
+    np.divide(anchor[:, 0:9], slot_scales, out=anchor[:, 0:9])
     anchor[:, 9] = 1.0
-    anchor[~(seen & off_diagonal[ANCHOR] & al[ANCHOR])] = 0.0
+    # empty slots all zero (copyto with where: one pass, no boolean-index gather)
+    np.copyto(anchor, 0.0, where=~(seen & off_diagonal[ANCHOR] & al[ANCHOR])[:, None])
 
     k_n = layout.k_neighbours
     if k_n > 0:
-        idx, valid = nearest_neighbours(pa, al, k_n, comm, pairs=neighbour_pairs(off_diagonal))
+        idx, valid = nearest_neighbours(pa, al, k_n, comm, pairs=_neighbour_pairs_of(n))
         nb = obs[:, sl["neighbours"]].reshape(n, k_n, NEIGHBOUR_FEATURES)
         rel = nb[..., 0:9]
         np.subtract(table[idx], own[:, None, :], out=rel)
         np.divide(rel, slot_scales, out=rel)
         nb[..., 9] = 1.0
-        nb[~valid] = 0.0
+        np.copyto(nb, 0.0, where=~valid[..., None])
 
     k_o, k_r = layout.k_obstacles, layout.k_ranges
     kk = min(max(k_o, k_r), pts.shape[1])  # the slots are the first kk points (nearest first)
@@ -461,7 +462,7 @@ def encode_observations(
             np.divide(rel[:, :ko], r_u, out=ob[..., 0:3])
             np.divide(ovel[:, :ko], scale.obstacle_speed, out=ob[..., 3:6])
             ob[..., 6] = 1.0
-            ob[~ok[:, :ko]] = 0.0
+            np.copyto(ob, 0.0, where=~ok[:, :ko, None])
         if k_r > 0:
             kr = min(k_r, kk)
             ranges = obs[:, sl["obstacle_ranges"]]
@@ -553,6 +554,14 @@ def _check_encode_inputs(
     pts, ovel = pts[rows, order], ovel[rows, order]
     omask = omask[rows, order] & np.isfinite(key[rows, order])
     return pa, va, ep, ev, lp, lv, tgt, pth, g, pts, ovel, omask, al, li
+
+
+@functools.lru_cache(maxsize=64)
+def _neighbour_pairs_of(n: int) -> BoolArray:
+    """(N, N) :func:`neighbour_pairs` of the ``~eye`` mask (read-only, cached per N)."""
+    out = neighbour_pairs(~np.eye(n, dtype=bool))
+    out.setflags(write=False)
+    return out
 
 
 @functools.lru_cache(maxsize=64)
