@@ -40,14 +40,25 @@ $(VENV)/.stamp-base: pyproject.toml constraints.txt | $(BIN)/python
 	$(PIP) -e .
 	touch $@
 
-# CI runs exactly this: lint, types, then the whole suite on 2 workers at both ends of the
-# gymnasium range: in .venv/rllib (gymnasium as ray[rllib] pins it; SB3, TorchRL, and RLlib
-# on its own, as Ray's processes take both cores) and in .venv (the newest gymnasium; SB3 and
-# TorchRL).
+# The tests that depend on the gymnasium release or on RLlib: gymnasium's code (spaces:
+# sample, contains, seeding; data_equivalence) does work in them, or a library built on it
+# does. These are PettingZoo's own API suites on the env (tests/env/test_api.py: parallel and
+# AEC API, seeding, max_cycles, state, render, BlackDeath and SuperSuit's vector env), the RL
+# libraries on the env (tests/clients: SB3 + SuperSuit, TorchRL, RLlib, the gymnasium range
+# check; tests/agents and tests/cli/test_train.py: SB3's PPO through agents.ppo), i.e. every
+# test marked clients or rllib (tests/clients/test_gymnasium_range.py checks that this list
+# holds them all). The rest of the suite touches gymnasium only through the env's Box spaces
+# (built, sampled) and data_equivalence, which the API suites exercise at both ends.
+GYMNASIUM_TESTS := tests/clients tests/env/test_api.py tests/agents tests/cli/test_train.py
+
+# CI runs exactly this: lint, types, then the whole suite once on 2 workers in .venv (the
+# newest gymnasium; SB3, TorchRL), then in .venv/rllib (gymnasium as ray[rllib] pins it, the
+# low end of the range) the tests that depend on the gymnasium release, and the rllib tests
+# on their own, as Ray's processes take both cores.
 test: lint type $(VENV)/.stamp-clients $(RLLIB_VENV)/.stamp
-	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 -q -m 'not rllib'
-	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -q -m rllib
 	$(REQUIRE)=clients $(BIN)/python -m pytest -n 2 -q -m 'not rllib'
+	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 -q -m 'not rllib' $(GYMNASIUM_TESTS)
+	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -q -m rllib tests/clients
 
 test-fast: $(VENV)/.stamp-dev
 	$(BIN)/python -m pytest -n 2 -q -m 'not slow'
