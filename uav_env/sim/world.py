@@ -500,8 +500,8 @@ class World:
             cid = self._connect()
             qi: list[int] = []
             oi: list[int] = []
-            for i in range(len(lo)):
-                found = self._overlapping(cid, lo[i].tolist(), hi[i].tolist())
+            for i, (lo_i, hi_i) in enumerate(zip(lo.tolist(), hi.tolist(), strict=True)):
+                found = self._overlapping(cid, lo_i, hi_i)
                 qi.extend([i] * len(found))
                 oi.extend(found)
             return qi, oi
