@@ -1,6 +1,13 @@
-"""Shared fixtures: a small random scene of boxes and cylinders with its analytic distances."""
+"""Shared fixtures: a small random scene of boxes and cylinders with its analytic distances,
+and the on-disk path cache in a temporary folder (never the real home)."""
 
 from __future__ import annotations
+
+import atexit
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
 
 import numpy as np
 import numpy.typing as npt
@@ -10,6 +17,26 @@ from uav_env.scenario.scene import Box, Cylinder, DynamicObstacle, Formation, Sc
 from uav_env.sim.geometry import box_signed_distance, cylinder_signed_distance
 
 FloatArray = npt.NDArray[np.float64]
+
+#: the variable ``mission.cache_dir = "auto"`` honours (uav_env.guidance.mission.CACHE_ENV)
+CACHE_ENV = "UAV_FORMATION_CACHE"
+
+# Before anything is imported or collected, this test process's default path cache is a
+# folder of its own (module- and session-scoped fixtures plan into it); the autouse fixture
+# below gives every test a fresh one on top, so that no test finds another's paths on disk.
+# Worker processes spawned by a test inherit the variable (and plan into that test's folder).
+_SESSION_CACHE = tempfile.mkdtemp(prefix="uav-formation-test-cache-")
+os.environ[CACHE_ENV] = _SESSION_CACHE
+atexit.register(shutil.rmtree, _SESSION_CACHE, ignore_errors=True)
+
+
+@pytest.fixture(autouse=True)
+def _path_cache_in_a_temporary_folder(
+    tmp_path_factory: pytest.TempPathFactory, monkeypatch: pytest.MonkeyPatch
+) -> Iterator[None]:
+    """Every test's default on-disk path cache is an empty temporary folder."""
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path_factory.mktemp("path-cache")))
+    yield
 
 
 def make_block_scene(seed: int = 0, n: int = 40) -> Scene:

@@ -904,7 +904,13 @@ class MissionConfig(Validated):
     plan_attempts: int = param(
         3, doc="plans tried (seeds plan_seed, plan_seed+1, ...) before a scene is given up", lo=1
     )
-    cache_dir: str = param("", doc="directory of the on-disk path cache; empty disables it")
+    cache_dir: str = param(
+        "auto",
+        doc="directory of the on-disk path cache, shared by every process (a hit is re-checked "
+        "against the world); auto = $UAV_FORMATION_CACHE/paths, else "
+        "$XDG_CACHE_HOME/uav-formation/paths, else ~/.cache/uav-formation/paths; empty keeps "
+        "paths in memory only, per process",
+    )
     pool_size: int = param(
         8, doc="random_city: cities in the pool; 0 generates a new city every reset", lo=0
     )

@@ -3,8 +3,15 @@
 At every reset the environment asks a :class:`MissionSource` for a :class:`Mission` — a scene,
 its collision :class:`~uav_env.sim.world.World` and the global path from the scene's start to its
 goal. Planning is the expensive part, so paths are cached per (scene, planner, planner
-settings, budget, seed): in memory for the whole process (every environment instance shares
-it) and, when ``mission.cache_dir`` is set, on disk as ``.npy`` files.
+settings, budget, seed, and the code and libraries that plan): in memory for the whole process
+(every environment instance shares it) and on disk as ``.npy`` files, so that every process —
+spawned evaluation workers, the next training run — plans each path once. The folder is
+``mission.cache_dir``: by default ``"auto"``, :func:`default_cache_dir`
+(``$UAV_FORMATION_CACHE/paths``, else ``$XDG_CACHE_HOME/uav-formation/paths``, else
+``~/.cache/uav-formation/paths``); ``""`` keeps the paths in memory only. Every hit, from
+memory or disk, is re-checked against the world before it is used, and a folder that cannot
+be written is warned about once and the paths stay in memory. The folder may be deleted at
+any time.
 
 Two sources exist:
 
@@ -21,13 +28,18 @@ passing a :class:`~uav_env.planning.Planner` instance.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import hashlib
 import importlib
+import importlib.metadata
+import os
 import warnings
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, BinaryIO, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -84,6 +96,41 @@ def scene_key(scene: Scene) -> str:
     return h.hexdigest()[:32]
 
 
+#: the package files whose code decides a global path: the planners, the collision world
+#: they query and this module
+_PLANNING_CODE = ("planning/*.py", "sim/world.py", "sim/geometry.py", "sim/native.py",
+                  "guidance/mission.py")  # fmt: skip
+#: the libraries whose versions decide a global path (the OMPL planners': ``ompl``)
+_PLANNING_LIBRARIES = ("numpy", "scipy", "pybullet", "ompl")
+
+
+def code_digest(root: Path, patterns: Sequence[str], libraries: Sequence[str]) -> str:
+    """A digest of the files under ``root`` that match ``patterns`` (their relative paths and
+    bytes, in sorted order) and of the installed versions of ``libraries`` ("absent" for a
+    missing one)."""
+    h = hashlib.sha256(__version__.encode("utf-8"))
+    for pattern in patterns:
+        for file in sorted(root.glob(pattern)):
+            h.update(file.relative_to(root).as_posix().encode("utf-8"))
+            h.update(file.read_bytes())
+    for name in libraries:
+        try:
+            version = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            version = "absent"
+        h.update(f"|{name}={version}".encode())
+    return h.hexdigest()[:16]
+
+
+@functools.cache
+def planning_code_digest() -> str:
+    """:func:`code_digest` of the code that plans — the package's planning files
+    (:data:`_PLANNING_CODE`) and the libraries they use — so that a path cached on disk by
+    other code (an edited planner, another numpy) is never reused. Once per process."""
+    root = Path(__file__).resolve().parents[1]
+    return code_digest(root, _PLANNING_CODE, _PLANNING_LIBRARIES)
+
+
 def plan_key(
     scene: Scene,
     planner: str,
@@ -93,24 +140,84 @@ def plan_key(
     seed: int,
 ) -> str:
     """Cache key of one plan: scene content (mesh bytes included), planner name and settings,
-    budget, seed and the package version (a path planned by another version is not reused)."""
-    text = f"{scene_key(scene)}|{planner}|{config!r}|{options!r}|{budget!r}|{seed}|{__version__}"
+    budget, seed, the package version and :func:`planning_code_digest` (a path planned by
+    other code or library versions is not reused).
+
+    A planner *instance* (not a registered name) is keyed by its ``name``: give an edited
+    planner of your own another name, or set ``mission.cache_dir`` to ``""``.
+    """
+    text = (
+        f"{scene_key(scene)}|{planner}|{config!r}|{options!r}|{budget!r}|{seed}|{__version__}"
+        f"|{planning_code_digest()}"
+    )
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
+
+
+#: the environment variable naming this project's cache folder (the paths go in ``paths/``)
+CACHE_ENV = "UAV_FORMATION_CACHE"
+#: the ``mission.cache_dir`` value meaning :func:`default_cache_dir`
+DEFAULT_CACHE = "auto"
+
+
+def default_cache_dir() -> Path | None:
+    """The default folder of the on-disk path cache: ``$UAV_FORMATION_CACHE/paths`` when that
+    variable is set (and not empty), else ``$XDG_CACHE_HOME/uav-formation/paths`` when that
+    is an absolute path (the XDG base directory rule), else ``~/.cache/uav-formation/paths``;
+    ``None`` (memory only) when there is no home folder. Read at every call."""
+    own = os.environ.get(CACHE_ENV, "")
+    if own:
+        return Path(own).expanduser() / "paths"
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    if xdg and Path(xdg).is_absolute():
+        return Path(xdg) / "uav-formation" / "paths"
+    try:
+        return Path.home() / ".cache" / "uav-formation" / "paths"
+    except (RuntimeError, KeyError):  # no HOME and no password entry
+        return None
+
+
+def cache_directory(setting: str) -> Path | None:
+    """The folder a ``mission.cache_dir`` value names: ``""`` → ``None`` (memory only),
+    ``"auto"`` → :func:`default_cache_dir`, any other → that path (``~`` expanded)."""
+    if not setting:
+        return None
+    if setting == DEFAULT_CACHE:
+        return default_cache_dir()
+    return Path(setting).expanduser()
+
+
+@dataclass
+class CacheMemory:
+    """The in-memory layer of a :class:`PathCache`: paths by key, and the keys whose plan
+    found no path."""
+
+    paths: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    unsolved: set[str] = dataclasses.field(default_factory=set)
 
 
 class PathCache:
     """Global paths by :func:`plan_key`, in memory and optionally on disk.
 
+    Besides paths it records the plans that found none (:meth:`mark_unsolved`), so that an
+    attempt that failed is not paid for again either.
+
     Args:
-        directory: where ``<key>.npy`` files are kept; ``None`` keeps paths in memory only.
+        directory: where ``<key>.npy`` files (and ``<key>.unsolved`` markers) are kept;
+            ``None`` keeps them in memory only.
+        memory: the in-memory layer to use (default: one of its own); :func:`path_cache`
+            gives every cache of the process the same one, since a key names its path
+            whichever folder it was read from.
     """
 
-    def __init__(self, directory: str | Path | None = None) -> None:
-        self._memory: dict[str, FloatArray] = {}
+    def __init__(
+        self, directory: str | Path | None = None, memory: CacheMemory | None = None
+    ) -> None:
+        self._memory = CacheMemory() if memory is None else memory
         self.directory = Path(directory) if directory else None
+        self._unwritable = False
 
     def __len__(self) -> int:
-        return len(self._memory)
+        return len(self._memory.paths)
 
     def get(self, key: str) -> FloatArray | None:
         """The cached (K, 3) path, or ``None``. Returns a copy the caller may modify.
@@ -118,7 +225,7 @@ class PathCache:
         A file that cannot be read as a finite (K ≥ 2, 3) array is ignored with a warning
         naming it (the next :meth:`put` of the key replaces it).
         """
-        path = self._memory.get(key)
+        path = self._memory.paths.get(key)
         if path is None and self.directory is not None:
             file = self.directory / f"{key}.npy"
             if file.is_file():
@@ -136,7 +243,7 @@ class PathCache:
                     and np.all(np.isfinite(loaded))
                 ):
                     path = np.asarray(loaded, dtype=np.float64)
-                    self._memory[key] = path
+                    self._memory.paths[key] = path
                 else:
                     warnings.warn(
                         f"{file}: path cache entry of shape {loaded.shape} ignored (not a finite "
@@ -146,18 +253,58 @@ class PathCache:
         return None if path is None else path.copy()
 
     def put(self, key: str, path: FloatArray) -> None:
-        """Store a (K, 3) path (in memory, and on disk when a directory is set)."""
+        """Store a (K, 3) path (in memory, and on disk when a directory is set).
+
+        The file is written under a name of this process's own and renamed into place, so
+        processes that store the same key at once never leave a torn file. A folder that
+        cannot be written is warned about once (naming it and the error); the path stays in
+        memory.
+        """
         arr = np.array(path, dtype=np.float64)
-        self._memory[key] = arr
-        if self.directory is not None:
+        self._memory.paths[key] = arr
+        self._write(f"{key}.npy", lambda fh: np.save(fh, arr, allow_pickle=False))
+
+    def unsolved(self, key: str) -> bool:
+        """Whether the plan of ``key`` is recorded as finding no path."""
+        if key in self._memory.unsolved:
+            return True
+        if self.directory is not None and (self.directory / f"{key}.unsolved").is_file():
+            self._memory.unsolved.add(key)
+            return True
+        return False
+
+    def mark_unsolved(self, key: str) -> None:
+        """Record that the plan of ``key`` found no path (in memory, and on disk when a
+        directory is set). Only for plans that are deterministic: a registered planner with
+        an iteration budget and no time cap."""
+        self._memory.unsolved.add(key)
+        self._write(f"{key}.unsolved", lambda fh: None)
+
+    def _write(self, name: str, write: Callable[[BinaryIO], object]) -> None:
+        """Write the file ``name`` of the folder atomically (a temporary file of this
+        process's own, renamed into place); an unwritable folder is warned about once."""
+        if self.directory is None or self._unwritable:
+            return
+        tmp = self.directory / f".{name}.{os.getpid()}.{os.urandom(4).hex()}.tmp"
+        try:
             self.directory.mkdir(parents=True, exist_ok=True)
-            tmp = self.directory / f"{key}.tmp.npy"
-            np.save(tmp, arr, allow_pickle=False)
-            tmp.replace(self.directory / f"{key}.npy")
+            with tmp.open("wb") as fh:
+                write(fh)
+            os.replace(tmp, self.directory / name)
+        except OSError as exc:
+            self._unwritable = True
+            with contextlib.suppress(OSError):
+                tmp.unlink(missing_ok=True)
+            warnings.warn(
+                f"{self.directory}: path cache not written ({exc}); paths stay in memory "
+                "(set mission.cache_dir to a writable folder, or to '' for memory only)",
+                stacklevel=3,
+            )
 
     def clear(self) -> None:
         """Forget the in-memory entries (files on disk are kept)."""
-        self._memory.clear()
+        self._memory.paths.clear()
+        self._memory.unsolved.clear()
 
 
 _MEMORY_CACHE = PathCache()
@@ -165,12 +312,15 @@ _DISK_CACHES: dict[str, PathCache] = {}
 
 
 def path_cache(directory: str = "") -> PathCache:
-    """The process-wide cache for ``directory`` (``""``: memory only)."""
-    if not directory:
+    """The process-wide cache of a ``mission.cache_dir`` value (:func:`cache_directory`:
+    ``""`` memory only, ``"auto"`` the default folder, or a folder). Every one shares the
+    process's memory layer (``path_cache()``'s; clearing it clears theirs)."""
+    folder = cache_directory(directory)
+    if folder is None:
         return _MEMORY_CACHE
-    cache = _DISK_CACHES.get(directory)
+    cache = _DISK_CACHES.get(str(folder))
     if cache is None:
-        cache = _DISK_CACHES[directory] = PathCache(directory)
+        cache = _DISK_CACHES[str(folder)] = PathCache(folder, memory=_MEMORY_CACHE._memory)
     return cache
 
 
@@ -202,7 +352,10 @@ def plan_global_path(
 ) -> tuple[FloatArray, str]:
     """The global path of ``world.scene``'s mission, from the cache or freshly planned.
 
-    Tries the seeds ``seed, seed + 1, …`` (``attempts`` of them) until one solves.
+    Tries the seeds ``seed, seed + 1, …`` (``attempts`` of them) until one solves, each from
+    the cache if it holds that seed's plan (a path, re-checked against the world; or, for a
+    registered planner on an iteration budget, the record that it found none), else planned
+    and stored. The answer is the one planning alone gives.
 
     Args:
         world: the scene's collision world.
@@ -228,8 +381,16 @@ def plan_global_path(
     options = options if options is not None else PlannerOptions()
     name = planner if isinstance(planner, str) else planner.name
     scene = world.scene
+    # a failure is recorded only where it is sure to repeat: a registered planner (an
+    # instance may be another planner of the same name) on an iteration budget
+    deterministic = isinstance(planner, str) and budget.seconds is None
+    solver: Planner | None = None
+    problem: PlanningProblem | None = None
+    # seed by seed, as planning goes: the cache answers for a seed only what planning that
+    # seed would (a path, or none), so a cached later seed never stands in for an earlier one
     for attempt in range(attempts):
-        key = plan_key(scene, name, planner_config, options, budget, seed + attempt)
+        s = seed + attempt
+        key = plan_key(scene, name, planner_config, options, budget, s)
         hit = cache.get(key)
         if hit is not None:
             # a cache hit is re-checked against the world: it can never hand out a path that
@@ -242,31 +403,34 @@ def plan_global_path(
                 f"{int(np.argmin(free))}); planning again",
                 stacklevel=2,
             )
-    solver = (
-        make_planner(planner, planner_config, options=options)
-        if isinstance(planner, str)
-        else planner
-    )
-    problem = PlanningProblem.from_world(
-        world, goal_tolerance=planner_config.eps_goal, margin=planner_config.delta_safe
-    )
-    problem.validate()
-    # no planner runs on a goal the static obstacles close off (a proof, coarse grid first)
-    reach = reachability(scene, planner_config.delta_safe)
-    if reach.status == "disconnected":
-        raise ValueError(reach.describe(f"scene {scene.name!r}"))
-    for attempt in range(attempts):
-        s = seed + attempt
+        elif deterministic and cache.unsolved(key):
+            continue
+        if solver is None or problem is None:
+            solver = (
+                make_planner(planner, planner_config, options=options)
+                if isinstance(planner, str)
+                else planner
+            )
+            problem = PlanningProblem.from_world(
+                world, goal_tolerance=planner_config.eps_goal, margin=planner_config.delta_safe
+            )
+            problem.validate()
+            # no planner runs on a goal the static obstacles close off (a proof, coarse grid
+            # first)
+            reach = reachability(scene, planner_config.delta_safe)
+            if reach.status == "disconnected":
+                raise ValueError(reach.describe(f"scene {scene.name!r}"))
         result = solver.solve(problem, budget, np.random.default_rng(s))
         if result.solved and len(result.path) >= 2:
             path = validate_path(result.path, what=f"planner {name!r} result")
-            key = plan_key(scene, name, planner_config, options, budget, s)
             # the cache holds only paths its own re-check accepts, so a planner that
             # returns a colliding path (a test's straight line, say) is not stored to be
             # refused on the next lookup
             if world.segments_free(path[:-1], path[1:], planner_config.delta_safe).all():
                 cache.put(key, path)
             return path.copy(), key
+        if deterministic:
+            cache.mark_unsolved(key)
     raise RuntimeError(
         f"scene {scene.name!r}: planner {name!r} found no path with seeds "
         f"{seed}..{seed + attempts - 1} and budget {budget}"
@@ -533,18 +697,25 @@ class RandomCitySource:
 
 
 __all__ = [
+    "CACHE_ENV",
+    "DEFAULT_CACHE",
     "RANDOM_CITY",
+    "CacheMemory",
     "FixedSceneSource",
     "Mission",
     "MissionSource",
     "PathCache",
     "RandomCitySource",
+    "cache_directory",
+    "code_digest",
+    "default_cache_dir",
     "expand_scenarios",
     "mission_budget",
     "parse_random_city",
     "path_cache",
     "plan_global_path",
     "plan_key",
+    "planning_code_digest",
     "random_city_scene",
     "scene_key",
     "validate_path",
