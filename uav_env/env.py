@@ -480,6 +480,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._done = False
         self._terms = {}
         self.agents = self.possible_agents[:]
+        self._reset_task()
         sensed = self._sense()
         e_p, e_norm = self._errors()
         obs = self._observe(sensed, e_p)
@@ -650,18 +651,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         mcfg = cfg.metrics
         self._settled = self._settled + 1 if (reached and mean_err < mcfg.settle_error) else 0
         success = self._settled >= mcfg.settle_steps
-        collided, lost = sensed.collided, sensed.lost
-        terms = reward_terms(
-            e_norm, progress, sensed.min_obstacle, collided | lost, u, success,
-            cfg.reward, cfg.safety, dyn.u_max, check=False,
-        )  # fmt: skip
-        reward = total_reward(terms, check=False)
-        self._terms = terms
-
-        dies = lost | (collided if cfg.env.terminate_on_collision else False)
+        trunc = self._steps >= self.max_cycles
+        reward, dies = self._task_step(e_norm, progress, sensed, u, success)
         dies = dies & alive
         term = dies | success
-        trunc = self._steps >= self.max_cycles
         infos = self._infos(e_norm, sensed, truncated=trunc)
 
         # recorded as flying in the step they end in, so metrics see the collision itself
@@ -693,6 +686,32 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         if self.render_mode == "human":
             self.render()
         return obs_d, rew_d, term_d, trunc_d, info_d
+
+    def _task_step(
+        self, e_norm: FloatArray, progress: float, sensed: Sensing, u: FloatArray, success: bool
+    ) -> tuple[FloatArray, BoolArray]:
+        """The task of this version: (N,) rewards and (N,) which UAVs' episodes end this step
+        (besides success and truncation); sets :attr:`reward_terms`.
+
+        Args:
+            e_norm: (N,) formation error norms, m.
+            progress: the leader's arc-length progress this step, m.
+            sensed: the sensing of the new state.
+            u: (N, 3) applied accelerations, m/s².
+            success: the mission succeeded this step.
+        """
+        cfg = self.config
+        collided, lost = sensed.collided, sensed.lost
+        terms = reward_terms(
+            e_norm, progress, sensed.min_obstacle, collided | lost, u, success,
+            cfg.reward, cfg.safety, cfg.dynamics.u_max, check=False,
+        )  # fmt: skip
+        self._terms = terms
+        dies = lost | (collided if cfg.env.terminate_on_collision else False)
+        return total_reward(terms, check=False), dies
+
+    def _reset_task(self) -> None:
+        """Episode state of this version's task, at the start of an episode (none in v1)."""
 
     # ---------------------------------------------------------------------------------------
     # sensing and observations
@@ -749,8 +768,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             self._p, window, self._mission.world, clearance=clearance
         )
 
-    @staticmethod
-    def _infos(e_norm: FloatArray, sensed: Sensing, *, truncated: bool) -> list[dict[str, Any]]:
+    def _infos(
+        self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool
+    ) -> list[dict[str, Any]]:
         """Per-UAV info dicts, the same keys every step."""
         return [
             {

@@ -112,8 +112,14 @@ def seed_range(text: str) -> range:
     return range(low, high + 1)
 
 
-#: ``--policy ppo:DIR``: a model that ``uav-formation train`` wrote into ``DIR``
-LEARNED = "ppo:"
+#: ``--policy ppo:DIR`` / ``residual:DIR``: a model ``uav-formation train`` wrote into ``DIR``
+LEARNED_KINDS = ("ppo", "residual")
+
+
+def learned_spec(text: str) -> tuple[str, str] | None:
+    """``(kind, folder)`` of a ``ppo:DIR`` or ``residual:DIR`` policy, else ``None``."""
+    kind, sep, folder = text.partition(":")
+    return (kind, folder) if sep and kind in LEARNED_KINDS else None
 
 
 def add_policy_argument(
@@ -130,8 +136,9 @@ def add_policy_argument(
     any (:func:`policy_list` checks it)."""
 
     def parse(text: str) -> str:
-        if learned and text.startswith(LEARNED):
-            folder = Path(text[len(LEARNED) :])
+        spec = learned_spec(text) if learned else None
+        if spec is not None:
+            folder = Path(spec[1])
             if not (folder / "model.zip").is_file():
                 raise argparse.ArgumentTypeError(
                     f"{text!r}: {folder} holds no model.zip (train one with "
@@ -139,11 +146,11 @@ def add_policy_argument(
                 )
             return text
         if text not in names:
-            more = f", or {LEARNED}DIR" if learned else ""
+            more = ", or ppo:DIR, residual:DIR" if learned else ""
             raise argparse.ArgumentTypeError(f"{text!r}: unknown (known: {', '.join(names)}{more})")
         return text
 
-    more = f", or {LEARNED}DIR (a model of uav-formation train)" if learned else ""
+    more = ", or ppo:DIR, residual:DIR (a model of uav-formation train)" if learned else ""
     ap.add_argument(
         "--policy", type=parse, action="append" if repeat else "store",
         default=None if repeat else "hierarchical",
@@ -169,39 +176,46 @@ def policy_list(
 
 def policy_factory(spec: str, config: Config | None = None) -> PolicyFactory:
     """The ``env -> policy`` of a ``--policy`` value: a scripted policy of
-    :data:`baselines.POLICIES`, or ``ppo:DIR`` (:class:`agents.ppo.PPOFactory`, picklable).
+    :data:`baselines.POLICIES`, or ``ppo:DIR`` / ``residual:DIR``
+    (:class:`agents.ppo.LearnedFactory`, picklable).
 
     With ``config``, a learned policy's observation size is checked against the one that
     configuration gives (before any episode flies).
 
     Raises:
         ValueError: the ``clients`` extra is missing (with its install command), the folder
-            is not a trained model, or the model's observation size is not the config's.
+            is not a trained model of that kind, or the model's observation size is not the
+            config's.
     """
-    if not spec.startswith(LEARNED):
+    learned = learned_spec(spec)
+    if learned is None:
         from baselines import POLICIES
 
         return POLICIES[spec].for_env
     try:
-        from agents.ppo import PPOFactory, read_training
+        from agents.ppo import LearnedFactory, read_training
     except ImportError:
         raise ValueError(
-            f"--policy {spec}: needs the optional 'clients' extra (stable-baselines3, torch, "
-            f"SuperSuit), which is not installed; in a checkout: {INSTALL.format(extra='clients')}"
+            f"--policy {spec}: needs the optional 'clients' extra (stable-baselines3, torch), "
+            f"which is not installed; in a checkout: {INSTALL.format(extra='clients')}"
         ) from None
-    folder = spec[len(LEARNED) :]
-    meta = read_training(folder)
+    kind, folder = learned
+    try:
+        meta = read_training(folder, kind)
+    except ValueError as exc:
+        raise ValueError(f"--policy {spec}: {exc}") from None
     if config is not None:
         from uav_env.task.observation import ObservationLayout
 
         size = ObservationLayout.from_config(config).size
-        if list(meta["observation_shape"]) != [size]:
+        trained = int(meta["env_observation_size"])
+        if trained != size:
             raise ValueError(
-                f"--policy {spec}: the model observes {meta['observation_shape'][0]} numbers "
-                f"per UAV, this configuration gives {size} (fly it with its own config: "
+                f"--policy {spec}: the model observes {trained} numbers per UAV, this "
+                f"configuration gives {size} (fly it with its own config: "
                 f"--config {folder}/config.yaml)"
             )
-    return PPOFactory(folder)
+    return LearnedFactory(folder, kind)
 
 
 def resolve_config(path: str | None, sets: Sequence[str]) -> Config:

@@ -47,6 +47,7 @@ from uav_env.config.groups import (
     SafetyConfig,
     WorldConfig,
 )
+from uav_env.config.learning import COLLISION_MODES, CurriculumConfig, TaskConfig
 from uav_env.config.schema import (
     Validated,
     check_fields,
@@ -58,12 +59,14 @@ from uav_env.config.schema import (
 )
 
 __all__ = [
+    "COLLISION_MODES",
     "FOCUS_OUT_OF_BOX",
     "STEP_MODES",
     "APFParams",
     "BITStarConfig",
     "Config",
     "ControllerConfig",
+    "CurriculumConfig",
     "DynamicsConfig",
     "EnvConfig",
     "InformedParams",
@@ -77,6 +80,7 @@ __all__ = [
     "RenderConfig",
     "RewardConfig",
     "SafetyConfig",
+    "TaskConfig",
     "Validated",
     "WorldConfig",
     "check_fields",

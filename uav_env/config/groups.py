@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from uav_env.config.learning import CurriculumConfig, TaskConfig
 from uav_env.config.schema import Validated, param
 
 
@@ -943,9 +944,11 @@ class Config:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     mission: MissionConfig = field(default_factory=MissionConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     render: RenderConfig = field(default_factory=RenderConfig)
+    curriculum: CurriculumConfig = field(default_factory=CurriculumConfig)
 
 
 __all__ = [

@@ -281,6 +281,18 @@ class GlobalPath:
         sc = min(max(s, 0.0), self._length)
         return np.array([np.interp(sc, self._s, col) for col in self._columns])
 
+    def arc_positions(
+        self, points: FloatArray, s_range: tuple[float, float] | None = None
+    ) -> FloatArray:
+        """(M,) arc length of the path point closest to each of the (M, 3) finite
+        ``points``, m, searched in the optional arc-length window ``s_range`` (m).
+
+        The per-UAV progress of ``urban_formation_v2`` (docs/model.md §7.5) is measured
+        with it.
+        """
+        return self._project(points, s_range)[2]
+
+
 def lookahead_step(kappa: float, cfg: LeaderConfig) -> float:
     """Curvature-driven look-ahead ``Δs`` (docs/model.md §4.2).
 

@@ -1,0 +1,505 @@
+"""Training PPO and residual PPO on :class:`agents.vec_env.FormationVecEnv`.
+
+* :class:`MaskedPPO` — SB3's PPO whose rollout buffer (:class:`MaskedRolloutBuffer`) keeps
+  only the rows that were flying when they acted (the vector env's
+  :attr:`~agents.vec_env.FormationVecEnv.acted_mask`): a finished UAV's row and the spare
+  rows of a smaller team never enter a gradient.
+* :class:`TrainSettings` — what a training is (SB3's names where they exist).
+* :func:`train` — one shared policy for every UAV, ``"ppo"`` (from scratch) or
+  ``"residual"`` (a bounded correction of the hierarchical controller's action whose output
+  layer starts at zero, so the untrained policy flies exactly the controller), over a fixed
+  scenario or a :class:`agents.curriculum.Curriculum`; checkpoints, ``resume``, the
+  learning curve.
+
+Reproducibility: the same settings and seed give the same weights on one machine
+(Python, NumPy and torch seeded, torch on ``torch_threads`` threads, the vector env's team
+episodes drawn from its own seeded generator, lanes stepped in a fixed order).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger, configure
+from stable_baselines3.common.utils import set_random_seed
+
+from agents.vec_env import EnvMaker, FormationVecEnv, ScenarioSource
+
+#: the policy kinds :func:`train` trains
+KINDS = ("ppo", "residual")
+MODEL_FILE = "model.zip"
+META_FILE = "training.yaml"
+PROGRESS_FILE = "progress.csv"
+CONFIG_FILE = "config.yaml"
+CHECKPOINTS = "checkpoints"
+STATE_FILE = "state.json"
+
+
+# --------------------------------------------------------------------------------------------
+# PPO on the flying rows only
+# --------------------------------------------------------------------------------------------
+
+
+class MaskedRolloutBuffer(RolloutBuffer):
+    """SB3's rollout buffer that samples only the rows :attr:`mask_source` marks active.
+
+    ``mask_source`` returns the (n_envs,) bool mask of the rows whose actions the step just
+    taken used (every row when unset). Returns and advantages are computed over all rows as
+    usual (inactive rows are separate episodes of one step each, so they touch no active
+    row's advantage); :meth:`get` yields minibatches of active samples only.
+    """
+
+    mask_source: Callable[[], np.ndarray] | None = None
+
+    def reset(self) -> None:
+        super().reset()
+        self.masks: np.ndarray = np.ones((self.buffer_size, self.n_envs), dtype=bool)
+
+    def add(self, *args: Any, **kwargs: Any) -> None:
+        if self.mask_source is not None:
+            self.masks[self.pos] = self.mask_source()
+        super().add(*args, **kwargs)
+
+    def get(self, batch_size: int | None = None) -> Any:
+        assert self.full, ""
+        if not self.generator_ready:
+            self.masks = self.swap_and_flatten(self.masks[..., None]).ravel()
+        active = np.flatnonzero(self.masks)
+        # SB3's own buffer draws its minibatches from NumPy's global generator (seeded by
+        # set_random_seed): the same draw, over the active samples only
+        indices = active[np.random.permutation(len(active))]  # noqa: NPY002
+        if not self.generator_ready:
+            for name in ("observations", "actions", "values", "log_probs", "advantages", "returns"):
+                self.__dict__[name] = self.swap_and_flatten(self.__dict__[name])
+            self.generator_ready = True
+        size = batch_size if batch_size is not None else len(indices)
+        for start in range(0, len(indices), size):
+            yield self._get_samples(indices[start : start + size])
+
+
+class MaskedPPO(PPO):
+    """PPO learning from the flying rows of a :class:`FormationVecEnv` only."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("rollout_buffer_class", MaskedRolloutBuffer)
+        super().__init__(*args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        buffer = self.rollout_buffer
+        if isinstance(buffer, MaskedRolloutBuffer):
+            buffer.mask_source = self._acted_mask
+
+    def _acted_mask(self) -> np.ndarray:
+        venv = self.env.unwrapped if self.env is not None else None
+        mask = getattr(venv, "acted_mask", None)
+        return np.ones(self.n_envs, dtype=bool) if mask is None else np.asarray(mask)
+
+
+# --------------------------------------------------------------------------------------------
+# settings
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """What a training run is (SB3's names; units in the comments).
+
+    Attributes:
+        total_timesteps: flying samples to train on (one per UAV per env step; the spare
+            rows of the vector env are not counted).
+        lanes: teams flown at once (the vector env's B).
+        processes: worker processes stepping the lanes (0: in this process).
+        n_steps: env steps per rollout and row (a rollout holds up to
+            ``n_steps × lanes × capacity`` samples).
+        batch_size: samples per gradient step.
+        n_epochs: passes over each rollout.
+        learning_rate: Adam step size.
+        gamma: discount per env step (Δt = 0.05 s: 0.99 looks ≈ 5 s ahead).
+        gae_lambda: GAE λ.
+        clip_range: PPO's ratio clip ε.
+        ent_coef: entropy bonus weight.
+        log_std_init: the initial log standard deviation of the Gaussian actions.
+        net_arch: hidden layer widths of the policy and value networks.
+        residual_scale: the residual's bound, in units of u_max (``residual`` only).
+        checkpoint_every: flying samples between checkpoints (0: none).
+        seed: seeds Python, NumPy, torch and the vector env.
+        torch_threads: torch's intra-op threads.
+    """
+
+    total_timesteps: int = 1_000_000
+    lanes: int = 4
+    processes: int = 0
+    n_steps: int = 256
+    batch_size: int = 1024
+    n_epochs: int = 5
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    log_std_init: float = -0.5
+    net_arch: tuple[int, ...] = (128, 128)
+    residual_scale: float = 0.3
+    checkpoint_every: int = 250_000
+    seed: int = 0
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        ints = ("total_timesteps", "lanes", "n_steps", "batch_size", "n_epochs", "torch_threads")
+        for name in ints:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"TrainSettings.{name}: expected an integer ≥ 1, got {v!r}")
+        for name in ("processes", "checkpoint_every", "seed"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+                raise ValueError(f"TrainSettings.{name}: expected an integer ≥ 0, got {v!r}")
+        for name, lo, hi in (
+            ("learning_rate", 0.0, math.inf), ("gamma", 0.0, 1.0), ("gae_lambda", 0.0, 1.0),
+            ("clip_range", 0.0, math.inf), ("residual_scale", 0.0, 2.0),
+        ):  # fmt: skip
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not lo < float(v) <= hi:
+                raise ValueError(
+                    f"TrainSettings.{name}: expected a number in ({lo}, {hi}], got {v!r}"
+                )
+        for name in ("ent_coef",):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not 0.0 <= v < math.inf:
+                raise ValueError(f"TrainSettings.{name}: expected a number ≥ 0, got {v!r}")
+        v = self.log_std_init
+        if isinstance(v, bool) or not isinstance(v, int | float) or not -5.0 <= v <= 1.0:
+            raise ValueError(f"TrainSettings.log_std_init: expected a number in [-5, 1], got {v!r}")
+        arch = self.net_arch
+        if not arch or not all(
+            isinstance(w, int) and not isinstance(w, bool) and w >= 1 for w in arch
+        ):
+            raise ValueError(f"TrainSettings.net_arch: expected widths ≥ 1, got {arch!r}")
+
+    @classmethod
+    def from_items(cls, items: Mapping[str, Any]) -> TrainSettings:
+        """Settings from ``{field: value}`` (e.g. parsed ``--set ppo.FIELD=VALUE`` items).
+
+        Raises:
+            ValueError: an unknown field (named, with the known ones) or a bad value.
+        """
+        known = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(items) - set(known))
+        if unknown:
+            raise ValueError(
+                f"ppo: unknown setting(s) {', '.join(unknown)} (known: {', '.join(known)})"
+            )
+        values = dict(items)
+        if "net_arch" in values:
+            arch = values["net_arch"]
+            values["net_arch"] = tuple(arch) if isinstance(arch, list | tuple) else (arch,)
+        return dataclasses.replace(cls(), **values)
+
+
+# --------------------------------------------------------------------------------------------
+# training
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Progress:
+    """What a progress callback sees after every rollout.
+
+    Attributes:
+        samples: flying samples so far. total: the budget. success_rate: success rate of
+        the last ≤ 100 team episodes (NaN before the first). team_episodes: finished team
+        episodes. stage: the curriculum stage (0 without one). wall_time_s: s.
+    """
+
+    samples: int
+    total: int
+    success_rate: float
+    team_episodes: int
+    stage: int
+    wall_time_s: float
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """The result of :func:`train`.
+
+    Attributes:
+        model: the trained :class:`MaskedPPO`. out_dir: its folder (``None``: nothing
+        written). samples: flying samples trained on. wall_time_s: s (this run only).
+        success_rate: of the last ≤ 100 team episodes. team_episodes: finished ones.
+    """
+
+    model: MaskedPPO
+    out_dir: Path | None
+    samples: int
+    wall_time_s: float
+    success_rate: float
+    team_episodes: int
+
+
+class _Monitor(BaseCallback):
+    """Counts flying samples, logs team-episode success and the curriculum stage per
+    rollout, checkpoints, reports progress and stops at the sample budget."""
+
+    def __init__(
+        self,
+        venv: FormationVecEnv,
+        total: int,
+        samples: int,
+        checkpoint_every: int,
+        out: Path | None,
+        progress: Callable[[Progress], None] | None,
+        save_state: Callable[[Path], None],
+        started: float,
+    ) -> None:
+        super().__init__()
+        self.venv = venv
+        self.total = total
+        self.samples = samples
+        self.every = checkpoint_every
+        self.out = out
+        self.progress = progress
+        self.save_state = save_state
+        self.started = started
+        self._next_checkpoint = (
+            (samples // checkpoint_every + 1) * checkpoint_every if (checkpoint_every) else 0
+        )
+        self._seen = len(venv.team_ends)
+
+    def _on_step(self) -> bool:
+        self.samples += int(self.venv.acted_mask.sum())
+        return self.samples < self.total
+
+    def _on_rollout_end(self) -> None:
+        ends = self.venv.team_ends
+        recent = ends[-100:]
+        rate = float(np.mean([e.success for e in recent])) if recent else float("nan")
+        stage = getattr(self.venv.scenarios, "stage", 0)
+        self.logger.record("rollout/team_success_rate", rate)
+        self.logger.record("rollout/team_episodes", len(ends))
+        self.logger.record("rollout/stage", stage)
+        self.logger.record("time/flying_samples", self.samples)
+        new = ends[self._seen :]
+        if new:
+            self.logger.record("rollout/team_ep_len_mean", float(np.mean([e.steps for e in new])))
+        self._seen = len(ends)
+        if self.every and self.out is not None and self.samples >= self._next_checkpoint:
+            folder = self.out / CHECKPOINTS / f"{self.samples:012d}"
+            folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(folder / MODEL_FILE)
+            self.save_state(folder)
+            self._next_checkpoint += self.every
+        if self.progress is not None:
+            self.progress(
+                Progress(
+                    self.samples, self.total, rate, len(ends), stage,
+                    time.perf_counter() - self.started,
+                )
+            )  # fmt: skip
+
+
+def train(
+    kind: str,
+    maker: EnvMaker,
+    scenarios: ScenarioSource,
+    settings: TrainSettings | None = None,
+    out_dir: str | Path | None = None,
+    *,
+    capacity: int | None = None,
+    resume: str | Path | None = None,
+    progress: Callable[[Progress], None] | None = None,
+    describe: Mapping[str, Any] | None = None,
+) -> TrainResult:
+    """Train one policy shared by every UAV.
+
+    Args:
+        kind: ``"ppo"`` (actions are the env's) or ``"residual"`` (actions are corrections
+            of the hierarchical controller's, bounded by ``settings.residual_scale``; the
+            output layer starts at zero).
+        maker: builds each team's env (configuration, version, episode limit).
+        scenarios: the scenario source (a fixed scenario or a curriculum).
+        settings: the run (default :class:`TrainSettings`); sets torch's thread count.
+        out_dir: where ``model.zip``, ``training.yaml``, ``config.yaml``, ``progress.csv``,
+            ``checkpoints/`` and ``training.png`` go (``None`` writes nothing).
+        capacity: rows per lane (default: the N of the first team; a curriculum needs its
+            largest N).
+        resume: a checkpoint folder (or a finished run's folder) to continue from: its
+            weights, optimiser state, sample count and curriculum stage.
+        progress: called after every rollout.
+        describe: more to record in ``training.yaml`` (scenario, command line).
+
+    Returns:
+        The :class:`TrainResult`.
+
+    Raises:
+        ValueError: an unknown ``kind``, or a ``resume`` folder that is not a checkpoint
+            of this kind of training.
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind: {kind!r} is not one of {', '.join(KINDS)}")
+    s = settings if settings is not None else TrainSettings()
+    out = Path(out_dir) if out_dir is not None else None
+    torch.set_num_threads(s.torch_threads)
+    set_random_seed(s.seed)
+    scale = s.residual_scale if kind == "residual" else 0.0
+    venv = FormationVecEnv(
+        maker, s.lanes, scenarios, capacity=capacity, processes=s.processes,
+        residual_scale=scale, seed=s.seed,
+    )  # fmt: skip
+    samples = 0
+    state: dict[str, Any] = {}
+    try:
+        if resume is not None:
+            state = read_state(resume, kind)
+            model = MaskedPPO.load(Path(resume) / MODEL_FILE, env=venv, device="cpu")
+            samples = int(state["samples"])
+            curriculum_state = state.get("curriculum")
+            if curriculum_state is not None and hasattr(scenarios, "load_state_dict"):
+                scenarios.load_state_dict(curriculum_state)
+            venv.seed(s.seed + samples)  # a resumed run draws new team episodes
+        else:
+            model = MaskedPPO(
+                "MlpPolicy", venv, n_steps=s.n_steps, batch_size=s.batch_size,
+                n_epochs=s.n_epochs, learning_rate=s.learning_rate, gamma=s.gamma,
+                gae_lambda=s.gae_lambda, clip_range=s.clip_range, ent_coef=s.ent_coef,
+                policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init},
+                seed=s.seed, device="cpu", verbose=0,
+            )  # fmt: skip
+            if kind == "residual":
+                zero_output_layer(model)
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            model.set_logger(configure(str(out), ["csv"]))
+        else:
+            model.set_logger(Logger(None, []))
+        started = time.perf_counter()
+
+        def save_state(folder: Path) -> None:
+            meta = {"kind": kind, "samples": monitor.samples}
+            if hasattr(scenarios, "state_dict"):
+                meta["curriculum"] = scenarios.state_dict()
+            (folder / STATE_FILE).write_text(json.dumps(meta))
+
+        monitor = _Monitor(
+            venv, s.total_timesteps, samples, s.checkpoint_every, out, progress, save_state,
+            started,
+        )  # fmt: skip
+        if samples < s.total_timesteps:
+            # learn() counts every row; the monitor stops it at the flying-sample budget
+            model.learn(
+                total_timesteps=10 * s.total_timesteps, callback=monitor,
+                reset_num_timesteps=resume is None,
+            )  # fmt: skip
+        wall = time.perf_counter() - started
+        ends = venv.team_ends[-100:]
+        rate = float(np.mean([e.success for e in ends])) if ends else float("nan")
+        result = TrainResult(model, out, monitor.samples, wall, rate, len(venv.team_ends))
+        if out is not None:
+            model.save(out / MODEL_FILE)
+            save_state(out)
+            from uav_env.config import save_config
+
+            save_config(maker.config, out / CONFIG_FILE)
+            meta = {
+                "kind": kind,
+                "version": maker.version,
+                "settings": dataclasses.asdict(s),
+                "capacity": venv.capacity,
+                "observation_shape": list(venv.observation_space.shape or ()),
+                "env_observation_size": venv.obs_size,
+                "action_shape": [3],
+                "max_cycles": maker.max_cycles,
+                "samples": result.samples,
+                "wall_time_s": round(wall + float(state.get("wall_time_s", 0.0)), 3),
+                "team_episodes": result.team_episodes,
+                "success_rate_last_100": rate,
+                **dict(describe or {}),
+            }
+            if hasattr(scenarios, "history"):
+                meta["curriculum_history"] = [list(h) for h in scenarios.history]
+            _write_yaml(out / META_FILE, meta)
+            try:
+                from agents.plots import plot_training
+
+                plot_training(out, dt=maker.config.dynamics.dt)
+            except ValueError:  # no rollout finished an episode: no curve to draw
+                pass
+    finally:
+        venv.close()
+    return result
+
+
+def zero_output_layer(model: PPO) -> None:
+    """Zero the weights and bias of the policy's action head, so that the mean action is 0
+    for every observation (the residual then flies exactly the controller)."""
+    head = model.policy.action_net
+    assert isinstance(head, torch.nn.Linear)
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.zero_()
+
+
+def read_state(folder: str | Path, kind: str) -> dict[str, Any]:
+    """The ``state.json`` of a checkpoint or a finished run of ``kind``.
+
+    Raises:
+        ValueError: no ``model.zip`` or ``state.json`` there (named), or another kind's.
+    """
+    d = Path(folder)
+    for name in (MODEL_FILE, STATE_FILE):
+        if not (d / name).is_file():
+            raise ValueError(f"--resume {d}: not a checkpoint of uav-formation train (no {name})")
+    try:
+        state = json.loads((d / STATE_FILE).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"--resume {d}: {STATE_FILE} unreadable ({exc})") from None
+    if not isinstance(state, dict) or "samples" not in state or "kind" not in state:
+        raise ValueError(f"--resume {d}: {STATE_FILE} is not a training state")
+    if state["kind"] != kind:
+        raise ValueError(f"--resume {d}: a {state['kind']} checkpoint, this training is {kind}")
+    return state
+
+
+def _write_yaml(path: Path, data: Mapping[str, Any]) -> None:
+    import yaml
+
+    path.write_text(yaml.safe_dump(_plain(data), sort_keys=False))
+
+
+def _plain(x: Any) -> Any:
+    if isinstance(x, Mapping):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, float) and math.isnan(x):
+        return None
+    return x
+
+
+__all__ = [
+    "CHECKPOINTS",
+    "KINDS",
+    "MaskedPPO",
+    "MaskedRolloutBuffer",
+    "Progress",
+    "TrainResult",
+    "TrainSettings",
+    "read_state",
+    "train",
+    "zero_output_layer",
+]

@@ -1,0 +1,632 @@
+"""A native stable-baselines3 ``VecEnv`` over B formation envs: one row per UAV.
+
+SB3 trains one policy on the rows of a vector env, auto-resets each row when its episode
+ends, and bootstraps a row's return at a time limit from ``infos[row]["terminal_observation"]``
+when ``infos[row]["TimeLimit.truncated"]`` is set. :class:`FormationVecEnv` gives it exactly
+that for a team of UAVs, where each UAV's episode can end on its own:
+
+* **Lanes and rows.** The vector env holds B *lanes*, each flying one team (a PettingZoo
+  parallel env of :mod:`uav_env`) in ``capacity`` rows: row ``b · capacity + i`` is UAV
+  ``uav_i`` of lane b. A team of N < capacity UAVs (a curriculum stage with fewer UAVs)
+  leaves rows N … capacity − 1 of its lane *inactive*.
+* **A UAV's episode end is a row's end.** When a UAV collides, leaves the map or is
+  truncated, its row reports ``done`` with the final observation in
+  ``terminal_observation``, ``TimeLimit.truncated`` (truncated and not terminated), SB3's
+  episode record ``episode = {"r", "l", "t"}`` and ``is_success`` (the mission succeeded).
+* **Finished UAVs are masked.** The row of a UAV whose episode ended while its team flies
+  on is inactive until the team's episode ends: zero observation, reward 0, ``done`` every
+  step (so no return is chained through it), and :attr:`acted_mask` False. SB3's PPO would
+  still learn from such rows; :class:`agents.training.MaskedPPO` drops them from its
+  rollout buffer, so a crash is an episode end and never a stream of zeros.
+* **Auto-reset per lane.** When the last UAV of a lane's team is done, the lane starts a new
+  team episode at once, with a scenario and N from :attr:`scenarios` (a fixed one, or a
+  :class:`agents.curriculum.Curriculum`) and a seed from the vector env's generator.
+* **In-process or subprocess.** ``processes = 0`` steps every lane in this process;
+  ``processes = P ≥ 1`` spreads the lanes over P worker processes (each stepping its lanes
+  one after the other). Both give the same rows for the same seed.
+* **Residual.** With ``residual_scale > 0`` every lane runs the hierarchical controller on
+  its team's observations: a row's observation is the env's with the controller's action
+  appended (size + 3), and the action a row takes is a correction: the env is stepped with
+  ``clip(a_controller + residual_scale · clip(a, −1, 1), −1, 1)``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import time
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import (
+    VecEnv,
+    VecEnvIndices,
+    VecEnvObs,
+    VecEnvStepReturn,
+)
+
+from uav_env.config import Config
+from uav_env.env import UAVFormationEnv
+from uav_env.scenario.scene import Scene
+
+FloatArray = npt.NDArray[np.float64]
+ObsArray = npt.NDArray[np.float32]
+BoolArray = npt.NDArray[np.bool_]
+
+#: the lanes' env caches hold at most this many envs (scenario × N) each
+ENV_CACHE = 24
+#: draws of a scenario for a lane before the vector env gives up
+RESET_ATTEMPTS = 20
+
+
+@dataclass(frozen=True)
+class TeamSpec:
+    """What one team episode flies.
+
+    Attributes:
+        scenario: a scenario of :class:`uav_env.env.UAVFormationEnv` (a shipped name, a
+            ``random_city`` spec or a :class:`Scene`).
+        num_uavs: N, at most the vector env's capacity.
+        key: identifies (scenario, N) in a lane's env cache.
+        stage: the curriculum stage it belongs to (0 without a curriculum).
+    """
+
+    scenario: str | Scene
+    num_uavs: int
+    key: str
+    stage: int = 0
+
+
+class ScenarioSource(Protocol):
+    """Where lanes get their next team episode: a fixed spec or a curriculum."""
+
+    def sample(self, rng: np.random.Generator) -> TeamSpec: ...
+
+    def record(self, spec: TeamSpec, success: bool) -> None: ...
+
+    def reject(self, spec: TeamSpec, reason: str) -> None:
+        """``spec`` cannot be flown (its env could not be built or reset)."""
+
+
+@dataclass
+class FixedScenario:
+    """Every team episode flies one scenario with one N."""
+
+    scenario: str | Scene
+    num_uavs: int
+
+    def sample(self, rng: np.random.Generator) -> TeamSpec:
+        del rng
+        name = self.scenario if isinstance(self.scenario, str) else self.scenario.name
+        return TeamSpec(self.scenario, self.num_uavs, f"{name}/{self.num_uavs}")
+
+    def record(self, spec: TeamSpec, success: bool) -> None:
+        del spec, success
+
+    def reject(self, spec: TeamSpec, reason: str) -> None:
+        raise ValueError(f"{spec.key}: cannot be flown: {reason}")
+
+
+@dataclass(frozen=True)
+class EnvMaker:
+    """Builds the env of a :class:`TeamSpec` (picklable, so worker processes build their
+    own).
+
+    Attributes:
+        config: the env's configuration.
+        version: ``urban_formation_v1`` or ``v2`` (the task a learner can win).
+        max_cycles: the episode limit (``None``: ``env.max_cycles``).
+        formation: the formation shape (``None``: the scene's own).
+    """
+
+    config: Config
+    version: int = 2
+    max_cycles: int | None = None
+    formation: str | None = None
+
+    def __call__(self, spec: TeamSpec) -> UAVFormationEnv:
+        from uav_env.env_v2 import UAVFormationEnvV2
+
+        cls: type[UAVFormationEnv]
+        if self.version == 2:
+            cls = UAVFormationEnvV2
+        elif self.version == 1:
+            cls = UAVFormationEnv
+        else:
+            raise ValueError(f"version: expected 1 or 2, got {self.version!r}")
+        return cls(
+            spec.scenario, spec.num_uavs, formation=self.formation,
+            max_cycles=self.max_cycles, config=self.config,
+        )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class TeamEnd:
+    """A finished team episode (what a curriculum advances on).
+
+    Attributes:
+        lane: the lane that flew it.
+        spec: what it flew.
+        success: the mission succeeded.
+        steps: env steps of the episode.
+        returns: (N,) each UAV's undiscounted return.
+    """
+
+    lane: int
+    spec: TeamSpec
+    success: bool
+    steps: int
+    returns: FloatArray
+
+
+@dataclass
+class LaneStep:
+    """What one lane returns from a step: arrays of its ``capacity`` rows."""
+
+    obs: ObsArray
+    rewards: npt.NDArray[np.float32]
+    dones: BoolArray
+    infos: list[dict[str, Any]]
+    active: BoolArray
+    team_end: TeamEnd | None = None
+
+
+@dataclass
+class _Team:
+    """The episode state of a lane's current team."""
+
+    spec: TeamSpec
+    env: UAVFormationEnv
+    controller: Any
+    returns: FloatArray
+    lengths: npt.NDArray[np.int64]
+    base: ObsArray  # (C, 3) the controller's actions on the last observations
+    steps: int = 0
+    started: float = field(default_factory=time.monotonic)
+
+
+class Lane:
+    """One team env of the vector env and its ``capacity`` rows.
+
+    Args:
+        index: the lane's index in the vector env.
+        maker: builds the env of a team spec.
+        capacity: rows of the lane (the largest N it flies).
+        obs_size: the env's observation size.
+        residual_scale: > 0: run the controller and take corrections of its action.
+    """
+
+    def __init__(
+        self, index: int, maker: EnvMaker, capacity: int, obs_size: int, residual_scale: float
+    ) -> None:
+        self.index = index
+        self.maker = maker
+        self.capacity = capacity
+        self.obs_size = obs_size
+        self.residual_scale = residual_scale
+        self._envs: OrderedDict[str, UAVFormationEnv] = OrderedDict()
+        self._team: _Team | None = None
+        self._row_size = obs_size + (3 if residual_scale > 0 else 0)
+
+    # ------------------------------------------------------------------ env cache
+    def _env(self, spec: TeamSpec) -> UAVFormationEnv:
+        env = self._envs.pop(spec.key, None)
+        if env is None:
+            if spec.num_uavs > self.capacity:
+                raise ValueError(
+                    f"lane {self.index}: {spec.key} has {spec.num_uavs} UAVs, the vector env "
+                    f"{self.capacity} rows per lane"
+                )
+            env = self.maker(spec)
+            size = env.observation_space(env.possible_agents[0]).shape[0]
+            if size != self.obs_size:
+                env.close()
+                raise ValueError(
+                    f"lane {self.index}: {spec.key} observes {size} numbers, the vector env "
+                    f"{self.obs_size}"
+                )
+            while len(self._envs) >= ENV_CACHE:
+                _, old = self._envs.popitem(last=False)
+                old.close()
+        self._envs[spec.key] = env  # most recently used last
+        return env
+
+    # ------------------------------------------------------------------ rows
+    def _rows(self, env: UAVFormationEnv, obs: dict[str, ObsArray]) -> ObsArray:
+        """(C, row size) observations of the agents in ``obs``; the other rows zero."""
+        out = np.zeros((self.capacity, self._row_size), dtype=np.float32)
+        index = _agent_index(env)
+        team = self._team
+        for a, o in obs.items():
+            i = index[a]
+            out[i, : self.obs_size] = o
+            if team is not None and self.residual_scale > 0:
+                out[i, self.obs_size :] = team.base[i]
+        return out
+
+    def _control(self, obs: dict[str, ObsArray]) -> None:
+        """The controller's actions on ``obs`` into the team's ``base``."""
+        team = self._team
+        if team is None or team.controller is None or not obs:
+            return
+        index = _agent_index(team.env)
+        for a, act in team.controller(obs).items():
+            team.base[index[a]] = act
+
+    def reset(self, spec: TeamSpec, seed: int) -> tuple[ObsArray, BoolArray] | str:
+        """Start a team episode of ``spec`` with env seed ``seed``: (C, row size)
+        observations and the (C,) active rows, or why ``spec`` cannot be flown (its env
+        could not be built or reset: no free formation slots, no plannable path)."""
+        try:
+            env = self._env(spec)
+            obs, _ = env.reset(seed=seed)
+        except (ValueError, RuntimeError) as exc:
+            self._envs.pop(spec.key, None)
+            return f"{type(exc).__name__}: {exc}"
+        controller = None
+        if self.residual_scale > 0:
+            from baselines import HierarchicalController
+
+            controller = HierarchicalController.for_env(env)
+            controller.reset(seed=seed)
+        n = env.num_uavs
+        self._team = _Team(
+            spec, env, controller, np.zeros(n), np.zeros(n, dtype=np.int64),
+            np.zeros((self.capacity, 3), dtype=np.float32),
+        )  # fmt: skip
+        self._control(obs)
+        active = np.zeros(self.capacity, dtype=bool)
+        active[:n] = True
+        return self._rows(env, obs), active
+
+    def step(self, actions: npt.NDArray[np.float32]) -> LaneStep:
+        """Step the team with the (C, 3) row actions (rows of finished UAVs ignored)."""
+        team = self._team
+        assert team is not None, "reset() first"
+        env, index = team.env, _agent_index(team.env)
+        live = list(env.agents)
+        act: dict[str, FloatArray] = {}
+        for a in live:
+            i = index[a]
+            if self.residual_scale > 0:
+                a_i = team.base[i] + self.residual_scale * np.clip(actions[i], -1.0, 1.0)
+                act[a] = np.clip(a_i, -1.0, 1.0)
+            else:
+                act[a] = actions[i]
+        obs, rew, term, trunc, info = env.step(act)
+        team.steps += 1
+        self._control(obs)  # every agent that acted: the ended ones' terminal observations too
+        rows = self._rows(env, obs)
+        c = self.capacity
+        out_obs = np.zeros_like(rows)
+        rewards = np.zeros(c, dtype=np.float32)
+        dones = np.ones(c, dtype=bool)
+        infos: list[dict[str, Any]] = [{} for _ in range(c)]
+        active = np.zeros(c, dtype=bool)
+        elapsed = round(time.monotonic() - team.started, 6)
+        for a in live:
+            i = index[a]
+            r = float(rew[a])
+            team.returns[i] += r
+            team.lengths[i] += 1
+            rewards[i] = r
+            if term[a] or trunc[a]:
+                infos[i] = {
+                    "terminal_observation": rows[i],
+                    "TimeLimit.truncated": bool(trunc[a] and not term[a]),
+                    "episode": {
+                        "r": float(team.returns[i]),
+                        "l": int(team.lengths[i]),
+                        "t": elapsed,
+                    },
+                    "is_success": bool(info[a].get("success", False)),
+                }
+            else:
+                dones[i] = False
+                out_obs[i] = rows[i]
+                active[i] = True
+        end = None
+        if not env.agents:
+            success = any(bool(info[a].get("success", False)) for a in live)
+            end = TeamEnd(self.index, team.spec, success, team.steps, team.returns.copy())
+        return LaneStep(out_obs, rewards, dones, infos, active, end)
+
+    def close(self) -> None:
+        for env in self._envs.values():
+            env.close()
+        self._envs.clear()
+
+
+def _agent_index(env: UAVFormationEnv) -> dict[str, int]:
+    return {a: i for i, a in enumerate(env.possible_agents)}
+
+
+# --------------------------------------------------------------------------------------------
+# worker processes
+# --------------------------------------------------------------------------------------------
+
+
+def _worker(remote: Connection, lanes: list[Lane]) -> None:
+    """Serve the commands of :class:`FormationVecEnv` for ``lanes`` (by local index)."""
+    try:
+        while True:
+            cmd, data = remote.recv()
+            if cmd == "step":
+                remote.send([lane.step(a) for lane, a in zip(lanes, data, strict=True)])
+            elif cmd == "reset":
+                remote.send([lanes[k].reset(spec, seed) for k, spec, seed in data])
+            elif cmd == "close":
+                for lane in lanes:
+                    lane.close()
+                remote.send(None)
+                return
+            else:  # pragma: no cover - a programming error
+                raise RuntimeError(f"unknown command {cmd!r}")
+    except (KeyboardInterrupt, EOFError):
+        for lane in lanes:
+            lane.close()
+    except BaseException as exc:  # report it to the parent, then stop
+        remote.send(RuntimeError(f"{type(exc).__name__}: {exc}"))
+        raise
+
+
+class FormationVecEnv(VecEnv):
+    """B formation envs as one SB3 ``VecEnv`` of ``B · capacity`` rows (module docstring).
+
+    Args:
+        maker: builds the env of a team spec (its config, version, episode limit).
+        num_lanes: B, the teams flown at once.
+        scenarios: where each new team episode's scenario and N come from.
+        capacity: rows per lane (default: the N of the first spec drawn); every N drawn
+            must fit.
+        processes: 0 steps the lanes here; P ≥ 1 in P worker processes.
+        residual_scale: > 0 makes the rows corrections of the controller's action (in
+            units of u_max; the residual policy's bound).
+        seed: seeds the generator of the team episodes' env seeds and scenario draws.
+        start_method: multiprocessing start method of the workers (default ``forkserver``
+            where available, else ``spawn``).
+
+    Raises:
+        ValueError: a bad count, or an env whose observation size differs from the first.
+    """
+
+    def __init__(
+        self,
+        maker: EnvMaker,
+        num_lanes: int,
+        scenarios: ScenarioSource,
+        *,
+        capacity: int | None = None,
+        processes: int = 0,
+        residual_scale: float = 0.0,
+        seed: int = 0,
+        start_method: str | None = None,
+    ) -> None:
+        if isinstance(num_lanes, bool) or not isinstance(num_lanes, int) or num_lanes < 1:
+            raise ValueError(f"num_lanes: expected an integer ≥ 1, got {num_lanes!r}")
+        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 0:
+            raise ValueError(f"processes: expected an integer ≥ 0, got {processes!r}")
+        if not (np.isfinite(residual_scale) and 0.0 <= residual_scale <= 2.0):
+            raise ValueError(f"residual_scale: expected a number in [0, 2], got {residual_scale}")
+        self.maker = maker
+        self.scenarios = scenarios
+        self.num_lanes = num_lanes
+        self.residual_scale = float(residual_scale)
+        self._rng = np.random.default_rng(seed)
+        first = scenarios.sample(np.random.default_rng(seed))  # the spaces' probe only
+        self.capacity = int(capacity if capacity is not None else first.num_uavs)
+        probe = maker(first)
+        agent = probe.possible_agents[0]
+        obs_space = probe.observation_space(agent)
+        probe.close()
+        self.obs_size = int(obs_space.shape[0])
+        extra = 3 if self.residual_scale > 0 else 0
+        low = np.concatenate([obs_space.low, -np.ones(extra, dtype=np.float32)])
+        high = np.concatenate([obs_space.high, np.ones(extra, dtype=np.float32)])
+        self.team_ends: list[TeamEnd] = []
+        self.acted_mask = np.zeros(num_lanes * self.capacity, dtype=bool)
+        self.active = np.zeros(num_lanes * self.capacity, dtype=bool)
+        self._actions: npt.NDArray[np.float32] | None = None
+        self._closed = False
+        lanes = [
+            Lane(b, maker, self.capacity, self.obs_size, self.residual_scale)
+            for b in range(num_lanes)
+        ]
+        self._lanes: list[Lane] = []
+        self._remotes: list[Connection] = []
+        self._procs: list[Any] = []
+        self._owner: list[tuple[int, int]] = []  # lane -> (worker, local index)
+        if processes == 0:
+            self._lanes = lanes
+        else:
+            method = start_method or (
+                "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
+            )
+            ctx: Any = mp.get_context(method)
+            groups = [list(range(num_lanes))[w::processes] for w in range(processes)]
+            groups = [g for g in groups if g]
+            self._owner = [(0, 0)] * num_lanes
+            for w, group in enumerate(groups):
+                parent, child = ctx.Pipe()
+                proc = ctx.Process(
+                    target=_worker, args=(child, [lanes[b] for b in group]), daemon=True
+                )
+                proc.start()
+                child.close()
+                self._remotes.append(parent)
+                self._procs.append(proc)
+                for k, b in enumerate(group):
+                    self._owner[b] = (w, k)
+        super().__init__(
+            num_lanes * self.capacity,
+            spaces.Box(low, high, dtype=np.float32),
+            spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
+        )
+
+    # ------------------------------------------------------------------ lanes
+    def _rows_of(self, lane: int) -> slice:
+        return slice(lane * self.capacity, (lane + 1) * self.capacity)
+
+    def _draw(self) -> tuple[TeamSpec, int]:
+        spec = self.scenarios.sample(self._rng)
+        return spec, int(self._rng.integers(0, 2**31 - 1))
+
+    def _reset_lanes(self, lanes: Sequence[int]) -> list[tuple[ObsArray, BoolArray]]:
+        """Start a team episode in each of ``lanes``; a spec that cannot be flown is
+        rejected (:meth:`ScenarioSource.reject`) and another drawn, up to
+        :data:`RESET_ATTEMPTS` times."""
+        done: dict[int, tuple[ObsArray, BoolArray]] = {}
+        todo = list(lanes)
+        for _ in range(RESET_ATTEMPTS):
+            jobs = [(b, *self._draw()) for b in todo]
+            results = self._reset_jobs(jobs)
+            todo = []
+            for (b, spec, _seed), result in zip(jobs, results, strict=True):
+                if isinstance(result, str):
+                    self.scenarios.reject(spec, result)
+                    todo.append(b)
+                else:
+                    done[b] = result
+            if not todo:
+                return [done[b] for b in lanes]
+        raise RuntimeError(f"lanes {todo}: no flyable scenario in {RESET_ATTEMPTS} draws")
+
+    def _reset_jobs(
+        self, jobs: list[tuple[int, TeamSpec, int]]
+    ) -> list[tuple[ObsArray, BoolArray] | str]:
+        if not self._remotes:
+            return [self._lanes[b].reset(spec, seed) for b, spec, seed in jobs]
+        by_worker: dict[int, list[tuple[int, TeamSpec, int]]] = {}
+        for b, spec, seed in jobs:
+            w, k = self._owner[b]
+            by_worker.setdefault(w, []).append((k, spec, seed))
+        for w, items in by_worker.items():
+            self._remotes[w].send(("reset", items))
+        results: dict[int, list[tuple[ObsArray, BoolArray] | str]] = {
+            w: _receive(self._remotes[w]) for w in by_worker
+        }
+        out = []
+        cursor = dict.fromkeys(by_worker, 0)
+        for b, _spec, _seed in jobs:
+            w, _ = self._owner[b]
+            out.append(results[w][cursor[w]])
+            cursor[w] += 1
+        return out
+
+    def _step_lanes(self, actions: npt.NDArray[np.float32]) -> list[LaneStep]:
+        per_lane = [actions[self._rows_of(b)] for b in range(self.num_lanes)]
+        if not self._remotes:
+            return [lane.step(a) for lane, a in zip(self._lanes, per_lane, strict=True)]
+        groups: list[list[npt.NDArray[np.float32]]] = [[] for _ in self._remotes]
+        for b, a in enumerate(per_lane):
+            groups[self._owner[b][0]].append(a)
+        for remote, group in zip(self._remotes, groups, strict=True):
+            remote.send(("step", group))
+        results = [_receive(remote) for remote in self._remotes]
+        return [results[w][k] for w, k in self._owner]
+
+    # ------------------------------------------------------------------ VecEnv API
+    def reset(self) -> VecEnvObs:
+        """Start a new team episode in every lane; (rows, obs size) observations."""
+        if self._seeds[0] is not None:
+            self._rng = np.random.default_rng(self._seeds[0])
+        self._reset_seeds()
+        results = self._reset_lanes(range(self.num_lanes))
+        obs = np.concatenate([o for o, _ in results])
+        self.active = np.concatenate([m for _, m in results])
+        self.acted_mask = self.active.copy()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        a = np.asarray(actions, dtype=np.float32)
+        if a.shape != (self.num_envs, 3):
+            raise ValueError(f"actions: expected shape ({self.num_envs}, 3), got {a.shape}")
+        if not np.isfinite(a[self.active]).all():
+            row = int(np.flatnonzero(~np.isfinite(a).all(axis=1) & self.active)[0])
+            raise ValueError(f"actions[{row}]: not finite (lane {row // self.capacity})")
+        self._actions = a
+
+    def step_wait(self) -> VecEnvStepReturn:
+        assert self._actions is not None, "step_async() first"
+        steps = self._step_lanes(self._actions)
+        self._actions = None
+        ended = [b for b, s in enumerate(steps) if s.team_end is not None]
+        for b in ended:
+            end = steps[b].team_end
+            assert end is not None
+            self.team_ends.append(end)
+            self.scenarios.record(end.spec, end.success)
+        if ended:
+            for b, (o, m) in zip(ended, self._reset_lanes(ended), strict=True):
+                steps[b].obs, steps[b].active = o, m
+        self.acted_mask = self.active
+        self.active = np.concatenate([s.active for s in steps])
+        obs = np.concatenate([s.obs for s in steps])
+        rewards = np.concatenate([s.rewards for s in steps])
+        dones = np.concatenate([s.dones for s in steps])
+        infos = [info for s in steps for info in s.infos]
+        return obs, rewards, dones, infos
+
+    def close(self) -> None:
+        """Close every lane's envs and stop the workers (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        for lane in self._lanes:
+            lane.close()
+        for remote in self._remotes:
+            try:
+                remote.send(("close", None))
+                remote.recv()
+            except (BrokenPipeError, EOFError, OSError):
+                pass
+        for proc in self._procs:
+            proc.join(timeout=10)
+            if proc.is_alive():  # pragma: no cover - a hung worker
+                proc.terminate()
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """``render_mode`` is ``None`` for every row; other attributes are not forwarded."""
+        if attr_name == "render_mode":
+            return [None for _ in self._get_indices(indices)]
+        raise AttributeError(f"FormationVecEnv rows have no attribute {attr_name!r}")
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(f"FormationVecEnv: rows' attributes cannot be set ({attr_name!r})")
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
+    ) -> list[Any]:
+        raise AttributeError(f"FormationVecEnv: rows have no methods ({method_name!r})")
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+def _receive(remote: Connection) -> Any:
+    out = remote.recv()
+    if isinstance(out, BaseException):
+        raise out
+    return out
+
+
+__all__ = [
+    "ENV_CACHE",
+    "RESET_ATTEMPTS",
+    "EnvMaker",
+    "FixedScenario",
+    "FormationVecEnv",
+    "Lane",
+    "LaneStep",
+    "ScenarioSource",
+    "TeamEnd",
+    "TeamSpec",
+]
