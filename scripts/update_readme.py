@@ -6,7 +6,9 @@
 The README's block between the ``demo:start`` / ``demo:end`` markers is replaced by the top
 view of the flight (``docs/demo/trajectories_top.png``), the GIF's link and the table
 ``docs/demo/summary.md`` the demo wrote, so the README shows what the shipped defaults
-produce. ``tests/test_readme.py`` checks that the two agree.
+produce. The demo plans afresh (``mission.cache_dir=''``: no path from the on-disk cache), so
+that its wall time is planning and flight, as on a first run; the flight is the same either
+way. ``tests/test_readme.py`` checks that the two agree.
 """
 
 from __future__ import annotations
@@ -44,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_run:
         from uav_env.cli import demo
 
-        status = demo.main(["--out", str(DEMO), "--gif-every", "0"])
+        argv = ["--out", str(DEMO), "--gif-every", "0", "--set", "mission.cache_dir=''"]
+        status = demo.main(argv)
         for f in DEMO.iterdir():  # keep what the README shows, nothing bulky
             if f.name not in KEEP:
                 f.unlink()
