@@ -25,6 +25,9 @@ def test_demo_flies_and_writes_its_files(
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == "paper_urban" and summary["num_uavs"] == 5
     assert summary["success"] is False and summary["sim_time_s"] == pytest.approx(10.0)
+    assert summary["collisions"] == 0 and summary["lost"] == 0  # both counted, side by side
+    table = (out / "summary.md").read_text()
+    assert "| collisions | 0 |\n| UAVs lost (left the map) | 0 |" in table
     assert summary["path_length_m"] > 143.0  # the straight line is blocked
     assert "max_cycles: 200" in (out / "config.yaml").read_text()
     printed = capsys.readouterr().out
