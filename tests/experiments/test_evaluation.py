@@ -216,6 +216,11 @@ def test_wilson_interval_by_hand() -> None:
     lo0, hi0 = wilson_interval(0, 10)
     assert lo0 == 0.0 and hi0 == pytest.approx(0.2775, abs=1e-4)
     assert wilson_interval(10, 10)[1] == pytest.approx(1.0)  # exactly 1 in exact arithmetic
+    # ... and exactly 0 and 1 in floating point too (0/3 gave a low end of 5.55e-17, which the
+    # report printed as "[5.55e-15, 56.1] %")
+    for n in range(1, 60):
+        assert wilson_interval(0, n)[0] == 0.0 and wilson_interval(n, n)[1] == 1.0, n
+    assert "[0, 56.1] %" in evaluation_table([{"success": "False", "failure": ""}] * 3)
     assert all(math.isnan(x) for x in wilson_interval(0, 0))
     with pytest.raises(ValueError, match="successes"):
         wilson_interval(3, 2)

@@ -81,7 +81,9 @@ def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> t
 
     ``(p̂ + z²/2n ± z √(p̂(1−p̂)/n + z²/4n²)) / (1 + z²/n)`` with ``z`` the two-sided normal
     quantile: unlike p̂ ± z·se it stays inside [0, 1] and is not empty at 0 or n successes.
-    ``(nan, nan)`` when ``n = 0``.
+    Its low end at 0 successes is 0 and its high end at n successes 1, exactly (as in exact
+    arithmetic; the floating-point difference of the two equal terms is not). ``(nan, nan)``
+    when ``n = 0``.
 
     Raises:
         ValueError: ``successes`` outside ``[0, n]`` or ``confidence`` outside (0, 1).
@@ -97,7 +99,9 @@ def wilson_interval(successes: int, n: int, confidence: float = CONFIDENCE) -> t
     den = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
+    low = 0.0 if successes == 0 else max(0.0, centre - half)
+    high = 1.0 if successes == n else min(1.0, centre + half)
+    return low, high
 
 
 __all__ = ["CONFIDENCE", "Summary", "summarize", "welch_p_value", "wilson_interval"]
