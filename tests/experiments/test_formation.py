@@ -13,6 +13,7 @@ from uav_env.config import Config, override
 from uav_env.experiments.formation import (
     PAPER_TABLE8,
     classify_failure,
+    draw_failures,
     generalisation_markdown,
     picture_name,
     scaled_obstacle_speed,
@@ -175,3 +176,23 @@ def test_table7_flies_every_policy_into_one_folder_and_refuses_another_list_on_r
     ):
         table7({"climb": Climb.for_env}, [0, 1], out, config=cfg, processes=1, scene_name=scene,
                resume=True)  # fmt: skip
+
+
+def test_every_failure_is_drawn_with_the_policy_that_flew_it(tmp_path: Path) -> None:
+    scene = str(save_scene(SMALL_SCENE, tmp_path / "small.yaml"))
+    cfg = override(Config(), {"env": {"max_cycles": 50, "lost_margin": 1.0},
+                              "mission": {"planner": "rrt_star"},
+                              "planner": {"n_max": 400}})  # fmt: skip
+    row = {"scenario": scene, "seed": "0", "success": "False", "failure": ""}
+    rows = [
+        {**row, "policy": "climb"},
+        {**row, "policy": "hover", "success": "True"},  # a success: not drawn
+        {**row, "policy": "hover", "seed": "1", "failure": "worker died"},  # not flown again
+    ]
+    policies = {"hover": Hover.for_env, "climb": Climb.for_env}
+    drawn = draw_failures(rows, policies, tmp_path / "failures", num_uavs=3, config=cfg)
+    assert list(drawn) == [("climb", scene, "0")]
+    picture = drawn[("climb", scene, "0")]
+    assert picture.name == picture_name("climb", scene, "0") and picture.stat().st_size > 0
+    with pytest.raises(KeyError, match="climb"):
+        draw_failures(rows, {"hover": Hover.for_env}, tmp_path / "f2", num_uavs=3, config=cfg)
