@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.vec_env import TeamSpec
+from agents.lanes import TeamSpec
 from uav_env.config import CurriculumConfig
 from uav_env.scenario.random_city import RandomCityConfig, random_city
 from uav_env.scenario.scene import Scene

@@ -485,7 +485,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         e_p, e_norm = self._errors()
         obs = self._observe(sensed, e_p)
         infos = self._infos(e_norm, sensed, truncated=False)
-        self._recorder.clear(mission.scene.goal)
+        self._recorder.clear(mission.scene.goal, lost_box=np.stack(self._lost_box))
         self._recorder.record(
             world.time, self._p, self._v, e_p, leader.p, sensed.min_obstacle, self._alive.copy()
         )

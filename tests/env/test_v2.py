@@ -285,3 +285,15 @@ def test_v1_keeps_its_reward() -> None:
 def test_a_bad_collision_mode_is_refused_naming_the_field() -> None:
     with pytest.raises(ValueError, match=r"task\.collision: 'crash' is not one of"):
         small_v2(config={"task": {"collision": "crash"}})
+
+
+def test_the_episode_summary_counts_a_uav_that_left_the_map() -> None:
+    env = urban_formation_v1.parallel_env(
+        scenario=SMALL_SCENE, num_uavs=3, path=SMALL_PATH, max_cycles=300
+    )
+    env.reset(seed=0)
+    while env.agents:
+        env.step({a: np.array([0.0, 0.0, 1.0 if a == "uav_2" else 0.0]) for a in env.agents})
+    summary = env.episode_summary
+    assert summary is not None and summary["lost"] == 1 and summary["success"] is False
+    env.close()
