@@ -1,4 +1,4 @@
-"""Stable-Baselines3 PPO on urban_formation_v1 through SuperSuit (issue #11 §1).
+"""Stable-Baselines3 PPO on urban_formation_v1 and v2 through SuperSuit (issue #11 §1).
 
 The recipe of the README's "Training with RL libraries", on the small test scene: PettingZoo's
 ``BlackDeathParallelV4`` keeps every agent until the episode ends, SuperSuit turns the UAVs
@@ -49,10 +49,17 @@ def _assert_trained(model: Any, env: Any) -> None:
 
 
 def test_ppo_learns_on_the_plain_supersuit_recipe() -> None:
-    """The issue's recipe, ``PPO("MlpPolicy", venv).learn(...)``, with short rollouts: v0
-    failed in the first ``dump_logs``."""
+    """The README's recipe on ``urban_formation_v2``, ``PPO("MlpPolicy", venv).learn(...)``,
+    with short rollouts: v0 failed in the first ``dump_logs``."""
+    from tests.env.envkit import SMALL_PATH, SMALL_SCENE
+    from uav_env import urban_formation_v2
+
     torch.manual_seed(0)
-    venv = _vector_env(make_small_env(max_cycles=MAX_CYCLES))
+    venv = _vector_env(
+        urban_formation_v2.parallel_env(
+            scenario=SMALL_SCENE, num_uavs=3, path=SMALL_PATH, max_cycles=MAX_CYCLES
+        )
+    )
     model = sb3.PPO("MlpPolicy", venv, n_steps=64, batch_size=96, n_epochs=2)
     model.learn(total_timesteps=2 * 64 * venv.num_envs)  # 2 rollouts, dump_logs after each
     assert model.num_timesteps >= 2 * 64 * venv.num_envs
