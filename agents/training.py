@@ -22,7 +22,7 @@ import dataclasses
 import json
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,7 +31,7 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.utils import set_random_seed
 
@@ -322,6 +322,7 @@ def train(
     resume: str | Path | None = None,
     progress: Callable[[Progress], None] | None = None,
     describe: Mapping[str, Any] | None = None,
+    callbacks: Sequence[BaseCallback] = (),
 ) -> TrainResult:
     """Train one policy shared by every UAV.
 
@@ -340,6 +341,7 @@ def train(
             weights, optimiser state, sample count and curriculum stage.
         progress: called after every rollout.
         describe: more to record in ``training.yaml`` (scenario, command line).
+        callbacks: more SB3 callbacks for ``learn()`` (after the one that counts samples).
 
     Returns:
         The :class:`TrainResult`.
@@ -400,7 +402,8 @@ def train(
         if samples < s.total_timesteps:
             # learn() counts every row; the monitor stops it at the flying-sample budget
             model.learn(
-                total_timesteps=10 * s.total_timesteps, callback=monitor,
+                total_timesteps=10 * s.total_timesteps,
+                callback=CallbackList([monitor, *callbacks]),
                 reset_num_timesteps=resume is None,
             )  # fmt: skip
         wall = time.perf_counter() - started
