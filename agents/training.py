@@ -388,12 +388,41 @@ def train(
         else:
             model.set_logger(Logger(None, []))
         started = time.perf_counter()
+        earlier_wall = float(state.get("wall_time_s", 0.0))
+        from uav_env.config import save_config
 
         def save_state(folder: Path) -> None:
-            meta = {"kind": kind, "samples": monitor.samples}
+            """The model's record in ``folder`` (a checkpoint or the run's own): state.json
+            (what a resume continues from), training.yaml and config.yaml (what flying it
+            needs), so that ``--policy KIND:folder`` flies a checkpoint too."""
+            wall = earlier_wall + time.perf_counter() - started
+            record: dict[str, Any] = {"kind": kind, "samples": monitor.samples,
+                                      "wall_time_s": round(wall, 3)}  # fmt: skip
             if hasattr(scenarios, "state_dict"):
-                meta["curriculum"] = scenarios.state_dict()
-            (folder / STATE_FILE).write_text(json.dumps(meta))
+                record["curriculum"] = scenarios.state_dict()
+            (folder / STATE_FILE).write_text(json.dumps(record))
+            save_config(maker.config, folder / CONFIG_FILE)
+            ends = venv.team_ends[-100:]
+            meta = {
+                "kind": kind,
+                "version": maker.version,
+                "settings": dataclasses.asdict(s),
+                "capacity": venv.capacity,
+                "observation_shape": list(venv.observation_space.shape or ()),
+                "env_observation_size": venv.obs_size,
+                "action_shape": [3],
+                "max_cycles": maker.max_cycles,
+                "samples": monitor.samples,
+                "wall_time_s": round(wall, 3),
+                "team_episodes": len(venv.team_ends),
+                "success_rate_last_100": (
+                    float(np.mean([e.success for e in ends])) if ends else float("nan")
+                ),
+                **dict(describe or {}),
+            }
+            if hasattr(scenarios, "history"):
+                meta["curriculum_history"] = [list(h) for h in scenarios.history]
+            _write_yaml(folder / META_FILE, meta)
 
         monitor = _Monitor(
             venv, s.total_timesteps, samples, s.checkpoint_every, out, progress, save_state,
@@ -413,27 +442,6 @@ def train(
         if out is not None:
             model.save(out / MODEL_FILE)
             save_state(out)
-            from uav_env.config import save_config
-
-            save_config(maker.config, out / CONFIG_FILE)
-            meta = {
-                "kind": kind,
-                "version": maker.version,
-                "settings": dataclasses.asdict(s),
-                "capacity": venv.capacity,
-                "observation_shape": list(venv.observation_space.shape or ()),
-                "env_observation_size": venv.obs_size,
-                "action_shape": [3],
-                "max_cycles": maker.max_cycles,
-                "samples": result.samples,
-                "wall_time_s": round(wall + float(state.get("wall_time_s", 0.0)), 3),
-                "team_episodes": result.team_episodes,
-                "success_rate_last_100": rate,
-                **dict(describe or {}),
-            }
-            if hasattr(scenarios, "history"):
-                meta["curriculum_history"] = [list(h) for h in scenarios.history]
-            _write_yaml(out / META_FILE, meta)
             try:
                 from agents.plots import plot_training
 

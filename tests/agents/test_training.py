@@ -136,6 +136,14 @@ def test_checkpoints_resume_the_sample_count_and_weights(tmp_path: Path) -> None
     assert len(checkpoints) >= 2
     state = read_state(checkpoints[0], "ppo")
     assert 100 <= state["samples"] < first.samples
+    env = urban_formation_v2.parallel_env(
+        scenario=SMALL_SCENE, num_uavs=3, max_cycles=5, planner=StraightLinePlanner()
+    )
+    policy = LearnedPolicy.for_env(env, checkpoints[0])  # a checkpoint flies as a model
+    assert read_training(checkpoints[0], "ppo")["samples"] == state["samples"]
+    obs, _ = env.reset(seed=0)
+    assert set(policy(obs)) == set(obs)
+    env.close()
     longer = TrainSettings(**{**settings.__dict__, "total_timesteps": 800})
     second = train("ppo", maker(), FixedScenario(CRASH_SCENE, 3), longer, tmp_path, resume=tmp_path)
     assert second.samples >= 800
