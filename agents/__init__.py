@@ -1,7 +1,14 @@
-"""Learned policies: PPO with stable-baselines3 (:mod:`agents.ppo`), trained on
-``urban_formation_v1`` and flown through the evaluation harness like the scripted controllers.
+"""Learned policies and their training (stable-baselines3, the ``clients`` or ``rl`` extra).
 
-Imports ``uav_env`` (and may import ``baselines``), never the other way round; only the
-command line (:mod:`uav_env.cli`) imports this package, lazily. :mod:`agents.ppo` needs the
-``clients`` extra.
+* :mod:`agents.vec_env` — :class:`~agents.vec_env.FormationVecEnv`, a native SB3 ``VecEnv``
+  of one row per UAV over B teams of ``urban_formation_v2`` (finished UAVs masked); its lanes
+  and scenario sources in :mod:`agents.lanes`.
+* :mod:`agents.curriculum` — random cities of graded size and density, then ``paper_urban``.
+* :mod:`agents.training` — :class:`~agents.training.MaskedPPO` and
+  :func:`~agents.training.train` (PPO from scratch, or residual PPO on the hierarchical
+  controller), checkpoints and resume; :mod:`agents.plots` the learning curve.
+* :mod:`agents.ppo` — a trained model as a policy of the evaluation harness.
+
+Imports ``uav_env`` and ``baselines``, never the other way round; only the command line
+(:mod:`uav_env.cli`) imports this package, lazily.
 """
