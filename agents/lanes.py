@@ -86,7 +86,8 @@ class EnvMaker:
 
     Attributes:
         config: the env's configuration.
-        version: ``urban_formation_v1`` or ``v2`` (the task a learner can win).
+        version: ``urban_formation_v1`` or ``v2`` (the task a learner can win; only v2's
+            infos say ``success``, so only v2 rows report ``is_success``).
         max_cycles: the episode limit (``None``: ``env.max_cycles``).
         formation: the formation shape (``None``: the scene's own).
         planner: a planner instance instead of ``mission.planner`` (picklable).
@@ -235,7 +236,9 @@ class Lane:
             env = self._env(spec)
             obs, _ = env.reset(seed=seed)
         except (ValueError, RuntimeError) as exc:
-            self._envs.pop(spec.key, None)
+            failed = self._envs.pop(spec.key, None)
+            if failed is not None:
+                failed.close()
             return f"{type(exc).__name__}: {exc}"
         controller = None
         if self.residual_scale > 0:
