@@ -297,3 +297,31 @@ def test_the_episode_summary_counts_a_uav_that_left_the_map() -> None:
     summary = env.episode_summary
     assert summary is not None and summary["lost"] == 1 and summary["success"] is False
     env.close()
+
+
+# --------------------------------------------------------------------------------------------
+# PettingZoo's own suites on v2 (the shell is v1's; these hold its infos and episode ends)
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("collision", ["end_uav", "end_team", "continue"])
+def test_pettingzoo_suites_pass_on_v2(collision: str) -> None:
+    import functools
+    import warnings
+
+    from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+    from pettingzoo.utils import parallel_to_aec
+
+    from tests.env.test_env import CRASH_SCENE
+
+    def make(**kwargs: Any) -> UAVFormationEnvV2:
+        return urban_formation_v2.parallel_env(
+            scenario=CRASH_SCENE, num_uavs=3, path=SMALL_PATH, max_cycles=25,
+            config={"task": {"collision": collision}, "env": {"init_noise": 0.2}}, **kwargs,
+        )  # fmt: skip
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the suites' notes on optional features
+        parallel_api_test(make(), num_cycles=25)
+        api_test(parallel_to_aec(make()), num_cycles=25)
+        parallel_seed_test(functools.partial(make), num_cycles=25)
