@@ -277,25 +277,25 @@ class _Monitor(BaseCallback):
         self._next_checkpoint = (
             (samples // checkpoint_every + 1) * checkpoint_every if (checkpoint_every) else 0
         )
-        self._seen = len(venv.team_ends)
+        self._seen = venv.team_episodes
 
     def _on_step(self) -> bool:
         self.samples += int(self.venv.acted_mask.sum())
         return self.samples < self.total
 
     def _on_rollout_end(self) -> None:
-        ends = self.venv.team_ends
-        recent = ends[-100:]
-        rate = float(np.mean([e.success for e in recent])) if recent else float("nan")
-        stage = getattr(self.venv.scenarios, "stage", 0)
+        venv = self.venv
+        rate = _success_rate(venv)
+        stage = getattr(venv.scenarios, "stage", 0)
         self.logger.record("rollout/team_success_rate", rate)
-        self.logger.record("rollout/team_episodes", len(ends))
+        self.logger.record("rollout/team_episodes", venv.team_episodes)
         self.logger.record("rollout/stage", stage)
         self.logger.record("time/flying_samples", self.samples)
-        new = ends[self._seen :]
-        if new:
+        fresh = min(venv.team_episodes - self._seen, len(venv.team_ends))
+        if fresh > 0:
+            new = list(venv.team_ends)[-fresh:]
             self.logger.record("rollout/team_ep_len_mean", float(np.mean([e.steps for e in new])))
-        self._seen = len(ends)
+        self._seen = venv.team_episodes
         if self.every and self.out is not None and self.samples >= self._next_checkpoint:
             folder = self.out / CHECKPOINTS / f"{self.samples:012d}"
             folder.mkdir(parents=True, exist_ok=True)
@@ -305,7 +305,7 @@ class _Monitor(BaseCallback):
         if self.progress is not None:
             self.progress(
                 Progress(
-                    self.samples, self.total, rate, len(ends), stage,
+                    self.samples, self.total, rate, venv.team_episodes, stage,
                     time.perf_counter() - self.started,
                 )
             )  # fmt: skip
@@ -402,7 +402,6 @@ def train(
                 record["curriculum"] = scenarios.state_dict()
             (folder / STATE_FILE).write_text(json.dumps(record))
             save_config(maker.config, folder / CONFIG_FILE)
-            ends = venv.team_ends[-100:]
             meta = {
                 "kind": kind,
                 "version": maker.version,
@@ -414,10 +413,8 @@ def train(
                 "max_cycles": maker.max_cycles,
                 "samples": monitor.samples,
                 "wall_time_s": round(wall, 3),
-                "team_episodes": len(venv.team_ends),
-                "success_rate_last_100": (
-                    float(np.mean([e.success for e in ends])) if ends else float("nan")
-                ),
+                "team_episodes": venv.team_episodes,
+                "success_rate_last_100": _success_rate(venv),
                 **dict(describe or {}),
             }
             if hasattr(scenarios, "history"):
@@ -436,9 +433,9 @@ def train(
                 reset_num_timesteps=resume is None,
             )  # fmt: skip
         wall = time.perf_counter() - started
-        ends = venv.team_ends[-100:]
-        rate = float(np.mean([e.success for e in ends])) if ends else float("nan")
-        result = TrainResult(model, out, monitor.samples, wall, rate, len(venv.team_ends))
+        result = TrainResult(
+            model, out, monitor.samples, wall, _success_rate(venv), venv.team_episodes
+        )
         if out is not None:
             model.save(out / MODEL_FILE)
             save_state(out)
@@ -451,6 +448,12 @@ def train(
     finally:
         venv.close()
     return result
+
+
+def _success_rate(venv: FormationVecEnv, last: int = 100) -> float:
+    """Success rate of the last ``last`` finished team episodes (NaN before the first)."""
+    ends = list(venv.team_ends)[-last:]
+    return float(np.mean([e.success for e in ends])) if ends else float("nan")
 
 
 def zero_output_layer(model: PPO) -> None:

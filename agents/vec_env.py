@@ -33,6 +33,7 @@ that for a team of UAVs, where each UAV's episode can end on its own:
 from __future__ import annotations
 
 import multiprocessing as mp
+from collections import deque
 from collections.abc import Sequence
 from multiprocessing.connection import Connection
 from typing import Any
@@ -64,6 +65,8 @@ from agents.lanes import (
 
 #: draws of a scenario for a lane before the vector env gives up
 RESET_ATTEMPTS = 20
+#: the finished team episodes :attr:`FormationVecEnv.team_ends` keeps (the most recent)
+TEAM_ENDS_KEPT = 1000
 
 
 class FormationVecEnv(VecEnv):
@@ -80,7 +83,14 @@ class FormationVecEnv(VecEnv):
             units of u_max; the residual policy's bound).
         seed: seeds the generator of the team episodes' env seeds and scenario draws.
         start_method: multiprocessing start method of the workers (default ``forkserver``
-            where available, else ``spawn``).
+            where available, else ``spawn``; both re-import the calling script, so guard its
+            entry point with ``if __name__ == "__main__":``).
+
+    Attributes:
+        team_ends: the last :data:`TEAM_ENDS_KEPT` finished team episodes, oldest first.
+        team_episodes: every finished team episode so far.
+        active: (rows,) which rows fly (their observation is a UAV's).
+        acted_mask: (rows,) which rows flew when the last actions were taken.
 
     Raises:
         ValueError: a bad count, or an env whose observation size differs from the first.
@@ -119,7 +129,8 @@ class FormationVecEnv(VecEnv):
         extra = 3 if self.residual_scale > 0 else 0
         low = np.concatenate([obs_space.low, -np.ones(extra, dtype=np.float32)])
         high = np.concatenate([obs_space.high, np.ones(extra, dtype=np.float32)])
-        self.team_ends: list[TeamEnd] = []
+        self.team_ends: deque[TeamEnd] = deque(maxlen=TEAM_ENDS_KEPT)
+        self.team_episodes = 0
         self.acted_mask = np.zeros(num_lanes * self.capacity, dtype=bool)
         self.active = np.zeros(num_lanes * self.capacity, dtype=bool)
         self._actions: npt.NDArray[np.float32] | None = None
@@ -251,6 +262,7 @@ class FormationVecEnv(VecEnv):
             end = steps[b].team_end
             assert end is not None
             self.team_ends.append(end)
+            self.team_episodes += 1
             self.scenarios.record(end.spec, end.success)
         if ended:
             for b, (o, m) in zip(ended, self._reset_lanes(ended), strict=True):
@@ -311,6 +323,7 @@ def _receive(remote: Connection) -> Any:
 __all__ = [
     "ENV_CACHE",
     "RESET_ATTEMPTS",
+    "TEAM_ENDS_KEPT",
     "EnvMaker",
     "FixedScenario",
     "FormationVecEnv",
