@@ -111,6 +111,11 @@ def test_resume_continues_a_run_and_a_rerun_without_it_overwrites_nothing(
                "task.w_collision=20", "--resume")  # fmt: skip
     err = capsys.readouterr().err
     assert exc.value.code == 2 and "the configuration differs" in err and "task.w_collision" in err
+    with pytest.raises(SystemExit) as exc:  # --resume with other settings than the budget
+        _train(scene_file, out, "--set", "ppo.checkpoint_every=64", "--set", "ppo.lanes=2",
+               "--resume")  # fmt: skip
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "settings differ from" in err and "lanes" in err
     with pytest.raises(SystemExit) as exc:  # --resume as the other policy kind
         _train(scene_file, out, "--set", "ppo.checkpoint_every=64", "--policy", "residual",
                "--resume")  # fmt: skip

@@ -77,15 +77,17 @@ def latest_checkpoint(out: Path) -> Path:
     raise ValueError(f"--resume: {out} holds no checkpoint of uav-formation train")
 
 
-def _check_same_run(out: Path, kind: str, cfg: Config, settings: Any) -> None:
-    """A resume must train what the run in ``out`` trained (the budget aside).
+def _check_same_run(out: Path, checkpoint: Path, kind: str, cfg: Config, settings: Any) -> None:
+    """A resume must train what the run in ``out`` trained (the budget aside): the
+    configuration of ``out``, the kind and settings of ``checkpoint``.
 
     Raises:
         ValueError: another policy kind, configuration or setting (the keys named).
     """
     from agents.ppo import read_training
 
-    meta = read_training(out) if (out / "training.yaml").is_file() else None
+    record = checkpoint if (checkpoint / "training.yaml").is_file() else out
+    meta = read_training(record) if (record / "training.yaml").is_file() else None
     saved = out / "config.yaml"
     if not saved.is_file():
         raise ValueError(f"--resume: {out} has no config.yaml: not a run of uav-formation train")
@@ -190,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
 
             resume = latest_checkpoint(out) if args.resume == "latest" else Path(args.resume)
             read_state(resume, args.policy)
-            _check_same_run(out, args.policy, cfg, settings)
+            _check_same_run(out, resume, args.policy, cfg, settings)
         elif (out / "model.zip").exists() or (out / "checkpoints").exists():
             raise ValueError(
                 f"--out {out}: holds a training run already; continue it with --resume or "
