@@ -56,12 +56,12 @@ GYMNASIUM_TESTS := tests/clients tests/env/test_api.py tests/agents tests/cli/te
 # low end of the range) the tests that depend on the gymnasium release, and the rllib tests
 # on their own, as Ray's processes take both cores.
 test: lint type $(VENV)/.stamp-clients $(RLLIB_VENV)/.stamp
-	$(REQUIRE)=clients $(BIN)/python -m pytest -n 2 -q -m 'not rllib'
-	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 -q -m 'not rllib' $(GYMNASIUM_TESTS)
+	$(REQUIRE)=clients $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m 'not rllib'
+	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 --dist loadgroup -q -m 'not rllib' $(GYMNASIUM_TESTS)
 	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -q -m rllib tests/clients
 
 test-fast: $(VENV)/.stamp-dev
-	$(BIN)/python -m pytest -n 2 -q -m 'not slow'
+	$(BIN)/python -m pytest -n 2 --dist loadgroup -q -m 'not slow'
 
 demo: $(VENV)/.stamp-base
 	$(BIN)/uav-formation demo --out runs/demo

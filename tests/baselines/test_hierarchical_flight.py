@@ -3,6 +3,7 @@ option, every policy with the default gains, and a full paper_urban mission (slo
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -87,9 +88,12 @@ def test_every_policy_flies_with_the_default_gains(name: str) -> None:
     env.close()
 
 
+@functools.cache
 def _paper_urban_summary(policy_name: str) -> dict[str, Any]:
     """The episode summary of ``policy_name`` flying paper_urban's 5-UAV mission on plan seed
-    5, which the gains were not tuned on (docs/results/controller_tuning.md)."""
+    5, which the gains were not tuned on (docs/results/controller_tuning.md). Flown once per
+    process: the episode is a function of the policy (seed 0), and the two tests below read
+    the hierarchical controller's (make test's --dist loadgroup runs them on one worker)."""
     env = urban_formation_v1.parallel_env(
         scenario="paper_urban", num_uavs=5, config={"mission": {"plan_seed": 5}}
     )
@@ -103,7 +107,11 @@ def _paper_urban_summary(policy_name: str) -> dict[str, Any]:
     return s
 
 
+PAPER_URBAN_FLIGHTS = pytest.mark.xdist_group("hierarchical_paper_urban_flights")
+
+
 @pytest.mark.slow
+@PAPER_URBAN_FLIGHTS
 def test_paper_urban_mission_on_a_held_out_plan_seed() -> None:
     """The standard mission of paper §5.2 (Table 8 A) with the default gains."""
     s = _paper_urban_summary("hierarchical")
@@ -113,6 +121,7 @@ def test_paper_urban_mission_on_a_held_out_plan_seed() -> None:
 
 
 @pytest.mark.slow
+@PAPER_URBAN_FLIGHTS
 def test_the_traditional_apf_loses_on_table_7s_metrics() -> None:
     """Paper Table 7: the traditional APF does not reach the target and comes closer to the
     obstacles than the improved controller (ours by collisions, not by being trapped:

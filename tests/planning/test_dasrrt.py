@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -44,6 +44,29 @@ def _run(problem: PlanningProblem, cfg: PlannerConfig, seed: int, iters: int = I
     return DASRRTStar(cfg, snapshots=False).solve(
         problem, Budget(iterations=iters), np.random.default_rng(seed)
     )
+
+
+WallRuns = Callable[[PlannerConfig, int], PlanResult]
+
+# The tests that read wall_runs share its runs (a run is a function of its configuration
+# and seed: test_full_dasrrt_is_deterministic_per_seed); make test's --dist loadgroup puts
+# them on one worker.
+WALL_RUNS = pytest.mark.xdist_group("dasrrt_wall_runs")
+
+
+@pytest.fixture(scope="module")
+def wall_runs(wall_problem: PlanningProblem) -> WallRuns:
+    """``_run(wall_problem, cfg, seed)`` at ITERS iterations, each (cfg, seed) run once: the
+    all-off runs are both the pruning's and the smoothing's baseline, and groups A, AD and
+    AE are their seed-0 runs."""
+    done: dict[tuple[PlannerConfig, int], PlanResult] = {}
+
+    def run(cfg: PlannerConfig, seed: int) -> PlanResult:
+        if (cfg, seed) not in done:
+            done[cfg, seed] = _run(wall_problem, cfg, seed)
+        return done[cfg, seed]
+
+    return run
 
 
 def test_registry_builds_dasrrt_star() -> None:
@@ -271,10 +294,11 @@ def test_ellipse_heuristic_hand_value() -> None:
 
 
 @pytest.mark.slow
-def test_pruning_lowers_the_live_node_count(wall_problem: PlanningProblem) -> None:
+@WALL_RUNS
+def test_pruning_lowers_the_live_node_count(wall_runs: WallRuns) -> None:
     for seed in SEEDS:
-        plain = _run(wall_problem, PlannerConfig(**OFF), seed)
-        pruned = _run(wall_problem, PlannerConfig(**{**OFF, "module_d": True}), seed)
+        plain = wall_runs(PlannerConfig(**OFF), seed)
+        pruned = wall_runs(PlannerConfig(**{**OFF, "module_d": True}), seed)
         assert plain.solved and pruned.solved
         assert plain.num_nodes == len(plain.tree_nodes)
         assert pruned.num_nodes == len(pruned.tree_nodes)
@@ -391,10 +415,13 @@ def test_cost_rule_rejects_new_nodes_that_cannot_beat_c_best(
 
 
 @pytest.mark.slow
-def test_path_optimisation_lowers_the_turning_angle(wall_problem: PlanningProblem) -> None:
+@WALL_RUNS
+def test_path_optimisation_lowers_the_turning_angle(
+    wall_problem: PlanningProblem, wall_runs: WallRuns
+) -> None:
     for seed in SEEDS:
-        plain = _run(wall_problem, PlannerConfig(**OFF), seed)
-        smooth = _run(wall_problem, PlannerConfig(**{**OFF, "module_e": True}), seed)
+        plain = wall_runs(PlannerConfig(**OFF), seed)
+        smooth = wall_runs(PlannerConfig(**{**OFF, "module_e": True}), seed)
         assert plain.solved and smooth.solved
         # same tree (module E acts only after the search), so the raw paths coincide
         np.testing.assert_array_equal(plain.raw_path, smooth.raw_path)
@@ -426,16 +453,29 @@ def test_path_optimisation_falls_back_to_the_pruned_path(wall_problem: PlanningP
 # ------------------------------------------------------------------------------- module B
 
 
+def _first_solution(problem: PlanningProblem, cfg: PlannerConfig, seed: int, cap: int) -> int:
+    """``first_solution_iteration`` of a ``cap``-iteration run, from the search up to its first
+    solution only: ``solve`` is ``_begin`` and then ``iterate`` until the budget, and an
+    iteration does not depend on the budget, so the iterations after it change nothing."""
+    planner = DASRRTStar(cfg, snapshots=False)
+    planner._begin(problem, np.random.default_rng(seed))
+    for it in range(1, cap + 1):
+        planner.iterate()
+        if math.isfinite(planner.c_best):
+            return it
+    return cap + 1
+
+
 @pytest.mark.slow
 def test_guided_sampling_finds_a_first_solution_sooner(wide_problem: PlanningProblem) -> None:
     cap = 1500
-    plain, guided = [], []
-    for seed in range(30):
-        r = _run(wide_problem, PlannerConfig(**OFF), seed, cap)
-        plain.append(first_solution_iteration(r.best_cost_trace, cap))
-        r = _run(wide_problem, PlannerConfig(**{**OFF, "module_b": True}), seed, cap)
-        guided.append(first_solution_iteration(r.best_cost_trace, cap))
+    plain_cfg, guided_cfg = PlannerConfig(**OFF), PlannerConfig(**{**OFF, "module_b": True})
+    plain = [_first_solution(wide_problem, plain_cfg, seed, cap) for seed in range(30)]
+    guided = [_first_solution(wide_problem, guided_cfg, seed, cap) for seed in range(30)]
     assert np.mean(guided) < 0.85 * np.mean(plain)
+    for cfg, firsts in ((plain_cfg, plain), (guided_cfg, guided)):  # what solve() records
+        r = _run(wide_problem, cfg, 0, cap)
+        assert first_solution_iteration(r.best_cost_trace, cap) == firsts[0]
 
 
 def test_guided_sampling_changes_only_the_samples(wall_problem: PlanningProblem) -> None:
@@ -461,11 +501,12 @@ def test_all_modules_off_is_exactly_plain_rrt_star(wall_problem: PlanningProblem
 
 
 @pytest.mark.slow
+@WALL_RUNS
 @pytest.mark.parametrize("group", GROUPS)
 def test_every_ablation_group_runs_from_configuration(
-    wall_problem: PlanningProblem, group: str
+    wall_problem: PlanningProblem, wall_runs: WallRuns, group: str
 ) -> None:
-    res = _run(wall_problem, group_config(group), 0, ITERS)
+    res = wall_runs(group_config(group), 0)
     for m in "bcde":
         assert res.settings[f"module_{m}"] == (m.upper() in group)
     assert res.solved
@@ -500,13 +541,37 @@ def urban_problem() -> Iterator[PlanningProblem]:
     world.close()
 
 
+UrbanRuns = Callable[[str, int], tuple[RRTStar, PlanResult]]
+
+# the tests that read urban_runs share its runs (make test's --dist loadgroup: one worker)
+URBAN_RUNS = pytest.mark.xdist_group("dasrrt_urban_runs")
+
+
+@pytest.fixture(scope="module")
+def urban_runs(urban_problem: PlanningProblem) -> UrbanRuns:
+    """The planner ``name`` with the default configuration after its 7000-iteration solve of
+    paper_urban on ``seed``, and its result; each (name, seed) solved once (DASRRT* on seed 2
+    is both the analytic-geometry check's run and one of the paper budget's)."""
+    done: dict[tuple[str, int], tuple[RRTStar, PlanResult]] = {}
+
+    def run(name: str, seed: int) -> tuple[RRTStar, PlanResult]:
+        if (name, seed) not in done:
+            planner = make_planner(name, snapshots=False)
+            assert isinstance(planner, RRTStar)
+            res = planner.solve(urban_problem, Budget(iterations=7000), np.random.default_rng(seed))
+            done[name, seed] = planner, res
+        return done[name, seed]
+
+    return run
+
+
 @pytest.mark.slow
+@URBAN_RUNS
 @pytest.mark.parametrize("name", ["rrt_star", "dasrrt_star"])
 def test_paper_urban_path_is_collision_free_by_analytic_geometry(
-    urban_problem: PlanningProblem, name: str
+    urban_problem: PlanningProblem, urban_runs: UrbanRuns, name: str
 ) -> None:
-    planner = make_planner(name, snapshots=False)
-    res = planner.solve(urban_problem, Budget(iterations=7000), np.random.default_rng(2))
+    planner, res = urban_runs(name, 2)
     assert res.solved
     straight = float(np.linalg.norm(urban_problem.goal - urban_problem.start))
     assert straight < res.cost < 1.3 * straight
@@ -536,15 +601,14 @@ def test_open_space_gives_the_straight_segment() -> None:
 
 
 @pytest.mark.slow
+@URBAN_RUNS
 def test_dasrrt_solves_paper_urban_at_the_papers_iteration_budget(
-    urban_problem: PlanningProblem,
+    urban_problem: PlanningProblem, urban_runs: UrbanRuns
 ) -> None:
     # regression for issue 3: before the goal extension, the resampled focus samples and the
     # fallback step, DASRRT* solved 6 of seeds 0–19 (seeds 0 and 1 among the failures)
     for seed in range(4):
-        res = make_planner("dasrrt_star", snapshots=False).solve(
-            urban_problem, Budget(iterations=7000), np.random.default_rng(seed)
-        )
+        _planner, res = urban_runs("dasrrt_star", seed)
         assert res.solved, f"seed {seed}"
         # the grid shortest path is 161.5 m (1.13 × the 143 m straight line), the paper's
         # 161.13 m; a run may settle in a longer corridor (up to 168 m measured)

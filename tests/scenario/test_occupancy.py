@@ -242,8 +242,15 @@ def test_endpoints_snap_to_a_free_corner_of_their_cell() -> None:
 
 
 def reference_length(grid: np.ndarray, a: tuple[int, ...], b: tuple[int, ...]) -> float:
-    """Plain heapq Dijkstra, cell by cell, with the same no-corner-cutting rule."""
-    steps = [d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)]
+    """Plain heapq Dijkstra, cell by cell, with the same no-corner-cutting rule: a step from
+    ``p`` needs every cell of the box it spans from ``p`` free (``p`` + each 0/±1 corner)."""
+    shape = grid.shape
+    blocked = grid.tolist()  # nested lists: indexed in plain Python
+    moves = []  # (offset, length, corners) of the 26 steps
+    for off in itertools.product((-1, 0, 1), repeat=3):
+        if any(off):
+            corners = list(itertools.product(*[(0, o) if o else (0,) for o in off]))
+            moves.append((off, math.sqrt(sum(o * o for o in off)), corners))
     best = {a: 0.0}
     heap = [(0.0, a)]
     while heap:
@@ -252,14 +259,14 @@ def reference_length(grid: np.ndarray, a: tuple[int, ...], b: tuple[int, ...]) -
             return d
         if d > best[p]:
             continue
-        for off in steps:
-            q = tuple(x + o for x, o in zip(p, off, strict=True))
-            if not all(0 <= x < n for x, n in zip(q, grid.shape, strict=True)):
+        x, y, z = p
+        for (ox, oy, oz), step, corners in moves:
+            q = (x + ox, y + oy, z + oz)
+            if not all(0 <= c < n for c, n in zip(q, shape, strict=True)):
                 continue
-            corners = itertools.product(*[(0, o) if o else (0,) for o in off])
-            if any(grid[tuple(x + c for x, c in zip(p, cc, strict=True))] for cc in corners):
+            if any(blocked[x + cx][y + cy][z + cz] for cx, cy, cz in corners):
                 continue
-            nd = d + math.sqrt(sum(o * o for o in off))
+            nd = d + step
             if nd < best.get(q, math.inf):
                 best[q] = nd
                 heapq.heappush(heap, (nd, q))
