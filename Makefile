@@ -43,13 +43,15 @@ $(VENV)/.stamp-base: pyproject.toml constraints.txt | $(BIN)/python
 # The tests that depend on the gymnasium release or on RLlib: gymnasium's code (spaces:
 # sample, contains, seeding; data_equivalence) does work in them, or a library built on it
 # does. These are PettingZoo's own API suites on the env (tests/env/test_api.py: parallel and
-# AEC API, seeding, max_cycles, state, render, BlackDeath and SuperSuit's vector env), the RL
-# libraries on the env (tests/clients: SB3 + SuperSuit, TorchRL, RLlib, the gymnasium range
-# check; tests/agents and tests/cli/test_train.py: SB3's PPO through agents.ppo), i.e. every
-# test marked clients or rllib (tests/clients/test_gymnasium_range.py checks that this list
-# holds them all). The rest of the suite touches gymnasium only through the env's Box spaces
-# (built, sampled) and data_equivalence, which the API suites exercise at both ends.
-GYMNASIUM_TESTS := tests/clients tests/env/test_api.py tests/agents tests/cli/test_train.py
+# AEC API, seeding, max_cycles, state, render, BlackDeath and SuperSuit's vector env; the same
+# suites on v2 in test_v2.py) and the RL libraries on the env (tests/clients: SB3 + SuperSuit,
+# TorchRL, RLlib, the gymnasium range check; tests/agents and tests/cli/test_train.py: SB3
+# through agents), i.e. every test marked clients or rllib. A test module or function outside
+# this list that uses one of them fails tests/clients/test_gymnasium_range.py. The rest of the
+# suite touches gymnasium only through the env's Box spaces (built, sampled) and
+# data_equivalence, which the API suites exercise at both ends.
+GYMNASIUM_TESTS := tests/clients tests/env/test_api.py tests/agents tests/cli/test_train.py \
+	tests/env/test_v2.py::test_pettingzoo_suites_pass_on_v2
 
 # CI runs exactly this: lint, types, then the whole suite once on 2 workers in .venv (the
 # newest gymnasium; SB3, TorchRL), then in .venv/rllib (gymnasium as ray[rllib] pins it, the
