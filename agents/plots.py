@@ -82,13 +82,13 @@ def plot_training(
                 ax.legend(loc="best")
         ax.plot(x, y)
         ax.set_ylabel(label)
-    if "rollout/stage" in cols:
-        stages = cols["rollout/stage"]
-        for k in np.flatnonzero(np.diff(stages) > 0):
-            for ax in axes:
-                ax.axvline(x[k + 1], color="tab:orange", lw=0.8, alpha=0.7)
+    advances = np.flatnonzero(np.diff(cols["rollout/stage"]) > 0) if "rollout/stage" in cols else []
+    for k in advances:
+        for ax in axes:
+            ax.axvline(x[k + 1], color="tab:orange", lw=0.8, alpha=0.7)
     axes[-1].set_xlabel("flying samples (UAV steps)")
-    fig.suptitle(f"training {d.name} (orange: curriculum stage advances)")
+    note = " (orange: the curriculum's stage advances)" if len(advances) else ""
+    fig.suptitle(f"training {d.name}{note}")
     fig.tight_layout()
     png = Path(out) if out is not None else d / "training.png"
     fig.savefig(png, dpi=100)
