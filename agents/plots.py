@@ -82,7 +82,8 @@ def plot_training(
                 ax.legend(loc="best")
         ax.plot(x, y)
         ax.set_ylabel(label)
-    advances = np.flatnonzero(np.diff(cols["rollout/stage"]) > 0) if "rollout/stage" in cols else []
+    stages = cols.get("rollout/stage", np.zeros_like(x))
+    advances = np.flatnonzero(np.diff(stages) > 0)
     for k in advances:
         for ax in axes:
             ax.axvline(x[k + 1], color="tab:orange", lw=0.8, alpha=0.7)
