@@ -32,8 +32,21 @@ $(RLLIB_BIN)/python: | $(BIN)/python
 	$(PYTHON) -m venv $(RLLIB_VENV)
 	$(RLLIB_BIN)/pip install -q --upgrade pip
 
-$(RLLIB_VENV)/.stamp: pyproject.toml constraints.txt | $(RLLIB_BIN)/python
-	$(RLLIB_PIP) -e '.[dev,ompl,clients,rllib]'
+# make test installs .venv/rllib's libraries while it makes .venv, and the project itself after
+# .venv's: two editable installs of one tree at once would both rewrite uav_formation.egg-info.
+# REQUIREMENTS prints the project's requirements and those of the extras it is given.
+REQUIREMENTS := $(RLLIB_BIN)/python -c 'import sys, tomllib; \
+	p = tomllib.load(open("pyproject.toml", "rb"))["project"]; \
+	reqs = p["dependencies"] + [r for e in sys.argv[1:] for r in p["optional-dependencies"][e]]; \
+	print("\n".join(r for r in reqs if not r.startswith(p["name"])))'
+
+$(RLLIB_VENV)/.stamp-deps: pyproject.toml constraints.txt | $(RLLIB_BIN)/python
+	$(REQUIREMENTS) dev ompl clients rllib > $(RLLIB_VENV)/requirements.txt
+	$(RLLIB_PIP) -r $(RLLIB_VENV)/requirements.txt
+	touch $@
+
+$(RLLIB_VENV)/.stamp: $(RLLIB_VENV)/.stamp-deps | $(VENV)/.stamp-clients
+	$(RLLIB_PIP) --no-deps -e .
 	touch $@
 
 $(VENV)/.stamp-base: pyproject.toml constraints.txt | $(BIN)/python
@@ -53,11 +66,13 @@ $(VENV)/.stamp-base: pyproject.toml constraints.txt | $(BIN)/python
 GYMNASIUM_TESTS := tests/clients tests/env/test_api.py tests/agents tests/cli/test_train.py \
 	tests/env/test_v2.py::test_pettingzoo_suites_pass_on_v2
 
-# CI runs exactly this: lint, types, then the whole suite once on 2 workers in .venv (the
-# newest gymnasium; SB3, TorchRL), then in .venv/rllib (gymnasium as ray[rllib] pins it, the
-# low end of the range) the tests that depend on the gymnasium release, and the rllib tests
-# on their own, as Ray's processes take both cores.
-test: lint type $(VENV)/.stamp-clients $(RLLIB_VENV)/.stamp
+# CI runs exactly this: lint and types (while .venv/rllib installs: two jobs), then the whole
+# suite once on 2 workers in .venv (the newest gymnasium; SB3, TorchRL), then in .venv/rllib
+# (gymnasium as ray[rllib] pins it, the low end of the range) the tests that depend on the
+# gymnasium release, and the rllib tests on their own, as Ray's processes take both cores.
+# --dist loadgroup: the tests of one xdist_group (they share expensive runs) on one worker.
+test:
+	$(MAKE) --no-print-directory -j2 --output-sync=target lint type $(RLLIB_VENV)/.stamp
 	$(REQUIRE)=clients $(BIN)/python -m pytest -n 2 --dist loadgroup -q -m 'not rllib'
 	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -n 2 --dist loadgroup -q -m 'not rllib' $(GYMNASIUM_TESTS)
 	$(REQUIRE)=clients,rllib $(RLLIB_BIN)/python -m pytest -q -m rllib tests/clients

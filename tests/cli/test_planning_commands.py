@@ -264,6 +264,7 @@ def test_option_for_a_planner_without_a_group_says_to_use_set(
     assert not (tmp_path / "p").exists() and not (tmp_path / "e").exists()
 
 
+@pytest.mark.slow
 @pytest.mark.ompl
 def test_an_ompl_planners_option_sets_the_shared_ompl_group(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]

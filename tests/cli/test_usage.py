@@ -183,6 +183,7 @@ def test_the_python_sequence_pattern_finds_reprs_not_usage() -> None:
         assert not PYTHON_SEQUENCE.search(fine), fine
 
 
+@pytest.mark.slow
 def test_a_script_run_as_a_file_is_quiet_unless_verbose(tmp_path: Path) -> None:
     env = {k: v for k, v in os.environ.items() if k != QUIET_ENV}  # as a fresh shell has it
     for script in sorted(Path("scripts").glob("bench_*.py")):
@@ -210,13 +211,15 @@ def test_no_pybullet_banner_unless_verbose() -> None:
     assert "pybullet build time" in loud.stdout + loud.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.ompl
 def test_spawned_workers_print_no_banner_nor_leak_report(tmp_path: Path) -> None:
     # each worker process imports PyBullet anew and OMPL's bindings report "leaked" objects
-    # when it exits; the quiet command line tells its workers to be quiet too
+    # when it exits; the quiet command line tells its workers to be quiet too (one OMPL
+    # planner on two seeds: two worker processes)
     pytest.importorskip("ompl")
     cmd = [sys.executable, "-m", "uav_env.cli.main", "experiment", "planners", "--planners",
-           "ompl_informed_rrt_star", "ompl_bit_star", "--seeds", "2", "--processes", "2",
+           "ompl_bit_star", "--seeds", "2", "--processes", "2",
            "--set", "planner.n_max=200", "--runs-dir", str(tmp_path)]  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k != QUIET_ENV}  # as a fresh shell has it
     run = subprocess.run(cmd, capture_output=True, text=True, check=False, env=env)
@@ -248,6 +251,7 @@ def test_bench_planners_runs_its_workers_through_the_dispatcher(
     assert "nan" not in row
 
 
+@pytest.mark.slow
 def test_bench_planners_pools_the_runs_of_a_range_of_cities(
     capsys: pytest.CaptureFixture[str],
 ) -> None:

@@ -149,6 +149,7 @@ def test_bad_options_raise() -> None:
     assert OMPLRRTStar(PlannerConfig(), ompl=OMPLConfig(simplify=True)).ompl_config.simplify
 
 
+@pytest.mark.slow
 def test_simplified_path_is_revalidated(problem: PlanningProblem) -> None:
     # OMPL's generator is process-global and seeded by the first solve of a process, so one
     # solve's outcome depends on the tests that ran before it (a simplified path that

@@ -243,6 +243,7 @@ def test_rewire_reparents_near_nodes_it_makes_cheaper_and_updates_their_subtrees
     assert dear in tree.children[i_new] and dear not in tree.children[0]
 
 
+@pytest.mark.slow
 def test_rrt_star_paths_approach_the_optimum_on_the_wall_scene(
     wall_problem: PlanningProblem,
 ) -> None:

@@ -93,6 +93,7 @@ def check_guarantees(scene: Scene, cfg: RandomCityConfig) -> None:
         assert not hit.any(), (d, times[np.nonzero(hit)[0][:1]])
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10**6))
 def test_guarantees_hold_for_any_seed(seed: int) -> None:
