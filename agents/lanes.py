@@ -27,8 +27,11 @@ FloatArray = npt.NDArray[np.float64]
 ObsArray = npt.NDArray[np.float32]
 BoolArray = npt.NDArray[np.bool_]
 
-#: the lanes' env caches hold at most this many envs (scenario × N) each
-ENV_CACHE = 24
+#: the lanes' env caches hold at most this many envs (scenario × N) each: each env holds a
+#: PyBullet world and its last episode's trajectory (a 4-lane curriculum training with 24 a
+#: lane reached 4.3 GB of memory in its first hour), and rebuilding one costs far less than
+#: the team episode it flies
+ENV_CACHE = 8
 
 
 @dataclass(frozen=True)
