@@ -24,7 +24,8 @@ def _one(policy_name: str, num_uavs: int, seed: int) -> tuple[float, float, floa
     from uav_env.guidance.mission import path_cache
 
     path_cache().clear()
-    env = UAVFormationEnv("paper_urban", num_uavs)
+    # the on-disk cache off too: a hit there would time a lookup, not the plan
+    env = UAVFormationEnv("paper_urban", num_uavs, config={"mission": {"cache_dir": ""}})
     policy = POLICIES[policy_name].for_env(env)
     t0 = time.perf_counter()
     obs, _ = env.reset(seed=seed)
