@@ -128,6 +128,7 @@ class TeamEnd:
         success: the mission succeeded.
         steps: env steps of the episode.
         returns: (N,) each UAV's undiscounted return.
+        crashed: (N,) which UAVs collided or left the map during the episode.
     """
 
     lane: int
@@ -135,6 +136,7 @@ class TeamEnd:
     success: bool
     steps: int
     returns: FloatArray
+    crashed: BoolArray
 
 
 @dataclass
@@ -159,6 +161,7 @@ class _Team:
     returns: FloatArray
     lengths: npt.NDArray[np.int64]
     base: ObsArray  # (C, 3) the controller's actions on the last observations
+    crashed: BoolArray  # (N,) collided or left the map at some step
     steps: int = 0
     started: float = field(default_factory=time.monotonic)
 
@@ -252,7 +255,7 @@ class Lane:
         n = env.num_uavs
         self._team = _Team(
             spec, env, controller, np.zeros(n), np.zeros(n, dtype=np.int64),
-            np.zeros((self.capacity, 3), dtype=np.float32),
+            np.zeros((self.capacity, 3), dtype=np.float32), np.zeros(n, dtype=bool),
         )  # fmt: skip
         self._control(obs)
         active = np.zeros(self.capacity, dtype=bool)
@@ -289,6 +292,7 @@ class Lane:
             r = float(rew[a])
             team.returns[i] += r
             team.lengths[i] += 1
+            team.crashed[i] |= bool(info[a]["collision"] or info[a]["lost"])
             rewards[i] = r
             if term[a] or trunc[a]:
                 infos[i] = {
@@ -308,7 +312,10 @@ class Lane:
         end = None
         if not env.agents:
             success = any(bool(info[a].get("success", False)) for a in live)
-            end = TeamEnd(self.index, team.spec, success, team.steps, team.returns.copy())
+            end = TeamEnd(
+                self.index, team.spec, success, team.steps, team.returns.copy(),
+                team.crashed.copy(),
+            )  # fmt: skip
         return LaneStep(out_obs, rewards, dones, infos, active, end)
 
     def close(self) -> None:

@@ -12,6 +12,7 @@ import numpy as np
 CURVES = (
     ("rollout/ep_rew_mean", "mean UAV return"),
     ("rollout/team_success_rate", "team success rate"),
+    ("rollout/crash_rate", "UAVs crashed or lost"),
     ("rollout/ep_len_mean", "mean UAV episode, s"),
 )
 
@@ -45,8 +46,9 @@ def plot_training(
     dt: float = 0.05,
     reference_episode_s: float | None = None,
 ) -> Path:
-    """Draw the mean UAV return, the team success rate and the mean UAV episode length
-    (s) against the flying samples, from ``model_dir/progress.csv``.
+    """Draw the mean UAV return, the team success rate, the share of UAVs that crashed or
+    left the map and the mean UAV episode length (s) against the flying samples, from
+    ``model_dir/progress.csv`` (a run logged before the crash share leaves its axis empty).
 
     Args:
         model_dir: a training run's folder.
@@ -72,7 +74,7 @@ def plot_training(
     if "rollout/ep_rew_mean" not in cols or np.all(np.isnan(cols["rollout/ep_rew_mean"])):
         raise ValueError(f"{d / 'progress.csv'}: no rollout finished an episode")
     x = cols[x_key]
-    fig, axes = plt.subplots(len(CURVES), 1, figsize=(7, 7), sharex=True)
+    fig, axes = plt.subplots(len(CURVES), 1, figsize=(7, 8.5), sharex=True)
     for ax, (key, label) in zip(axes, CURVES, strict=True):
         y = cols.get(key, np.full_like(x, math.nan))
         if key == "rollout/ep_len_mean":

@@ -288,6 +288,7 @@ class _Monitor(BaseCallback):
         rate = _success_rate(venv)
         stage = getattr(venv.scenarios, "stage", 0)
         self.logger.record("rollout/team_success_rate", rate)
+        self.logger.record("rollout/crash_rate", _crash_rate(venv))
         self.logger.record("rollout/team_episodes", venv.team_episodes)
         self.logger.record("rollout/stage", stage)
         self.logger.record("time/flying_samples", self.samples)
@@ -454,6 +455,13 @@ def _success_rate(venv: FormationVecEnv, last: int = 100) -> float:
     """Success rate of the last ``last`` finished team episodes (NaN before the first)."""
     ends = list(venv.team_ends)[-last:]
     return float(np.mean([e.success for e in ends])) if ends else float("nan")
+
+
+def _crash_rate(venv: FormationVecEnv, last: int = 100) -> float:
+    """Share of the UAVs of the last ``last`` finished team episodes that collided or left
+    the map (NaN before the first)."""
+    ends = list(venv.team_ends)[-last:]
+    return float(np.concatenate([e.crashed for e in ends]).mean()) if ends else float("nan")
 
 
 def zero_output_layer(model: PPO) -> None:

@@ -19,6 +19,7 @@ pytestmark = [pytest.mark.clients]
 client("stable_baselines3", "clients")
 torch = client("torch", "clients")
 
+from agents.plots import read_progress  # noqa: E402
 from agents.ppo import LearnedPolicy, read_training  # noqa: E402
 from agents.training import (  # noqa: E402
     MaskedPPO,
@@ -58,6 +59,8 @@ def test_learn_runs_past_crashes_and_time_limits_on_flying_rows_only(tmp_path: P
         assert (tmp_path / name).stat().st_size > 0, name
     meta = read_training(tmp_path, "ppo")
     assert meta["samples"] == run.samples and meta["env_observation_size"] == 119
+    crashes = read_progress(tmp_path)["rollout/crash_rate"]
+    assert np.nanmin(crashes) >= 1 / 3 - 1e-12  # uav_2 crashes in every team episode
     assert np.isfinite(weights(run.model)[0]).all()
 
 

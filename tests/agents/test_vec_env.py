@@ -56,6 +56,7 @@ def test_a_truncated_uav_row_carries_its_terminal_observation_and_truncated_flag
         np.testing.assert_array_equal(infos[i]["terminal_observation"], t_obs[a])
         assert infos[i]["episode"]["r"] == pytest.approx(total[i], abs=1e-9)
     assert venv.active.all()  # both lanes started new team episodes at once
+    assert [e.crashed.tolist() for e in venv.team_ends] == [[False] * 3] * 2
     venv.close()
     twin.close()
 
@@ -78,6 +79,8 @@ def test_a_crashed_uav_ends_its_row_and_stays_masked_until_its_team_ends() -> No
     assert infos[0]["TimeLimit.truncated"] and infos[1]["TimeLimit.truncated"]
     assert infos[2] == {}  # its episode ended at step 1
     assert venv.active.all() and obs[2].any()  # the new team episode flies all three
+    (end,) = venv.team_ends
+    assert end.crashed.tolist() == [False, False, True] and not end.success
     venv.close()
 
 
