@@ -18,6 +18,7 @@ episodes drawn from its own seeded generator, lanes stepped in a fixed order).
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import math
@@ -32,7 +33,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
-from stable_baselines3.common.logger import Logger, configure
+from stable_baselines3.common.logger import CSVOutputFormat, Logger, configure
 from stable_baselines3.common.utils import set_random_seed
 
 from agents.vec_env import EnvMaker, FormationVecEnv, ScenarioSource
@@ -42,6 +43,8 @@ KINDS = ("ppo", "residual")
 MODEL_FILE = "model.zip"
 META_FILE = "training.yaml"
 PROGRESS_FILE = "progress.csv"
+#: the progress.csv column of the flying samples a row was logged at
+SAMPLES_COLUMN = "time/flying_samples"
 CONFIG_FILE = "config.yaml"
 CHECKPOINTS = "checkpoints"
 STATE_FILE = "state.json"
@@ -291,7 +294,7 @@ class _Monitor(BaseCallback):
         self.logger.record("rollout/crash_rate", _crash_rate(venv))
         self.logger.record("rollout/team_episodes", venv.team_episodes)
         self.logger.record("rollout/stage", stage)
-        self.logger.record("time/flying_samples", self.samples)
+        self.logger.record(SAMPLES_COLUMN, self.samples)
         fresh = min(venv.team_episodes - self._seen, len(venv.team_ends))
         if fresh > 0:
             new = list(venv.team_ends)[-fresh:]
@@ -385,7 +388,11 @@ def train(
                 zero_output_layer(model)
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
-            model.set_logger(configure(str(out), ["csv"]))
+            if resume is not None and (out / PROGRESS_FILE).is_file():
+                csv_out = ContinuedCSV(out / PROGRESS_FILE, samples)
+                model.set_logger(Logger(str(out), [csv_out]))
+            else:
+                model.set_logger(configure(str(out), ["csv"]))
         else:
             model.set_logger(Logger(None, []))
         started = time.perf_counter()
@@ -449,6 +456,48 @@ def train(
     finally:
         venv.close()
     return result
+
+
+class ContinuedCSV(CSVOutputFormat):
+    """SB3's CSV log continuing a resumed run's ``progress.csv`` (SB3's own writer truncates
+    the file): the rows logged at or before the checkpoint's ``samples`` are kept, the later
+    ones (the run after the checkpoint, which the resumed run flies again) dropped, and new
+    rows appended under the same header (a new column widens the earlier rows, as SB3 does).
+
+    Raises:
+        ValueError: the file is not a progress log of ``uav-formation train`` (named).
+    """
+
+    def __init__(self, path: Path, samples: int) -> None:
+        try:
+            with path.open(encoding="utf-8", newline="") as f:
+                rows = list(csv.reader(f))
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ValueError(f"{path}: unreadable ({exc})") from None
+        header = rows[0] if rows else []
+        if SAMPLES_COLUMN not in header:
+            raise ValueError(
+                f"{path}: no {SAMPLES_COLUMN} column: not a log of uav-formation train"
+            )
+        col = header.index(SAMPLES_COLUMN)
+        kept = [r for r in rows[1:] if len(r) == len(header) and _samples_at(r[col]) <= samples]
+        tmp = path.with_name(path.name + ".tmp")
+        with tmp.open("w", encoding="utf-8", newline="") as f:
+            csv.writer(f, lineterminator="\n").writerows([header, *kept])
+        tmp.replace(path)
+        self.file = path.open("r+", encoding="utf-8")
+        self.file.seek(0, 2)
+        self.keys = header
+        self.separator = ","
+        self.quotechar = '"'
+
+
+def _samples_at(cell: str) -> float:
+    """A row's flying-sample count (an unreadable cell sorts after every checkpoint)."""
+    try:
+        return float(cell)
+    except ValueError:
+        return math.inf
 
 
 def _success_rate(venv: FormationVecEnv, last: int = 100) -> float:

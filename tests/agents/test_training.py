@@ -22,6 +22,7 @@ torch = client("torch", "clients")
 from agents.plots import read_progress  # noqa: E402
 from agents.ppo import LearnedPolicy, read_training  # noqa: E402
 from agents.training import (  # noqa: E402
+    ContinuedCSV,
     MaskedPPO,
     MaskedRolloutBuffer,
     TrainSettings,
@@ -147,10 +148,22 @@ def test_checkpoints_resume_the_sample_count_and_weights(tmp_path: Path) -> None
     obs, _ = env.reset(seed=0)
     assert set(policy(obs)) == set(obs)
     env.close()
+    before = read_progress(tmp_path)["time/flying_samples"]
     longer = TrainSettings(**{**settings.__dict__, "total_timesteps": 800})
     second = train("ppo", maker(), FixedScenario(CRASH_SCENE, 3), longer, tmp_path, resume=tmp_path)
     assert second.samples >= 800
     assert json.loads((tmp_path / "state.json").read_text())["samples"] == second.samples
+    after = read_progress(tmp_path)["time/flying_samples"]  # the log goes on, nothing lost
+    np.testing.assert_array_equal(after[: len(before)], before)
+    assert len(after) > len(before) and np.all(np.diff(after) > 0)  # new rows, in order
+    # from an earlier checkpoint: the rows logged after it are flown again, so they go
+    third = train(
+        "ppo", maker(), FixedScenario(CRASH_SCENE, 3), longer, tmp_path, resume=checkpoints[0]
+    )
+    log = read_progress(tmp_path)["time/flying_samples"]
+    kept = before[before <= state["samples"]]
+    np.testing.assert_array_equal(log[: len(kept)], kept)
+    assert len(log) > len(kept) and np.all(np.diff(log) > 0) and log[-1] <= third.samples
 
 
 @pytest.mark.parametrize(
@@ -207,3 +220,11 @@ def test_bad_settings_name_the_field(items: dict[str, object], message: str) -> 
 def test_an_unknown_kind_is_refused() -> None:
     with pytest.raises(ValueError, match="kind: 'sac' is not one of ppo, residual"):
         train("sac", maker(), FixedScenario(SMALL_SCENE, 3), TINY)
+
+
+def test_a_resumed_log_that_is_not_a_training_log_is_refused_by_name(tmp_path: Path) -> None:
+    log = tmp_path / "progress.csv"
+    log.write_text("a,b\n1,2\n")
+    with pytest.raises(ValueError, match=r"progress.csv: no time/flying_samples column"):
+        ContinuedCSV(log, 100)
+    assert log.read_text() == "a,b\n1,2\n"  # left as it was
