@@ -283,6 +283,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._settled = 0
         self._arc = 0.0
         self._done = True
+        self._closed = False
         self._lost_box = (np.zeros(3), np.zeros(3))
         self._off_diagonal = ~np.eye(n, dtype=bool)
         self._recorder = TrajectoryRecorder()
@@ -432,12 +433,17 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             (observations, infos) for every agent.
 
         Raises:
-            ValueError: a bad option value, or a start position outside the map or within
-                ``safety.delta_safe`` of an obstacle, naming the UAV and the obstacle
-                (nothing is changed then).
+            ValueError: a seed that is not a non-negative integer, a bad option value, or a
+                start position outside the map or within ``safety.delta_safe`` of an
+                obstacle, naming the UAV and the obstacle (nothing is changed then).
         """
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
+        ):
+            raise ValueError(f"seed: expected a non-negative integer or None, got {seed!r}")
         positions, city = self._check_options(options)
         self._source.reopen()  # after close(), as Gymnasium envs do
+        self._closed = False
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         rng = self._rng
@@ -600,13 +606,16 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 finished agents are ignored.
 
         Raises:
-            RuntimeError: called before :meth:`reset` or after the episode ended.
+            RuntimeError: called before :meth:`reset`, after the episode ended or after
+                :meth:`close`.
             KeyError: an unknown agent id.
             ValueError: a missing action of a live agent, a NaN/inf, wrong-shape or
                 non-numeric action (names the agent); nothing has changed then.
         """
         if self._mission is None or self._leader is None:
             raise RuntimeError("step() called before reset()")
+        if self._closed:
+            raise RuntimeError("step() called after close(); call reset() to fly again")
         if self._done:
             raise RuntimeError("step() called after the episode ended; call reset()")
         # Validated once here; the pure modules below get checked arrays and run their
@@ -926,7 +935,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         return None
 
     def close(self) -> None:
-        """Close the window and disconnect every PyBullet client (idempotent)."""
+        """Close the window and disconnect every PyBullet client (idempotent; :meth:`reset`
+        opens them again)."""
+        self._closed = True
         self._view.close()
         self._source.close()
 

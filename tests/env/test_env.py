@@ -479,6 +479,34 @@ def test_same_seed_same_trajectory_different_seed_differs() -> None:
     assert not np.array_equal(a[-1].p, c[-1].p)
 
 
+@pytest.mark.parametrize("seed", [-1, 1.5, "7", True])
+def test_a_seed_that_is_not_a_non_negative_integer_is_refused_by_name(seed: object) -> None:
+    env = make_small_env()
+    try:
+        env.reset(seed=3)
+        p = env.positions
+        with pytest.raises(ValueError, match=r"seed: expected a non-negative integer or None"):
+            env.reset(seed=seed)  # type: ignore[arg-type]
+        np.testing.assert_array_equal(env.positions, p)  # nothing changed
+        env.reset(seed=np.int64(3))
+        np.testing.assert_array_equal(env.positions, p)
+    finally:
+        env.close()
+
+
+def test_step_after_close_says_reset_flies_again() -> None:
+    env = make_small_env()
+    try:
+        env.reset(seed=0)
+        env.close()
+        with pytest.raises(RuntimeError, match=r"after close\(\); call reset\(\) to fly again"):
+            env.step({a: np.zeros(3) for a in env.agents})
+        env.reset(seed=0)
+        env.step({a: np.zeros(3) for a in env.agents})  # reopened
+    finally:
+        env.close()
+
+
 def test_reset_without_seed_continues_generator() -> None:
     env = make_small_env(config={"env": {"init_noise": 0.5}})
     try:
