@@ -20,7 +20,12 @@ that for a team of UAVs, where each UAV's episode can end on its own:
   rollout buffer, so a crash is an episode end and never a stream of zeros.
 * **Auto-reset per lane.** When the last UAV of a lane's team is done, the lane starts a new
   team episode at once, with a scenario and N from :attr:`scenarios` (a fixed one, or a
-  :class:`agents.curriculum.Curriculum`) and a seed from the vector env's generator.
+  :class:`agents.curriculum.Curriculum`) and a seed from the vector env's generator. A
+  scenario whose reset fails with the config's fixed planner seed can never be flown and is
+  rejected (:meth:`ScenarioSource.reject`); with ``mission.plan_seed = -1`` each reset draws
+  its own planner seeds, so a failed reset is only that draw's (kept in
+  :attr:`FormationVecEnv.reset_failures`) and the scenario stays in play. Either way a lane
+  gives up after :data:`RESET_ATTEMPTS` failed draws in a row.
 * **In-process or subprocess.** ``processes = 0`` steps every lane in this process;
   ``processes = P ≥ 1`` spreads the lanes over P worker processes (each stepping its lanes
   one after the other). Both give the same rows for the same seed.
@@ -89,6 +94,8 @@ class FormationVecEnv(VecEnv):
     Attributes:
         team_ends: the last :data:`TEAM_ENDS_KEPT` finished team episodes, oldest first.
         team_episodes: every finished team episode so far.
+        reset_failures: ``(spec key, reason)`` of the last :data:`TEAM_ENDS_KEPT` failed
+            resets of a scenario kept in play (random planner seeds).
         active: (rows,) which rows fly (their observation is a UAV's).
         acted_mask: (rows,) which rows flew when the last actions were taken.
 
@@ -131,6 +138,8 @@ class FormationVecEnv(VecEnv):
         high = np.concatenate([obs_space.high, np.ones(extra, dtype=np.float32)])
         self.team_ends: deque[TeamEnd] = deque(maxlen=TEAM_ENDS_KEPT)
         self.team_episodes = 0
+        self.reset_failures: deque[tuple[str, str]] = deque(maxlen=TEAM_ENDS_KEPT)
+        self._random_plans = maker.config.mission.plan_seed < 0
         self.acted_mask = np.zeros(num_lanes * self.capacity, dtype=bool)
         self.active = np.zeros(num_lanes * self.capacity, dtype=bool)
         self._actions: npt.NDArray[np.float32] | None = None
@@ -179,9 +188,9 @@ class FormationVecEnv(VecEnv):
         return spec, int(self._rng.integers(0, 2**31 - 1))
 
     def _reset_lanes(self, lanes: Sequence[int]) -> list[tuple[ObsArray, BoolArray]]:
-        """Start a team episode in each of ``lanes``; a spec that cannot be flown is
-        rejected (:meth:`ScenarioSource.reject`) and another drawn, up to
-        :data:`RESET_ATTEMPTS` times."""
+        """Start a team episode in each of ``lanes``; after a failed reset another spec is
+        drawn, up to :data:`RESET_ATTEMPTS` times, the failed one rejected
+        (:meth:`ScenarioSource.reject`) unless its planner seeds were drawn at random."""
         done: dict[int, tuple[ObsArray, BoolArray]] = {}
         todo = list(lanes)
         for _ in range(RESET_ATTEMPTS):
@@ -190,7 +199,10 @@ class FormationVecEnv(VecEnv):
             todo = []
             for (b, spec, _seed), result in zip(jobs, results, strict=True):
                 if isinstance(result, str):
-                    self.scenarios.reject(spec, result)
+                    if self._random_plans:
+                        self.reset_failures.append((spec.key, result))
+                    else:
+                        self.scenarios.reject(spec, result)
                     todo.append(b)
                 else:
                     done[b] = result

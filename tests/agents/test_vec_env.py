@@ -16,7 +16,7 @@ client("stable_baselines3", "clients")
 
 from agents.vec_env import EnvMaker, FixedScenario, FormationVecEnv, TeamSpec  # noqa: E402
 from uav_env import urban_formation_v2  # noqa: E402
-from uav_env.config import Config  # noqa: E402
+from uav_env.config import Config, override  # noqa: E402
 
 
 def maker(max_cycles: int = 10, **kwargs: object) -> EnvMaker:
@@ -175,3 +175,37 @@ def test_non_finite_actions_of_flying_rows_are_refused_before_a_step() -> None:
     with pytest.raises(ValueError, match=r"actions: expected shape \(3, 3\)"):
         venv.step(np.zeros((2, 3), np.float32))
     venv.close()
+
+
+class FailsFirst(StraightLinePlanner):
+    """Finds no path on its first ``failures`` plans, then the straight line (a name of its
+    own, so that no path cached by another test's straight line stands in for a plan)."""
+
+    name = "fails_first_test"
+
+    def __init__(self, failures: int) -> None:
+        super().__init__()
+        self.failures = failures
+
+    def _solve(self, problem, budget, rng):  # type: ignore[no-untyped-def]
+        self.solved = self.calls >= self.failures
+        return super()._solve(problem, budget, rng)
+
+
+def test_a_failed_plan_of_a_random_planner_seed_is_drawn_again_not_rejected() -> None:
+    cfg = override(Config(), {"mission": {"plan_seed": -1, "plan_attempts": 1}})
+    planner = FailsFirst(1)
+    venv = FormationVecEnv(
+        EnvMaker(cfg, max_cycles=5, planner=planner), 1, FixedScenario(SMALL_SCENE, 3), seed=0
+    )
+    assert venv.reset().shape == (3, 119) and venv.active.all()  # the second draw flew
+    ((key, reason),) = venv.reset_failures
+    assert key == f"{SMALL_SCENE.name}/3" and "found no path" in reason
+    venv.close()
+
+
+def test_a_failed_plan_of_the_fixed_planner_seed_rejects_the_scenario() -> None:
+    cfg = override(Config(), {"mission": {"plan_attempts": 1}})
+    maker = EnvMaker(cfg, max_cycles=5, planner=FailsFirst(1))
+    with pytest.raises(ValueError, match=r"cannot be flown: .*found no path"):
+        FormationVecEnv(maker, 1, FixedScenario(SMALL_SCENE, 3), seed=0).reset()
