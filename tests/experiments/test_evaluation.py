@@ -37,9 +37,7 @@ def test_a_hovering_policy_gives_the_envs_own_summary() -> None:
     result = run_episode(env, policy, seed=4)
     assert policy.seed == 4
     want = formation_summary(env.trajectory(), **summary_kwargs(env.config))
-    assert want["lost"] is None  # the env's own trajectory has no lost box ...
-    assert result.summary["lost"] == 0  # ... the harness gives it the mission's
-    want["lost"] = 0
+    assert want["lost"] == 0  # the env's trajectory carries the mission's lost box
     for k, v in want.items():
         got = result.summary[k]
         assert got == v or (isinstance(v, float) and math.isnan(v) and math.isnan(got)), k

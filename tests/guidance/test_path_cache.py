@@ -114,3 +114,45 @@ def test_the_env_replans_after_its_mesh_is_edited(tmp_path: Path) -> None:
     env.close()
     assert planner.calls == 2  # the edited mesh is a new scene: a new key, a new plan
     assert len(list(tmp_path.glob("*.npy"))) == 2
+
+
+def test_the_memory_layer_forgets_the_least_recently_used_path_beyond_its_bound(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(mission, "MEMORY_PATHS_KEPT", 3)
+    cache = PathCache()  # memory only: a forgotten path is gone
+    line = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
+    for k in "abc":
+        cache.put(k, line)
+    assert cache.get("a") is not None  # a is now the most recently used
+    cache.put("d", line)
+    assert len(cache) == 3 and cache.get("b") is None
+    assert all(cache.get(k) is not None for k in "acd")
+
+
+def test_a_fixed_scene_source_with_random_planner_seeds_keeps_a_bounded_set_of_paths(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(mission, "PATHS_KEPT", 2)
+    monkeypatch.setattr(mission, "MEMORY_PATHS_KEPT", 2)
+    cfg = dataclasses.replace(
+        Config(), mission=dataclasses.replace(Config().mission, plan_seed=-1, cache_dir="")
+    )
+    mission.path_cache("").clear()
+    planner = StraightLinePlanner()
+    source = mission.FixedSceneSource(SMALL_SCENE, cfg, planner=planner)
+    try:
+        for k in range(3):  # three planner seeds, drawn from three generators
+            source.sample(np.random.default_rng(k))
+        assert planner.calls == 3
+        source.sample(np.random.default_rng(2))  # kept: not planned again
+        assert planner.calls == 3
+        source.sample(np.random.default_rng(0))  # forgotten by both layers: planned again
+        assert planner.calls == 4
+    finally:
+        source.close()
+        mission.path_cache("").clear()
+
+
+def test_random_cities_are_kept_up_to_a_bound() -> None:
+    assert mission.random_city_scene.cache_info().maxsize == mission.CITY_SCENES_KEPT

@@ -36,6 +36,7 @@ import importlib
 import importlib.metadata
 import os
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +58,13 @@ if TYPE_CHECKING:
 FloatArray = npt.NDArray[np.float64]
 
 RANDOM_CITY = "random_city"
+#: paths the process's in-memory path cache keeps (the least recently used are forgotten)
+MEMORY_PATHS_KEPT = 1024
+#: planned paths a fixed-scene source keeps (one per planner seed: with plan_seed = -1 every
+#: reset plans with a new one)
+PATHS_KEPT = 64
+#: random cities kept per process by :func:`random_city_scene`
+CITY_SCENES_KEPT = 256
 
 
 @dataclass(frozen=True)
@@ -188,11 +196,26 @@ def cache_directory(setting: str) -> Path | None:
 
 @dataclass
 class CacheMemory:
-    """The in-memory layer of a :class:`PathCache`: paths by key, and the keys whose plan
-    found no path."""
+    """The in-memory layer of a :class:`PathCache`: paths by key (the last
+    :data:`MEMORY_PATHS_KEPT` used; an older one is read again from disk or planned again),
+    and the keys whose plan found no path."""
 
-    paths: dict[str, FloatArray] = dataclasses.field(default_factory=dict)
+    paths: OrderedDict[str, FloatArray] = dataclasses.field(default_factory=OrderedDict)
     unsolved: set[str] = dataclasses.field(default_factory=set)
+
+    def get(self, key: str) -> FloatArray | None:
+        """The path of ``key`` (not a copy), now the most recently used; ``None`` if absent."""
+        path = self.paths.get(key)
+        if path is not None:
+            self.paths.move_to_end(key)
+        return path
+
+    def put(self, key: str, path: FloatArray) -> None:
+        """Keep ``path`` under ``key``, forgetting the least recently used beyond the bound."""
+        self.paths[key] = path
+        self.paths.move_to_end(key)
+        while len(self.paths) > MEMORY_PATHS_KEPT:
+            self.paths.popitem(last=False)
 
 
 class PathCache:
@@ -225,7 +248,7 @@ class PathCache:
         A file that cannot be read as a finite (K ≥ 2, 3) array is ignored with a warning
         naming it (the next :meth:`put` of the key replaces it).
         """
-        path = self._memory.paths.get(key)
+        path = self._memory.get(key)
         if path is None and self.directory is not None:
             file = self.directory / f"{key}.npy"
             if file.is_file():
@@ -243,7 +266,7 @@ class PathCache:
                     and np.all(np.isfinite(loaded))
                 ):
                     path = np.asarray(loaded, dtype=np.float64)
-                    self._memory.paths[key] = path
+                    self._memory.put(key, path)
                 else:
                     warnings.warn(
                         f"{file}: path cache entry of shape {loaded.shape} ignored (not a finite "
@@ -261,7 +284,7 @@ class PathCache:
         memory.
         """
         arr = np.array(path, dtype=np.float64)
-        self._memory.paths[key] = arr
+        self._memory.put(key, arr)
         self._write(f"{key}.npy", lambda fh: np.save(fh, arr, allow_pickle=False))
 
     def unsolved(self, key: str) -> bool:
@@ -510,7 +533,8 @@ class FixedSceneSource:
         self.config = config
         self._planner: str | Planner = planner if planner is not None else config.mission.planner
         self.world = _make_world(scene)
-        self._paths: dict[int, tuple[FloatArray, str]] = {}
+        # planner seed -> (path, key), most recently used last, at most PATHS_KEPT
+        self._paths: OrderedDict[int, tuple[FloatArray, str]] = OrderedDict()
         self._injected: FloatArray | None = None
         if path is not None:
             self._injected = validate_path(path, what="path")
@@ -526,6 +550,10 @@ class FixedSceneSource:
         if entry is None:
             entry = _plan(self.world, self._planner, self.config, seed)
             self._paths[seed] = entry
+            if len(self._paths) > PATHS_KEPT:
+                self._paths.popitem(last=False)
+        else:
+            self._paths.move_to_end(seed)
         return Mission(self.scene, self.world, entry[0], entry[1])
 
     def close(self) -> None:
@@ -535,9 +563,6 @@ class FixedSceneSource:
     def reopen(self) -> None:
         """Allow the world's queries again after :meth:`close`."""
         self.world.reopen()
-
-
-_CITY_SCENES: dict[int, Scene] = {}
 
 
 def parse_random_city(spec: str) -> tuple[int, int] | None:
@@ -590,12 +615,12 @@ def expand_scenarios(specs: list[str]) -> list[str]:
     return out
 
 
+@functools.lru_cache(maxsize=CITY_SCENES_KEPT)
 def random_city_scene(seed: int) -> Scene:
-    """The random city of ``seed`` (memoised for the process)."""
-    scene = _CITY_SCENES.get(seed)
-    if scene is None:
-        module = importlib.import_module("uav_env.scenario.random_city")
-        scene = _CITY_SCENES[seed] = module.random_city(seed)
+    """The random city of ``seed`` (memoised for the process: the last
+    :data:`CITY_SCENES_KEPT` cities asked for; scenes are immutable)."""
+    module = importlib.import_module("uav_env.scenario.random_city")
+    scene: Scene = module.random_city(seed)
     return scene
 
 
@@ -698,7 +723,10 @@ class RandomCitySource:
 
 __all__ = [
     "CACHE_ENV",
+    "CITY_SCENES_KEPT",
     "DEFAULT_CACHE",
+    "MEMORY_PATHS_KEPT",
+    "PATHS_KEPT",
     "RANDOM_CITY",
     "CacheMemory",
     "FixedSceneSource",
