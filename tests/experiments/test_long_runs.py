@@ -119,12 +119,9 @@ def test_sigint_and_sigterm_stop_cleanly_with_exit_130(
 ) -> None:
     save_scene(OPEN, tmp_path / "open.yaml")
     (tmp_path / "small.yaml").write_text(SMALL_RUN.replace("150", "1000"))
-    # the ablation runs DASRRT* itself: 1000 iterations make its runs slow enough to stop;
-    # sleepy's 0.1 s runs get 60 seeds (3 s on 2 workers), so that a test process starved
-    # by a loaded machine still signals before the last run ends
+    # the ablation runs DASRRT* itself: 1000 iterations make its runs slow enough to stop
     what = ["--planners", "sleepy"] if kind == "planners" else ["--groups", "A", "A+B"]
-    seeds = 60 if kind == "planners" else 20
-    argv = [kind, "--scene", "open.yaml", "--config", "small.yaml", "--seeds", str(seeds),
+    argv = [kind, "--scene", "open.yaml", "--config", "small.yaml", "--seeds", "20",
             "--processes", "2", "--name", "x", *what]  # fmt: skip
     body = "from uav_env.cli import experiment\nsys.exit(experiment.main(sys.argv[1:]))"
     proc = start_script(tmp_path, body, *argv, new_session=group)
@@ -140,7 +137,7 @@ def test_sigint_and_sigterm_stop_cleanly_with_exit_130(
     finally:
         proc.kill()
     kept = read_runs_csv(out / "runs.csv")
-    total = seeds * (1 if kind == "planners" else 2)
+    total = 20 * (1 if kind == "planners" else 2)
     assert proc.returncode == 130, stderr
     assert stdout.strip().splitlines()[-1] == (
         f"stopped: {len(kept)}/{total} runs kept in runs/x; resume with --resume"

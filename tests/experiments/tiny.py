@@ -183,7 +183,9 @@ def start_script(
     tmp_path: Path, body: str, *args: str, new_session: bool = False
 ) -> subprocess.Popen[str]:
     """Run ``body`` as a script (test planners registered, ``__main__`` guarded) in a child
-    process with the checkout on its path (in a process group of its own if ``new_session``)."""
+    process with the checkout on its path (in a process group of its own if ``new_session``),
+    SIGINT at its default as in a terminal (a shell starts a background job with SIGINT
+    ignored, and a child inherits that: a `make test &` would never see Ctrl-C reach it)."""
     script = tmp_path / "script.py"
     script.write_text(
         "import sys\n"
@@ -200,7 +202,14 @@ def start_script(
     return subprocess.Popen(
         [sys.executable, str(script), *args], cwd=tmp_path, env=env, text=True,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=new_session,
+        preexec_fn=_default_sigint,
     )  # fmt: skip
+
+
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT back to its default action (Python then installs its
+    KeyboardInterrupt handler; it leaves an inherited SIG_IGN alone)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def wait_for_rows(path: Path, rows: int, proc: subprocess.Popen[str], timeout: float = 60.0) -> int:
