@@ -3,3 +3,15 @@
 from __future__ import annotations
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str) -> object:
+    """``uav_env.make_vector_env``, imported on first use (``import uav_env`` stays light)."""
+    if name == "make_vector_env":
+        from uav_env.vector import make_vector_env
+
+        return make_vector_env
+    raise AttributeError(f"module 'uav_env' has no attribute {name!r}")
+
+
+__all__ = ["__version__", "make_vector_env"]

@@ -1,10 +1,9 @@
 """``UAVFormationEnv``: the PettingZoo parallel environment of ``urban_formation_v1``.
 
-A thin shell: it wires the scene and its collision world (:mod:`uav_env.sim.world`), the
-global path (:mod:`uav_env.guidance.mission`), the virtual leader
-(:mod:`uav_env.guidance.leader`), the UAV dynamics (:mod:`uav_env.sim.dynamics`), sensing and
-observations (:mod:`uav_env.task.observation`), rewards (:mod:`uav_env.task.rewards`) and
-metrics (:mod:`uav_env.task.metrics`) into the PettingZoo ``ParallelEnv`` API. It owns no
+A thin shell over the simulation core (:mod:`uav_env.core`, a batch of one mission: the
+dynamics, the collision world, sensing, the virtual leader and the mission's end): it adds
+the observations (:mod:`uav_env.task.observation`), rewards (:mod:`uav_env.task.rewards`),
+metrics (:mod:`uav_env.task.metrics`) and the PettingZoo ``ParallelEnv`` API. It owns no
 physics and no force law of its own.
 """
 
@@ -23,8 +22,9 @@ from pettingzoo import AECEnv, ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from uav_env.config import Config, load_config, override
-from uav_env.control.formation import formation_offsets, initial_positions
-from uav_env.guidance.leader import GlobalPath, VirtualLeader
+from uav_env.control.formation import formation_offsets
+from uav_env.core import MissionBatch
+from uav_env.guidance.leader import VirtualLeader
 from uav_env.guidance.mission import (
     RANDOM_CITY,
     FixedSceneSource,
@@ -34,12 +34,11 @@ from uav_env.guidance.mission import (
     parse_random_city,
     random_city_scene,
 )
-from uav_env.guidance.start import check_start, place_formation
 from uav_env.render import EnvView
 from uav_env.scenario import validate_scene
 from uav_env.scenario.scene import Scene
-from uav_env.sim.dynamics import integrate, saturate_norm
-from uav_env.sim.sensing import Sensing, lidar_directions, sense
+from uav_env.sim.dynamics import saturate_norm
+from uav_env.sim.sensing import Sensing
 from uav_env.task.metrics import Trajectory, formation_summary, summary_kwargs
 from uav_env.task.observation import ObservationLayout, ObservationScale, encode_observations
 from uav_env.task.recording import TrajectoryRecorder
@@ -55,10 +54,69 @@ ObsArray = npt.NDArray[np.float32]
 AGENT_PREFIX = "uav_"
 
 
-def _mean(x: FloatArray) -> float:
-    """Mean of a non-empty 1-D array, as ``float(x.mean())`` (the same sum and division) without
-    the method's dispatch overhead."""
-    return float(np.add.reduce(x)) / len(x)
+def observe_mission(
+    core: MissionBatch,
+    b: int,
+    sensed: Sensing,
+    e_p: FloatArray,
+    path_points: FloatArray,
+    layout: ObservationLayout,
+    scale: ObservationScale,
+) -> ObsArray:
+    """(N, layout.size) observations of mission ``b``'s UAVs (finished UAVs' rows included).
+
+    Args:
+        core: the missions' state.
+        b: the mission.
+        sensed: its sensing at the current state.
+        e_p: (N, 3) its formation errors, m.
+        path_points: (N, 3) its UAVs' nearest reachable path points, m.
+        layout: the observation layout.
+        scale: the observation normalisation.
+    """
+    n, k = core.num_uavs, core.k_sensed
+    p, v, alive = core.p[b], core.v[b], core.alive[b]
+    leader = core.leader(b)
+    lead_v = leader.v
+    goal = np.asarray(core.mission(b).scene.goal, dtype=np.float64)
+    return encode_observations(
+        layout, p, v, e_p, v - lead_v, leader.p, lead_v, leader.local_target, path_points,
+        goal, sensed.points[:n, :k], sensed.velocity[:n, :k], sensed.mask[:n, :k], alive,
+        sensed.lidar, scale, off_diagonal=core.off_diagonal, check=False,
+    )  # fmt: skip
+
+
+def task_v1(
+    config: Config,
+    e_norm: FloatArray,
+    progress: float,
+    sensed: Sensing,
+    u: FloatArray,
+    success: bool,
+) -> tuple[dict[str, FloatArray], FloatArray, BoolArray]:
+    """The task of ``urban_formation_v1`` for one mission's step.
+
+    Args:
+        config: the reward weights, ``safety`` and ``env.terminate_on_collision``.
+        e_norm: (N,) formation error norms, m.
+        progress: the leader's arc-length progress this step, m.
+        sensed: the sensing of the new state.
+        u: (N, 3) applied accelerations, m/s².
+        success: the mission succeeded this step.
+
+    Returns:
+        ``(terms, reward, dies)``: the (N,) reward terms of
+        :func:`uav_env.task.rewards.reward_terms`, their (N,) total, and (N,) which UAVs'
+        episodes end this step (leaving the map; colliding when
+        ``env.terminate_on_collision``), besides success and truncation.
+    """
+    collided, lost = sensed.collided, sensed.lost
+    terms = reward_terms(
+        e_norm, progress, sensed.min_obstacle, collided | lost, u, success,
+        config.reward, config.safety, config.dynamics.u_max, check=False,
+    )  # fmt: skip
+    dies = lost | (collided if config.env.terminate_on_collision else False)
+    return terms, total_reward(terms, check=False), dies
 
 
 class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
@@ -252,7 +310,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._all_rows = list(range(n))
-        ecfg = cfg.env
         self.layout = ObservationLayout.from_config(cfg)
         low = np.asarray(self.layout.low, dtype=np.float32)
         high = np.asarray(self.layout.high, dtype=np.float32)
@@ -262,34 +319,55 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self.action_spaces = {
             a: spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32) for a in self.possible_agents
         }
-        self._lidar_dirs = (
-            lidar_directions(ecfg.n_lidar) * ecfg.lidar_range if ecfg.n_lidar > 0 else None
-        )
         self.observation_scale = ObservationScale.from_config(cfg)
-        self._k_sensed = max(ecfg.k_obstacles, ecfg.k_ranges, 1)
         self._state_space: spaces.Box | None = None
         self._state_box: tuple[FloatArray, FloatArray] | None = None
 
-        # episode state
+        # episode state: the mission's in the core (a batch of one), the API's here
+        self._core = MissionBatch(
+            [self._source], cfg, n, max_cycles=self.max_cycles, formation=formation,
+            spacing=self._spacing,
+        )  # fmt: skip
         self._rng: np.random.Generator | None = None
-        self._mission: Mission | None = None
-        self._leader: VirtualLeader | None = None
-        self._leaders: dict[str, VirtualLeader] = {}
-        self._offsets = np.zeros((n, 3))
-        self._p = np.zeros((n, 3))
-        self._v = np.zeros((n, 3))
-        self._alive = np.zeros(n, dtype=bool)
-        self._steps = 0
-        self._settled = 0
-        self._arc = 0.0
+        self._started = False
         self._done = True
         self._closed = False
-        self._lost_box = (np.zeros(3), np.zeros(3))
-        self._off_diagonal = ~np.eye(n, dtype=bool)
         self._recorder = TrajectoryRecorder()
         self._view = EnvView(cfg.render, title=str(self.metadata["name"]))
         self._last_summary: dict[str, Any] | None = None
         self._terms: dict[str, FloatArray] = {}
+
+    # ---------------------------------------------------------------------------------------
+    # the core's state of the one mission (views, not copies; the public properties copy)
+    # ---------------------------------------------------------------------------------------
+
+    @property
+    def _p(self) -> FloatArray:
+        return self._core.p[0]
+
+    @property
+    def _v(self) -> FloatArray:
+        return self._core.v[0]
+
+    @property
+    def _alive(self) -> BoolArray:
+        return self._core.alive[0]
+
+    @property
+    def _offsets(self) -> FloatArray:
+        return self._core.offsets[0]
+
+    @property
+    def _steps(self) -> int:
+        return self._core.steps[0]
+
+    @property
+    def _mission(self) -> Mission | None:
+        return self._core.missions[0]
+
+    @property
+    def _leader(self) -> VirtualLeader | None:
+        return self._core.leaders[0]
 
     # ---------------------------------------------------------------------------------------
     # construction helpers
@@ -325,47 +403,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 f"got {type(scenario).__name__}"
             )
         return FixedSceneSource(scene, self.config, path=path, planner=planner)
-
-    def _formation_for(
-        self, mission: Mission, positions: FloatArray | None
-    ) -> tuple[FloatArray, FloatArray]:
-        """(initial positions, offsets), each (N, 3), for the mission and ``num_uavs``.
-
-        The scene's own positions (when its formation has ``num_uavs`` UAVs and no shape is
-        asked for) and ``positions`` given to :meth:`reset` are used as they are, and must be
-        free. Generated slots (``formation_offsets(num_uavs, shape, spacing)`` around the
-        lead position) that are not are re-placed by the rule of :func:`place_formation`.
-
-        Raises:
-            ValueError: a start position outside the map or closer than ``safety.delta_safe``
-                to an obstacle (names the UAV and the obstacle), or no free arrangement.
-        """
-        scene = mission.scene
-        f = scene.formation
-        own = self._shape_arg is None and f.num_uavs == self.num_uavs
-        if own:
-            offsets = np.asarray(f.offsets, dtype=np.float64)
-            p0 = np.asarray(f.positions, dtype=np.float64)
-        else:
-            offsets = formation_offsets(self.num_uavs, self._shape_arg or "v", self._spacing)
-            p0 = initial_positions(np.asarray(f.positions[0], dtype=np.float64), offsets)
-        if positions is not None:
-            check_start(
-                mission.world, positions, self.config.safety.delta_safe, "options['positions']"
-            )
-            return positions, offsets
-        if own:
-            check_start(
-                mission.world,
-                p0,
-                self.config.safety.delta_safe,
-                f"scene {scene.name!r}: formation.positions",
-            )
-            return p0, offsets
-        return place_formation(
-            mission.world, np.asarray(f.positions[0], dtype=np.float64), offsets,
-            np.asarray(mission.path, dtype=np.float64), self.config.safety.delta_safe,
-        )  # fmt: skip
 
     def _state_bounds(self, scene: Scene) -> tuple[FloatArray, FloatArray]:
         n = self.num_uavs
@@ -447,54 +484,23 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         if seed is not None or self._rng is None:
             self._rng = np.random.default_rng(seed)
         rng = self._rng
-        if city is not None:
-            assert isinstance(self._source, RandomCitySource)
-            mission = self._source.pool_mission(city)
-        else:
-            mission = self._source.sample(rng)
-        world = mission.world
-        world.reset(0.0)
-        p0, offsets = self._formation_for(mission, positions)  # checked before any change
-        self._mission = mission
-        m = self.config.env.lost_margin
-        self._lost_box = (
-            np.asarray(mission.scene.bounds_min, dtype=np.float64) - m,
-            np.asarray(mission.scene.bounds_max, dtype=np.float64) + m,
-        )
-        self._offsets = offsets
-        ecfg = self.config.env
-        if positions is None and ecfg.init_noise > 0:
-            p0 = p0 + rng.normal(0.0, ecfg.init_noise, size=p0.shape)
-        self._p = np.array(p0, dtype=np.float64)
-        self._v = np.zeros_like(self._p)
-        self._alive = np.ones(self.num_uavs, dtype=bool)
-        leader = self._leaders.get(mission.key)
-        if leader is None:
-            leader = VirtualLeader(
-                GlobalPath(mission.path),
-                np.asarray(mission.scene.goal, dtype=np.float64),
-                self.config.leader,
-                self.config.dynamics,
-                self.config.controller.rho_min,
-            )
-            self._leaders[mission.key] = leader
-        leader.reset(np.asarray(mission.scene.formation.positions[0], dtype=np.float64))
-        self._leader = leader
-        self._arc = leader.arc_position
-        self._steps = 0
-        self._settled = 0
+        core = self._core
+        core.reset(0, rng, positions=positions, city=city)  # checked before any change
+        self._started = True
+        mission, leader = core.mission(0), core.leader(0)
         self._done = False
         self._terms = {}
         self.agents = self.possible_agents[:]
         self._reset_task()
-        sensed = self._sense()
-        e_p, e_norm = self._errors()
-        obs = self._observe(sensed, e_p)
+        sensed = core.sense(0)
+        e_p, e_norm = (x[0] for x in core.errors())
+        obs = self._observe(sensed, e_p, core.path_points(0, sensed.min_obstacle))
         infos = self._infos(e_norm, sensed, truncated=False)
-        self._recorder.clear(mission.scene.goal, lost_box=np.stack(self._lost_box))
+        self._recorder.clear(mission.scene.goal, lost_box=np.stack(core.lost_box[0]))
         self._recorder.record(
-            world.time, self._p, self._v, e_p, leader.p, sensed.min_obstacle, self._alive.copy()
-        )
+            core.time[0], self._p, self._v, e_p, leader.p, sensed.min_obstacle,
+            self._alive.copy(),
+        )  # fmt: skip
         if self.render_mode == "human":
             self.render()
         return dict(zip(self.agents, obs, strict=True)), dict(zip(self.agents, infos, strict=True))
@@ -612,7 +618,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             ValueError: a missing action of a live agent, a NaN/inf, wrong-shape or
                 non-numeric action (names the agent); nothing has changed then.
         """
-        if self._mission is None or self._leader is None:
+        if not self._started:
             raise RuntimeError("step() called before reset()")
         if self._closed:
             raise RuntimeError("step() called after close(); call reset() to fly again")
@@ -621,46 +627,16 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         # Validated once here; the pure modules below get checked arrays and run their
         # unchecked variants (same arithmetic, no per-call validation).
         u = self._validate_actions(actions)
-        cfg = self.config
-        dyn = cfg.dynamics
-        alive = self._alive
+        core = self._core
+        alive = core.alive[0].copy()
         live_agents = self.agents
-        p_new, v_new = integrate(self._p, self._v, u, dyn, check=False)
         every = len(live_agents) == self.num_uavs
-        if every:
-            self._p, self._v = p_new, v_new
-        else:  # finished UAVs stay where they ended, at rest
-            self._p = np.where(alive[:, None], p_new, self._p)
-            self._v = np.where(alive[:, None], v_new, 0.0)
-        world = self._mission.world
-        world.step(dyn.dt)
-        self._steps += 1
-
-        # sense at the new UAV positions and the leader's current one, then move the leader
-        sensed = self._sense()
-        leader = self._leader
-        n = self.num_uavs
-        flying_p = self._p if every else self._p[alive]
-        flying_d = self._offsets if every else self._offsets[alive]
-        lead_mask = sensed.mask[n]
-        if not cfg.leader.repel_static:  # only moving obstacles repel the leader
-            lead_mask = lead_mask & sensed.velocity[n].any(axis=1)
-        leader.step(
-            flying_p, flying_d, sensed.points[n], sensed.velocity[n], lead_mask, dyn.dt,
-            check=False,
-        )  # fmt: skip
-        e_p, e_norm = self._errors()
-        obs = self._observe(sensed, e_p)
-
-        arc = leader.arc_position
-        progress = arc - self._arc
-        self._arc = arc
-        mean_err = _mean(e_norm if every else e_norm[alive]) if live_agents else math.inf
-        reached = bool(leader.reached_goal(cfg.planner.eps_goal))
-        mcfg = cfg.metrics
-        self._settled = self._settled + 1 if (reached and mean_err < mcfg.settle_error) else 0
-        success = self._settled >= mcfg.settle_steps
-        trunc = self._steps >= self.max_cycles
+        out = core.step(u[None])
+        sensed = out.sensing[0]
+        e_p, e_norm = out.e_p[0], out.e_norm[0]
+        obs = self._observe(sensed, e_p, out.path_points[0])
+        progress = float(out.progress[0])
+        success, trunc = bool(out.success[0]), bool(out.truncated[0])
         reward, dies = self._task_step(e_norm, progress, sensed, u, success)
         dies = dies & alive
         term = dies | success
@@ -668,9 +644,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
         # recorded as flying in the step they end in, so metrics see the collision itself
         self._recorder.record(
-            world.time, self._p, self._v, e_p, leader.p, sensed.min_obstacle, alive.copy()
+            core.time[0], self._p, self._v, e_p, core.leader(0).p, sensed.min_obstacle, alive
         )
-        self._alive = alive & ~dies
+        core.retire(0, dies)
         if success or trunc or not self._alive.any():
             self._done = True
             self._last_summary = self._summary()
@@ -709,15 +685,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             u: (N, 3) applied accelerations, m/s².
             success: the mission succeeded this step.
         """
-        cfg = self.config
-        collided, lost = sensed.collided, sensed.lost
-        terms = reward_terms(
-            e_norm, progress, sensed.min_obstacle, collided | lost, u, success,
-            cfg.reward, cfg.safety, cfg.dynamics.u_max, check=False,
-        )  # fmt: skip
+        terms, reward, dies = task_v1(self.config, e_norm, progress, sensed, u, success)
         self._terms = terms
-        dies = lost | (collided if cfg.env.terminate_on_collision else False)
-        return total_reward(terms, check=False), dies
+        return reward, dies
 
     def _reset_task(self) -> None:
         """Episode state of this version's task, at the start of an episode (none in v1)."""
@@ -726,34 +696,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     # sensing and observations
     # ---------------------------------------------------------------------------------------
 
-    def _sense(self) -> Sensing:
-        """The :func:`uav_env.sim.sensing.sense` result at the current state."""
-        assert self._mission is not None and self._leader is not None
-        safety = self.config.safety
-        return sense(
-            self._mission.world, self._p, self._leader.p, self._alive,
-            r_u=safety.r_u, k=self._k_sensed, delta_safe=safety.delta_safe, r_s=safety.r_s,
-            lost_box=self._lost_box, lidar_rays=self._lidar_dirs,
-            off_diagonal=self._off_diagonal,
-        )  # fmt: skip
-
-    def _errors(self) -> tuple[FloatArray, FloatArray]:
-        """(N, 3) formation errors e_p = p − (p_0 + d), m, and their (N,) norms."""
-        assert self._leader is not None
-        e_p = self._p - (self._leader.p + self._offsets)
-        return e_p, np.sqrt(np.einsum("ij,ij->i", e_p, e_p))
-
-    def _observe(self, sensed: Sensing, e_p: FloatArray) -> ObsArray:
+    def _observe(self, sensed: Sensing, e_p: FloatArray, path_points: FloatArray) -> ObsArray:
         """(N, size) observations of every UAV (rows of finished UAVs included)."""
-        assert self._mission is not None and self._leader is not None
-        leader, n, k = self._leader, self.num_uavs, self._k_sensed
-        goal = np.asarray(self._mission.scene.goal, dtype=np.float64)
-        return encode_observations(
-            self.layout, self._p, self._v, e_p, self._v - leader.v, leader.p, leader.v,
-            leader.local_target, self.path_points(sensed.min_obstacle), goal,
-            sensed.points[:n, :k], sensed.velocity[:n, :k], sensed.mask[:n, :k], self._alive,
-            sensed.lidar, self.observation_scale, off_diagonal=self._off_diagonal, check=False,
-        )  # fmt: skip
+        return observe_mission(
+            self._core, 0, sensed, e_p, path_points, self.layout, self.observation_scale
+        )
 
     def path_points(self, clearance: FloatArray | None = None) -> FloatArray:
         """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
@@ -767,15 +714,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         Raises:
             RuntimeError: before :meth:`reset`.
         """
-        if self._leader is None:
+        if not self._started:
             raise RuntimeError("path_points() called before reset()")
-        leader = self._leader
-        s0 = leader.arc_position
-        window = (s0 - self.config.env.path_window, s0 + self.config.leader.ds_max)
-        assert self._mission is not None
-        return leader.path.nearest_reachable_points(
-            self._p, window, self._mission.world, clearance=clearance
-        )
+        return self._core.path_points(0, clearance)
 
     def _infos(
         self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool

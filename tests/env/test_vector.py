@@ -1,0 +1,130 @@
+"""The batched vector env: B missions fly the episodes of B parallel envs, to 1e-9."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from uav_env import make_vector_env, urban_formation_v1
+from uav_env.vector import FormationVectorEnv
+
+
+def _copies_rollout(
+    kwargs: dict[str, Any], b: int, seed: int, actions: np.ndarray
+) -> dict[str, np.ndarray]:
+    """B parallel envs reset with seed + k, reset without a seed when done, stepped with the
+    (T, B, N, 3) actions: positions, rewards, ends, observations as the vector env lays them."""
+    envs = [urban_formation_v1.parallel_env(**kwargs) for _ in range(b)]
+    n = envs[0].num_uavs
+    first = [e.reset(seed=seed + k)[0] for k, e in enumerate(envs)]
+    out: dict[str, list[Any]] = {k: [] for k in ("p", "obs", "reward", "term", "trunc", "done")}
+    agents = envs[0].possible_agents
+    out["first"] = [np.stack([np.stack([o[a] for a in agents]) for o in first])]
+    for t in range(len(actions)):
+        rows: dict[str, list[Any]] = {k: [] for k in out if k != "first"}
+        for k, env in enumerate(envs):
+            flying = enumerate(env.possible_agents)
+            act = {a: actions[t, k, i] for i, a in flying if a in env.agents}
+            ob, rew, term, trunc, _ = env.step(act)
+            r, te, tr = np.zeros(n), np.zeros(n, bool), np.zeros(n, bool)
+            for a, i in ((a, int(a.split("_")[1])) for a in rew):
+                r[i], te[i], tr[i] = rew[a], term[a], trunc[a]
+            rows["p"].append(env.positions)
+            done = not env.agents
+            if done:
+                ob, _ = env.reset()
+            o = np.zeros((n, env.layout.size), dtype=np.float32)
+            for a in env.agents:
+                o[int(a.split("_")[1])] = ob[a]
+            rows["obs"].append(o)
+            rows["reward"].append(r)
+            rows["term"].append(te)
+            rows["trunc"].append(tr)
+            rows["done"].append(done)
+        for key, value in rows.items():
+            out[key].append(np.stack(value))
+    for env in envs:
+        env.close()
+    return {k: np.stack(v) for k, v in out.items()}
+
+
+def _vector_rollout(
+    kwargs: dict[str, Any], b: int, seed: int, actions: np.ndarray
+) -> dict[str, np.ndarray]:
+    venv = make_vector_env(num_envs=b, **kwargs)
+    first, _ = venv.reset(seed=seed)
+    out: dict[str, list[Any]] = {k: [] for k in ("p", "obs", "reward", "term", "trunc", "done")}
+    out["first"] = [first]
+    for t in range(len(actions)):
+        obs, rew, term, trunc, info = venv.step(actions[t])
+        out["obs"].append(obs)
+        out["reward"].append(rew)
+        out["term"].append(term)
+        out["trunc"].append(trunc)
+        out["done"].append(info["mission_done"])
+        out["p"].append(info["positions"])
+    venv.close()
+    return {k: np.stack(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "b", "steps"),
+    [
+        ({"scenario": "paper_urban", "num_uavs": 4, "max_cycles": 90}, 3, 200),
+        ({"scenario": "random_city", "num_uavs": 3, "max_cycles": 80}, 4, 120),
+    ],
+    ids=["paper_urban", "random_city"],
+)
+def test_b_missions_fly_the_episodes_of_b_parallel_envs(
+    kwargs: dict[str, Any], b: int, steps: int
+) -> None:
+    rng = np.random.default_rng(5)
+    n = kwargs["num_uavs"]
+    # a drift per UAV (so UAVs crash and leave the map) plus noise
+    drift = rng.choice([-1.0, 1.0], (1, b, n, 3))
+    actions = np.clip(drift + rng.normal(0.0, 0.3, (steps, b, n, 3)), -1, 1).astype(np.float32)
+    ours = _vector_rollout(kwargs, b, 17, actions)
+    copies = _copies_rollout(kwargs, b, 17, actions)
+    assert copies["done"].any() and copies["term"].any()  # the streams cover both ends
+    for key in ours:
+        if ours[key].dtype == np.bool_:
+            np.testing.assert_array_equal(ours[key], copies[key], err_msg=key)
+        else:
+            np.testing.assert_allclose(ours[key], copies[key], rtol=0, atol=1e-9, err_msg=key)
+
+
+def test_actions_are_checked_at_the_boundary_naming_mission_and_uav() -> None:
+    venv = make_vector_env(num_envs=2, num_uavs=3, max_cycles=20)
+    venv.reset(seed=0)
+    before = venv.positions
+    bad = np.zeros((2, 3, 3))
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(ValueError, match=r"actions\[1, 2\] \(mission 1, uav_2\): not finite"):
+        venv.step(bad)
+    with pytest.raises(ValueError, match=r"expected shape \(2, 3, 3\), got \(2, 3\)"):
+        venv.step(np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="expected real numbers, got dtype <U1"):
+        venv.step(np.full((2, 3, 3), "a"))
+    np.testing.assert_array_equal(venv.positions, before)  # nothing moved
+    venv.close()
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True])
+def test_a_bad_count_is_named(bad: Any) -> None:
+    with pytest.raises(ValueError, match="num_envs"):
+        FormationVectorEnv(bad)
+
+
+def test_step_before_reset_and_after_close() -> None:
+    venv = make_vector_env(num_envs=1, num_uavs=2)
+    with pytest.raises(RuntimeError, match="before reset"):
+        venv.step(np.zeros((1, 2, 3)))
+    venv.reset(seed=0)
+    venv.close()
+    with pytest.raises(RuntimeError, match="after close"):
+        venv.step(np.zeros((1, 2, 3)))
+    venv.reset(seed=0)  # reset opens it again
+    venv.step(np.zeros((1, 2, 3)))
+    venv.close()

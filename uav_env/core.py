@@ -1,0 +1,360 @@
+"""The simulation core: B missions of N follower UAVs each, stepped together.
+
+One step of every mission, in this order (docs/model.md §7.1)::
+
+    integrate the UAVs (eq. 3)  →  move the dynamic obstacles  →  sense (obstacles,
+    neighbours, collisions, the map edge)  →  move the virtual leader  →  each UAV's nearest
+    reachable path point  →  formation errors, the leader's progress, the mission's end
+
+:class:`MissionBatch` holds the state of the B missions as arrays — positions and velocities
+(B, N, 3), alive flags (B, N), offsets (B, N, 3) — and, per mission, its
+:class:`~uav_env.guidance.mission.Mission` (scene, collision world, global path) and its
+:class:`~uav_env.guidance.leader.VirtualLeader`. It knows no reward, no observation layout
+and no PettingZoo: :class:`uav_env.env.UAVFormationEnv` is a shell over a batch of one,
+:class:`uav_env.vector.FormationVectorEnv` over a batch of B; what a step *means* (rewards,
+which UAVs' episodes end) is theirs, and they tell the core with :meth:`MissionBatch.retire`.
+
+The UAV dynamics and the formation errors run on the whole (B, N, 3) arrays at once; the
+collision queries, the leader and the path points run mission by mission (each mission has
+its own world, path and leader). Missions may share a collision world (one scene flown B
+times): each mission keeps its own clock and the world is set to it before it is queried.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import Config
+from uav_env.control.formation import formation_offsets, initial_positions
+from uav_env.guidance.leader import GlobalPath, VirtualLeader
+from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
+from uav_env.guidance.start import check_start, place_formation
+from uav_env.sim.dynamics import integrate
+from uav_env.sim.sensing import Sensing, lidar_directions, sense
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+
+
+class CoreStep(NamedTuple):
+    """What one :meth:`MissionBatch.step` found, for the missions it stepped.
+
+    Attributes:
+        rows: the stepped missions' indices, in the order of ``sensing``.
+        sensing: each stepped mission's :class:`~uav_env.sim.sensing.Sensing` at its new
+            state (the UAVs' new positions, the leader's position before it moved).
+        path_points: (B, N, 3) each UAV's nearest reachable path point, m (rows of missions
+            not stepped are stale).
+        e_p: (B, N, 3) formation position errors p − (p_0 + d), m, after the leader moved.
+        e_norm: (B, N) their norms, m.
+        progress: (B,) the leader's arc-length progress this step, m.
+        success: (B,) the mission succeeded this step (the leader within ``eps_goal`` of the
+            goal with the mean error below ``settle_error`` for ``settle_steps`` steps).
+        truncated: (B,) the mission reached its step limit.
+    """
+
+    rows: list[int]
+    sensing: list[Sensing]
+    path_points: FloatArray
+    e_p: FloatArray
+    e_norm: FloatArray
+    progress: FloatArray
+    success: BoolArray
+    truncated: BoolArray
+
+
+class MissionBatch:
+    """The state of B missions of N UAVs and the one step that advances them (module doc).
+
+    Args:
+        sources: B mission sources, one per mission (the same object may serve several:
+            they then share its worlds, each on its own clock).
+        config: the configuration tree (dynamics, safety, leader, planner tolerance,
+            metrics, env sensing).
+        num_uavs: N ≥ 1.
+        max_cycles: steps of a mission before it is truncated.
+        formation: the formation shape, or ``None`` for the scene's own when its N matches.
+        spacing: slot spacing of generated formations, m.
+    """
+
+    def __init__(
+        self,
+        sources: Sequence[MissionSource],
+        config: Config,
+        num_uavs: int,
+        *,
+        max_cycles: int,
+        formation: str | None = None,
+        spacing: float = 2.0,
+    ) -> None:
+        b, n = len(sources), num_uavs
+        if b < 1:
+            raise ValueError("sources: at least one mission source is needed")
+        self.sources = list(sources)
+        self.config = config
+        self.num_missions = b
+        self.num_uavs = n
+        self.max_cycles = max_cycles
+        self.shape = formation
+        self.spacing = spacing
+        ecfg = config.env
+        self.lidar_rays = (
+            lidar_directions(ecfg.n_lidar) * ecfg.lidar_range if ecfg.n_lidar > 0 else None
+        )
+        self.k_sensed = max(ecfg.k_obstacles, ecfg.k_ranges, 1)
+        self.off_diagonal = ~np.eye(n, dtype=bool)
+        #: (B, N, 3) positions, m; velocities, m/s; offsets d_i from the leader, m
+        self.p = np.zeros((b, n, 3))
+        self.v = np.zeros((b, n, 3))
+        self.offsets = np.zeros((b, n, 3))
+        #: (B, N) which UAVs still fly
+        self.alive = np.zeros((b, n), dtype=bool)
+        #: per mission: steps flown, the mission clock (s), the settle counter, the leader's
+        #: arc position (m), the lost box (lo, hi)
+        self.steps = [0] * b
+        self.time = [0.0] * b
+        self.settled = [0] * b
+        self.arc = [0.0] * b
+        self.lost_box: list[tuple[FloatArray, FloatArray]] = [(np.zeros(3), np.zeros(3))] * b
+        self.missions: list[Mission | None] = [None] * b
+        self.leaders: list[VirtualLeader | None] = [None] * b
+        self._leader_cache: list[dict[str, VirtualLeader]] = [{} for _ in range(b)]
+
+    # ---------------------------------------------------------------------------- reset
+
+    def reset(
+        self,
+        b: int,
+        rng: np.random.Generator,
+        *,
+        positions: FloatArray | None = None,
+        city: int | None = None,
+    ) -> None:
+        """Start mission ``b``: draw its mission from its source, place the formation, put
+        the leader at the lead position.
+
+        Args:
+            b: the mission's index.
+            rng: the generator of the mission draw and the initial noise ``env.init_noise``.
+            positions: (N, 3) checked finite start positions, m, or ``None`` for the slots.
+            city: a random-city pool index to fly instead of a random draw.
+
+        Raises:
+            ValueError: a start position outside the map or within ``safety.delta_safe`` of
+                an obstacle (names the UAV and the obstacle), or no free arrangement; the
+                batch's state is unchanged then.
+        """
+        source = self.sources[b]
+        if city is not None:
+            assert isinstance(source, RandomCitySource)
+            mission = source.pool_mission(city)
+        else:
+            mission = source.sample(rng)
+        mission.world.reset(0.0)
+        p0, offsets = self._formation_for(mission, positions)  # checked before any change
+        cfg = self.config
+        m = cfg.env.lost_margin
+        scene = mission.scene
+        self.lost_box[b] = (
+            np.asarray(scene.bounds_min, dtype=np.float64) - m,
+            np.asarray(scene.bounds_max, dtype=np.float64) + m,
+        )
+        if positions is None and cfg.env.init_noise > 0:
+            p0 = p0 + rng.normal(0.0, cfg.env.init_noise, size=p0.shape)
+        self.missions[b] = mission
+        self.offsets[b] = offsets
+        self.p[b] = p0
+        self.v[b] = 0.0
+        self.alive[b] = True
+        leader = self._leader_cache[b].get(mission.key)
+        if leader is None:
+            leader = VirtualLeader(
+                GlobalPath(mission.path),
+                np.asarray(scene.goal, dtype=np.float64),
+                cfg.leader,
+                cfg.dynamics,
+                cfg.controller.rho_min,
+            )
+            self._leader_cache[b][mission.key] = leader
+        leader.reset(np.asarray(scene.formation.positions[0], dtype=np.float64))
+        self.leaders[b] = leader
+        self.arc[b] = leader.arc_position
+        self.steps[b] = 0
+        self.time[b] = 0.0
+        self.settled[b] = 0
+
+    def _formation_for(
+        self, mission: Mission, positions: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """(initial positions, offsets), each (N, 3), for the mission and N.
+
+        The scene's own positions (when its formation has N UAVs and no shape is asked
+        for) and given ``positions`` are used as they are, and must be free. Generated slots
+        (``formation_offsets(N, shape, spacing)`` around the lead position) that are not are
+        re-placed by the rule of :func:`~uav_env.guidance.start.place_formation`.
+        """
+        scene = mission.scene
+        f = scene.formation
+        delta_safe = self.config.safety.delta_safe
+        own = self.shape is None and f.num_uavs == self.num_uavs
+        if own:
+            offsets = np.asarray(f.offsets, dtype=np.float64)
+            p0 = np.asarray(f.positions, dtype=np.float64)
+        else:
+            offsets = formation_offsets(self.num_uavs, self.shape or "v", self.spacing)
+            p0 = initial_positions(np.asarray(f.positions[0], dtype=np.float64), offsets)
+        if positions is not None:
+            check_start(mission.world, positions, delta_safe, "options['positions']")
+            return positions, offsets
+        if own:
+            check_start(mission.world, p0, delta_safe, f"scene {scene.name!r}: formation.positions")
+            return p0, offsets
+        return place_formation(
+            mission.world, np.asarray(f.positions[0], dtype=np.float64), offsets,
+            np.asarray(mission.path, dtype=np.float64), delta_safe,
+        )  # fmt: skip
+
+    # ----------------------------------------------------------------------- queries
+
+    def mission(self, b: int) -> Mission:
+        """Mission ``b`` (after its first :meth:`reset`)."""
+        mission = self.missions[b]
+        assert mission is not None, "mission queried before reset()"
+        return mission
+
+    def leader(self, b: int) -> VirtualLeader:
+        """Mission ``b``'s virtual leader (after its first :meth:`reset`)."""
+        leader = self.leaders[b]
+        assert leader is not None, "leader queried before reset()"
+        return leader
+
+    def _world_at(self, b: int) -> Mission:
+        """Mission ``b`` with its world at the mission's clock (a shared world may be at
+        another mission's)."""
+        mission = self.mission(b)
+        world = mission.world
+        if world.time != self.time[b]:
+            world.set_time(self.time[b])
+        return mission
+
+    def sense(self, b: int) -> Sensing:
+        """The sensing of mission ``b`` at its current state."""
+        mission = self._world_at(b)
+        safety = self.config.safety
+        return sense(
+            mission.world, self.p[b], self.leader(b).p, self.alive[b],
+            r_u=safety.r_u, k=self.k_sensed, delta_safe=safety.delta_safe, r_s=safety.r_s,
+            lost_box=self.lost_box[b], lidar_rays=self.lidar_rays,
+            off_diagonal=self.off_diagonal,
+        )  # fmt: skip
+
+    def path_points(self, b: int, clearance: FloatArray | None = None) -> FloatArray:
+        """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
+        of mission ``b`` flies: from ``env.path_window`` behind the leader's nearest point to
+        its local target, m (:meth:`~uav_env.guidance.leader.GlobalPath.nearest_reachable_points`).
+
+        Args:
+            b: the mission.
+            clearance: optional (N,) sensed obstacle distances, m: segments shorter than
+                them need no line-of-sight query.
+        """
+        mission = self._world_at(b)
+        leader = self.leader(b)
+        s0 = leader.arc_position
+        window = (s0 - self.config.env.path_window, s0 + self.config.leader.ds_max)
+        return leader.path.nearest_reachable_points(
+            self.p[b], window, mission.world, clearance=clearance
+        )
+
+    def errors(self) -> tuple[FloatArray, FloatArray]:
+        """(B, N, 3) formation errors e_p = p − (p_0 + d), m, and their (B, N) norms."""
+        lead = np.stack([self.leader(b)._p for b in range(self.num_missions)])
+        e_p = self.p - (lead[:, None, :] + self.offsets)
+        return e_p, np.sqrt(np.einsum("bij,bij->bi", e_p, e_p))
+
+    # ----------------------------------------------------------------------------- step
+
+    def step(self, u: FloatArray, rows: Sequence[int] | None = None) -> CoreStep:
+        """Advance the missions ``rows`` (default: all) by one control step ``dynamics.dt``.
+
+        Args:
+            u: (B, N, 3) finite accelerations already saturated to ``u_max``, m/s² (rows of
+                finished UAVs and of missions not stepped are ignored).
+            rows: the missions to step, each reset and not finished.
+
+        Returns:
+            The :class:`CoreStep` of the stepped missions.
+        """
+        cfg = self.config
+        dyn = cfg.dynamics
+        stepped = list(range(self.num_missions)) if rows is None else list(rows)
+        alive = self.alive
+        p_new, v_new = integrate(self.p, self.v, u, dyn, check=False)
+        if len(stepped) == self.num_missions and alive.all():
+            self.p, self.v = p_new, v_new
+        else:  # finished UAVs (and missions not stepped) stay where they are, at rest
+            moves = np.zeros_like(alive)
+            moves[stepped] = alive[stepped]
+            self.p = np.where(moves[..., None], p_new, self.p)
+            self.v = np.where(moves[..., None], v_new, np.where(alive[..., None], self.v, 0.0))
+        safety = cfg.safety
+        n = self.num_uavs
+        sensing: list[Sensing] = []
+        path_points = np.zeros((self.num_missions, n, 3))
+        progress = np.zeros(self.num_missions)
+        for b in stepped:
+            mission = self.mission(b)
+            self.time[b] = self.time[b] + dyn.dt  # as World.step: set_time(time + dt)
+            mission.world.set_time(self.time[b])
+            self.steps[b] += 1
+            # sense at the new UAV positions and the leader's current one, then move it
+            leader = self.leader(b)
+            sensed = sense(
+                mission.world, self.p[b], leader.p, alive[b],
+                r_u=safety.r_u, k=self.k_sensed, delta_safe=safety.delta_safe, r_s=safety.r_s,
+                lost_box=self.lost_box[b], lidar_rays=self.lidar_rays,
+                off_diagonal=self.off_diagonal,
+            )  # fmt: skip
+            sensing.append(sensed)
+            every = bool(alive[b].all())
+            flying_p = self.p[b] if every else self.p[b][alive[b]]
+            flying_d = self.offsets[b] if every else self.offsets[b][alive[b]]
+            lead_mask = sensed.mask[n]
+            if not cfg.leader.repel_static:  # only moving obstacles repel the leader
+                lead_mask = lead_mask & sensed.velocity[n].any(axis=1)
+            leader.step(
+                flying_p, flying_d, sensed.points[n], sensed.velocity[n], lead_mask, dyn.dt,
+                check=False,
+            )  # fmt: skip
+            path_points[b] = self.path_points(b, sensed.min_obstacle)
+            arc = leader.arc_position
+            progress[b] = arc - self.arc[b]
+            self.arc[b] = arc
+        e_p, e_norm = self.errors()
+        success = np.zeros(self.num_missions, dtype=bool)
+        truncated = np.zeros(self.num_missions, dtype=bool)
+        mcfg, eps_goal = cfg.metrics, cfg.planner.eps_goal
+        for b in stepped:
+            flying = alive[b]
+            count = int(flying.sum())
+            # the mean error of the flying UAVs, as float(x.mean()) computes it
+            mean_err = float(np.add.reduce(e_norm[b][flying])) / count if count else math.inf
+            reached = self.leader(b).reached_goal(eps_goal)
+            self.settled[b] = (
+                self.settled[b] + 1 if (reached and mean_err < mcfg.settle_error) else 0
+            )
+            success[b] = self.settled[b] >= mcfg.settle_steps
+            truncated[b] = self.steps[b] >= self.max_cycles
+        return CoreStep(stepped, sensing, path_points, e_p, e_norm, progress, success, truncated)
+
+    def retire(self, b: int, dies: BoolArray) -> None:
+        """End the episodes of mission ``b``'s UAVs ``dies`` ((N,) bool): they stop flying."""
+        self.alive[b] &= ~dies
+
+
+__all__ = ["CoreStep", "MissionBatch"]

@@ -1,0 +1,334 @@
+"""``FormationVectorEnv``: B ``urban_formation_v1`` missions in one process, as arrays.
+
+A Gymnasium-vector-style env over the simulation core (:mod:`uav_env.core`): every call
+steps all B missions of N UAVs at once and answers arrays with a mission axis and a UAV axis::
+
+    from uav_env import make_vector_env
+
+    venv = make_vector_env(num_envs=32, scenario="paper_urban", num_uavs=5)
+    obs, infos = venv.reset(seed=0)                      # (32, 5, 119) float32
+    obs, rewards, terminated, truncated, infos = venv.step(actions)   # actions (32, 5, 3)
+
+Mission ``b`` flies exactly the episodes of a parallel env ``urban_formation_v1.parallel_env(
+**env_kwargs)`` reset with ``seed + b`` and then reset without a seed after each episode:
+the same generator per mission, the same core (tests/env/test_vector.py, to 1e-9).
+
+* **A UAV's end is its row's.** ``terminated[b, i]`` / ``truncated[b, i]`` mark the step
+  UAV i of mission b ends in. While its team flies on, its row is *inactive*: zero
+  observation, reward 0, no end flag, ``infos["active"][b, i]`` False (a training loop masks
+  such rows; :class:`agents.batched.BatchedVecEnv` does).
+* **Auto-reset per mission, in the same step.** When every UAV of a mission has ended
+  (collided or lost, success, or the step limit), the mission starts its next episode at
+  once: the observation returned is the new episode's first, the last one is in
+  ``infos["final_observation"]`` (rows ``infos["final"]``), and ``infos["mission_done"][b]``
+  is True with ``infos["success"][b]`` telling whether it succeeded.
+* **Missions share their scene.** All missions draw from one mission source (one PyBullet
+  world per scene, each mission on its own clock), so memory grows with the scenes, not
+  with B.
+
+Actions are checked once at the boundary: an array of shape (B, N, 3), real numbers, finite;
+an error names the mission and the UAV. A mission whose reset fails (a start that cannot be
+placed, a path that cannot be planned with this draw) is redrawn from its generator, and the
+failure kept in :attr:`FormationVectorEnv.reset_failures` with the mission and its seed; after
+:data:`RESET_ATTEMPTS` failed draws in a row the reset raises, naming them.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+
+from uav_env.config import Config
+from uav_env.core import MissionBatch
+from uav_env.env import UAVFormationEnv, observe_mission, task_v1
+from uav_env.scenario.scene import Scene
+from uav_env.sim.dynamics import saturate_norm
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+ObsArray = npt.NDArray[np.float32]
+
+#: failed reset draws of one mission in a row before :meth:`FormationVectorEnv.reset` raises
+RESET_ATTEMPTS = 20
+#: the failed resets :attr:`FormationVectorEnv.reset_failures` keeps (the most recent)
+FAILURES_KEPT = 1000
+
+
+class FormationVectorEnv:
+    """B missions of ``urban_formation_v1`` stepped together (module docstring).
+
+    Args:
+        num_envs: B ≥ 1, the missions flown at once.
+        env_kwargs: keyword arguments of :class:`~uav_env.env.UAVFormationEnv` (``scenario``,
+            ``num_uavs``, ``formation``, ``spacing``, ``max_cycles``, ``dt``, ``config``,
+            ``path``, ``planner``; no ``render_mode``).
+
+    Attributes:
+        num_envs: B.
+        num_agents: N, the UAVs of each mission.
+        single_observation_space: one UAV's observation space (the parallel env's).
+        single_action_space: one UAV's action space, ``Box(-1, 1, (3,))``.
+        observation_space: ``Box`` of shape (B, N, size).
+        action_space: ``Box(-1, 1, (B, N, 3))``.
+        config: the resolved configuration tree.
+        reset_failures: ``(mission, seed, reason)`` of the last :data:`FAILURES_KEPT`
+            failed reset draws (the mission was redrawn).
+        episodes: finished mission episodes so far.
+
+    Raises:
+        ValueError: ``num_envs`` not an integer ≥ 1, or a bad env argument (as the parallel
+            env's).
+    """
+
+    metadata: dict[str, Any] = {"name": "urban_formation_v1", "autoreset_mode": "same-step"}  # noqa: RUF012
+
+    def __init__(self, num_envs: int, **env_kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
+            raise ValueError(f"num_envs: expected an integer, got {num_envs!r}")
+        if num_envs < 1:
+            raise ValueError(f"num_envs: must be ≥ 1, got {num_envs}")
+        if "render_mode" in env_kwargs:
+            raise TypeError("render_mode: the vector env does not render; use the parallel env")
+        # the parallel env resolves and validates every argument, builds the mission source
+        # and the spaces; its source then serves every mission
+        self._template = UAVFormationEnv(**env_kwargs)
+        t = self._template
+        self.num_envs = int(num_envs)
+        self.num_agents = t.num_uavs
+        self.config: Config = t.config
+        self.layout = t.layout
+        self.observation_scale = t.observation_scale
+        self.possible_agents = list(t.possible_agents)
+        self.single_observation_space = t.observation_space(t.possible_agents[0])
+        self.single_action_space = t.action_space(t.possible_agents[0])
+        b, n = self.num_envs, self.num_agents
+        size = self.layout.size
+        low = np.broadcast_to(self.single_observation_space.low, (b, n, size))
+        high = np.broadcast_to(self.single_observation_space.high, (b, n, size))
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(b, n, 3), dtype=np.float32)
+        self._core = MissionBatch(
+            [t._source] * b, self.config, n, max_cycles=t.max_cycles, formation=t._shape_arg,
+            spacing=t._spacing,
+        )  # fmt: skip
+        self._rngs: list[np.random.Generator] = []
+        self._seeds: list[int | None] = [None] * b
+        self._obs = np.zeros((b, n, size), dtype=np.float32)
+        self._started = False
+        self._closed = False
+        self.reset_failures: deque[tuple[int, int | None, str]] = deque(maxlen=FAILURES_KEPT)
+        self.episodes = 0
+
+    # ------------------------------------------------------------------------------ API
+
+    def reset(
+        self, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[ObsArray, dict[str, Any]]:
+        """Start every mission: mission b's generator is seeded with ``seed + b``.
+
+        Args:
+            seed: a non-negative integer, or ``None`` (each mission seeded from entropy).
+            options: not supported (``None``); the parallel env takes per-episode options.
+
+        Returns:
+            ``(obs, infos)``: (B, N, size) observations and ``infos["active"]`` (B, N).
+
+        Raises:
+            ValueError: a bad seed or options.
+            RuntimeError: a mission none of :data:`RESET_ATTEMPTS` draws could start.
+        """
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
+        ):
+            raise ValueError(f"seed: expected a non-negative integer or None, got {seed!r}")
+        if options:
+            raise ValueError("options: the vector env takes no reset options")
+        self._template._source.reopen()
+        self._closed = False
+        b = self.num_envs
+        self._seeds = [None if seed is None else int(seed) + k for k in range(b)]
+        self._rngs = [np.random.default_rng(s) for s in self._seeds]
+        for k in range(b):
+            self._obs[k] = self._start(k)
+        self._started = True
+        return self._obs.copy(), {"active": self._core.alive.copy()}
+
+    def step(
+        self, actions: npt.ArrayLike
+    ) -> tuple[ObsArray, FloatArray, BoolArray, BoolArray, dict[str, Any]]:
+        """Step every mission with ``actions`` ((B, N, 3) in [-1, 1], as the parallel env's).
+
+        Returns:
+            ``(obs, rewards, terminated, truncated, infos)``: (B, N, size) float32, (B, N)
+            float64, (B, N) bool, (B, N) bool, and infos of arrays: ``active`` (B, N) rows
+            whose observation is a flying UAV's; ``acted`` (B, N) rows that flew this step;
+            ``final`` (B, N) rows whose UAV's episode ended this step, with
+            ``final_observation`` (B, N, size) their last observations; ``mission_done``
+            and ``success`` (B,); ``positions`` (B, N, 3) the UAV positions this step reached
+            (before a mission's auto-reset), m; ``formation_error``, ``min_obstacle_distance``,
+            ``collision``, ``lost`` (B, N) of this step.
+
+        Raises:
+            RuntimeError: before :meth:`reset` or after :meth:`close`.
+            ValueError: a wrong shape, a non-numeric dtype or a NaN/inf action (names the
+                mission and the UAV); nothing has changed then.
+        """
+        if not self._started:
+            raise RuntimeError("step() called before reset()")
+        if self._closed:
+            raise RuntimeError("step() called after close(); call reset() to fly again")
+        a = self._checked_actions(actions)
+        u_max = self.config.dynamics.u_max
+        u = saturate_norm(a.clip(-1.0, 1.0) * u_max, u_max, check=False)
+        core = self._core
+        b_count, n = self.num_envs, self.num_agents
+        acted = core.alive.copy()
+        out = core.step(u)
+        obs = np.zeros_like(self._obs)
+        rewards = np.zeros((b_count, n))
+        terminated = np.zeros((b_count, n), dtype=bool)
+        truncated = np.zeros((b_count, n), dtype=bool)
+        mission_done = np.zeros(b_count, dtype=bool)
+        final_obs = np.zeros_like(self._obs)
+        reached = core.p.copy()
+        for k, sensed in zip(out.rows, out.sensing, strict=True):
+            flying = acted[k]
+            obs_k = observe_mission(
+                core, k, sensed, out.e_p[k], out.path_points[k], self.layout,
+                self.observation_scale,
+            )  # fmt: skip
+            success, trunc = bool(out.success[k]), bool(out.truncated[k])
+            _, reward, dies = task_v1(
+                self.config, out.e_norm[k], float(out.progress[k]), sensed, u[k], success
+            )
+            dies &= flying
+            term = dies | success
+            rewards[k] = np.where(flying, reward, 0.0)
+            terminated[k] = term & flying
+            truncated[k] = flying & trunc & ~term
+            obs_k[~flying] = 0.0
+            core.retire(k, dies)
+            if success or trunc or not core.alive[k].any():
+                mission_done[k] = True
+                final_obs[k] = obs_k
+                self.episodes += 1
+                obs[k] = self._start(k)
+            else:
+                ended = terminated[k]
+                final_obs[k][ended] = obs_k[ended]
+                obs_k[ended] = 0.0
+                obs[k] = obs_k
+        self._obs = obs
+        infos = {
+            "active": core.alive.copy(),
+            "acted": acted,
+            "final": terminated | truncated,
+            "final_observation": final_obs,
+            "mission_done": mission_done,
+            "positions": reached,
+            "success": out.success.copy(),
+            "formation_error": np.where(acted, out.e_norm, 0.0),
+            "min_obstacle_distance": np.stack([s.min_obstacle for s in out.sensing]),
+            "collision": np.stack([s.collided for s in out.sensing]),
+            "lost": np.stack([s.lost for s in out.sensing]),
+        }
+        return obs.copy(), rewards, terminated, truncated, infos
+
+    def close(self) -> None:
+        """Disconnect every PyBullet client (idempotent; :meth:`reset` opens them again)."""
+        self._closed = True
+        self._template.close()
+
+    # --------------------------------------------------------------------------- state
+
+    @property
+    def positions(self) -> FloatArray:
+        """(B, N, 3) UAV positions, m (a copy)."""
+        return self._core.p.copy()
+
+    @property
+    def velocities(self) -> FloatArray:
+        """(B, N, 3) UAV velocities, m/s (a copy)."""
+        return self._core.v.copy()
+
+    @property
+    def alive(self) -> BoolArray:
+        """(B, N) which UAVs fly (a copy)."""
+        return self._core.alive.copy()
+
+    @property
+    def leader_positions(self) -> FloatArray:
+        """(B, 3) the virtual leaders' positions, m."""
+        return np.stack([self._core.leader(k).p for k in range(self.num_envs)])
+
+    def scene(self, b: int) -> Scene:
+        """The scene mission ``b`` flies."""
+        return self._core.mission(b).scene
+
+    # ------------------------------------------------------------------------ helpers
+
+    def _start(self, k: int) -> ObsArray:
+        """Reset mission ``k`` from its generator (redrawing failed draws); its first
+        observations."""
+        core = self._core
+        for _ in range(RESET_ATTEMPTS):
+            try:
+                core.reset(k, self._rngs[k])
+                break
+            except ValueError as exc:
+                self.reset_failures.append((k, self._seeds[k], str(exc)))
+        else:
+            raise RuntimeError(
+                f"mission {k} (seed {self._seeds[k]}): {RESET_ATTEMPTS} reset draws in a row "
+                f"failed; the last: {self.reset_failures[-1][2]}"
+            )
+        sensed = core.sense(k)
+        e_p = core.p[k] - (core.leader(k).p + core.offsets[k])
+        return observe_mission(
+            core, k, sensed, e_p, core.path_points(k, sensed.min_obstacle), self.layout,
+            self.observation_scale,
+        )  # fmt: skip
+
+    def _checked_actions(self, actions: npt.ArrayLike) -> FloatArray:
+        """(B, N, 3) float64 actions, or ``ValueError`` naming the mission and UAV."""
+        try:
+            a = np.asarray(actions)
+        except ValueError:  # ragged nested lists
+            raise ValueError("actions: expected a (B, N, 3) array, got a ragged sequence") from None
+        shape = (self.num_envs, self.num_agents, 3)
+        if a.dtype.kind not in "fiu":
+            raise ValueError(f"actions: expected real numbers, got dtype {a.dtype}")
+        if a.shape != shape:
+            raise ValueError(f"actions: expected shape {shape}, got {a.shape}")
+        a = a.astype(np.float64, copy=False)
+        finite = np.isfinite(a).all(axis=2)
+        if not finite.all():
+            k, i = (int(x[0]) for x in np.nonzero(~finite))
+            raise ValueError(f"actions[{k}, {i}] (mission {k}, uav_{i}): not finite: {a[k, i]}")
+        return a
+
+
+def make_vector_env(
+    num_envs: int,
+    scenario: str | os.PathLike[str] | Scene = "paper_urban",
+    **env_kwargs: Any,
+) -> FormationVectorEnv:
+    """B missions of ``urban_formation_v1`` in one process (:class:`FormationVectorEnv`).
+
+    Args:
+        num_envs: B, the missions flown at once.
+        scenario: as the parallel env's (a scene name or file, a :class:`Scene`,
+            ``"random_city"``…).
+        env_kwargs: the parallel env's other keyword arguments (``num_uavs``, ``config``,
+            ``max_cycles``…).
+    """
+    return FormationVectorEnv(num_envs, scenario=scenario, **env_kwargs)
+
+
+__all__ = ["RESET_ATTEMPTS", "FormationVectorEnv", "make_vector_env"]
