@@ -23,6 +23,7 @@ times): each mission keeps its own clock and the world is set to it before it is
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from typing import NamedTuple
 
@@ -31,7 +32,7 @@ import numpy.typing as npt
 
 from uav_env.config import Config
 from uav_env.control.formation import formation_offsets, initial_positions
-from uav_env.guidance.leader import GlobalPath, VirtualLeader
+from uav_env.guidance.leader import GlobalPath, VirtualLeader, step_leaders
 from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
@@ -39,6 +40,20 @@ from uav_env.sim.sensing import Sensing, lidar_directions, sense
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
+
+#: the planned paths a :class:`MissionBatch` keeps as :class:`GlobalPath` (the most recent)
+PATHS_SHARED = 64
+
+
+class _MissionClock:
+    """Mission ``b``'s world for segment queries, set to the mission's clock only when one is
+    asked (a shared world may be at another mission's time)."""
+
+    def __init__(self, batch: MissionBatch, b: int) -> None:
+        self.batch, self.b = batch, b
+
+    def segments_free(self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float) -> BoolArray:
+        return self.batch._world_at(self.b).world.segments_free(a, b, margin)
 
 
 class CoreStep(NamedTuple):
@@ -123,7 +138,10 @@ class MissionBatch:
         self.lost_box: list[tuple[FloatArray, FloatArray]] = [(np.zeros(3), np.zeros(3))] * b
         self.missions: list[Mission | None] = [None] * b
         self.leaders: list[VirtualLeader | None] = [None] * b
-        self._leader_cache: list[dict[str, VirtualLeader]] = [{} for _ in range(b)]
+        self._leader_keys: list[str | None] = [None] * b
+        # one GlobalPath per planned path, shared by the missions flying it (their leaders
+        # then step as one array computation); the last PATHS_SHARED paths are kept
+        self._paths: OrderedDict[str, GlobalPath] = OrderedDict()
 
     # ---------------------------------------------------------------------------- reset
 
@@ -171,22 +189,34 @@ class MissionBatch:
         self.p[b] = p0
         self.v[b] = 0.0
         self.alive[b] = True
-        leader = self._leader_cache[b].get(mission.key)
-        if leader is None:
+        leader = self.leaders[b]
+        if leader is None or self._leader_keys[b] != mission.key:
             leader = VirtualLeader(
-                GlobalPath(mission.path),
+                self._path(mission),
                 np.asarray(scene.goal, dtype=np.float64),
                 cfg.leader,
                 cfg.dynamics,
                 cfg.controller.rho_min,
             )
-            self._leader_cache[b][mission.key] = leader
+            self._leader_keys[b] = mission.key
         leader.reset(np.asarray(scene.formation.positions[0], dtype=np.float64))
         self.leaders[b] = leader
         self.arc[b] = leader.arc_position
         self.steps[b] = 0
         self.time[b] = 0.0
         self.settled[b] = 0
+
+    def _path(self, mission: Mission) -> GlobalPath:
+        """The shared :class:`GlobalPath` of the mission's planned path."""
+        path = self._paths.get(mission.key)
+        if path is None:
+            path = GlobalPath(mission.path)
+            self._paths[mission.key] = path
+            if len(self._paths) > PATHS_SHARED:
+                self._paths.popitem(last=False)
+        else:
+            self._paths.move_to_end(mission.key)
+        return path
 
     def _formation_for(
         self, mission: Mission, positions: FloatArray | None
@@ -263,12 +293,11 @@ class MissionBatch:
             clearance: optional (N,) sensed obstacle distances, m: segments shorter than
                 them need no line-of-sight query.
         """
-        mission = self._world_at(b)
         leader = self.leader(b)
         s0 = leader.arc_position
         window = (s0 - self.config.env.path_window, s0 + self.config.leader.ds_max)
         return leader.path.nearest_reachable_points(
-            self.p[b], window, mission.world, clearance=clearance
+            self.p[b], window, _MissionClock(self, b), clearance=clearance
         )
 
     def errors(self) -> tuple[FloatArray, FloatArray]:
@@ -305,34 +334,35 @@ class MissionBatch:
         safety = cfg.safety
         n = self.num_uavs
         sensing: list[Sensing] = []
-        path_points = np.zeros((self.num_missions, n, 3))
-        progress = np.zeros(self.num_missions)
         for b in stepped:
             mission = self.mission(b)
             self.time[b] = self.time[b] + dyn.dt  # as World.step: set_time(time + dt)
             mission.world.set_time(self.time[b])
             self.steps[b] += 1
-            # sense at the new UAV positions and the leader's current one, then move it
-            leader = self.leader(b)
-            sensed = sense(
-                mission.world, self.p[b], leader.p, alive[b],
-                r_u=safety.r_u, k=self.k_sensed, delta_safe=safety.delta_safe, r_s=safety.r_s,
-                lost_box=self.lost_box[b], lidar_rays=self.lidar_rays,
-                off_diagonal=self.off_diagonal,
+            # sense at the new UAV positions and the leader's current one
+            sensing.append(
+                sense(
+                    mission.world, self.p[b], self.leader(b).p, alive[b],
+                    r_u=safety.r_u, k=self.k_sensed, delta_safe=safety.delta_safe,
+                    r_s=safety.r_s, lost_box=self.lost_box[b], lidar_rays=self.lidar_rays,
+                    off_diagonal=self.off_diagonal,
+                )
             )  # fmt: skip
-            sensing.append(sensed)
-            every = bool(alive[b].all())
-            flying_p = self.p[b] if every else self.p[b][alive[b]]
-            flying_d = self.offsets[b] if every else self.offsets[b][alive[b]]
-            lead_mask = sensed.mask[n]
-            if not cfg.leader.repel_static:  # only moving obstacles repel the leader
-                lead_mask = lead_mask & sensed.velocity[n].any(axis=1)
-            leader.step(
-                flying_p, flying_d, sensed.points[n], sensed.velocity[n], lead_mask, dyn.dt,
-                check=False,
-            )  # fmt: skip
+        # then move the leaders, all at once, on what each sensed
+        lead_points = np.stack([s.points[n] for s in sensing])
+        lead_vel = np.stack([s.velocity[n] for s in sensing])
+        lead_mask = np.stack([s.mask[n] for s in sensing])
+        if not cfg.leader.repel_static:  # only moving obstacles repel the leader
+            lead_mask &= lead_vel.any(axis=2)
+        step_leaders(
+            [self.leader(b) for b in stepped], self.p[stepped], self.offsets[stepped],
+            alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
+        )  # fmt: skip
+        path_points = np.zeros((self.num_missions, n, 3))
+        progress = np.zeros(self.num_missions)
+        for b, sensed in zip(stepped, sensing, strict=True):
             path_points[b] = self.path_points(b, sensed.min_obstacle)
-            arc = leader.arc_position
+            arc = self.leader(b).arc_position
             progress[b] = arc - self.arc[b]
             self.arc[b] = arc
         e_p, e_norm = self.errors()

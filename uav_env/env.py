@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import os
 import warnings
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -38,7 +38,7 @@ from uav_env.render import EnvView
 from uav_env.scenario import validate_scene
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import saturate_norm
-from uav_env.sim.sensing import Sensing
+from uav_env.sim.sensing import Sensing, stack_sensing
 from uav_env.task.metrics import Trajectory, formation_summary, summary_kwargs
 from uav_env.task.observation import ObservationLayout, ObservationScale, encode_observations
 from uav_env.task.recording import TrajectoryRecorder
@@ -54,34 +54,38 @@ ObsArray = npt.NDArray[np.float32]
 AGENT_PREFIX = "uav_"
 
 
-def observe_mission(
+def observe_missions(
     core: MissionBatch,
-    b: int,
+    rows: Sequence[int],
     sensed: Sensing,
     e_p: FloatArray,
     path_points: FloatArray,
     layout: ObservationLayout,
     scale: ObservationScale,
 ) -> ObsArray:
-    """(N, layout.size) observations of mission ``b``'s UAVs (finished UAVs' rows included).
+    """(R, N, layout.size) observations of the UAVs of the R missions ``rows`` (finished
+    UAVs' rows included), encoded at once.
 
     Args:
         core: the missions' state.
-        b: the mission.
-        sensed: its sensing at the current state.
-        e_p: (N, 3) its formation errors, m.
-        path_points: (N, 3) its UAVs' nearest reachable path points, m.
+        rows: the missions, R of them.
+        sensed: their sensings stacked (:func:`~uav_env.sim.sensing.stack_sensing`).
+        e_p: (R, N, 3) their formation errors, m.
+        path_points: (R, N, 3) their UAVs' nearest reachable path points, m.
         layout: the observation layout.
         scale: the observation normalisation.
     """
     n, k = core.num_uavs, core.k_sensed
-    p, v, alive = core.p[b], core.v[b], core.alive[b]
-    leader = core.leader(b)
-    lead_v = leader.v
-    goal = np.asarray(core.mission(b).scene.goal, dtype=np.float64)
+    idx = list(rows)
+    p, v, alive = core.p[idx], core.v[idx], core.alive[idx]
+    leaders = [core.leader(b) for b in idx]
+    lead_p = np.stack([leader.p for leader in leaders])[:, None, :]
+    lead_v = np.stack([leader.v for leader in leaders])[:, None, :]
+    target = np.stack([leader.local_target for leader in leaders])[:, None, :]
+    goal = np.array([core.mission(b).scene.goal for b in idx], dtype=np.float64)[:, None, :]
     return encode_observations(
-        layout, p, v, e_p, v - lead_v, leader.p, lead_v, leader.local_target, path_points,
-        goal, sensed.points[:n, :k], sensed.velocity[:n, :k], sensed.mask[:n, :k], alive,
+        layout, p, v, e_p, v - lead_v, lead_p, lead_v, target, path_points, goal,
+        sensed.points[:, :n, :k], sensed.velocity[:, :n, :k], sensed.mask[:, :n, :k], alive,
         sensed.lidar, scale, off_diagonal=core.off_diagonal, check=False,
     )  # fmt: skip
 
@@ -89,12 +93,13 @@ def observe_mission(
 def task_v1(
     config: Config,
     e_norm: FloatArray,
-    progress: float,
+    progress: float | FloatArray,
     sensed: Sensing,
     u: FloatArray,
-    success: bool,
+    success: bool | BoolArray,
 ) -> tuple[dict[str, FloatArray], FloatArray, BoolArray]:
-    """The task of ``urban_formation_v1`` for one mission's step.
+    """The task of ``urban_formation_v1`` for one mission's step (or B missions' at once:
+    every array below with a leading mission axis, ``sensed`` stacked).
 
     Args:
         config: the reward weights, ``safety`` and ``env.terminate_on_collision``.
@@ -698,9 +703,10 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     def _observe(self, sensed: Sensing, e_p: FloatArray, path_points: FloatArray) -> ObsArray:
         """(N, size) observations of every UAV (rows of finished UAVs included)."""
-        return observe_mission(
-            self._core, 0, sensed, e_p, path_points, self.layout, self.observation_scale
-        )
+        return observe_missions(
+            self._core, [0], stack_sensing([sensed]), e_p[None], path_points[None],
+            self.layout, self.observation_scale,
+        )[0]  # fmt: skip
 
     def path_points(self, clearance: FloatArray | None = None) -> FloatArray:
         """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation

@@ -46,9 +46,10 @@ from gymnasium import spaces
 
 from uav_env.config import Config
 from uav_env.core import MissionBatch
-from uav_env.env import UAVFormationEnv, observe_mission, task_v1
+from uav_env.env import UAVFormationEnv, observe_missions, task_v1
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import saturate_norm
+from uav_env.sim.sensing import stack_sensing
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -187,56 +188,41 @@ class FormationVectorEnv:
         u_max = self.config.dynamics.u_max
         u = saturate_norm(a.clip(-1.0, 1.0) * u_max, u_max, check=False)
         core = self._core
-        b_count, n = self.num_envs, self.num_agents
         acted = core.alive.copy()
         out = core.step(u)
-        obs = np.zeros_like(self._obs)
-        rewards = np.zeros((b_count, n))
-        terminated = np.zeros((b_count, n), dtype=bool)
-        truncated = np.zeros((b_count, n), dtype=bool)
-        mission_done = np.zeros(b_count, dtype=bool)
-        final_obs = np.zeros_like(self._obs)
+        sensed = stack_sensing(out.sensing)
+        obs = observe_missions(
+            core, out.rows, sensed, out.e_p, out.path_points, self.layout,
+            self.observation_scale,
+        )  # fmt: skip
+        _, reward, dies = task_v1(self.config, out.e_norm, out.progress, sensed, u, out.success)
+        dies &= acted
+        terminated = (dies | out.success[:, None]) & acted
+        truncated = acted & out.truncated[:, None] & ~terminated
+        rewards = np.where(acted, reward, 0.0)
+        core.alive &= ~dies
+        ended = terminated | truncated
+        mission_done = out.success | out.truncated | ~core.alive.any(axis=1)
+        obs[~acted] = 0.0
+        final_obs = np.where(ended[..., None], obs, np.float32(0.0))
+        obs[ended] = 0.0
         reached = core.p.copy()
-        for k, sensed in zip(out.rows, out.sensing, strict=True):
-            flying = acted[k]
-            obs_k = observe_mission(
-                core, k, sensed, out.e_p[k], out.path_points[k], self.layout,
-                self.observation_scale,
-            )  # fmt: skip
-            success, trunc = bool(out.success[k]), bool(out.truncated[k])
-            _, reward, dies = task_v1(
-                self.config, out.e_norm[k], float(out.progress[k]), sensed, u[k], success
-            )
-            dies &= flying
-            term = dies | success
-            rewards[k] = np.where(flying, reward, 0.0)
-            terminated[k] = term & flying
-            truncated[k] = flying & trunc & ~term
-            obs_k[~flying] = 0.0
-            core.retire(k, dies)
-            if success or trunc or not core.alive[k].any():
-                mission_done[k] = True
-                final_obs[k] = obs_k
-                self.episodes += 1
-                obs[k] = self._start(k)
-            else:
-                ended = terminated[k]
-                final_obs[k][ended] = obs_k[ended]
-                obs_k[ended] = 0.0
-                obs[k] = obs_k
+        for k in np.flatnonzero(mission_done).tolist():
+            self.episodes += 1
+            obs[k] = self._start(k)
         self._obs = obs
         infos = {
             "active": core.alive.copy(),
             "acted": acted,
-            "final": terminated | truncated,
+            "final": ended,
             "final_observation": final_obs,
             "mission_done": mission_done,
             "positions": reached,
             "success": out.success.copy(),
             "formation_error": np.where(acted, out.e_norm, 0.0),
-            "min_obstacle_distance": np.stack([s.min_obstacle for s in out.sensing]),
-            "collision": np.stack([s.collided for s in out.sensing]),
-            "lost": np.stack([s.lost for s in out.sensing]),
+            "min_obstacle_distance": sensed.min_obstacle,
+            "collision": sensed.collided,
+            "lost": sensed.lost,
         }
         return obs.copy(), rewards, terminated, truncated, infos
 
@@ -290,10 +276,11 @@ class FormationVectorEnv:
             )
         sensed = core.sense(k)
         e_p = core.p[k] - (core.leader(k).p + core.offsets[k])
-        return observe_mission(
-            core, k, sensed, e_p, core.path_points(k, sensed.min_obstacle), self.layout,
+        path_points = core.path_points(k, sensed.min_obstacle)
+        return observe_missions(
+            core, [k], stack_sensing([sensed]), e_p[None], path_points[None], self.layout,
             self.observation_scale,
-        )  # fmt: skip
+        )[0]  # fmt: skip
 
     def _checked_actions(self, actions: npt.ArrayLike) -> FloatArray:
         """(B, N, 3) float64 actions, or ``ValueError`` naming the mission and UAV."""

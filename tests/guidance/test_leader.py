@@ -350,3 +350,58 @@ def test_non_finite_obstacle_entries_act_as_masked_ones() -> None:
         np.testing.assert_array_equal(with_nan.p, masked.p)
         np.testing.assert_array_equal(with_nan.v, masked.v)
     assert with_nan.p[1] > 0.0  # the one valid point pushed it (to the left)
+
+
+def test_windows_projected_at_once_are_each_projected_alone() -> None:
+    rng = np.random.default_rng(3)
+    path = GlobalPath(np.cumsum(rng.uniform(0.5, 4.0, (40, 3)), axis=0))
+    q = rng.uniform(0.0, 60.0, (64, 3))
+    lo = rng.uniform(-10.0, path.length, 64)
+    hi = lo + rng.uniform(-5.0, 30.0, 64)  # some windows empty or inverted: all segments
+    index, point, s = path.project_windows(q, lo, hi)
+    for m in range(64):
+        i1, p1, s1 = path._project(q[m : m + 1], (lo[m], hi[m]))
+        assert index[m] == i1[0]
+        np.testing.assert_array_equal(point[m], p1[0])
+        assert s[m] == s1[0]
+    np.testing.assert_array_equal(path.points_at(s), np.stack([path.point_at(x) for x in s]))
+
+
+def test_leaders_stepped_at_once_move_as_each_stepped_alone() -> None:
+    """B leaders on two paths, with finished followers and sensed obstacles: step_leaders
+    gives each the state its own step gives, to the bit, over 40 steps."""
+    from uav_env.guidance.leader import step_leaders
+
+    rng = np.random.default_rng(8)
+    paths = [GlobalPath(np.cumsum(rng.uniform(0.5, 3.0, (30, 3)), axis=0)) for _ in range(2)]
+    cfg, dyn = LeaderConfig(), DynamicsConfig()
+    b, n, k = 6, 4, 3
+
+    def fleet() -> list[VirtualLeader]:
+        out = []
+        for j in range(b):
+            path = paths[j % 2]
+            leader = VirtualLeader(path, path.points[-1], cfg, dyn)
+            leader.reset(path.points[0] + j * 0.1)
+            out.append(leader)
+        return out
+
+    together, alone = fleet(), fleet()
+    d = np.broadcast_to(formation_offsets(n, "v", 2.0), (b, n, 3))
+    for _ in range(40):
+        lead = np.stack([x.p for x in together])
+        fp = lead[:, None, :] + d + rng.normal(0.0, 1.0, (b, n, 3))
+        flying = rng.random((b, n)) > 0.3
+        flying[0] = False  # a leader with no follower: F_form = 0
+        pts = lead[:, None, :] + rng.uniform(-3.0, 3.0, (b, k, 3))
+        vel = rng.normal(0.0, 1.0, (b, k, 3))
+        mask = rng.random((b, k)) > 0.4
+        step_leaders(together, fp, d, flying, pts, vel, mask, 0.05)
+        for j, leader in enumerate(alone):
+            f = flying[j]
+            leader.step(fp[j][f], d[j][f], pts[j], vel[j], mask[j], 0.05, check=False)
+        for x, y in zip(together, alone, strict=True):
+            np.testing.assert_array_equal(x.p, y.p)
+            np.testing.assert_array_equal(x.v, y.v)
+            np.testing.assert_array_equal(x.local_target, y.local_target)
+            assert x.arc_position == y.arc_position

@@ -18,7 +18,7 @@ followers lag, so the leader waits for them (the paper's "waiting stage").
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -270,6 +270,56 @@ class GlobalPath:
         index = i + (tj >= 0.5)  # the nearer end of the segment
         return index, point, rows[:, 6] + tj * rows[:, 7]
 
+    def project_windows(
+        self, q: FloatArray, lo: FloatArray, hi: FloatArray
+    ) -> tuple[npt.NDArray[np.int64], FloatArray, FloatArray]:
+        """:meth:`_project` of each of the (M, 3) points ``q`` in its own arc-length window
+        ``[lo[m], hi[m]]`` (m; (M,) each, finite), all at once: the same (M,) vertex index,
+        (M, 3) points and (M,) arc lengths, bit for bit.
+
+        Each row projects on its window's run of segments, gathered into an (M, 3, W)
+        table padded to the longest run (the padding is never chosen); the per-segment
+        arithmetic is :meth:`_project`'s, in the same order.
+        """
+        m = len(q)
+        first = self._seg_hi.searchsorted(lo, side="left")
+        last = self._seg_lo.searchsorted(hi, side="right")
+        none = first >= last  # no segment overlaps: search them all, as _project does
+        first = np.where(none, 0, first)
+        last = np.where(none, len(self._seg_len), last)
+        count = last - first
+        width = int(count.max())
+        cols = first[:, None] + np.arange(width)  # (M, W)
+        valid = cols < last[:, None]
+        cols = np.where(valid, cols, first[:, None])  # padding repeats a real segment
+        starts = self._starts_t[:, cols].transpose(1, 0, 2)  # (M, 3, W)
+        seg = self._seg_t[:, cols].transpose(1, 0, 2)
+        qc = q[:, :, None]
+        terms = qc - starts
+        terms *= seg
+        t = terms[:, 0] + terms[:, 2]
+        t += terms[:, 1]
+        t /= self._seg_len2[cols]
+        t.clip(0.0, 1.0, out=t)
+        diff = t[:, None, :] * seg
+        diff += starts
+        diff -= qc
+        diff *= diff
+        dist = np.sqrt(np.add.reduce(diff, axis=1))  # (M, W)
+        dist[~valid] = np.inf
+        j = dist.argmin(axis=1)
+        tj = t[np.arange(m), j]
+        i = first + j
+        rows = self._seg_rows[i]
+        point = rows[:, 0:3] + tj[:, None] * rows[:, 3:6]
+        index = i + (tj >= 0.5)
+        return index, point, rows[:, 6] + tj * rows[:, 7]
+
+    def points_at(self, s: FloatArray) -> FloatArray:
+        """(M, 3) :meth:`point_at` of each finite arc length of ``s``, m (the same values)."""
+        sc = np.minimum(np.maximum(s, 0.0), self._length)
+        return np.stack([np.interp(sc, self._s, col) for col in self._columns], axis=1)
+
     def point_at(self, s: float) -> FloatArray:
         """(3,) point at arc length ``s`` (clipped to ``[0, length]``), m."""
         if not math.isfinite(s):
@@ -356,7 +406,8 @@ class VirtualLeader:
         self._index = 0
         self._nearest = path.point_at(0.0)
         self._target = path.point_at(0.0)
-        self._forces: tuple[tuple[float, ...], FloatArray, tuple[float, ...], float] | None = None
+        # (att, rep, form, k_form) of the last step: 3-vectors as tuples or arrays
+        self._forces: tuple[Any, FloatArray, Any, float] | None = None
         self._ready = False
         # Δs of every path vertex, looked up by the nearest vertex each step
         self._ds = _lookahead_steps(path.curvature, cfg)
@@ -521,41 +572,94 @@ class VirtualLeader:
         obs_mask: BoolArray,
         dt: float,
     ) -> None:
-        """The leader law of the module doc on inputs :meth:`step` has checked."""
-        cfg = self.cfg
-        f_reps, _ = apf_gradient_force(
-            self._p[None], obs_points[None], obs_vel[None], obs_mask[None], self.goal,
-            k2o=cfg.k_rep, k3o=cfg.k3_rep, n=cfg.n_rep, r_u=cfg.r_rep, rho_min=self.rho_min,
-            check=False,
+        """The leader law of the module doc on inputs :meth:`step` has checked (the one
+        body, :func:`step_leaders`, on a batch of one)."""
+        step_leaders(
+            [self], follower_p[None], offsets[None], np.ones((1, len(follower_p)), dtype=bool),
+            obs_points[None], obs_vel[None], obs_mask[None], dt,
         )  # fmt: skip
-        f_rep = f_reps[0]
-        k_form = self.k_form()
-        # 3-vector sums in Python floats (NumPy's per-call overhead dominates at this size);
-        # the same elementwise operations in the same order as the array expressions
-        # k_att (s_local − p0), k_form (c − p0) and (F_att + F_rep) + F_form
-        px, py, pz = self._p.tolist()
-        tx, ty, tz = self._target.tolist()
-        k_att = self.cfg.k_att
-        att = (k_att * (tx - px), k_att * (ty - py), k_att * (tz - pz))
-        n = follower_p.shape[0]
-        if n > 0:
-            # the centre as np.mean(axis=0) computes it: sum, then divide by the count
-            cx, cy, cz = (np.add.reduce(follower_p - offsets, axis=0) / n).tolist()
-            form = (k_form * (cx - px), k_form * (cy - py), k_form * (cz - pz))
-        else:
-            form = (0.0, 0.0, 0.0)
-        rep = f_rep.tolist()
-        u = [a + r + f for a, r, f in zip(att, rep, form, strict=True)]
-        self._forces = (att, f_rep, form, k_form)  # arrays built on demand by last_forces
-        self._p, self._v = step_double_integrator(
-            self._p, self._v, np.array(u), dt=dt, gamma=cfg.gamma1, u_max=self.dyn.u_max,
-            v_max=self.dyn.v_max, check=False,
-        )  # fmt: skip
-        w = cfg.search_window
-        self._index, self._nearest, self._s = self.path._nearest(
-            self._p, (self._s - w, self._s + w)
-        )
-        self._target = self._select_target()
 
 
-__all__ = ["GlobalPath", "VirtualLeader", "lookahead_step"]
+def step_leaders(
+    leaders: list[VirtualLeader],
+    follower_p: FloatArray,
+    offsets: FloatArray,
+    flying: BoolArray,
+    obs_points: FloatArray,
+    obs_vel: FloatArray,
+    obs_mask: BoolArray,
+    dt: float,
+) -> None:
+    """Advance B virtual leaders by ``dt`` s at once: each as its :meth:`VirtualLeader.step`
+    with ``check=False`` would, to the bit (tests/guidance/test_leader.py).
+
+    Leaders on one path (the same :class:`GlobalPath` object) are stepped as one array
+    computation; a batch of leaders on B different paths costs B of them.
+
+    Args:
+        leaders: the B leaders, each reset.
+        follower_p: (B, N, 3) follower positions, m.
+        offsets: (B, N, 3) their offsets d_i, m.
+        flying: (B, N) bool, the followers that count for F_form (none: F_form = 0).
+        obs_points: (B, K, 3) the obstacle points each leader senses, m (finite).
+        obs_vel: (B, K, 3) their velocities, m/s (finite).
+        obs_mask: (B, K) bool, the valid points.
+        dt: step, s, finite > 0.
+    """
+    groups: dict[int, list[int]] = {}
+    for b, leader in enumerate(leaders):
+        groups.setdefault(id(leader.path), []).append(b)
+    for rows in groups.values():
+        _step_group([leaders[b] for b in rows], follower_p[rows], offsets[rows],
+                    flying[rows], obs_points[rows], obs_vel[rows], obs_mask[rows], dt)  # fmt: skip
+
+
+def _step_group(
+    leaders: list[VirtualLeader],
+    follower_p: FloatArray,
+    offsets: FloatArray,
+    flying: BoolArray,
+    obs_points: FloatArray,
+    obs_vel: FloatArray,
+    obs_mask: BoolArray,
+    dt: float,
+) -> None:
+    """:func:`step_leaders` of G leaders sharing one path and one configuration."""
+    first = leaders[0]
+    cfg, path = first.cfg, first.path
+    p = np.stack([leader._p for leader in leaders])  # (G, 3)
+    v = np.stack([leader._v for leader in leaders])
+    target = np.stack([leader._target for leader in leaders])
+    goal = np.stack([leader.goal for leader in leaders])
+    f_rep, _ = apf_gradient_force(
+        p, obs_points, obs_vel, obs_mask, goal, k2o=cfg.k_rep, k3o=cfg.k3_rep, n=cfg.n_rep,
+        r_u=cfg.r_rep, rho_min=first.rho_min, check=False,
+    )  # fmt: skip
+    k_form = np.array([leader.k_form() for leader in leaders])
+    att = cfg.k_att * (target - p)
+    count = np.add.reduce(flying, axis=1)
+    # the centre of the flying followers as np.mean(axis=0) computes it (sum, then divide);
+    # a finished follower adds +0.0, which changes no sum
+    rel = np.where(flying[..., None], follower_p - offsets, 0.0)
+    centre = np.add.reduce(rel, axis=1) / np.maximum(count, 1)[:, None]
+    form = np.where((count > 0)[:, None], k_form[:, None] * (centre - p), 0.0)
+    u = att + f_rep + form
+    dyn = first.dyn
+    p_new, v_new = step_double_integrator(
+        p, v, u, dt=dt, gamma=cfg.gamma1, u_max=dyn.u_max, v_max=dyn.v_max, check=False
+    )
+    w = cfg.search_window
+    s_old = np.array([leader._s for leader in leaders])
+    index, nearest, s_new = path.project_windows(p_new, s_old - w, s_old + w)
+    ds = first._ds[index]
+    goal_next = path.length - s_new < ds
+    ahead = path.points_at(s_new + ds)
+    new_target = np.where(goal_next[:, None], goal, ahead)
+    for g, leader in enumerate(leaders):
+        leader._forces = (att[g], f_rep[g], form[g], float(k_form[g]))
+        leader._p, leader._v = p_new[g], v_new[g]
+        leader._index, leader._nearest, leader._s = int(index[g]), nearest[g], float(s_new[g])
+        leader._target = new_target[g]
+
+
+__all__ = ["GlobalPath", "VirtualLeader", "lookahead_step", "step_leaders"]

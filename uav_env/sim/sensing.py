@@ -128,4 +128,16 @@ def lidar_directions(n: int) -> FloatArray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
 
-__all__ = ["Sensing", "lidar_directions", "sense"]
+def stack_sensing(sensings: list[Sensing]) -> Sensing:
+    """The sensings of B teams as one :class:`Sensing` with a leading team axis: (B, N+1, K,
+    3) points, (B, N) distances and flags, (B, N, n_rays) lidar or None."""
+    first = sensings[0]
+    return Sensing(
+        *(
+            None if field is None else np.stack([s[i] for s in sensings])
+            for i, field in enumerate(first)
+        )
+    )
+
+
+__all__ = ["Sensing", "lidar_directions", "sense", "stack_sensing"]

@@ -293,35 +293,36 @@ def nearest_neighbours(
     """Indices of the k nearest alive other UAVs within ``comm_range`` of each UAV.
 
     Args:
-        p: (N, 3) positions, m.
-        alive: (N,) bool.
+        p: (N, 3) positions, m (or (B, N, 3): B teams at once).
+        alive: (N,) bool (or (B, N)).
         k: slots per UAV.
         comm_range: communication range, m.
         pairs: (N, N) bool, which UAVs j row i may report (default: every other UAV).
 
     Returns:
-        ``(index, valid)``, each (N, k): neighbour indices (nearest first; 0 where invalid)
-        and whether the slot holds a neighbour.
+        ``(index, valid)``, each (N, k) (or (B, N, k)): neighbour indices within the team
+        (nearest first; 0 where invalid) and whether the slot holds a neighbour.
     """
-    n = p.shape[0]
-    diff = p[:, None, :] - p[None, :, :]
-    d = np.sqrt(np.add.reduce(diff * diff, axis=2))  # = np.linalg.norm(diff, axis=2)
+    n = p.shape[-2]
+    lead = p.shape[:-2]
+    diff = p[..., :, None, :] - p[..., None, :, :]
+    d = np.sqrt(np.add.reduce(diff * diff, axis=-1))  # = np.linalg.norm(diff, axis=-1)
     ok = d <= comm_range
     ok &= ~np.eye(n, dtype=bool) if pairs is None else pairs
-    ok &= alive  # broadcast over rows: alive[None, :]
+    ok &= alive[..., None, :]  # broadcast over rows
     kk = min(k, max(n - 1, 0))
     if kk == 0:
-        return np.zeros((n, k), dtype=np.int64), np.zeros((n, k), dtype=bool)
-    order = np.where(ok, d, np.inf).argsort(axis=1, kind="stable")[:, :kk]
+        return np.zeros((*lead, n, k), dtype=np.int64), np.zeros((*lead, n, k), dtype=bool)
+    order = np.where(ok, d, np.inf).argsort(axis=-1, kind="stable")[..., :kk]
     # the finite (in-range) distances sort first, so slot j holds a neighbour iff
     # j < the row's number of neighbours in range
-    valid = np.arange(kk) < ok.sum(axis=1)[:, None]
+    valid = np.arange(kk) < ok.sum(axis=-1)[..., None]
     index = np.where(valid, order, 0)
     if kk < k:  # fewer other UAVs than slots: the rest are empty
-        index_k = np.zeros((n, k), dtype=np.int64)
-        valid_k = np.zeros((n, k), dtype=bool)
-        index_k[:, :kk] = index
-        valid_k[:, :kk] = valid
+        index_k = np.zeros((*lead, n, k), dtype=np.int64)
+        valid_k = np.zeros((*lead, n, k), dtype=bool)
+        index_k[..., :kk] = index
+        valid_k[..., :kk] = valid
         return index_k, valid_k
     return index, valid
 
@@ -379,8 +380,10 @@ def encode_observations(
         scale: normalisation (``scale.comm_range`` is the neighbour range).
         off_diagonal: the (N, N) ``~eye`` mask, if the caller keeps one.
         check: validate the inputs (and sort each UAV's obstacle points nearest first, valid
-            ones before masked ones); ``False`` for float64 arrays of the documented shapes
-            whose every value is finite — masked entries included — and whose obstacle points
+            ones before masked ones); ``False`` for float64 arrays of the documented shapes —
+            or of B teams at once: every per-UAV array (B, N, ·), the per-team vectors
+            ``leader_p``, ``leader_v``, ``goal`` (B, 1, 3), the result (B, N, size) — whose
+            every value is finite — masked entries included — and whose obstacle points
             are already so sorted, as :meth:`uav_env.sim.world.World.nearby_obstacles`
             returns them (the env's step).
 
@@ -398,78 +401,82 @@ def encode_observations(
             )  # fmt: skip
     pa, va, ep = np.asarray(p), np.asarray(v), np.asarray(e_p)
     pts, ovel, omask, al = (np.asarray(a) for a in (obs_points, obs_vel, obs_mask, alive))
-    n = pa.shape[0]
+    lead = pa.shape[:-2]  # () for one team, (B,) for a batch of teams
+    n = pa.shape[-2]
     if off_diagonal is None:
         off_diagonal = ~np.eye(n, dtype=bool)
-    obs = np.zeros((n, layout.size), dtype=np.float64)
+    obs = np.zeros((*lead, n, layout.size), dtype=np.float64)
     sl = layout.slices
     ps, vs = scale.position, scale.velocity
 
     # the seven fixed 3-vectors, each divided by its scale in one pass at the end
-    obs[:, 0:3] = va
-    obs[:, 3:6] = ep
-    obs[:, 6:9] = e_v
-    np.subtract(leader_p, pa, out=obs[:, 9:12])
-    np.subtract(leader_v, va, out=obs[:, 12:15])
-    np.subtract(local_target, pa, out=obs[:, 15:18])
-    np.subtract(path_point, pa, out=obs[:, 18:21])
-    fixed = obs[:, 0:21]
+    obs[..., 0:3] = va
+    obs[..., 3:6] = ep
+    obs[..., 6:9] = e_v
+    np.subtract(leader_p, pa, out=obs[..., 9:12])
+    np.subtract(leader_v, va, out=obs[..., 12:15])
+    np.subtract(local_target, pa, out=obs[..., 15:18])
+    np.subtract(path_point, pa, out=obs[..., 18:21])
+    fixed = obs[..., 0:21]
     np.divide(fixed, _fixed_scales(ps, vs), out=fixed)
     to_goal = np.asarray(goal) - pa
-    goal_dist = np.sqrt(np.add.reduce(to_goal * to_goal, axis=1))
-    np.divide(to_goal, np.where(goal_dist > 0.0, goal_dist, 1.0)[:, None], out=obs[:, 21:24])
-    obs[:, sl["goal_dist"].start] = goal_dist / scale.goal
+    goal_dist = np.sqrt(np.add.reduce(to_goal * to_goal, axis=-1))
+    np.divide(to_goal, np.where(goal_dist > 0.0, goal_dist, 1.0)[..., None], out=obs[..., 21:24])
+    obs[..., sl["goal_dist"].start] = goal_dist / scale.goal
 
-    # The neighbour-like blocks are written through (n, k, features) views of ``obs``
+    # The neighbour-like blocks are written through (..., n, k, features) views of ``obs``
     # (splitting its contiguous last axis never copies). Their features
     # [rel pos, rel vel, their e_p] = table[j] − own, with the own e_p part 0 (x − 0 = x).
     comm = scale.comm_range
-    table = np.concatenate([pa, va, ep], axis=1)  # (N, 9)
+    table = np.concatenate([pa, va, ep], axis=-1)  # (..., N, 9)
     own = table.copy()
-    own[:, 6:9] = 0.0
+    own[..., 6:9] = 0.0
     slot_scales = _neighbour_scales(comm, vs, ps)
-    anchor = obs[:, sl["anchor"]]
-    np.subtract(table[ANCHOR], own, out=anchor[:, 0:9])
-    rel_anchor = anchor[:, 0:3]  # p_U1 − p_i, m (not yet scaled)
-    seen = np.sqrt(np.add.reduce(rel_anchor * rel_anchor, axis=1)) <= comm
-    np.divide(anchor[:, 0:9], slot_scales, out=anchor[:, 0:9])
-    anchor[:, 9] = 1.0
+    anchor = obs[..., sl["anchor"]]
+    np.subtract(table[..., ANCHOR : ANCHOR + 1, :], own, out=anchor[..., 0:9])
+    rel_anchor = anchor[..., 0:3]  # p_U1 − p_i, m (not yet scaled)
+    seen = np.sqrt(np.add.reduce(rel_anchor * rel_anchor, axis=-1)) <= comm
+    np.divide(anchor[..., 0:9], slot_scales, out=anchor[..., 0:9])
+    anchor[..., 9] = 1.0
     # empty slots all zero (copyto with where: one pass, no boolean-index gather)
-    np.copyto(anchor, 0.0, where=~(seen & off_diagonal[ANCHOR] & al[ANCHOR])[:, None])
+    visible = seen & off_diagonal[ANCHOR] & al[..., ANCHOR : ANCHOR + 1]
+    np.copyto(anchor, 0.0, where=~visible[..., None])
 
     k_n = layout.k_neighbours
     if k_n > 0:
         idx, valid = nearest_neighbours(pa, al, k_n, comm, pairs=_neighbour_pairs_of(n))
-        nb = obs[:, sl["neighbours"]].reshape(n, k_n, NEIGHBOUR_FEATURES)
+        nb = obs[..., sl["neighbours"]].reshape(*lead, n, k_n, NEIGHBOUR_FEATURES)
         rel = nb[..., 0:9]
-        np.subtract(table[idx], own[:, None, :], out=rel)
+        # table[..., idx, :] of each team: (..., N, k_n, 9)
+        gathered = np.take_along_axis(table[..., None, :, :], idx[..., None], axis=-2)
+        np.subtract(gathered, own[..., None, :], out=rel)
         np.divide(rel, slot_scales, out=rel)
         nb[..., 9] = 1.0
         np.copyto(nb, 0.0, where=~valid[..., None])
 
     k_o, k_r = layout.k_obstacles, layout.k_ranges
-    kk = min(max(k_o, k_r), pts.shape[1])  # the slots are the first kk points (nearest first)
+    kk = min(max(k_o, k_r), pts.shape[-2])  # the slots are the first kk points (nearest first)
     if k_r > 0:
-        obs[:, sl["obstacle_ranges"]] = 1.0
-    if kk > 0 and omask[:, :kk].any():  # else every slot stays empty
+        obs[..., sl["obstacle_ranges"]] = 1.0
+    if kk > 0 and omask[..., :kk].any():  # else every slot stays empty
         r_u = scale.sensing_radius
-        rel = pts[:, :kk] - pa[:, None, :]
-        dist = np.sqrt(np.add.reduce(rel * rel, axis=2))  # = np.linalg.norm(rel, axis=2)
-        ok = omask[:, :kk] & (dist <= r_u)
+        rel = pts[..., :kk, :] - pa[..., None, :]
+        dist = np.sqrt(np.add.reduce(rel * rel, axis=-1))  # = np.linalg.norm(rel, axis=-1)
+        ok = omask[..., :kk] & (dist <= r_u)
         if k_o > 0:
             ko = min(k_o, kk)
-            ob = obs[:, sl["obstacles"]].reshape(n, k_o, OBSTACLE_FEATURES)[:, :ko]
-            np.divide(rel[:, :ko], r_u, out=ob[..., 0:3])
-            np.divide(ovel[:, :ko], scale.obstacle_speed, out=ob[..., 3:6])
+            ob = obs[..., sl["obstacles"]].reshape(*lead, n, k_o, OBSTACLE_FEATURES)[..., :ko, :]
+            np.divide(rel[..., :ko, :], r_u, out=ob[..., 0:3])
+            np.divide(ovel[..., :ko, :], scale.obstacle_speed, out=ob[..., 3:6])
             ob[..., 6] = 1.0
-            np.copyto(ob, 0.0, where=~ok[:, :ko, None])
+            np.copyto(ob, 0.0, where=~ok[..., :ko, None])
         if k_r > 0:
             kr = min(k_r, kk)
-            ranges = obs[:, sl["obstacle_ranges"]]
-            ranges[:, :kr] = np.where(ok[:, :kr], dist[:, :kr] / r_u, 1.0)
+            ranges = obs[..., sl["obstacle_ranges"]]
+            ranges[..., :kr] = np.where(ok[..., :kr], dist[..., :kr] / r_u, 1.0)
 
     if layout.n_lidar > 0:
-        obs[:, sl["lidar"]] = lidar
+        obs[..., sl["lidar"]] = lidar
 
     obs.clip(layout._low64, layout._high64, out=obs)
     return obs.astype(np.float32)

@@ -59,7 +59,8 @@ def reward_terms(
         safety: ``r_u`` and ``δ_safe`` of the proximity ramp.
         u_max: acceleration bound, m/s², > 0.
         check: validate the inputs; ``False`` for float64 / bool arrays of the documented
-            shapes and values (the env's step).
+            shapes and values (the env's step), or of B teams at once: (B, N) per-UAV arrays,
+            ``u`` (B, N, 3), ``progress`` and ``reached_goal`` (B,) (the vector env's).
 
     Returns:
         Mapping of :data:`TERMS` to (N,) float64 arrays.
@@ -73,15 +74,17 @@ def reward_terms(
     d = np.asarray(min_obs_dist, dtype=np.float64)
     c = np.asarray(collided)
     ua = np.asarray(u, dtype=np.float64)
-    n = e.shape[0]
     ramp = ((safety.r_u - d) / (safety.r_u - safety.delta_safe)).clip(0.0, 1.0)
+    # per team: a number (one team) or a (B,) array (B teams), spread over its N UAVs
+    team_progress = cfg.w_progress * np.asarray(progress, dtype=np.float64)[..., None]
+    team_goal = np.where(np.asarray(reached_goal)[..., None], cfg.w_goal, 0.0)
     return {
         "formation": -cfg.w_formation * e,
-        "progress": np.full(n, cfg.w_progress * float(progress)),
+        "progress": np.broadcast_to(team_progress, e.shape).copy(),
         "proximity": -cfg.w_proximity * ramp,
         "collision": -cfg.w_collision * c.astype(np.float64),
-        "control": -cfg.w_control * np.einsum("ij,ij->i", ua, ua) / u_max**2,
-        "goal": np.full(n, cfg.w_goal if reached_goal else 0.0),
+        "control": -cfg.w_control * np.einsum("...j,...j->...", ua, ua) / u_max**2,
+        "goal": np.broadcast_to(team_goal, e.shape).copy(),
     }
 
 
