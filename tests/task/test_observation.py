@@ -369,6 +369,40 @@ def test_unchecked_encoding_equals_the_validated_one(n: int) -> None:
             )
 
 
+@pytest.mark.parametrize("n", [1, 3, 9])
+def test_teams_encoded_at_once_are_each_team_encoded_alone(n: int) -> None:
+    """B teams in one call (a leading team axis, unchecked) give each team's own encoding,
+    to the bit: the batched vector env's observations are the parallel env's."""
+    rng = np.random.default_rng(40 + n)
+    layout, k, b = ObservationLayout(4, 4, 2, 6), 5, 4
+    teams = []
+    for t in range(b):
+        args = _inputs(n, k, seed=100 + t, spread=5.0)
+        args["alive"] = rng.uniform(size=n) < 0.8
+        args["obs_mask"] = np.sort(rng.uniform(size=(n, k)) < 0.6, axis=1)[:, ::-1]
+        args["obs_vel"] = rng.normal(size=(n, k, 3))
+        args["lidar"] = rng.uniform(0.0, 1.0, size=(n, layout.n_lidar))
+        args["local_target"] = rng.normal(size=3)
+        teams.append(args)
+    alone = [
+        encode_observations(layout, **a, off_diagonal=~np.eye(n, dtype=bool), check=False)
+        for a in teams
+    ]
+    per_team = ("leader_p", "leader_v", "local_target", "path_point", "goal")
+    stacked = {
+        key: np.stack([np.broadcast_to(a[key], (1, 3) if key in per_team else np.shape(a[key]))
+                       for a in teams])
+        for key in teams[0] if key != "scale"
+    }  # fmt: skip
+    together = encode_observations(
+        layout, **stacked, scale=teams[0]["scale"], off_diagonal=~np.eye(n, dtype=bool),
+        check=False,
+    )  # fmt: skip
+    assert together.shape == (b, n, layout.size)
+    for t in range(b):
+        np.testing.assert_array_equal(together[t], alone[t])
+
+
 def test_followers_see_u1_in_the_anchor_slot_not_among_neighbours() -> None:
     layout = ObservationLayout(3, 0, 0)
     inp = _inputs(3, k=0)

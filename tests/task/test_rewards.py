@@ -110,3 +110,20 @@ def test_unchecked_calls_equal_the_validated_ones() -> None:
             np.testing.assert_array_equal(got[name], want[name])
         np.testing.assert_array_equal(total_reward(got, check=False), total_reward(want))
         np.testing.assert_array_equal(total_reward(want), np.sum(list(want.values()), axis=0))
+
+
+def test_teams_at_once_are_each_team_alone_and_a_checked_batch_is_refused() -> None:
+    rng = np.random.default_rng(2)
+    e, d = rng.uniform(0, 3, (4, 5)), rng.uniform(-0.5, 6, (4, 5))
+    c, u = rng.random((4, 5)) > 0.7, rng.normal(0, 3, (4, 5, 3))
+    prog, goal = rng.normal(0, 0.2, 4), np.array([True, False, False, True])
+    cfg, safety = RewardConfig(), SafetyConfig()
+    together = reward_terms(e, prog, d, c, u, goal, cfg, safety, 6.0, check=False)
+    for b in range(4):
+        alone = reward_terms(
+            e[b], float(prog[b]), d[b], c[b], u[b], bool(goal[b]), cfg, safety, 6.0
+        )
+        for name, value in alone.items():
+            np.testing.assert_array_equal(together[name][b], value, err_msg=name)
+    with pytest.raises(ValueError, match="a checked call takes one team"):
+        reward_terms(e, prog, d, c, u, goal, cfg, safety, 6.0)

@@ -131,12 +131,17 @@ def lidar_directions(n: int) -> FloatArray:
 def stack_sensing(sensings: list[Sensing]) -> Sensing:
     """The sensings of B teams as one :class:`Sensing` with a leading team axis: (B, N+1, K,
     3) points, (B, N) distances and flags, (B, N, n_rays) lidar or None."""
-    first = sensings[0]
+    rays = [s.lidar for s in sensings if s.lidar is not None]
+    lidar = np.stack(rays) if rays else None
     return Sensing(
-        *(
-            None if field is None else np.stack([s[i] for s in sensings])
-            for i, field in enumerate(first)
-        )
+        np.stack([s.points for s in sensings]),
+        np.stack([s.velocity for s in sensings]),
+        np.stack([s.mask for s in sensings]),
+        np.stack([s.min_obstacle for s in sensings]),
+        np.stack([s.min_neighbour for s in sensings]),
+        np.stack([s.collided for s in sensings]),
+        np.stack([s.lost for s in sensings]),
+        lidar,
     )
 
 

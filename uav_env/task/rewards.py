@@ -34,11 +34,11 @@ TERMS: tuple[str, ...] = ("formation", "progress", "proximity", "collision", "co
 
 def reward_terms(
     e_p_norm: npt.ArrayLike,
-    progress: float,
+    progress: float | npt.NDArray[np.float64],
     min_obs_dist: npt.ArrayLike,
     collided: npt.ArrayLike,
     u: npt.ArrayLike,
-    reached_goal: bool,
+    reached_goal: bool | npt.NDArray[np.bool_],
     cfg: RewardConfig,
     safety: SafetyConfig,
     u_max: float,
@@ -69,7 +69,12 @@ def reward_terms(
         ValueError: shapes inconsistent, NaN values, ``u_max ≤ 0`` or ``r_u ≤ δ_safe``.
     """
     if check:
-        _check_reward_inputs(e_p_norm, progress, min_obs_dist, collided, u, safety, u_max)
+        if np.ndim(progress) or np.ndim(reached_goal):
+            raise ValueError(
+                "progress, reached_goal: a checked call takes one team (numbers); B teams "
+                "at once are passed with check=False"
+            )
+        _check_reward_inputs(e_p_norm, float(progress), min_obs_dist, collided, u, safety, u_max)
     e = np.asarray(e_p_norm, dtype=np.float64)
     d = np.asarray(min_obs_dist, dtype=np.float64)
     c = np.asarray(collided)
