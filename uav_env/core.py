@@ -36,7 +36,7 @@ from uav_env.guidance.leader import GlobalPath, VirtualLeader, step_leaders
 from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
-from uav_env.sim.sensing import Sensing, lidar_directions, sense
+from uav_env.sim.sensing import Sensing, lidar_directions, ray_lidar, sense, sense_hits
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -61,8 +61,9 @@ class CoreStep(NamedTuple):
 
     Attributes:
         rows: the stepped missions' indices, in the order of ``sensing``.
-        sensing: each stepped mission's :class:`~uav_env.sim.sensing.Sensing` at its new
-            state (the UAVs' new positions, the leader's position before it moved).
+        sensing: the :class:`~uav_env.sim.sensing.Sensing` of the stepped missions at their
+            new state (the UAVs' new positions, the leader's position before it moved), with
+            a leading axis over ``rows``.
         path_points: (B, N, 3) each UAV's nearest reachable path point, m (rows of missions
             not stepped are stale).
         e_p: (B, N, 3) formation position errors p − (p_0 + d), m, after the leader moved.
@@ -74,7 +75,7 @@ class CoreStep(NamedTuple):
     """
 
     rows: list[int]
-    sensing: list[Sensing]
+    sensing: Sensing
     path_points: FloatArray
     e_p: FloatArray
     e_norm: FloatArray
@@ -333,35 +334,43 @@ class MissionBatch:
             self.v = np.where(moves[..., None], v_new, np.where(alive[..., None], self.v, 0.0))
         safety = cfg.safety
         n = self.num_uavs
-        sensing: list[Sensing] = []
+        distance, point, velocity, lidar = [], [], [], []
         for b in stepped:
             mission = self.mission(b)
             self.time[b] = self.time[b] + dyn.dt  # as World.step: set_time(time + dt)
-            mission.world.set_time(self.time[b])
+            world = mission.world
+            world.set_time(self.time[b])
             self.steps[b] += 1
-            # sense at the new UAV positions and the leader's current one
-            sensing.append(
-                sense(
-                    mission.world, self.p[b], self.leader(b).p, alive[b],
-                    r_u=safety.r_u, k=self.k_sensed, delta_safe=safety.delta_safe,
-                    r_s=safety.r_s, lost_box=self.lost_box[b], lidar_rays=self.lidar_rays,
-                    off_diagonal=self.off_diagonal,
-                )
+            # the world's answers at the new UAV positions and the leader's current one
+            hits = world.nearby_obstacles(
+                np.concatenate([self.p[b], self.leader(b).p[None, :]]), safety.r_u,
+                self.k_sensed,
             )  # fmt: skip
+            distance.append(hits.distance)
+            point.append(hits.point)
+            velocity.append(hits.velocity)
+            if self.lidar_rays is not None:
+                lidar.append(ray_lidar(world, self.p[b], self.lidar_rays))
+        sensed = sense_hits(
+            np.stack(distance), np.stack(point), np.stack(velocity), self.p[stepped],
+            alive[stepped], r_u=safety.r_u, delta_safe=safety.delta_safe, r_s=safety.r_s,
+            lost_lo=np.stack([self.lost_box[b][0] for b in stepped]),
+            lost_hi=np.stack([self.lost_box[b][1] for b in stepped]),
+            off_diagonal=self.off_diagonal, lidar=np.stack(lidar) if lidar else None,
+        )  # fmt: skip
         # then move the leaders, all at once, on what each sensed
-        lead_points = np.stack([s.points[n] for s in sensing])
-        lead_vel = np.stack([s.velocity[n] for s in sensing])
-        lead_mask = np.stack([s.mask[n] for s in sensing])
+        lead_points = sensed.points[:, n]
+        lead_vel = sensed.velocity[:, n]
+        lead_mask = sensed.mask[:, n]
         if not cfg.leader.repel_static:  # only moving obstacles repel the leader
             lead_mask &= lead_vel.any(axis=2)
         step_leaders(
             [self.leader(b) for b in stepped], self.p[stepped], self.offsets[stepped],
             alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
         )  # fmt: skip
-        path_points = np.zeros((self.num_missions, n, 3))
+        path_points = self._step_path_points(stepped, sensed.min_obstacle)
         progress = np.zeros(self.num_missions)
-        for b, sensed in zip(stepped, sensing, strict=True):
-            path_points[b] = self.path_points(b, sensed.min_obstacle)
+        for b in stepped:
             arc = self.leader(b).arc_position
             progress[b] = arc - self.arc[b]
             self.arc[b] = arc
@@ -380,7 +389,37 @@ class MissionBatch:
             )
             success[b] = self.settled[b] >= mcfg.settle_steps
             truncated[b] = self.steps[b] >= self.max_cycles
-        return CoreStep(stepped, sensing, path_points, e_p, e_norm, progress, success, truncated)
+        return CoreStep(stepped, sensed, path_points, e_p, e_norm, progress, success, truncated)
+
+    def _step_path_points(self, stepped: list[int], clearances: FloatArray) -> FloatArray:
+        """(B, N, 3) :meth:`path_points` of the missions ``stepped`` (with their (S, N)
+        sensed clearances), the projections of missions on one path computed at once."""
+        n = self.num_uavs
+        out = np.zeros((self.num_missions, n, 3))
+        groups: dict[int, list[int]] = {}
+        for j, b in enumerate(stepped):
+            groups.setdefault(id(self.leader(b).path), []).append(j)
+        behind, ahead = self.config.env.path_window, self.config.leader.ds_max
+        for js in groups.values():
+            rows = [stepped[j] for j in js]
+            path = self.leader(rows[0]).path
+            s0 = np.array([self.leader(b).arc_position for b in rows])
+            lo, hi = s0 - behind, s0 + ahead
+            q = self.p[rows]  # (G, N, 3)
+            near = path.project_windows(q.reshape(-1, 3), np.repeat(lo, n), np.repeat(hi, n))[1]
+            near = near.reshape(len(rows), n, 3)
+            d = near - q
+            clearance = clearances[js]
+            free = np.sqrt(np.add.reduce(d * d, axis=2)) < clearance
+            for g, b in enumerate(rows):
+                if free[g].all():  # every segment inside its UAV's obstacle-free ball
+                    out[b] = near[g]
+                else:
+                    out[b] = path.reachable_from(
+                        q[g], near[g], (float(lo[g]), float(hi[g])), _MissionClock(self, b),
+                        clearance=clearance[g],
+                    )  # fmt: skip
+        return out
 
     def retire(self, b: int, dies: BoolArray) -> None:
         """End the episodes of mission ``b``'s UAVs ``dies`` ((N,) bool): they stop flying."""

@@ -38,7 +38,7 @@ from uav_env.render import EnvView
 from uav_env.scenario import validate_scene
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import saturate_norm
-from uav_env.sim.sensing import Sensing, stack_sensing
+from uav_env.sim.sensing import Sensing, as_batch, team_of
 from uav_env.task.metrics import Trajectory, formation_summary, summary_kwargs
 from uav_env.task.observation import ObservationLayout, ObservationScale, encode_observations
 from uav_env.task.recording import TrajectoryRecorder
@@ -69,7 +69,7 @@ def observe_missions(
     Args:
         core: the missions' state.
         rows: the missions, R of them.
-        sensed: their sensings stacked (:func:`~uav_env.sim.sensing.stack_sensing`).
+        sensed: their sensing, with a leading axis over ``rows``.
         e_p: (R, N, 3) their formation errors, m.
         path_points: (R, N, 3) their UAVs' nearest reachable path points, m.
         layout: the observation layout.
@@ -637,7 +637,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         live_agents = self.agents
         every = len(live_agents) == self.num_uavs
         out = core.step(u[None])
-        sensed = out.sensing[0]
+        sensed = team_of(out.sensing, 0)
         e_p, e_norm = out.e_p[0], out.e_norm[0]
         obs = self._observe(sensed, e_p, out.path_points[0])
         progress = float(out.progress[0])
@@ -704,7 +704,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     def _observe(self, sensed: Sensing, e_p: FloatArray, path_points: FloatArray) -> ObsArray:
         """(N, size) observations of every UAV (rows of finished UAVs included)."""
         return observe_missions(
-            self._core, [0], stack_sensing([sensed]), e_p[None], path_points[None],
+            self._core, [0], as_batch(sensed), e_p[None], path_points[None],
             self.layout, self.observation_scale,
         )[0]  # fmt: skip
 

@@ -49,7 +49,7 @@ from uav_env.core import MissionBatch
 from uav_env.env import UAVFormationEnv, observe_missions, task_v1
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import saturate_norm
-from uav_env.sim.sensing import stack_sensing
+from uav_env.sim.sensing import as_batch
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -190,7 +190,7 @@ class FormationVectorEnv:
         core = self._core
         acted = core.alive.copy()
         out = core.step(u)
-        sensed = stack_sensing(out.sensing)
+        sensed = out.sensing
         obs = observe_missions(
             core, out.rows, sensed, out.e_p, out.path_points, self.layout,
             self.observation_scale,
@@ -278,7 +278,7 @@ class FormationVectorEnv:
         e_p = core.p[k] - (core.leader(k).p + core.offsets[k])
         path_points = core.path_points(k, sensed.min_obstacle)
         return observe_missions(
-            core, [k], stack_sensing([sensed]), e_p[None], path_points[None], self.layout,
+            core, [k], as_batch(sensed), e_p[None], path_points[None], self.layout,
             self.observation_scale,
         )[0]  # fmt: skip
 

@@ -194,6 +194,21 @@ class GlobalPath:
             (M, 3) path points, m.
         """
         near = self._project(points, s_range)[1]
+        return self.reachable_from(points, near, s_range, world, clearance=clearance,
+                                   spacing=spacing)  # fmt: skip
+
+    def reachable_from(
+        self,
+        points: FloatArray,
+        near: FloatArray,
+        s_range: tuple[float, float],
+        world: SegmentChecker,
+        *,
+        clearance: FloatArray | None = None,
+        spacing: float = 1.0,
+    ) -> FloatArray:
+        """:meth:`nearest_reachable_points` given the (M, 3) nearest points ``near`` of the
+        window (:meth:`project_windows` computes them for many windows at once)."""
         if clearance is None:
             free = world.segments_free(points, near, 0.0)
         else:

@@ -83,31 +83,89 @@ def sense(
     Returns:
         The step's :class:`Sensing`.
     """
-    n = p.shape[0]
+    hits = world.nearby_obstacles(np.concatenate([p, leader_p[None, :]]), r_u, k)
+    lidar = None if lidar_rays is None else ray_lidar(world, p, lidar_rays)
+    lo, hi = lost_box
+    sensed = sense_hits(
+        hits.distance[None], hits.point[None], hits.velocity[None], p[None], alive[None],
+        r_u=r_u, delta_safe=delta_safe, r_s=r_s, lost_lo=lo[None], lost_hi=hi[None],
+        off_diagonal=off_diagonal,
+    )  # fmt: skip
+    return team_of(sensed, 0)._replace(lidar=lidar)
+
+
+def ray_lidar(world: World, p: FloatArray, lidar_rays: FloatArray) -> FloatArray:
+    """(N, n_rays) lidar hit fractions of the (N, 3) UAVs along the (n_rays, 3) ray vectors."""
+    n, n_rays = len(p), len(lidar_rays)
+    origins = np.repeat(p, n_rays, axis=0)
+    ends = origins + np.tile(lidar_rays, (n, 1))
+    return world.ray_cast(origins, ends).fraction.reshape(n, n_rays)
+
+
+def sense_hits(
+    distance: FloatArray,
+    point: FloatArray,
+    velocity: FloatArray,
+    p: FloatArray,
+    alive: BoolArray,
+    *,
+    r_u: float,
+    delta_safe: float,
+    r_s: float,
+    lost_lo: FloatArray,
+    lost_hi: FloatArray,
+    off_diagonal: BoolArray | None = None,
+    lidar: FloatArray | None = None,
+) -> Sensing:
+    """The :class:`Sensing` of B teams at once from the world's answers (no world query).
+
+    Args:
+        distance: (B, N+1, K) obstacle distances of each team's N UAVs and its leader
+            (:meth:`World.nearby_obstacles`: nearest first, ``inf`` where none), m.
+        point: (B, N+1, K, 3) their closest points, m (NaN where none).
+        velocity: (B, N+1, K, 3) their obstacles' velocities, m/s.
+        p: (B, N, 3) UAV positions, m.
+        alive: (B, N) bool, the UAVs still flying.
+        r_u, delta_safe, r_s: as :func:`sense`.
+        lost_lo, lost_hi: (B, 3) each team's lost box, m.
+        off_diagonal: the (N, N) ``~eye`` mask, if the caller keeps one.
+        lidar: (B, N, n_rays) hit fractions, or None.
+
+    Returns:
+        A :class:`Sensing` whose arrays carry the leading team axis B.
+    """
+    n = p.shape[1]
     if off_diagonal is None:
         off_diagonal = ~np.eye(n, dtype=bool)
-    every = bool(alive.all())
-    hits = world.nearby_obstacles(np.concatenate([p, leader_p[None, :]]), r_u, k)
-    dist = hits.distance
-    mask = np.isfinite(dist)
-    points = np.where(mask[..., None], hits.point, 0.0)
-    min_obs = np.minimum(dist[:n, 0], r_u)
-
-    diff = p[:, None, :] - p[None, :, :]
-    dmat = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
-    pair_ok = off_diagonal if every else off_diagonal & alive & alive[:, None]
-    min_nb = np.where(pair_ok, dmat, np.inf).min(axis=1)
+    mask = np.isfinite(distance)
+    points = np.where(mask[..., None], point, 0.0)
+    min_obs = np.minimum(distance[:, :n, 0], r_u)
+    diff = p[:, :, None, :] - p[:, None, :, :]
+    dmat = np.sqrt(np.einsum("bijk,bijk->bij", diff, diff))
+    pair_ok = off_diagonal & alive[:, None, :] & alive[:, :, None]
+    min_nb = np.where(pair_ok, dmat, np.inf).min(axis=2)
     collided = alive & ((min_obs < delta_safe) | (min_nb < r_s))
-    lo, hi = lost_box
-    lost = alive & ((p < lo) | (p > hi)).any(axis=1)
+    lost = alive & ((p < lost_lo[:, None, :]) | (p > lost_hi[:, None, :])).any(axis=2)
+    return Sensing(points, velocity, mask, min_obs, min_nb, collided, lost, lidar)
 
-    lidar = None
-    if lidar_rays is not None:
-        n_rays = len(lidar_rays)
-        origins = np.repeat(p, n_rays, axis=0)
-        ends = origins + np.tile(lidar_rays, (n, 1))
-        lidar = world.ray_cast(origins, ends).fraction.reshape(n, n_rays)
-    return Sensing(points, hits.velocity, mask, min_obs, min_nb, collided, lost, lidar)
+
+def _indexed(sensed: Sensing, key: int | None) -> Sensing:
+    """Every array of ``sensed`` indexed by ``key`` (views)."""
+    s = sensed
+    return Sensing(
+        s.points[key], s.velocity[key], s.mask[key], s.min_obstacle[key], s.min_neighbour[key],
+        s.collided[key], s.lost[key], None if s.lidar is None else s.lidar[key],
+    )  # fmt: skip
+
+
+def as_batch(sensed: Sensing) -> Sensing:
+    """One team's :class:`Sensing` as a batch of one team (views)."""
+    return _indexed(sensed, None)
+
+
+def team_of(sensed: Sensing, b: int) -> Sensing:
+    """Team ``b``'s :class:`Sensing` out of a batch (views)."""
+    return _indexed(sensed, b)
 
 
 def lidar_directions(n: int) -> FloatArray:
@@ -128,21 +186,12 @@ def lidar_directions(n: int) -> FloatArray:
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
 
 
-def stack_sensing(sensings: list[Sensing]) -> Sensing:
-    """The sensings of B teams as one :class:`Sensing` with a leading team axis: (B, N+1, K,
-    3) points, (B, N) distances and flags, (B, N, n_rays) lidar or None."""
-    rays = [s.lidar for s in sensings if s.lidar is not None]
-    lidar = np.stack(rays) if rays else None
-    return Sensing(
-        np.stack([s.points for s in sensings]),
-        np.stack([s.velocity for s in sensings]),
-        np.stack([s.mask for s in sensings]),
-        np.stack([s.min_obstacle for s in sensings]),
-        np.stack([s.min_neighbour for s in sensings]),
-        np.stack([s.collided for s in sensings]),
-        np.stack([s.lost for s in sensings]),
-        lidar,
-    )
-
-
-__all__ = ["Sensing", "lidar_directions", "sense", "stack_sensing"]
+__all__ = [
+    "Sensing",
+    "as_batch",
+    "lidar_directions",
+    "ray_lidar",
+    "sense",
+    "sense_hits",
+    "team_of",
+]
