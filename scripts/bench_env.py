@@ -9,11 +9,20 @@ cost per step no worse than linear in N up to 20.
 
     python scripts/bench_env.py [--scene paper_urban] [--sizes 3 5 9 20] [--steps 2000]
         [--iterations 7000] [--seconds S] [--config run.yaml] [--set GROUP.FIELD=VALUE ...]
+
+``--vector`` times the batched vector env instead (``uav_env.make_vector_env``: env-steps/s =
+missions stepped per second, ``--batches`` B × ``--sizes`` N, default B = 1 32 256, N = 5 20)
+beside VMAS ``navigation`` on the CPU (one torch thread) at the same B and N and MPE2
+``simple_spread_v4`` (one env), with the memory each mission adds, and ends with the line
+``B=256 N=5 ours/VMAS: <ratio>``. VMAS and MPE2 are the ``bench`` extra
+(``pip install -e '.[bench]'``).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import statistics
 import sys
 import time
@@ -92,6 +101,106 @@ def _global_path(
         world.close()
 
 
+def _rss_mb() -> float:
+    """This process's resident memory, MB (Linux /proc)."""
+    with open("/proc/self/statm") as f:
+        pages = int(f.read().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def _vector_rate(venv: Any, steps: int, repeats: int, b: int, n: int) -> float:
+    """Median missions stepped per second over ``repeats`` runs of ``steps`` batched steps."""
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1.0, 1.0, size=(min(steps, 50), b, n, 3)).astype(np.float32)
+    for t in range(min(5, steps)):  # warm up
+        venv.step(actions[t % len(actions)])
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for t in range(steps):
+            venv.step(actions[t % len(actions)])
+        rates.append(steps * b / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def _vmas_rate(b: int, n: int, steps: int, repeats: int) -> float:
+    """Median env-steps/s of VMAS navigation (B envs, N agents, CPU, one torch thread)."""
+    import torch
+    import vmas
+
+    torch.set_num_threads(1)
+    env = vmas.make_env(
+        scenario="navigation", num_envs=b, device="cpu", continuous_actions=True, n_agents=n,
+        seed=0,
+    )  # fmt: skip
+    env.reset()
+    gen = torch.Generator().manual_seed(0)
+    acts = [[torch.rand(b, 2, generator=gen) * 2 - 1 for _ in range(n)] for _ in range(8)]
+    for t in range(5):
+        env.step(acts[t % 8])
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for t in range(steps):
+            env.step(acts[t % 8])
+        rates.append(steps * b / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def _vector_table(
+    scene: Any, path: np.ndarray, cfg: Any, batches: list[int], sizes: list[int],
+    args: argparse.Namespace, have_mpe: bool,
+) -> int:  # fmt: skip
+    """The ``--vector`` table (module docstring)."""
+    from uav_env import make_vector_env
+
+    have_vmas = True
+    try:
+        import vmas  # noqa: F401
+    except ImportError as exc:
+        print(f"VMAS comparison disabled: {exc} (pip install -e '.[bench]')", file=sys.stderr)
+        have_vmas = False
+    total = args.steps
+    print(f"env-steps/s (missions × steps per second), median of {args.repeats} runs of "
+          f"≈{total} env-steps, random actions, one process, one thread")  # fmt: skip
+    head = (f"{'B':>4} {'N':>3} | {'ours':>8} | {'µs/env-step':>11} | {'MB/mission':>10}"
+            f" | {'VMAS nav':>9} | {'ours/VMAS':>9}")  # fmt: skip
+    print(head)
+    print("-" * len(head))
+    ratio_256_5 = None
+    for n in sizes:
+        for b in batches:
+            steps = max(10, total // b)
+            before = _rss_mb()
+            venv = make_vector_env(
+                num_envs=b, scenario=scene, num_uavs=n, path=path,
+                max_cycles=args.max_cycles, config=cfg,
+            )  # fmt: skip
+            venv.reset(seed=0)
+            per_mission = (_rss_mb() - before) / b
+            ours = _vector_rate(venv, steps, args.repeats, b, n)
+            venv.close()
+            vm = _vmas_rate(b, n, steps, args.repeats) if have_vmas else math.nan
+            if b == 256 and n == 5:
+                ratio_256_5 = ours / vm
+            print(f"{b:>4} {n:>3} | {ours:>8.0f} | {1e6 / ours:>11.1f} | {per_mission:>10.2f}"
+                  f" | {vm:>9.0f} | {ours / vm:>9.2f}", flush=True)  # fmt: skip
+    if have_mpe:
+        print("\none env (the parallel env's step, PettingZoo API) beside MPE2 simple_spread_v4:")
+        for n in sizes:
+            env = _ours(scene, n, path, args.max_cycles, cfg)
+            one = _median_rate(env, args.steps, args.repeats, -1.0, 1.0)
+            env.close()
+            menv = _mpe(n, args.max_cycles)
+            mpe = _median_rate(menv, args.steps, args.repeats, 0.0, 1.0)
+            menv.close()
+            print(f"  N={n}: ours {one:.0f} steps/s, MPE2 {mpe:.0f} steps/s, ours/MPE2 "
+                  f"{one / mpe:.2f}")  # fmt: skip
+    if ratio_256_5 is not None:
+        print(f"B=256 N=5 ours/VMAS: {ratio_256_5:.2f}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--scene", default="paper_urban", help="shipped scene name or file")
@@ -102,6 +211,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--planner", default="dasrrt_star", help="planner of the global path")
     add_budget_arguments(ap, iterations=7000)
     ap.add_argument("--no-mpe", action="store_true", help="skip the MPE2 comparison")
+    ap.add_argument("--vector", action="store_true", help="time the batched vector env")
+    ap.add_argument(
+        "--batches", type=int, nargs="+", default=[1, 32, 256], help="values of B (--vector)"
+    )
     add_config_arguments(ap)
     args = ap.parse_args(argv)
     for flag, value in (
@@ -128,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
             have_mpe = False
 
     print(f"scene {scene.name}, path: {path_note}")
+    if args.vector:
+        sizes = args.sizes if args.sizes != [3, 5, 9, 20] else [5, 20]
+        return _vector_table(scene, path, cfg, args.batches, sizes, args, have_mpe)
     print(f"{args.steps} steps × median of {args.repeats} runs, random actions, no rendering")
     head = f"{'N':>3} | {'ours steps/s':>12} | {'µs/step':>8} | {'µs/step/N':>9}"
     if have_mpe:

@@ -8,7 +8,12 @@ and the gradient updates. Medians over ``--repeats`` runs; the path is planned b
 clock starts. Target (issue #19): ≥ 10,000 UAV-steps/s on 2 cores.
 
     python scripts/bench_learn.py [--samples 20000] [--repeats 3] [--lanes 4]
-        [--processes 0 2] [--kinds ppo residual]
+        [--processes 0 2] [--kinds ppo residual] [--batched B ...]
+
+``--batched B`` adds rows of PPO (the same ``TrainSettings`` hyperparameters, one process) on
+the batched vector env of B missions (``agents.batched.BatchedVecEnv`` over
+``uav_env.make_vector_env``), which flies ``urban_formation_v1``'s task: the same flight and
+observations, v1's reward.
 """
 
 from __future__ import annotations
@@ -60,6 +65,31 @@ def _one(kind: str, lanes: int, processes: int, samples: int, seed: int) -> dict
     }
 
 
+def _batched(b: int, samples: int, seed: int) -> float:
+    """Flying UAV-steps/s of one PPO learn() of ``samples`` on B batched missions."""
+    import torch
+
+    from agents.batched import BatchedVecEnv
+    from agents.training import MaskedPPO, TrainSettings
+    from uav_env import make_vector_env
+
+    s = TrainSettings()
+    torch.set_num_threads(1)
+    venv = BatchedVecEnv(make_vector_env(num_envs=b, scenario="paper_urban", num_uavs=5), seed)
+    model = MaskedPPO(
+        "MlpPolicy", venv, n_steps=s.n_steps, batch_size=s.batch_size, n_epochs=s.n_epochs,
+        learning_rate=s.learning_rate, gamma=s.gamma, gae_lambda=s.gae_lambda,
+        clip_range=s.clip_range, ent_coef=s.ent_coef,
+        policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init},
+        seed=seed, device="cpu", verbose=0,
+    )  # fmt: skip
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=samples)
+    rate = model.num_timesteps / (time.perf_counter() - t0)
+    venv.close()
+    return rate
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0], formatter_class=HelpFormatter)
     ap.add_argument("--samples", type=int, default=20_000, help="flying samples per training")
@@ -67,11 +97,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--lanes", type=int, default=4, help="teams flown at once")
     ap.add_argument("--processes", type=int, nargs="+", default=[0, 2], help="worker processes")
     ap.add_argument("--kinds", nargs="+", default=["ppo", "residual"], help="policy kinds")
+    ap.add_argument(
+        "--batched", type=int, nargs="*", default=[], help="B of PPO rows on the batched env"
+    )
     args = ap.parse_args(argv)
     for flag, value in (("--samples", args.samples), ("--repeats", args.repeats),
                         ("--lanes", args.lanes)):  # fmt: skip
         if value < 1:
             ap.error(f"{flag}: must be ≥ 1, got {value}")
+    if any(b < 1 for b in args.batched):
+        ap.error("--batched: must be ≥ 1")
     if any(p < 0 for p in args.processes):
         ap.error("--processes: must be ≥ 0")
     bad = sorted(set(args.kinds) - {"ppo", "residual"})
@@ -95,6 +130,9 @@ def main(argv: list[str] | None = None) -> int:
             rate = statistics.median(r["rate"] for r in runs)
             share = statistics.median(r["collect_share"] for r in runs)
             print(f"{kind:>8} | {processes:>7} | {rate:>11.0f} | {100 * share:>12.0f}", flush=True)
+    for b in args.batched:
+        rate = statistics.median(_batched(b, args.samples, r) for r in range(args.repeats))
+        print(f"batched PPO, B={b} missions (v1 task, one process): {rate:.0f} UAV-steps/s")
     return 0
 
 

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # imported on first use below
+    from uav_env.vector import make_vector_env
+
 __version__ = "0.1.0"
 
 
