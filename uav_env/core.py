@@ -32,7 +32,7 @@ import numpy.typing as npt
 
 from uav_env.config import Config
 from uav_env.control.formation import formation_offsets, initial_positions
-from uav_env.guidance.leader import GlobalPath, VirtualLeader, step_leaders
+from uav_env.guidance.leader import GlobalPath, VirtualLeader, stack_rows, step_leaders
 from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
@@ -303,7 +303,7 @@ class MissionBatch:
 
     def errors(self) -> tuple[FloatArray, FloatArray]:
         """(B, N, 3) formation errors e_p = p − (p_0 + d), m, and their (B, N) norms."""
-        lead = np.stack([self.leader(b)._p for b in range(self.num_missions)])
+        lead = stack_rows([self.leader(b)._p for b in range(self.num_missions)])
         e_p = self.p - (lead[:, None, :] + self.offsets)
         return e_p, np.sqrt(np.einsum("bij,bij->bi", e_p, e_p))
 
@@ -352,11 +352,11 @@ class MissionBatch:
             if self.lidar_rays is not None:
                 lidar.append(ray_lidar(world, self.p[b], self.lidar_rays))
         sensed = sense_hits(
-            np.stack(distance), np.stack(point), np.stack(velocity), self.p[stepped],
+            stack_rows(distance), stack_rows(point), stack_rows(velocity), self.p[stepped],
             alive[stepped], r_u=safety.r_u, delta_safe=safety.delta_safe, r_s=safety.r_s,
-            lost_lo=np.stack([self.lost_box[b][0] for b in stepped]),
-            lost_hi=np.stack([self.lost_box[b][1] for b in stepped]),
-            off_diagonal=self.off_diagonal, lidar=np.stack(lidar) if lidar else None,
+            lost_lo=stack_rows([self.lost_box[b][0] for b in stepped]),
+            lost_hi=stack_rows([self.lost_box[b][1] for b in stepped]),
+            off_diagonal=self.off_diagonal, lidar=stack_rows(lidar) if lidar else None,
         )  # fmt: skip
         # then move the leaders, all at once, on what each sensed
         lead_points = sensed.points[:, n]
@@ -364,9 +364,11 @@ class MissionBatch:
         lead_mask = sensed.mask[:, n]
         if not cfg.leader.repel_static:  # only moving obstacles repel the leader
             lead_mask &= lead_vel.any(axis=2)
+        every = len(stepped) == self.num_missions
         step_leaders(
-            [self.leader(b) for b in stepped], self.p[stepped], self.offsets[stepped],
-            alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
+            [self.leader(b) for b in stepped], self.p if every else self.p[stepped],
+            self.offsets if every else self.offsets[stepped],
+            alive if every else alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
         )  # fmt: skip
         path_points = self._step_path_points(stepped, sensed.min_obstacle)
         progress = np.zeros(self.num_missions)
@@ -402,6 +404,9 @@ class MissionBatch:
         behind, ahead = self.config.env.path_window, self.config.leader.ds_max
         for js in groups.values():
             rows = [stepped[j] for j in js]
+            if len(rows) == 1:  # a path of one mission: its own query
+                out[rows[0]] = self.path_points(rows[0], clearances[js[0]])
+                continue
             path = self.leader(rows[0]).path
             s0 = np.array([self.leader(b).arc_position for b in rows])
             lo, hi = s0 - behind, s0 + ahead

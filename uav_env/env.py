@@ -77,6 +77,19 @@ def observe_missions(
     """
     n, k = core.num_uavs, core.k_sensed
     idx = list(rows)
+    if len(idx) == 1:  # one team: its (N, ·) arrays
+        b = idx[0]
+        leader = core.leader(b)
+        p, v = core.p[b], core.v[b]
+        lead_v = leader.v
+        goal = np.asarray(core.mission(b).scene.goal, dtype=np.float64)
+        return encode_observations(
+            layout, p, v, e_p[0], v - lead_v, leader.p, lead_v, leader.local_target,
+            path_points[0], goal, sensed.points[0, :n, :k], sensed.velocity[0, :n, :k],
+            sensed.mask[0, :n, :k], core.alive[b],
+            None if sensed.lidar is None else sensed.lidar[0], scale,
+            off_diagonal=core.off_diagonal, check=False,
+        )[None]  # fmt: skip
     p, v, alive = core.p[idx], core.v[idx], core.alive[idx]
     leaders = [core.leader(b) for b in idx]
     lead_p = np.stack([leader.p for leader in leaders])[:, None, :]

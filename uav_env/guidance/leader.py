@@ -297,6 +297,8 @@ class GlobalPath:
         arithmetic is :meth:`_project`'s, in the same order.
         """
         m = len(q)
+        if m == 1 or ((lo == lo[0]).all() and (hi == hi[0]).all()):  # one window: its slice
+            return self._project(q, (float(lo[0]), float(hi[0])))
         first = self._seg_hi.searchsorted(lo, side="left")
         last = self._seg_lo.searchsorted(hi, side="right")
         none = first >= last  # no segment overlaps: search them all, as _project does
@@ -595,6 +597,12 @@ class VirtualLeader:
         )  # fmt: skip
 
 
+def stack_rows(arrays: list[FloatArray]) -> FloatArray:
+    """``np.stack(arrays)``, as a view of the one array when there is one (a batch of one
+    mission is the parallel env's every step)."""
+    return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
+
+
 def step_leaders(
     leaders: list[VirtualLeader],
     follower_p: FloatArray,
@@ -642,22 +650,26 @@ def _step_group(
     """:func:`step_leaders` of G leaders sharing one path and one configuration."""
     first = leaders[0]
     cfg, path = first.cfg, first.path
-    p = np.stack([leader._p for leader in leaders])  # (G, 3)
-    v = np.stack([leader._v for leader in leaders])
-    target = np.stack([leader._target for leader in leaders])
-    goal = np.stack([leader.goal for leader in leaders])
+    p = stack_rows([leader._p for leader in leaders])  # (G, 3)
+    v = stack_rows([leader._v for leader in leaders])
+    target = stack_rows([leader._target for leader in leaders])
+    goal = stack_rows([leader.goal for leader in leaders])
     f_rep, _ = apf_gradient_force(
         p, obs_points, obs_vel, obs_mask, goal, k2o=cfg.k_rep, k3o=cfg.k3_rep, n=cfg.n_rep,
         r_u=cfg.r_rep, rho_min=first.rho_min, check=False,
     )  # fmt: skip
     k_form = np.array([leader.k_form() for leader in leaders])
     att = cfg.k_att * (target - p)
-    count = np.add.reduce(flying, axis=1)
     # the centre of the flying followers as np.mean(axis=0) computes it (sum, then divide);
     # a finished follower adds +0.0, which changes no sum
-    rel = np.where(flying[..., None], follower_p - offsets, 0.0)
-    centre = np.add.reduce(rel, axis=1) / np.maximum(count, 1)[:, None]
-    form = np.where((count > 0)[:, None], k_form[:, None] * (centre - p), 0.0)
+    if flying.all():
+        centre = np.add.reduce(follower_p - offsets, axis=1) / follower_p.shape[1]
+        form = k_form[:, None] * (centre - p) if follower_p.shape[1] else np.zeros_like(p)
+    else:
+        count = np.add.reduce(flying, axis=1)
+        rel = np.where(flying[..., None], follower_p - offsets, 0.0)
+        centre = np.add.reduce(rel, axis=1) / np.maximum(count, 1)[:, None]
+        form = np.where((count > 0)[:, None], k_form[:, None] * (centre - p), 0.0)
     u = att + f_rep + form
     dyn = first.dyn
     p_new, v_new = step_double_integrator(
@@ -677,4 +689,4 @@ def _step_group(
         leader._target = new_target[g]
 
 
-__all__ = ["GlobalPath", "VirtualLeader", "lookahead_step", "step_leaders"]
+__all__ = ["GlobalPath", "VirtualLeader", "lookahead_step", "stack_rows", "step_leaders"]

@@ -448,7 +448,10 @@ def encode_observations(
         nb = obs[..., sl["neighbours"]].reshape(*lead, n, k_n, NEIGHBOUR_FEATURES)
         rel = nb[..., 0:9]
         # table[..., idx, :] of each team: (..., N, k_n, 9)
-        gathered = np.take_along_axis(table[..., None, :, :], idx[..., None], axis=-2)
+        if lead:
+            gathered = np.take_along_axis(table[..., None, :, :], idx[..., None], axis=-2)
+        else:
+            gathered = table[idx]
         np.subtract(gathered, own[..., None, :], out=rel)
         np.divide(rel, slot_scales, out=rel)
         nb[..., 9] = 1.0

@@ -81,15 +81,23 @@ def reward_terms(
     ua = np.asarray(u, dtype=np.float64)
     ramp = ((safety.r_u - d) / (safety.r_u - safety.delta_safe)).clip(0.0, 1.0)
     # per team: a number (one team) or a (B,) array (B teams), spread over its N UAVs
-    team_progress = cfg.w_progress * np.asarray(progress, dtype=np.float64)[..., None]
-    team_goal = np.where(np.asarray(reached_goal)[..., None], cfg.w_goal, 0.0)
+    if e.ndim == 1:
+        team_progress = np.full(e.shape, cfg.w_progress * float(progress))
+        team_goal = np.full(e.shape, cfg.w_goal if reached_goal else 0.0)
+    else:
+        team_progress = np.broadcast_to(
+            cfg.w_progress * np.asarray(progress, dtype=np.float64)[:, None], e.shape
+        ).copy()
+        team_goal = np.broadcast_to(
+            np.where(np.asarray(reached_goal)[:, None], cfg.w_goal, 0.0), e.shape
+        ).copy()
     return {
         "formation": -cfg.w_formation * e,
-        "progress": np.broadcast_to(team_progress, e.shape).copy(),
+        "progress": team_progress,
         "proximity": -cfg.w_proximity * ramp,
         "collision": -cfg.w_collision * c.astype(np.float64),
         "control": -cfg.w_control * np.einsum("...j,...j->...", ua, ua) / u_max**2,
-        "goal": np.broadcast_to(team_goal, e.shape).copy(),
+        "goal": team_goal,
     }
 
 
