@@ -26,20 +26,15 @@ from __future__ import annotations
 import time
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
-from stable_baselines3.common.vec_env.base_vec_env import (
-    VecEnv,
-    VecEnvIndices,
-    VecEnvObs,
-    VecEnvStepReturn,
-)
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from agents.vec_env import RowVecEnv
 from uav_env.vector import FormationVectorEnv
 
 
-class BatchedVecEnv(VecEnv):
+class BatchedVecEnv(RowVecEnv):
     """A :class:`~uav_env.vector.FormationVectorEnv` of B missions × N UAVs as B·N SB3 rows.
 
     Args:
@@ -126,25 +121,6 @@ class BatchedVecEnv(VecEnv):
     def close(self) -> None:
         """Close the batched env (idempotent)."""
         self.venv.close()
-
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """``render_mode`` is ``None`` for every row; other attributes are not forwarded."""
-        if attr_name == "render_mode":
-            return [None for _ in self._get_indices(indices)]
-        raise AttributeError(f"BatchedVecEnv rows have no attribute {attr_name!r}")
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"BatchedVecEnv: rows' attributes cannot be set ({attr_name!r})")
-
-    def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
-    ) -> list[Any]:
-        raise AttributeError(f"BatchedVecEnv: rows have no methods ({method_name!r})")
-
-    def env_is_wrapped(
-        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-    ) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
 
 
 __all__ = ["BatchedVecEnv"]

@@ -74,7 +74,33 @@ RESET_ATTEMPTS = 20
 TEAM_ENDS_KEPT = 1000
 
 
-class FormationVecEnv(VecEnv):
+class RowVecEnv(VecEnv):
+    """What SB3's ``VecEnv`` asks of a vector env whose rows are UAVs, not gymnasium envs:
+    no attributes or methods to forward, no wrappers (``render_mode`` is ``None``)."""
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """``render_mode`` is ``None`` for every row; other attributes are not forwarded."""
+        if attr_name == "render_mode":
+            return [None for _ in self._get_indices(indices)]
+        raise AttributeError(f"{type(self).__name__} rows have no attribute {attr_name!r}")
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(
+            f"{type(self).__name__}: rows' attributes cannot be set ({attr_name!r})"
+        )
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
+    ) -> list[Any]:
+        raise AttributeError(f"{type(self).__name__}: rows have no methods ({method_name!r})")
+
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+class FormationVecEnv(RowVecEnv):
     """B formation envs as one SB3 ``VecEnv`` of ``B · capacity`` rows (module docstring).
 
     Args:
@@ -305,25 +331,6 @@ class FormationVecEnv(VecEnv):
             if proc.is_alive():  # pragma: no cover - a hung worker
                 proc.terminate()
 
-    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """``render_mode`` is ``None`` for every row; other attributes are not forwarded."""
-        if attr_name == "render_mode":
-            return [None for _ in self._get_indices(indices)]
-        raise AttributeError(f"FormationVecEnv rows have no attribute {attr_name!r}")
-
-    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        raise AttributeError(f"FormationVecEnv: rows' attributes cannot be set ({attr_name!r})")
-
-    def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
-    ) -> list[Any]:
-        raise AttributeError(f"FormationVecEnv: rows have no methods ({method_name!r})")
-
-    def env_is_wrapped(
-        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-    ) -> list[bool]:
-        return [False for _ in self._get_indices(indices)]
-
 
 def _receive(remote: Connection) -> Any:
     out = remote.recv()
@@ -341,6 +348,7 @@ __all__ = [
     "FormationVecEnv",
     "Lane",
     "LaneStep",
+    "RowVecEnv",
     "ScenarioSource",
     "TeamEnd",
     "TeamSpec",
