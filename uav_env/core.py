@@ -303,7 +303,7 @@ class MissionBatch:
 
     def errors(self) -> tuple[FloatArray, FloatArray]:
         """(B, N, 3) formation errors e_p = p − (p_0 + d), m, and their (B, N) norms."""
-        lead = stack_rows([self.leader(b)._p for b in range(self.num_missions)])
+        lead = stack_rows([self.leader(b).p for b in range(self.num_missions)])
         e_p = self.p - (lead[:, None, :] + self.offsets)
         return e_p, np.sqrt(np.einsum("bij,bij->bi", e_p, e_p))
 
@@ -426,9 +426,17 @@ class MissionBatch:
                     )  # fmt: skip
         return out
 
-    def retire(self, b: int, dies: BoolArray) -> None:
-        """End the episodes of mission ``b``'s UAVs ``dies`` ((N,) bool): they stop flying."""
-        self.alive[b] &= ~dies
+    def retire(self, dies: BoolArray) -> None:
+        """End the episodes of the UAVs ``dies`` ((B, N) bool): they stop flying."""
+        self.alive &= ~dies
+
+    def widened(self, num_missions: int) -> MissionBatch:
+        """A new batch of ``num_missions`` missions like this one (its configuration, N,
+        step limit and formation), all drawing from this batch's first mission source."""
+        return MissionBatch(
+            [self.sources[0]] * num_missions, self.config, self.num_uavs,
+            max_cycles=self.max_cycles, formation=self.shape, spacing=self.spacing,
+        )  # fmt: skip
 
 
 __all__ = ["CoreStep", "MissionBatch"]

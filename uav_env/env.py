@@ -347,7 +347,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             spacing=self._spacing,
         )  # fmt: skip
         self._rng: np.random.Generator | None = None
-        self._started = False
         self._done = True
         self._closed = False
         self._recorder = TrajectoryRecorder()
@@ -358,6 +357,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     # ---------------------------------------------------------------------------------------
     # the core's state of the one mission (views, not copies; the public properties copy)
     # ---------------------------------------------------------------------------------------
+
+    @property
+    def core(self) -> MissionBatch:
+        """The simulation core of the env's one mission (:mod:`uav_env.core`)."""
+        return self._core
 
     @property
     def _p(self) -> FloatArray:
@@ -504,7 +508,6 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         rng = self._rng
         core = self._core
         core.reset(0, rng, positions=positions, city=city)  # checked before any change
-        self._started = True
         mission, leader = core.mission(0), core.leader(0)
         self._done = False
         self._terms = {}
@@ -636,7 +639,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
             ValueError: a missing action of a live agent, a NaN/inf, wrong-shape or
                 non-numeric action (names the agent); nothing has changed then.
         """
-        if not self._started:
+        if self._mission is None:
             raise RuntimeError("step() called before reset()")
         if self._closed:
             raise RuntimeError("step() called after close(); call reset() to fly again")
@@ -664,7 +667,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         self._recorder.record(
             core.time[0], self._p, self._v, e_p, core.leader(0).p, sensed.min_obstacle, alive
         )
-        core.retire(0, dies)
+        core.retire(dies[None])
         if success or trunc or not self._alive.any():
             self._done = True
             self._last_summary = self._summary()
@@ -733,7 +736,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         Raises:
             RuntimeError: before :meth:`reset`.
         """
-        if not self._started:
+        if self._mission is None:
             raise RuntimeError("path_points() called before reset()")
         return self._core.path_points(0, clearance)
 

@@ -45,7 +45,6 @@ import numpy.typing as npt
 from gymnasium import spaces
 
 from uav_env.config import Config
-from uav_env.core import MissionBatch
 from uav_env.env import UAVFormationEnv, observe_missions, task_v1
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import saturate_norm
@@ -114,10 +113,7 @@ class FormationVectorEnv:
         high = np.broadcast_to(self.single_observation_space.high, (b, n, size))
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(b, n, 3), dtype=np.float32)
-        self._core = MissionBatch(
-            [t._source] * b, self.config, n, max_cycles=t.max_cycles, formation=t._shape_arg,
-            spacing=t._spacing,
-        )  # fmt: skip
+        self._core = t.core.widened(b)
         self._rngs: list[np.random.Generator] = []
         self._seeds: list[int | None] = [None] * b
         self._obs = np.zeros((b, n, size), dtype=np.float32)
@@ -150,7 +146,7 @@ class FormationVectorEnv:
             raise ValueError(f"seed: expected a non-negative integer or None, got {seed!r}")
         if options:
             raise ValueError("options: the vector env takes no reset options")
-        self._template._source.reopen()
+        self._core.sources[0].reopen()
         self._closed = False
         b = self.num_envs
         self._seeds = [None if seed is None else int(seed) + k for k in range(b)]
@@ -200,7 +196,7 @@ class FormationVectorEnv:
         terminated = (dies | out.success[:, None]) & acted
         truncated = acted & out.truncated[:, None] & ~terminated
         rewards = np.where(acted, reward, 0.0)
-        core.alive &= ~dies
+        core.retire(dies)
         ended = terminated | truncated
         mission_done = out.success | out.truncated | ~core.alive.any(axis=1)
         obs[~acted] = 0.0
