@@ -36,7 +36,7 @@ from uav_env.guidance.leader import GlobalPath, VirtualLeader, stack_rows, step_
 from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
-from uav_env.sim.sensing import Sensing, lidar_directions, ray_lidar, sense, sense_hits
+from uav_env.sim.sensing import Sensing, lidar_directions, ray_lidar, sense_hits, team_of
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -275,14 +275,62 @@ class MissionBatch:
 
     def sense(self, b: int) -> Sensing:
         """The sensing of mission ``b`` at its current state."""
-        mission = self._world_at(b)
+        return team_of(self._sense([b]), 0)
+
+    def _sense(self, rows: list[int]) -> Sensing:
+        """The :class:`Sensing` of the missions ``rows`` at their current state, with a
+        leading axis over ``rows``: obstacles near the UAVs and the leader (``env.sensing``:
+        PyBullet mission by mission, or analytic for all missions on one scene at once),
+        lidar, then the arithmetic of every mission at once."""
         safety = self.config.safety
-        return sense(
-            mission.world, self.p[b], self.leader(b).p, self.alive[b],
-            r_u=safety.r_u, k=self.k_sensed, delta_safe=safety.delta_safe, r_s=safety.r_s,
-            lost_box=self.lost_box[b], lidar_rays=self.lidar_rays,
-            off_diagonal=self.off_diagonal,
+        n = self.num_uavs
+        points = np.concatenate(
+            [self.p[rows], stack_rows([self.leader(b).p for b in rows])[:, None, :]], axis=1
+        )
+        if self.config.env.sensing == "analytic":
+            distance, point, velocity = self._analytic_hits(rows, points, self.k_sensed)
+        else:
+            hits = [
+                self._world_at(b).world.nearby_obstacles(points[j], safety.r_u, self.k_sensed)
+                for j, b in enumerate(rows)
+            ]
+            distance = stack_rows([h.distance for h in hits])
+            point = stack_rows([h.point for h in hits])
+            velocity = stack_rows([h.velocity for h in hits])
+        lidar = None
+        if self.lidar_rays is not None:
+            lidar = stack_rows(
+                [ray_lidar(self._world_at(b).world, points[j, :n], self.lidar_rays)
+                 for j, b in enumerate(rows)]
+            )  # fmt: skip
+        return sense_hits(
+            distance, point, velocity, self.p[rows], self.alive[rows], r_u=safety.r_u,
+            delta_safe=safety.delta_safe, r_s=safety.r_s,
+            lost_lo=stack_rows([self.lost_box[b][0] for b in rows]),
+            lost_hi=stack_rows([self.lost_box[b][1] for b in rows]),
+            off_diagonal=self.off_diagonal, lidar=lidar,
         )  # fmt: skip
+
+    def _analytic_hits(
+        self, rows: list[int], points: FloatArray, k: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(S, M, k) distances, (S, M, k, 3) points and velocities of the ``k`` obstacles
+        within ``safety.r_u`` nearest to ``points`` (S, M, 3) of the missions ``rows``: one
+        analytic query per world, for every mission flying it, each at its own clock."""
+        r_u = self.config.safety.r_u
+        s, m = points.shape[:2]
+        distance = np.empty((s, m, k))
+        point = np.empty((s, m, k, 3))
+        velocity = np.empty((s, m, k, 3))
+        groups: dict[int, list[int]] = {}
+        for j, b in enumerate(rows):
+            groups.setdefault(id(self.mission(b).world), []).append(j)
+        for js in groups.values():
+            world = self.mission(rows[js[0]]).world
+            times = np.array([self.time[rows[j]] for j in js])
+            hits = world.nearby_obstacles_at(points[js], times, r_u, k)
+            distance[js], point[js], velocity[js] = hits.distance, hits.point, hits.velocity
+        return distance, point, velocity
 
     def path_points(self, b: int, clearance: FloatArray | None = None) -> FloatArray:
         """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
@@ -294,12 +342,8 @@ class MissionBatch:
             clearance: optional (N,) sensed obstacle distances, m: segments shorter than
                 them need no line-of-sight query.
         """
-        leader = self.leader(b)
-        s0 = leader.arc_position
-        window = (s0 - self.config.env.path_window, s0 + self.config.leader.ds_max)
-        return leader.path.nearest_reachable_points(
-            self.p[b], window, _MissionClock(self, b), clearance=clearance
-        )
+        c = np.zeros(self.num_uavs) if clearance is None else clearance
+        return self._step_path_points([b], c[None])[b]
 
     def errors(self) -> tuple[FloatArray, FloatArray]:
         """(B, N, 3) formation errors e_p = p − (p_0 + d), m, and their (B, N) norms."""
@@ -332,32 +376,12 @@ class MissionBatch:
             moves[stepped] = alive[stepped]
             self.p = np.where(moves[..., None], p_new, self.p)
             self.v = np.where(moves[..., None], v_new, np.where(alive[..., None], self.v, 0.0))
-        safety = cfg.safety
         n = self.num_uavs
-        distance, point, velocity, lidar = [], [], [], []
         for b in stepped:
-            mission = self.mission(b)
             self.time[b] = self.time[b] + dyn.dt  # as World.step: set_time(time + dt)
-            world = mission.world
-            world.set_time(self.time[b])
             self.steps[b] += 1
-            # the world's answers at the new UAV positions and the leader's current one
-            hits = world.nearby_obstacles(
-                np.concatenate([self.p[b], self.leader(b).p[None, :]]), safety.r_u,
-                self.k_sensed,
-            )  # fmt: skip
-            distance.append(hits.distance)
-            point.append(hits.point)
-            velocity.append(hits.velocity)
-            if self.lidar_rays is not None:
-                lidar.append(ray_lidar(world, self.p[b], self.lidar_rays))
-        sensed = sense_hits(
-            stack_rows(distance), stack_rows(point), stack_rows(velocity), self.p[stepped],
-            alive[stepped], r_u=safety.r_u, delta_safe=safety.delta_safe, r_s=safety.r_s,
-            lost_lo=stack_rows([self.lost_box[b][0] for b in stepped]),
-            lost_hi=stack_rows([self.lost_box[b][1] for b in stepped]),
-            off_diagonal=self.off_diagonal, lidar=stack_rows(lidar) if lidar else None,
-        )  # fmt: skip
+        # what the UAVs sense at their new positions, the leaders at their current ones
+        sensed = self._sense(stepped)
         # then move the leaders, all at once, on what each sensed
         lead_points = sensed.points[:, n]
         lead_vel = sensed.velocity[:, n]
@@ -395,35 +419,44 @@ class MissionBatch:
 
     def _step_path_points(self, stepped: list[int], clearances: FloatArray) -> FloatArray:
         """(B, N, 3) :meth:`path_points` of the missions ``stepped`` (with their (S, N)
-        sensed clearances), the projections of missions on one path computed at once."""
+        sensed clearances), the projections of missions on one path computed at once.
+
+        A segment from a UAV to its nearest path point needs no line-of-sight query when it
+        is shorter than the UAV's clearance (it lies in an obstacle-free ball). With
+        ``env.sensing = "analytic"`` the path point's own clearance is added (the two
+        obstacle-free balls about the segment's ends then cover it), found by one analytic
+        query for all missions.
+        """
         n = self.num_uavs
         out = np.zeros((self.num_missions, n, 3))
         groups: dict[int, list[int]] = {}
         for j, b in enumerate(stepped):
             groups.setdefault(id(self.leader(b).path), []).append(j)
         behind, ahead = self.config.env.path_window, self.config.leader.ds_max
+        near = np.empty((len(stepped), n, 3))
+        lo = np.empty(len(stepped))
+        hi = np.empty(len(stepped))
         for js in groups.values():
-            rows = [stepped[j] for j in js]
-            if len(rows) == 1:  # a path of one mission: its own query
-                out[rows[0]] = self.path_points(rows[0], clearances[js[0]])
-                continue
-            path = self.leader(rows[0]).path
-            s0 = np.array([self.leader(b).arc_position for b in rows])
-            lo, hi = s0 - behind, s0 + ahead
-            q = self.p[rows]  # (G, N, 3)
-            near = path.project_windows(q.reshape(-1, 3), np.repeat(lo, n), np.repeat(hi, n))[1]
-            near = near.reshape(len(rows), n, 3)
-            d = near - q
-            clearance = clearances[js]
-            free = np.sqrt(np.add.reduce(d * d, axis=2)) < clearance
-            for g, b in enumerate(rows):
-                if free[g].all():  # every segment inside its UAV's obstacle-free ball
-                    out[b] = near[g]
-                else:
-                    out[b] = path.reachable_from(
-                        q[g], near[g], (float(lo[g]), float(hi[g])), _MissionClock(self, b),
-                        clearance=clearance[g],
-                    )  # fmt: skip
+            path = self.leader(stepped[js[0]]).path
+            s0 = np.array([self.leader(stepped[j]).arc_position for j in js])
+            lo[js], hi[js] = s0 - behind, s0 + ahead
+            q = self.p[[stepped[j] for j in js]]  # (G, N, 3), one window per mission
+            near[js] = path.project_windows(q, lo[js], hi[js])[1]
+        q = self.p[stepped]
+        d = near - q
+        reach = clearances
+        if self.config.env.sensing == "analytic":
+            r_u = self.config.safety.r_u
+            reach = clearances + np.minimum(self._analytic_hits(stepped, near, 1)[0][..., 0], r_u)
+        free = np.sqrt(np.add.reduce(d * d, axis=2)) < reach
+        for j, b in enumerate(stepped):
+            if free[j].all():  # every segment inside an obstacle-free ball
+                out[b] = near[j]
+            else:
+                out[b] = self.leader(b).path.reachable_from(
+                    q[j], near[j], (float(lo[j]), float(hi[j])), _MissionClock(self, b),
+                    clearance=reach[j],
+                )  # fmt: skip
         return out
 
     def retire(self, dies: BoolArray) -> None:

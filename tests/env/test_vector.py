@@ -10,6 +10,9 @@ import pytest
 from uav_env import make_vector_env, urban_formation_v1
 from uav_env.vector import FormationVectorEnv
 
+#: the analytic sensing of boxes and cylinders, all missions on one scene at once
+ANALYTIC = {"env": {"sensing": "analytic"}}
+
 
 def _copies_rollout(
     kwargs: dict[str, Any], b: int, seed: int, actions: np.ndarray
@@ -74,8 +77,10 @@ def _vector_rollout(
     [
         ({"scenario": "paper_urban", "num_uavs": 4, "max_cycles": 90}, 3, 200),
         ({"scenario": "random_city", "num_uavs": 3, "max_cycles": 80}, 4, 120),
+        ({"scenario": "paper_urban", "num_uavs": 4, "max_cycles": 90, "config": ANALYTIC}, 3, 200),
+        ({"scenario": "random_city", "num_uavs": 3, "max_cycles": 80, "config": ANALYTIC}, 4, 120),
     ],
-    ids=["paper_urban", "random_city"],
+    ids=["paper_urban", "random_city", "paper_urban-analytic", "random_city-analytic"],
 )
 def test_b_missions_fly_the_episodes_of_b_parallel_envs(
     kwargs: dict[str, Any], b: int, steps: int

@@ -831,6 +831,14 @@ class EnvConfig(Validated):
         lo=0.0,
         lo_open=True,
     )
+    sensing: str = param(
+        "bullet",
+        doc="how the UAVs and the leader find the obstacles near them: 'bullet' = PyBullet's "
+        "closest points, mission by mission; 'analytic' = boxes and cylinders by their exact "
+        "distance, all missions of a batch at once, meshes by PyBullet (ours; faster for "
+        "batches, sensed points differ from 'bullet' by < 2 mm; docs/model.md §7.8)",
+        choices=("bullet", "analytic"),
+    )
     terminate_on_collision: bool = param(True, doc="a colliding UAV leaves the episode")
     init_noise: float = param(
         0.0, doc="std of Gaussian noise added to the initial positions", unit="m", lo=0.0

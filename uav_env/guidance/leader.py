@@ -50,6 +50,10 @@ def _vec3(x: npt.ArrayLike, name: str) -> FloatArray:
     return a
 
 
+#: the most elements one array of :meth:`GlobalPath.project_windows` holds (128 KB)
+_BLOCK_ELEMENTS = 16_384
+
+
 class GlobalPath:
     """A polyline path with arc-length parametrisation.
 
@@ -288,49 +292,76 @@ class GlobalPath:
     def project_windows(
         self, q: FloatArray, lo: FloatArray, hi: FloatArray
     ) -> tuple[npt.NDArray[np.int64], FloatArray, FloatArray]:
-        """:meth:`_project` of each of the (M, 3) points ``q`` in its own arc-length window
-        ``[lo[m], hi[m]]`` (m; (M,) each, finite), all at once: the same (M,) vertex index,
-        (M, 3) points and (M,) arc lengths, bit for bit.
+        """:meth:`_project` of points each in its window, all at once, bit for bit.
 
-        Each row projects on its window's run of segments, gathered into an (M, 3, W)
-        table padded to the longest run (the padding is never chosen); the per-segment
-        arithmetic is :meth:`_project`'s, in the same order.
+        Either (M, 3) points ``q``, each in its own arc-length window ``[lo[m], hi[m]]``
+        (m; (M,) each, finite): the same (M,) vertex index, (M, 3) points and (M,) arc
+        lengths as :meth:`_project`; or (G, N, 3) points with (G,) windows, one per group
+        of N (a formation's UAVs share theirs): (G, N), (G, N, 3) and (G, N).
+
+        Each window's run of segments is gathered once into a (3, G, 1, W) table padded to
+        the longest run (the padding is never chosen) and shared by its group's points; the
+        per-segment arithmetic is :meth:`_project`'s, in the same order.
         """
-        m = len(q)
-        if m == 1 or ((lo == lo[0]).all() and (hi == hi[0]).all()):  # one window: its slice
-            return self._project(q, (float(lo[0]), float(hi[0])))
+        grouped = q.ndim == 3
+        qg = q if grouped else q[:, None, :]  # (G, N, 3)
+        g, n = qg.shape[:2]
+        if g == 1 or ((lo == lo[0]).all() and (hi == hi[0]).all()):  # one window: its slice
+            index, point, arc = self._project(qg.reshape(-1, 3), (float(lo[0]), float(hi[0])))
+            if grouped:
+                return index.reshape(g, n), point.reshape(g, n, 3), arc.reshape(g, n)
+            return index, point, arc
         first = self._seg_hi.searchsorted(lo, side="left")
         last = self._seg_lo.searchsorted(hi, side="right")
         none = first >= last  # no segment overlaps: search them all, as _project does
         first = np.where(none, 0, first)
         last = np.where(none, len(self._seg_len), last)
-        count = last - first
-        width = int(count.max())
-        cols = first[:, None] + np.arange(width)  # (M, W)
+        index = np.empty((g, n), dtype=np.int64)
+        point = np.empty((g, n, 3))
+        arc = np.empty((g, n))
+        # blocks of windows whose tables stay within _BLOCK_ELEMENTS (cache-sized: large
+        # temporaries cost page faults on every call)
+        per_window = 3 * n * int((last - first).max())
+        step = max(1, _BLOCK_ELEMENTS // max(per_window, 1))
+        for a in range(0, g, step):
+            b = slice(a, a + step)
+            index[b], point[b], arc[b] = self._project_block(qg[b], first[b], last[b])
+        if grouped:
+            return index, point, arc
+        return index[:, 0], point[:, 0], arc[:, 0]
+
+    def _project_block(
+        self, qg: FloatArray, first: npt.NDArray[np.int64], last: npt.NDArray[np.int64]
+    ) -> tuple[npt.NDArray[np.int64], FloatArray, FloatArray]:
+        """:meth:`project_windows` of the (G, N, 3) points on the (G,) segment runs
+        ``first[g]:last[g]``: (G, N) indices, (G, N, 3) points, (G, N) arc lengths."""
+        width = int((last - first).max())
+        cols = first[:, None] + np.arange(width)  # (G, W)
         valid = cols < last[:, None]
         cols = np.where(valid, cols, first[:, None])  # padding repeats a real segment
-        starts = self._starts_t[:, cols].transpose(1, 0, 2)  # (M, 3, W)
-        seg = self._seg_t[:, cols].transpose(1, 0, 2)
-        qc = q[:, :, None]
+        # laid out (3, G, N, W), axis first, so every array is contiguous; np.take gathers
+        # (advanced indexing of a (3, S) table is several times slower)
+        starts = np.take(self._starts_t, cols, axis=1)[:, :, None, :]
+        seg = np.take(self._seg_t, cols, axis=1)[:, :, None, :]
+        qc = qg.transpose(2, 0, 1)[..., None]
         terms = qc - starts
         terms *= seg
-        t = terms[:, 0] + terms[:, 2]
-        t += terms[:, 1]
-        t /= self._seg_len2[cols]
+        t = terms[0] + terms[2]  # (G, N, W)
+        t += terms[1]
+        t /= np.take(self._seg_len2, cols)[:, None, :]
         t.clip(0.0, 1.0, out=t)
-        diff = t[:, None, :] * seg
+        diff = t[None] * seg
         diff += starts
         diff -= qc
         diff *= diff
-        dist = np.sqrt(np.add.reduce(diff, axis=1))  # (M, W)
-        dist[~valid] = np.inf
-        j = dist.argmin(axis=1)
-        tj = t[np.arange(m), j]
-        i = first + j
+        dist = np.sqrt(np.add.reduce(diff, axis=0))  # (G, N, W)
+        dist[~np.broadcast_to(valid[:, None, :], dist.shape)] = np.inf
+        j = dist.argmin(axis=2)  # (G, N)
+        tj = np.take_along_axis(t, j[..., None], axis=2)[..., 0]
+        i = first[:, None] + j
         rows = self._seg_rows[i]
-        point = rows[:, 0:3] + tj[:, None] * rows[:, 3:6]
-        index = i + (tj >= 0.5)
-        return index, point, rows[:, 6] + tj * rows[:, 7]
+        point = rows[..., 0:3] + tj[..., None] * rows[..., 3:6]
+        return i + (tj >= 0.5), point, rows[..., 6] + tj * rows[..., 7]
 
     def points_at(self, s: FloatArray) -> FloatArray:
         """(M, 3) :meth:`point_at` of each finite arc length of ``s``, m (the same values)."""

@@ -124,9 +124,14 @@ def primitives_signed_distance(prims: Sequence[Primitive], points: npt.ArrayLike
         (P,) signed distance, m.
     """
     q = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    rows = np.array([(*pr, 0.0, 0.0, 0.0)[:9] for pr in prims], dtype=np.float64).reshape(-1, 9)
+    rows = primitive_rows(prims)
     if rows.shape[0] != q.shape[0]:
         raise ValueError(f"points: {q.shape[0]} rows for {rows.shape[0]} primitives")
+    return _signed_distance_rows(rows, q)
+
+
+def _signed_distance_rows(rows: FloatArray, q: FloatArray) -> FloatArray:
+    """(P,) signed distance from ``q[i]`` (P, 3) to ``rows[i]`` (P, 9), m."""
     d = q - rows[:, 1:4]
     box = rows[:, 0] == 0.0
     c, s = rows[:, 7], rows[:, 8]
@@ -137,6 +142,89 @@ def primitives_signed_distance(prims: Sequence[Primitive], points: npt.ArrayLike
         np.maximum(ex, 0.0) ** 2 + np.maximum(ey, 0.0) ** 2 + np.maximum(ez, 0.0) ** 2
     )
     return np.asarray(outside + np.minimum(np.maximum(np.maximum(ex, ey), ez), 0.0))
+
+
+def primitive_rows(prims: Sequence[Primitive]) -> FloatArray:
+    """(P, 9) the :data:`Primitive` tuples as one array, cylinders padded with zeros."""
+    return np.array([(*pr, 0.0, 0.0, 0.0)[:9] for pr in prims], dtype=np.float64).reshape(-1, 9)
+
+
+def primitives_closest_points(
+    rows: FloatArray, points: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Closest surface point of ``rows[i]`` to ``points[i]``, for many pairs at once.
+
+    Exact for yawed boxes and vertical cylinders: the point is the query clamped to the
+    shape outside it, and moved to the nearest face (the side or a cap of a cylinder)
+    inside it. The distance is :func:`primitives_signed_distance`'s.
+
+    Args:
+        rows: (P, 9) primitives (:func:`primitive_rows`).
+        points: (P, 3) query points, m.
+
+    Returns:
+        ``(distance, point, normal)``: (P,) signed distance, m (negative inside); (P, 3)
+        the closest surface point, m; (P, 3) the unit outward surface normal there.
+    """
+    q = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    centre = rows[:, 1:4]
+    d = q - centre
+    box = rows[:, 0] == 0.0
+    c = np.where(box, rows[:, 7], 1.0)
+    s = np.where(box, rows[:, 8], 0.0)
+    # local frame: boxes unyawed; cylinders use (x, y) as they are
+    lx = c * d[:, 0] + s * d[:, 1]
+    ly = c * d[:, 1] - s * d[:, 0]
+    lz = d[:, 2]
+    half = np.stack(
+        [rows[:, 4], np.where(box, rows[:, 5], 0.0), np.where(box, rows[:, 6], rows[:, 5])], axis=1
+    )
+    local = np.stack([lx, ly, lz], axis=1)
+    # boxes: clamp outside, move the least-penetrated coordinate onto its face inside
+    ex = np.abs(local) - half
+    out_box = (ex > 0.0).any(axis=1)
+    clamped = np.clip(local, -half, half)
+    axis = np.argmax(ex, axis=1)
+    sign = np.where(np.take_along_axis(local, axis[:, None], 1)[:, 0] < 0.0, -1.0, 1.0)
+    onto = local.copy()
+    np.put_along_axis(onto, axis[:, None], (sign * half[np.arange(len(q)), axis])[:, None], 1)
+    box_pt = np.where(out_box[:, None], clamped, onto)
+    normal_in = np.zeros_like(local)
+    np.put_along_axis(normal_in, axis[:, None], sign[:, None], 1)
+    # cylinders: the radial part clamped to the radius, the height to the caps
+    rho = np.hypot(lx, ly)
+    radius, hz = rows[:, 4], rows[:, 5]
+    er, ez = rho - radius, np.abs(lz) - hz
+    safe = np.where(rho > 0.0, rho, 1.0)
+    ux, uy = np.where(rho > 0.0, lx / safe, 1.0), np.where(rho > 0.0, ly / safe, 0.0)
+    out_cyl = (er > 0.0) | (ez > 0.0)
+    to_side = ~out_cyl & (er >= ez)  # inside, nearer the side than a cap
+    scale = np.where(out_cyl, np.minimum(rho, radius), np.where(to_side, radius, rho))
+    zsign = np.where(lz < 0.0, -1.0, 1.0)
+    cz = np.where(out_cyl, np.clip(lz, -hz, hz), np.where(to_side, lz, zsign * hz))
+    cyl_pt = np.stack([ux * scale, uy * scale, cz], axis=1)
+    cyl_normal_in = np.where(
+        to_side[:, None], np.stack([ux, uy, np.zeros_like(ux)], axis=1),
+        np.stack([np.zeros_like(ux), np.zeros_like(ux), zsign], axis=1),
+    )  # fmt: skip
+    pt_local = np.where(box[:, None], box_pt, cyl_pt)
+    inside_normal = np.where(box[:, None], normal_in, cyl_normal_in)
+    outside = np.where(box, out_box, out_cyl)
+    gap = local - pt_local
+    gap_norm = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+    n_local = np.where(
+        outside[:, None], gap / np.where(gap_norm > 0.0, gap_norm, 1.0)[:, None], inside_normal
+    )
+    # back to the world frame: rotate by +yaw
+    point = np.stack(
+        [c * pt_local[:, 0] - s * pt_local[:, 1], s * pt_local[:, 0] + c * pt_local[:, 1],
+         pt_local[:, 2]], axis=1,
+    ) + centre  # fmt: skip
+    normal = np.stack(
+        [c * n_local[:, 0] - s * n_local[:, 1], s * n_local[:, 0] + c * n_local[:, 1],
+         n_local[:, 2]], axis=1,
+    )  # fmt: skip
+    return _signed_distance_rows(rows, q), point, normal
 
 
 def box_aabb(center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0) -> FloatArray:

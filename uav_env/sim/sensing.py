@@ -1,9 +1,12 @@
 """What the UAVs sense each step: obstacles within the sensing radius, each other, collisions,
 leaving the map and (optionally) lidar (docs/model.md §1.3).
 
-:func:`sense` is one batched query of the collision world for the N UAVs and the virtual
-leader, and pure array arithmetic for the rest; it returns a typed :class:`Sensing`. It
-knows no reward and no observation layout.
+The collision world answers which obstacles are near (:meth:`World.nearby_obstacles
+<uav_env.sim.world.World.nearby_obstacles>`, or the analytic
+:meth:`~uav_env.sim.world.World.nearby_obstacles_at`) and what lidar sees
+(:func:`ray_lidar`); :func:`sense_hits` is the pure array arithmetic for the rest, for B
+teams at once, and returns a typed :class:`Sensing`. It knows no reward and no observation
+layout.
 """
 
 from __future__ import annotations
@@ -50,50 +53,6 @@ class Sensing(NamedTuple):
     lidar: FloatArray | None
 
 
-def sense(
-    world: World,
-    p: FloatArray,
-    leader_p: FloatArray,
-    alive: BoolArray,
-    *,
-    r_u: float,
-    k: int,
-    delta_safe: float,
-    r_s: float,
-    lost_box: tuple[FloatArray, FloatArray],
-    lidar_rays: FloatArray | None = None,
-    off_diagonal: BoolArray | None = None,
-) -> Sensing:
-    """Sense obstacles, neighbours, collisions and the map edge for every UAV.
-
-    Args:
-        world: the collision world (queried once for the N + 1 points, and for lidar).
-        p: (N, 3) UAV positions, m, world frame (finite float64).
-        leader_p: (3,) virtual-leader position, m.
-        alive: (N,) bool, the UAVs still flying; the others are nobody's neighbour and
-            neither collide nor get lost.
-        r_u: sensing radius, m.
-        k: obstacle slots per point, ≥ 1.
-        delta_safe: obstacle safety distance, m.
-        r_s: inter-UAV safety distance, m.
-        lost_box: ``(lo, hi)``, (3,) each: a UAV outside it is lost, m.
-        lidar_rays: (n_rays, 3) ray vectors (direction × range), m, or None for no lidar.
-        off_diagonal: the (N, N) ``~eye`` mask, if the caller keeps one.
-
-    Returns:
-        The step's :class:`Sensing`.
-    """
-    hits = world.nearby_obstacles(np.concatenate([p, leader_p[None, :]]), r_u, k)
-    lidar = None if lidar_rays is None else ray_lidar(world, p, lidar_rays)
-    lo, hi = lost_box
-    sensed = sense_hits(
-        hits.distance[None], hits.point[None], hits.velocity[None], p[None], alive[None],
-        r_u=r_u, delta_safe=delta_safe, r_s=r_s, lost_lo=lo[None], lost_hi=hi[None],
-        off_diagonal=off_diagonal,
-    )  # fmt: skip
-    return team_of(sensed, 0)._replace(lidar=lidar)
-
-
 def ray_lidar(world: World, p: FloatArray, lidar_rays: FloatArray) -> FloatArray:
     """(N, n_rays) lidar hit fractions of the (N, 3) UAVs along the (n_rays, 3) ray vectors."""
     n, n_rays = len(p), len(lidar_rays)
@@ -126,7 +85,9 @@ def sense_hits(
         velocity: (B, N+1, K, 3) their obstacles' velocities, m/s.
         p: (B, N, 3) UAV positions, m.
         alive: (B, N) bool, the UAVs still flying.
-        r_u, delta_safe, r_s: as :func:`sense`.
+        r_u: sensing radius, m.
+        delta_safe: obstacle safety distance, m.
+        r_s: inter-UAV safety distance, m.
         lost_lo, lost_hi: (B, 3) each team's lost box, m.
         off_diagonal: the (N, N) ``~eye`` mask, if the caller keeps one.
         lidar: (B, N, n_rays) hit fractions, or None.
@@ -191,7 +152,6 @@ __all__ = [
     "as_batch",
     "lidar_directions",
     "ray_lidar",
-    "sense",
     "sense_hits",
     "team_of",
 ]

@@ -48,6 +48,7 @@ from uav_env.sim.geometry import (
     winding_number,
 )
 from uav_env.sim.native import LazyPyBullet
+from uav_env.sim.shapes import ObstacleHits, ShapeTable, merge_hits
 
 p: Any = LazyPyBullet()  # imported at the first use: a quiet command line is set by then
 
@@ -90,30 +91,6 @@ _MAX_MESH_VERTICES, _MAX_MESH_INDICES = (
     (8192, 32768) if sys.platform == "darwin" else (131072, 524288)
 )
 _RAY_BATCH = 8192  # below pybullet's batch limit (its 16384th ray comes back empty)
-
-
-class ObstacleHits(NamedTuple):
-    """Closest obstacle points for a batch of query points.
-
-    For :meth:`World.closest_obstacles` the leading shape is (M,); for
-    :meth:`World.nearby_obstacles` it is (M, k), sorted by distance. Missing entries
-    (nothing within the radius) have ``distance = inf``, ``point = normal = nan``,
-    ``obstacle_id = -1`` and ``velocity = 0``.
-
-    Attributes:
-        distance: signed distance from the query point to the obstacle surface, m
-            (negative inside).
-        point: (..., 3) closest point on the obstacle surface, m, world frame.
-        normal: (..., 3) unit vector from the obstacle point towards the query point.
-        obstacle_id: index of the obstacle (static obstacles first, then dynamic ones).
-        velocity: (..., 3) the obstacle's velocity, m/s.
-    """
-
-    distance: FloatArray
-    point: FloatArray
-    normal: FloatArray
-    obstacle_id: IntArray
-    velocity: FloatArray
 
 
 class RayHits(NamedTuple):
@@ -230,6 +207,7 @@ class World:
         self._body_to_obstacle: dict[int, int] = {}
         self._probe = -1
         self._capsules: dict[int, int] = {}
+        self._shapes: ShapeTable | None = None  # built at the first analytic query
         n_static = len(scene.static)
         self.num_static = n_static
         self.num_obstacles = n_static + len(scene.dynamic)
@@ -548,13 +526,19 @@ class World:
             dist, normal = -abs(dist), -normal
         return dist, point, normal
 
-    def nearby_obstacles(self, points: npt.ArrayLike, radius: float, k: int) -> ObstacleHits:
+    def nearby_obstacles(
+        self, points: npt.ArrayLike, radius: float, k: int, *, meshes_only: bool = False
+    ) -> ObstacleHits:
         """Up to ``k`` obstacles near each point, one closest surface point per obstacle.
+
+        PyBullet's closest points, at the world's :attr:`time`.
 
         Args:
             points: (M, 3) query points, m, world frame.
             radius: sensing radius, m; obstacles farther away are not reported.
             k: how many obstacles per point (the nearest ones).
+            meshes_only: look at the mesh obstacles only (what :meth:`nearby_obstacles_at`
+                leaves to PyBullet).
 
         Returns:
             :class:`ObstacleHits` with shapes (M, k) and (M, k, 3), sorted by distance.
@@ -572,6 +556,9 @@ class World:
         vel = np.zeros((m, k, 3))
         r_box = min(radius, 1e9)
         qi, oi = self._candidates(q - r_box, q + r_box)
+        if meshes_only:
+            pairs = [(i, o) for i, o in zip(qi, oi, strict=True) if o in self._mesh_triangles]
+            qi, oi = [i for i, _ in pairs], [o for _, o in pairs]
         if not qi:
             return ObstacleHits(dist, point, normal, ids, vel)
         cid = self._connect()
@@ -587,6 +574,58 @@ class World:
                 point[i, j], normal[i, j] = pt, nm
                 vel[i, j] = self._velocity[o]
         return ObstacleHits(dist, point, normal, ids, vel)
+
+    @property
+    def shapes(self) -> ShapeTable:
+        """The scene's boxes and cylinders as a :class:`~uav_env.sim.shapes.ShapeTable`."""
+        if self._shapes is None:
+            self._shapes = ShapeTable(self.scene)
+        return self._shapes
+
+    def nearby_obstacles_at(
+        self, points: npt.ArrayLike, times: npt.ArrayLike, radius: float, k: int
+    ) -> ObstacleHits:
+        """:meth:`nearby_obstacles` for T missions flying this scene, each at its own time.
+
+        Boxes and cylinders by their exact analytic distance, all missions at once
+        (:meth:`ShapeTable.nearby <uav_env.sim.shapes.ShapeTable.nearby>`); meshes, which are
+        static, by PyBullet's closest points. The world's own :attr:`time` is not used nor
+        changed.
+
+        Args:
+            points: (T, M, 3) query points, m.
+            times: (T,) the missions' clocks, s.
+            radius: sensing radius, m.
+            k: how many obstacles per point, ≥ 1.
+
+        Returns:
+            :class:`ObstacleHits` with shapes (T, M, k) and (T, M, k, 3), nearest first.
+        """
+        q = np.asarray(points, dtype=np.float64)
+        if q.ndim != 3 or q.shape[2] != 3:
+            raise ValueError(f"points: expected shape (T, M, 3), got {q.shape}")
+        _as_points(q.reshape(-1, 3))
+        t = np.asarray(times, dtype=np.float64).reshape(-1)
+        if len(t) != len(q) or not np.isfinite(t).all():
+            raise ValueError(f"times: expected {len(q)} finite clocks, got {t.tolist()}")
+        if not radius >= 0.0:
+            raise ValueError(f"radius: must be ≥ 0, got {radius}")
+        if k < 1:
+            raise ValueError(f"k: must be ≥ 1, got {k}")
+        hits = self.shapes.nearby(q, t, radius, k)
+        if not self._mesh_triangles:
+            return hits
+        meshes = self.nearby_obstacles(q.reshape(-1, 3), radius, k, meshes_only=True)
+        shape = (*q.shape[:2], k)
+        return merge_hits(
+            hits,
+            ObstacleHits(
+                meshes.distance.reshape(shape), meshes.point.reshape(*shape, 3),
+                meshes.normal.reshape(*shape, 3), meshes.obstacle_id.reshape(shape),
+                meshes.velocity.reshape(*shape, 3),
+            ),
+            k,
+        )  # fmt: skip
 
     def closest_obstacles(self, points: npt.ArrayLike, radius: float) -> ObstacleHits:
         """The closest obstacle point to each query point within ``radius``.
