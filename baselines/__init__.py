@@ -3,12 +3,18 @@
 :class:`HierarchicalController` is the paper's local cooperative layer — improved-APF
 formation control over the §5.2 topology with dual-mode switching and adaptive weights — as a
 policy of ``urban_formation_v1``; :class:`TraditionalAPF` and :class:`NoDualMode` are the
-ablations of the paper's Table 7 and Fig. 25. :data:`POLICIES` maps the CLI names to them.
+ablations of the paper's Table 7 and Fig. 25. :data:`POLICIES` maps the CLI names to them;
+:class:`BatchedController` flies any of them on every mission of a batched vector env at once.
 """
 
 from __future__ import annotations
 
-from baselines.hierarchical import HierarchicalController, NoDualMode, TraditionalAPF
+from baselines.hierarchical import (
+    BatchedController,
+    HierarchicalController,
+    NoDualMode,
+    TraditionalAPF,
+)
 
 #: CLI name -> policy class (each has ``for_env(env)``)
 POLICIES: dict[str, type[HierarchicalController]] = {
@@ -17,4 +23,10 @@ POLICIES: dict[str, type[HierarchicalController]] = {
     NoDualMode.name: NoDualMode,
 }
 
-__all__ = ["POLICIES", "HierarchicalController", "NoDualMode", "TraditionalAPF"]
+__all__ = [
+    "POLICIES",
+    "BatchedController",
+    "HierarchicalController",
+    "NoDualMode",
+    "TraditionalAPF",
+]

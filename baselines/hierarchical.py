@@ -175,9 +175,13 @@ class HierarchicalController:
     # ------------------------------------------------------------------------- the law
 
     def control(
-        self, obs: FloatArray, index: npt.NDArray[np.int64]
+        self,
+        obs: FloatArray,
+        index: npt.NDArray[np.int64],
+        previous: npt.NDArray[np.int64] | None = None,
     ) -> tuple[FloatArray, FloatArray, ModeWeights, npt.NDArray[np.int64]]:
-        """The control law on (M, size) observations of the agents ``index`` (M,).
+        """The control law on (M, size) observations of the agents ``index`` (M,), whose
+        modes at the last step were ``previous`` (M,) (default: this controller's own).
 
         Returns:
             ``(u, eta, weights, modes)``: (M, 3) commanded accelerations, m/s² (the mode's law
@@ -200,7 +204,8 @@ class HierarchicalController:
             weights = ModeWeights(ones, ones, ones)
         e_norm = np.sqrt(np.einsum("ij,ij->i", e_p, e_p))
         if self.dual_mode:
-            modes = select_mode(eta, e_norm, self._modes[index], cfg, check=False)
+            last = self._modes[index] if previous is None else previous
+            modes = select_mode(eta, e_norm, last, cfg, check=False)
         else:
             modes = np.full(m, MODE_FORMATION, dtype=np.int64)
 
@@ -250,6 +255,79 @@ class HierarchicalController:
             self._history[k].append(v)
 
 
+class BatchedController:
+    """A controller flying every mission of a :class:`~uav_env.vector.FormationVectorEnv` at
+    once: one :meth:`HierarchicalController.control` call on all B·N rows, each mission's
+    modes its own. Mission b gets the actions a controller of its own would give it
+    (tests/baselines/test_batched_controller.py, to the bit).
+
+    Args:
+        controller: the law (its switches, layout, scale and config); its own state unused.
+        num_envs: B.
+
+    Example:
+        >>> venv = make_vector_env(num_envs=8, num_uavs=5)
+        >>> ctrl = BatchedController.for_vector_env(venv)
+        >>> obs, infos = venv.reset(seed=0)
+        >>> obs, rew, term, trunc, infos = venv.step(ctrl(obs, infos["active"]))
+        >>> ctrl.reset(infos["mission_done"])  # the missions that started again
+    """
+
+    def __init__(self, controller: HierarchicalController, num_envs: int) -> None:
+        self.controller = controller
+        self.num_envs = int(num_envs)
+        self.num_agents = len(controller.agents)
+        #: (B, N) each UAV's mode at the last step
+        self.modes = np.full((self.num_envs, self.num_agents), MODE_FORMATION, dtype=np.int64)
+
+    @classmethod
+    def for_vector_env(
+        cls, venv: Any, policy: type[HierarchicalController] | None = None, **switches: bool
+    ) -> BatchedController:
+        """The batched ``policy`` (default :class:`HierarchicalController`) of ``venv``."""
+        kind = HierarchicalController if policy is None else policy
+        law = kind(venv.possible_agents, venv.layout, venv.observation_scale, venv.config,
+                   **switches)  # fmt: skip
+        return cls(law, venv.num_envs)
+
+    def reset(self, missions: npt.ArrayLike | None = None) -> None:
+        """Forget the modes of ``missions`` ((B,) bool mask or indices; default: all)."""
+        if missions is None:
+            self.modes[:] = MODE_FORMATION
+        else:
+            self.modes[np.asarray(missions)] = MODE_FORMATION
+
+    def __call__(self, obs: npt.ArrayLike, active: npt.ArrayLike) -> ActArray:
+        """(B, N, 3) actions in [-1, 1] for the (B, N, size) observations; rows not
+        ``active`` ((B, N) bool: finished UAVs) get 0.
+
+        Raises:
+            ValueError: observations or mask of the wrong shape.
+            RuntimeError: the law gave a non-finite action (names the mission and UAV).
+        """
+        ctrl = self.controller
+        b, n, size = self.num_envs, self.num_agents, ctrl.layout.size
+        o = np.asarray(obs, dtype=np.float64)
+        mask = np.asarray(active, dtype=bool)
+        if o.shape != (b, n, size):
+            raise ValueError(f"obs: expected shape {(b, n, size)}, got {o.shape}")
+        if mask.shape != (b, n):
+            raise ValueError(f"active: expected shape {(b, n)}, got {mask.shape}")
+        act = np.zeros((b, n, 3), dtype=np.float32)
+        rows, slots = np.nonzero(mask)
+        if not len(rows):
+            return act
+        u, _, _, modes = ctrl.control(o[rows, slots], slots, self.modes[rows, slots])
+        bad = ~np.all(np.isfinite(u), axis=1)
+        if bad.any():  # raised before any mode changes
+            k, i = int(rows[bad.argmax()]), int(slots[bad.argmax()])
+            raise RuntimeError(f"{ctrl.name}: non-finite action for mission {k}, uav_{i}")
+        self.modes[rows, slots] = modes
+        u_max = ctrl.config.dynamics.u_max
+        act[rows, slots] = (saturate_norm(u, u_max, check=False) / u_max).astype(np.float32)
+        return act
+
+
 class TraditionalAPF(HierarchicalController):
     """Paper Table 7's traditional APF: classic repulsion (no goal factor, no speed coupling),
     no dual mode, no adaptive weights; the same consensus and barrier."""
@@ -271,4 +349,10 @@ class NoDualMode(HierarchicalController):
         super().__init__(*args, **kwargs)
 
 
-__all__ = ["DIAGNOSTICS", "HierarchicalController", "NoDualMode", "TraditionalAPF"]
+__all__ = [
+    "DIAGNOSTICS",
+    "BatchedController",
+    "HierarchicalController",
+    "NoDualMode",
+    "TraditionalAPF",
+]

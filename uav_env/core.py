@@ -32,7 +32,7 @@ import numpy.typing as npt
 
 from uav_env.config import Config
 from uav_env.control.formation import formation_offsets, initial_positions
-from uav_env.guidance.leader import GlobalPath, VirtualLeader, stack_rows, step_leaders
+from uav_env.guidance.leader import GlobalPath, LeaderBatch, VirtualLeader, stack_rows
 from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
@@ -130,16 +130,19 @@ class MissionBatch:
         self.offsets = np.zeros((b, n, 3))
         #: (B, N) which UAVs still fly
         self.alive = np.zeros((b, n), dtype=bool)
-        #: per mission: steps flown, the mission clock (s), the settle counter, the leader's
-        #: arc position (m), the lost box (lo, hi)
-        self.steps = [0] * b
-        self.time = [0.0] * b
-        self.settled = [0] * b
-        self.arc = [0.0] * b
-        self.lost_box: list[tuple[FloatArray, FloatArray]] = [(np.zeros(3), np.zeros(3))] * b
+        #: (B,) per mission: steps flown, the mission clock (s), the settle counter, the
+        #: leader's arc position at the last step (m); (B, 3) each: the lost box lo, hi (m)
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.time = np.zeros(b)
+        self.settled = np.zeros(b, dtype=np.int64)
+        self.arc = np.zeros(b)
+        self.lost_lo = np.zeros((b, 3))
+        self.lost_hi = np.zeros((b, 3))
         self.missions: list[Mission | None] = [None] * b
+        #: the B virtual leaders' state as arrays, and each mission's view of its row
+        self.lead = LeaderBatch(b, config.leader, config.dynamics, config.controller.rho_min)
         self.leaders: list[VirtualLeader | None] = [None] * b
-        self._leader_keys: list[str | None] = [None] * b
+        self._keys: list[str | None] = [None] * b
         # one GlobalPath per planned path, shared by the missions flying it (their leaders
         # then step as one array computation); the last PATHS_SHARED paths are kept
         self._paths: OrderedDict[str, GlobalPath] = OrderedDict()
@@ -179,10 +182,8 @@ class MissionBatch:
         cfg = self.config
         m = cfg.env.lost_margin
         scene = mission.scene
-        self.lost_box[b] = (
-            np.asarray(scene.bounds_min, dtype=np.float64) - m,
-            np.asarray(scene.bounds_max, dtype=np.float64) + m,
-        )
+        self.lost_lo[b] = np.asarray(scene.bounds_min, dtype=np.float64) - m
+        self.lost_hi[b] = np.asarray(scene.bounds_max, dtype=np.float64) + m
         if positions is None and cfg.env.init_noise > 0:
             p0 = p0 + rng.normal(0.0, cfg.env.init_noise, size=p0.shape)
         self.missions[b] = mission
@@ -191,18 +192,14 @@ class MissionBatch:
         self.v[b] = 0.0
         self.alive[b] = True
         leader = self.leaders[b]
-        if leader is None or self._leader_keys[b] != mission.key:
-            leader = VirtualLeader(
-                self._path(mission),
-                np.asarray(scene.goal, dtype=np.float64),
-                cfg.leader,
-                cfg.dynamics,
-                cfg.controller.rho_min,
-            )
-            self._leader_keys[b] = mission.key
+        path = leader.path if leader is not None and self._keys[b] == mission.key else None
+        if path is None:
+            path = self._path(mission)
+            self._keys[b] = mission.key
+        goal = np.asarray(scene.goal, dtype=np.float64)
+        self.leaders[b] = leader = VirtualLeader.row_of(self.lead, b, path, goal)
         leader.reset(np.asarray(scene.formation.positions[0], dtype=np.float64))
-        self.leaders[b] = leader
-        self.arc[b] = leader.arc_position
+        self.arc[b] = self.lead.s[b]
         self.steps[b] = 0
         self.time[b] = 0.0
         self.settled[b] = 0
@@ -269,8 +266,9 @@ class MissionBatch:
         another mission's)."""
         mission = self.mission(b)
         world = mission.world
-        if world.time != self.time[b]:
-            world.set_time(self.time[b])
+        t = float(self.time[b])
+        if world.time != t:
+            world.set_time(t)
         return mission
 
     def sense(self, b: int) -> Sensing:
@@ -284,9 +282,7 @@ class MissionBatch:
         lidar, then the arithmetic of every mission at once."""
         safety = self.config.safety
         n = self.num_uavs
-        points = np.concatenate(
-            [self.p[rows], stack_rows([self.leader(b).p for b in rows])[:, None, :]], axis=1
-        )
+        points = np.concatenate([self.p[rows], self.lead.p[rows][:, None, :]], axis=1)
         if self.config.env.sensing == "analytic":
             distance, point, velocity = self._analytic_hits(rows, points, self.k_sensed)
         else:
@@ -306,10 +302,25 @@ class MissionBatch:
         return sense_hits(
             distance, point, velocity, self.p[rows], self.alive[rows], r_u=safety.r_u,
             delta_safe=safety.delta_safe, r_s=safety.r_s,
-            lost_lo=stack_rows([self.lost_box[b][0] for b in rows]),
-            lost_hi=stack_rows([self.lost_box[b][1] for b in rows]),
+            lost_lo=self.lost_lo[rows], lost_hi=self.lost_hi[rows],
             off_diagonal=self.off_diagonal, lidar=lidar,
         )  # fmt: skip
+
+    def _analytic_clearance(self, rows: list[int], points: FloatArray, radius: float) -> FloatArray:
+        """(S, M) distances of ``points`` (S, M, 3) of the missions ``rows`` to the nearest
+        obstacle, capped at ``radius``: one analytic query per world, at each one's clock."""
+        out = np.empty(points.shape[:2])
+        for js in self._by_world(rows).values():
+            times = self.time[[rows[j] for j in js]]
+            out[js] = self.mission(rows[js[0]]).world.clearance_at(points[js], times, radius)
+        return out
+
+    def _by_world(self, rows: list[int]) -> dict[int, list[int]]:
+        """The positions in ``rows`` of the missions, grouped by the world they fly."""
+        groups: dict[int, list[int]] = {}
+        for j, b in enumerate(rows):
+            groups.setdefault(id(self.mission(b).world), []).append(j)
+        return groups
 
     def _analytic_hits(
         self, rows: list[int], points: FloatArray, k: int
@@ -322,12 +333,9 @@ class MissionBatch:
         distance = np.empty((s, m, k))
         point = np.empty((s, m, k, 3))
         velocity = np.empty((s, m, k, 3))
-        groups: dict[int, list[int]] = {}
-        for j, b in enumerate(rows):
-            groups.setdefault(id(self.mission(b).world), []).append(j)
-        for js in groups.values():
+        for js in self._by_world(rows).values():
             world = self.mission(rows[js[0]]).world
-            times = np.array([self.time[rows[j]] for j in js])
+            times = self.time[[rows[j] for j in js]]
             hits = world.nearby_obstacles_at(points[js], times, r_u, k)
             distance[js], point[js], velocity[js] = hits.distance, hits.point, hits.velocity
         return distance, point, velocity
@@ -347,8 +355,7 @@ class MissionBatch:
 
     def errors(self) -> tuple[FloatArray, FloatArray]:
         """(B, N, 3) formation errors e_p = p − (p_0 + d), m, and their (B, N) norms."""
-        lead = stack_rows([self.leader(b).p for b in range(self.num_missions)])
-        e_p = self.p - (lead[:, None, :] + self.offsets)
+        e_p = self.p - (self.lead.p[:, None, :] + self.offsets)
         return e_p, np.sqrt(np.einsum("bij,bij->bi", e_p, e_p))
 
     # ----------------------------------------------------------------------------- step
@@ -377,9 +384,8 @@ class MissionBatch:
             self.p = np.where(moves[..., None], p_new, self.p)
             self.v = np.where(moves[..., None], v_new, np.where(alive[..., None], self.v, 0.0))
         n = self.num_uavs
-        for b in stepped:
-            self.time[b] = self.time[b] + dyn.dt  # as World.step: set_time(time + dt)
-            self.steps[b] += 1
+        self.time[stepped] += dyn.dt  # as World.step: set_time(time + dt)
+        self.steps[stepped] += 1
         # what the UAVs sense at their new positions, the leaders at their current ones
         sensed = self._sense(stepped)
         # then move the leaders, all at once, on what each sensed
@@ -389,32 +395,31 @@ class MissionBatch:
         if not cfg.leader.repel_static:  # only moving obstacles repel the leader
             lead_mask &= lead_vel.any(axis=2)
         every = len(stepped) == self.num_missions
-        step_leaders(
-            [self.leader(b) for b in stepped], self.p if every else self.p[stepped],
+        self.lead.step(
+            stepped, self.p if every else self.p[stepped],
             self.offsets if every else self.offsets[stepped],
             alive if every else alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
         )  # fmt: skip
         path_points = self._step_path_points(stepped, sensed.min_obstacle)
         progress = np.zeros(self.num_missions)
-        for b in stepped:
-            arc = self.leader(b).arc_position
-            progress[b] = arc - self.arc[b]
-            self.arc[b] = arc
+        progress[stepped] = self.lead.s[stepped] - self.arc[stepped]
+        self.arc[stepped] = self.lead.s[stepped]
         e_p, e_norm = self.errors()
+        mcfg = cfg.metrics
+        # the mean error of each mission's flying UAVs, as float(x.mean()) computes it
+        e_rows, flying = e_norm[stepped], alive[stepped]
+        count = np.add.reduce(flying, axis=1)
+        mean_err = np.add.reduce(e_rows, axis=1) / np.maximum(count, 1)
+        for j in np.flatnonzero(~flying.all(axis=1)).tolist():  # the finished UAVs left out
+            c = int(count[j])
+            mean_err[j] = float(np.add.reduce(e_rows[j][flying[j]])) / c if c else math.inf
+        reached = self.lead.goal_distances(stepped) <= cfg.planner.eps_goal
+        settled = np.where(reached & (mean_err < mcfg.settle_error), self.settled[stepped] + 1, 0)
+        self.settled[stepped] = settled
         success = np.zeros(self.num_missions, dtype=bool)
         truncated = np.zeros(self.num_missions, dtype=bool)
-        mcfg, eps_goal = cfg.metrics, cfg.planner.eps_goal
-        for b in stepped:
-            flying = alive[b]
-            count = int(flying.sum())
-            # the mean error of the flying UAVs, as float(x.mean()) computes it
-            mean_err = float(np.add.reduce(e_norm[b][flying])) / count if count else math.inf
-            reached = self.leader(b).reached_goal(eps_goal)
-            self.settled[b] = (
-                self.settled[b] + 1 if (reached and mean_err < mcfg.settle_error) else 0
-            )
-            success[b] = self.settled[b] >= mcfg.settle_steps
-            truncated[b] = self.steps[b] >= self.max_cycles
+        success[stepped] = settled >= mcfg.settle_steps
+        truncated[stepped] = self.steps[stepped] >= self.max_cycles
         return CoreStep(stepped, sensed, path_points, e_p, e_norm, progress, success, truncated)
 
     def _step_path_points(self, stepped: list[int], clearances: FloatArray) -> FloatArray:
@@ -438,7 +443,7 @@ class MissionBatch:
         hi = np.empty(len(stepped))
         for js in groups.values():
             path = self.leader(stepped[js[0]]).path
-            s0 = np.array([self.leader(stepped[j]).arc_position for j in js])
+            s0 = self.lead.s[[stepped[j] for j in js]]
             lo[js], hi[js] = s0 - behind, s0 + ahead
             q = self.p[[stepped[j] for j in js]]  # (G, N, 3), one window per mission
             near[js] = path.project_windows(q, lo[js], hi[js])[1]
@@ -447,7 +452,7 @@ class MissionBatch:
         reach = clearances
         if self.config.env.sensing == "analytic":
             r_u = self.config.safety.r_u
-            reach = clearances + np.minimum(self._analytic_hits(stepped, near, 1)[0][..., 0], r_u)
+            reach = clearances + self._analytic_clearance(stepped, near, r_u)
         free = np.sqrt(np.add.reduce(d * d, axis=2)) < reach
         for j, b in enumerate(stepped):
             if free[j].all():  # every segment inside an obstacle-free ball

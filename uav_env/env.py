@@ -79,23 +79,21 @@ def observe_missions(
     idx = list(rows)
     if len(idx) == 1:  # one team: its (N, ·) arrays
         b = idx[0]
-        leader = core.leader(b)
+        lead = core.lead
         p, v = core.p[b], core.v[b]
-        lead_v = leader.v
-        goal = np.asarray(core.mission(b).scene.goal, dtype=np.float64)
+        lead_v = lead.v[b]
         return encode_observations(
-            layout, p, v, e_p[0], v - lead_v, leader.p, lead_v, leader.local_target,
-            path_points[0], goal, sensed.points[0, :n, :k], sensed.velocity[0, :n, :k],
+            layout, p, v, e_p[0], v - lead_v, lead.p[b], lead_v, lead.target[b],
+            path_points[0], lead.goal[b], sensed.points[0, :n, :k], sensed.velocity[0, :n, :k],
             sensed.mask[0, :n, :k], core.alive[b],
             None if sensed.lidar is None else sensed.lidar[0], scale,
             off_diagonal=core.off_diagonal, check=False,
         )[None]  # fmt: skip
     p, v, alive = core.p[idx], core.v[idx], core.alive[idx]
-    leaders = [core.leader(b) for b in idx]
-    lead_p = np.stack([leader.p for leader in leaders])[:, None, :]
-    lead_v = np.stack([leader.v for leader in leaders])[:, None, :]
-    target = np.stack([leader.local_target for leader in leaders])[:, None, :]
-    goal = np.array([core.mission(b).scene.goal for b in idx], dtype=np.float64)[:, None, :]
+    lead_p = core.lead.p[idx][:, None, :]
+    lead_v = core.lead.v[idx][:, None, :]
+    target = core.lead.target[idx][:, None, :]
+    goal = core.lead.goal[idx][:, None, :]
     return encode_observations(
         layout, p, v, e_p, v - lead_v, lead_p, lead_v, target, path_points, goal,
         sensed.points[:, :n, :k], sensed.velocity[:, :n, :k], sensed.mask[:, :n, :k], alive,
@@ -381,7 +379,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
     @property
     def _steps(self) -> int:
-        return self._core.steps[0]
+        return int(self._core.steps[0])
 
     @property
     def _mission(self) -> Mission | None:
@@ -517,9 +515,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         e_p, e_norm = (x[0] for x in core.errors())
         obs = self._observe(sensed, e_p, core.path_points(0, sensed.min_obstacle))
         infos = self._infos(e_norm, sensed, truncated=False)
-        self._recorder.clear(mission.scene.goal, lost_box=np.stack(core.lost_box[0]))
+        self._recorder.clear(
+            mission.scene.goal, lost_box=np.stack([core.lost_lo[0], core.lost_hi[0]])
+        )
         self._recorder.record(
-            core.time[0], self._p, self._v, e_p, leader.p, sensed.min_obstacle,
+            float(core.time[0]), self._p, self._v, e_p, leader.p, sensed.min_obstacle,
             self._alive.copy(),
         )  # fmt: skip
         if self.render_mode == "human":
@@ -665,7 +665,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
         # recorded as flying in the step they end in, so metrics see the collision itself
         self._recorder.record(
-            core.time[0], self._p, self._v, e_p, core.leader(0).p, sensed.min_obstacle, alive
+            float(core.time[0]), self._p, self._v, e_p, core.leader(0).p, sensed.min_obstacle, alive
         )
         core.retire(dies[None])
         if success or trunc or not self._alive.any():

@@ -7,18 +7,92 @@ does (:mod:`uav_env.task.rewards_v2`, the ``task`` group, docs/model.md §7.5).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
+from uav_env.config import Config
+from uav_env.core import MissionBatch
 from uav_env.env import BoolArray, FloatArray, UAVFormationEnv
-from uav_env.sim.sensing import Sensing
+from uav_env.sim.sensing import Sensing, as_batch
 from uav_env.task.rewards import total_reward
 from uav_env.task.rewards_v2 import advance_arc, task_terms
 
 #: arc-length window around a UAV's last path position searched for its new one, m
 #: (beyond ``task.progress_step``, the most it can move per step)
 ARC_SEARCH = 5.0
+
+
+def slot_arcs(
+    core: MissionBatch, rows: Sequence[int], lo: FloatArray, hi: FloatArray
+) -> FloatArray:
+    """(R, N) each UAV's path position in the missions ``rows``: the arc length of the path
+    point closest to ``p_i − d_i``, searched in the mission's window ``[lo, hi]`` ((R,) each,
+    m); missions on one path at once."""
+    idx = list(rows)
+    out = np.empty((len(idx), core.num_uavs))
+    groups: dict[int, list[int]] = {}
+    for j, b in enumerate(idx):
+        groups.setdefault(id(core.leader(b).path), []).append(j)
+    for js in groups.values():
+        missions = [idx[j] for j in js]
+        path = core.leader(missions[0]).path
+        q = core.p[missions] - core.offsets[missions]
+        out[js] = path.project_windows(q, lo[js], hi[js])[2]
+    return out
+
+
+def reset_arcs(config: Config, core: MissionBatch, rows: Sequence[int]) -> FloatArray:
+    """(R, N) the UAVs' first path positions in the missions ``rows`` (just reset)."""
+    s0 = core.lead.s[list(rows)]
+    return slot_arcs(core, rows, s0 - ARC_SEARCH, s0 + ARC_SEARCH + config.task.ahead_max)
+
+
+def task_v2(
+    config: Config,
+    core: MissionBatch,
+    rows: Sequence[int],
+    s: FloatArray,
+    e_norm: FloatArray,
+    sensed: Sensing,
+    u: FloatArray,
+    success: BoolArray,
+) -> tuple[FloatArray, dict[str, FloatArray], FloatArray, BoolArray]:
+    """The ``urban_formation_v2`` step of the missions ``rows`` (R of them) just stepped.
+
+    Args:
+        config: the ``task``, ``safety`` and ``dynamics`` groups.
+        core: the missions' state (positions, offsets, leaders, steps, alive).
+        rows: the missions.
+        s: (R, N) the UAVs' path positions before the step, m.
+        e_norm: (R, N) formation error norms, m.
+        sensed: the missions' sensing, with a leading axis over ``rows``.
+        u: (R, N, 3) the applied accelerations, m/s².
+        success: (R,) the missions that succeeded this step.
+
+    Returns:
+        ``(s, terms, reward, dies)``: the (R, N) new path positions, the (R, N) reward terms,
+        their (R, N) sum and the (R, N) UAVs whose episodes end (collided or lost, by
+        ``task.collision``).
+    """
+    task, idx = config.task, list(rows)
+    alive = core.alive[idx]
+    seen = slot_arcs(core, idx, s.min(axis=1) - ARC_SEARCH, s.max(axis=1) + ARC_SEARCH)
+    s_new = advance_arc(s, seen, (core.lead.s[idx] + task.ahead_max)[:, None], task)
+    ds = np.where(alive, s_new - s, 0.0)
+    s_out = np.where(alive, s_new, s)
+    hit, lost = sensed.collided, sensed.lost
+    dies: BoolArray = lost if task.collision == "continue" else hit | lost
+    if task.collision == "end_team":
+        team_hit = np.asarray((hit & alive).any(axis=1))
+        dies = np.where(team_hit[:, None], alive, dies)
+    steps_left = (core.max_cycles - core.steps[idx])[:, None]
+    terms = task_terms(
+        ds, e_norm, sensed.min_obstacle, hit | lost, u, success[:, None], steps_left, task,
+        config.safety, config.dynamics.u_max,
+    )  # fmt: skip
+    return s_out, terms, total_reward(terms, check=False), dies
 
 
 class UAVFormationEnvV2(UAVFormationEnv):
@@ -74,32 +148,20 @@ class UAVFormationEnvV2(UAVFormationEnv):
     }
 
     def _reset_task(self) -> None:
-        leader = self.leader
-        s0 = leader.arc_position
-        window = (s0 - ARC_SEARCH, s0 + ARC_SEARCH + self.config.task.ahead_max)
-        self._s: FloatArray = leader.path.arc_positions(self._p - self._offsets, window)
+        self._s: FloatArray = reset_arcs(self.config, self.core, [0])[0]
         self._success = False
 
     def _task_step(
         self, e_norm: FloatArray, progress: float, sensed: Sensing, u: FloatArray, success: bool
     ) -> tuple[FloatArray, BoolArray]:
-        task, alive, leader = self.config.task, self._alive, self.leader
-        window = (float(self._s.min()) - ARC_SEARCH, float(self._s.max()) + ARC_SEARCH)
-        seen = leader.path.arc_positions(self._p - self._offsets, window)
-        s_new = advance_arc(self._s, seen, leader.arc_position + task.ahead_max, task)
-        ds = np.where(alive, s_new - self._s, 0.0)
-        self._s = np.where(alive, s_new, self._s)
-        hit, lost = sensed.collided, sensed.lost
-        dies = lost if task.collision == "continue" else hit | lost
-        if task.collision == "end_team" and (hit & alive).any():
-            dies = alive.copy()
-        terms = task_terms(
-            ds, e_norm, sensed.min_obstacle, hit | lost, u, success,
-            self.max_cycles - self._steps, task, self.config.safety, self.config.dynamics.u_max,
+        s, terms, reward, dies = task_v2(
+            self.config, self.core, [0], self._s[None], e_norm[None], as_batch(sensed),
+            u[None], np.array([success]),
         )  # fmt: skip
-        self._terms = terms
+        self._s = s[0]
+        self._terms = {k: v[0] for k, v in terms.items()}
         self._success = success
-        return total_reward(terms, check=False), dies
+        return reward[0], dies[0]
 
     def _infos(
         self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool

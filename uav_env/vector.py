@@ -1,4 +1,4 @@
-"""``FormationVectorEnv``: B ``urban_formation_v1`` missions in one process, as arrays.
+"""``FormationVectorEnv``: B ``urban_formation`` missions in one process, as arrays.
 
 A Gymnasium-vector-style env over the simulation core (:mod:`uav_env.core`): every call
 steps all B missions of N UAVs at once and answers arrays with a mission axis and a UAV axis::
@@ -10,8 +10,9 @@ steps all B missions of N UAVs at once and answers arrays with a mission axis an
     obs, rewards, terminated, truncated, infos = venv.step(actions)   # actions (32, 5, 3)
 
 Mission ``b`` flies exactly the episodes of a parallel env ``urban_formation_v1.parallel_env(
-**env_kwargs)`` reset with ``seed + b`` and then reset without a seed after each episode:
-the same generator per mission, the same core (tests/env/test_vector.py, to 1e-9).
+**env_kwargs)`` (``version=2``: ``urban_formation_v2``'s, the task a learner can win) reset
+with ``seed + b`` and then reset without a seed after each episode: the same generator per
+mission, the same core, the same task functions (tests/env/test_vector.py, to 1e-9).
 
 * **A UAV's end is its row's.** ``terminated[b, i]`` / ``truncated[b, i]`` mark the step
   UAV i of mission b ends in. While its team flies on, its row is *inactive*: zero
@@ -46,6 +47,7 @@ from gymnasium import spaces
 
 from uav_env.config import Config
 from uav_env.env import UAVFormationEnv, observe_missions, task_v1
+from uav_env.env_v2 import UAVFormationEnvV2, reset_arcs, task_v2
 from uav_env.scenario.scene import Scene
 from uav_env.sim.dynamics import saturate_norm
 from uav_env.sim.sensing import as_batch
@@ -61,10 +63,12 @@ FAILURES_KEPT = 1000
 
 
 class FormationVectorEnv:
-    """B missions of ``urban_formation_v1`` stepped together (module docstring).
+    """B missions of ``urban_formation_v1`` (or ``_v2``) stepped together (module docstring).
 
     Args:
         num_envs: B ≥ 1, the missions flown at once.
+        version: 1 (``urban_formation_v1``'s rewards and ends) or 2 (``urban_formation_v2``'s,
+            :class:`~uav_env.env_v2.UAVFormationEnvV2`).
         env_kwargs: keyword arguments of :class:`~uav_env.env.UAVFormationEnv` (``scenario``,
             ``num_uavs``, ``formation``, ``spacing``, ``max_cycles``, ``dt``, ``config``,
             ``path``, ``planner``; no ``render_mode``).
@@ -82,22 +86,26 @@ class FormationVectorEnv:
         episodes: finished mission episodes so far.
 
     Raises:
-        ValueError: ``num_envs`` not an integer ≥ 1, or a bad env argument (as the parallel
-            env's).
+        ValueError: ``num_envs`` not an integer ≥ 1, a version other than 1 or 2, or a bad
+            env argument (as the parallel env's).
     """
 
     metadata: dict[str, Any] = {"name": "urban_formation_v1", "autoreset_mode": "same-step"}  # noqa: RUF012
 
-    def __init__(self, num_envs: int, **env_kwargs: Any) -> None:
+    def __init__(self, num_envs: int, *, version: int = 1, **env_kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
             raise ValueError(f"num_envs: expected an integer, got {num_envs!r}")
         if num_envs < 1:
             raise ValueError(f"num_envs: must be ≥ 1, got {num_envs}")
+        if version not in (1, 2) or isinstance(version, bool):
+            raise ValueError(f"version: expected 1 or 2, got {version!r}")
         if "render_mode" in env_kwargs:
             raise TypeError("render_mode: the vector env does not render; use the parallel env")
         # the parallel env resolves and validates every argument, builds the mission source
         # and the spaces; its source then serves every mission
-        self._template = UAVFormationEnv(**env_kwargs)
+        self.version = int(version)
+        self._template = (UAVFormationEnv if version == 1 else UAVFormationEnvV2)(**env_kwargs)
+        self.metadata = {**self.metadata, "name": f"urban_formation_v{self.version}"}
         t = self._template
         self.num_envs = int(num_envs)
         self.num_agents = t.num_uavs
@@ -117,6 +125,8 @@ class FormationVectorEnv:
         self._rngs: list[np.random.Generator] = []
         self._seeds: list[int | None] = [None] * b
         self._obs = np.zeros((b, n, size), dtype=np.float32)
+        #: (B, N) v2: each UAV's path position, m
+        self._s = np.zeros((b, n))
         self._started = False
         self._closed = False
         self.reset_failures: deque[tuple[int, int | None, str]] = deque(maxlen=FAILURES_KEPT)
@@ -191,7 +201,12 @@ class FormationVectorEnv:
             core, out.rows, sensed, out.e_p, out.path_points, self.layout,
             self.observation_scale,
         )  # fmt: skip
-        _, reward, dies = task_v1(self.config, out.e_norm, out.progress, sensed, u, out.success)
+        if self.version == 1:
+            _, reward, dies = task_v1(self.config, out.e_norm, out.progress, sensed, u, out.success)
+        else:
+            self._s, _, reward, dies = task_v2(
+                self.config, core, out.rows, self._s, out.e_norm, sensed, u, out.success
+            )
         dies &= acted
         terminated = (dies | out.success[:, None]) & acted
         truncated = acted & out.truncated[:, None] & ~terminated
@@ -247,7 +262,7 @@ class FormationVectorEnv:
     @property
     def leader_positions(self) -> FloatArray:
         """(B, 3) the virtual leaders' positions, m."""
-        return np.stack([self._core.leader(k).p for k in range(self.num_envs)])
+        return self._core.lead.p.copy()
 
     def scene(self, b: int) -> Scene:
         """The scene mission ``b`` flies."""
@@ -270,8 +285,10 @@ class FormationVectorEnv:
                 f"mission {k} (seed {self._seeds[k]}): {RESET_ATTEMPTS} reset draws in a row "
                 f"failed; the last: {self.reset_failures[-1][2]}"
             )
+        if self.version == 2:
+            self._s[k] = reset_arcs(self.config, core, [k])[0]
         sensed = core.sense(k)
-        e_p = core.p[k] - (core.leader(k).p + core.offsets[k])
+        e_p = core.p[k] - (core.lead.p[k] + core.offsets[k])
         path_points = core.path_points(k, sensed.min_obstacle)
         return observe_missions(
             core, [k], as_batch(sensed), e_p[None], path_points[None], self.layout,
@@ -300,18 +317,22 @@ class FormationVectorEnv:
 def make_vector_env(
     num_envs: int,
     scenario: str | os.PathLike[str] | Scene = "paper_urban",
+    *,
+    version: int = 1,
     **env_kwargs: Any,
 ) -> FormationVectorEnv:
-    """B missions of ``urban_formation_v1`` in one process (:class:`FormationVectorEnv`).
+    """B missions of ``urban_formation_v1`` (``version=2``: ``_v2``) in one process
+    (:class:`FormationVectorEnv`).
 
     Args:
         num_envs: B, the missions flown at once.
+        version: 1 or 2, the task (``urban_formation_v1`` or ``urban_formation_v2``).
         scenario: as the parallel env's (a scene name or file, a :class:`Scene`,
             ``"random_city"``…).
         env_kwargs: the parallel env's other keyword arguments (``num_uavs``, ``config``,
             ``max_cycles``…).
     """
-    return FormationVectorEnv(num_envs, scenario=scenario, **env_kwargs)
+    return FormationVectorEnv(num_envs, version=version, scenario=scenario, **env_kwargs)
 
 
 __all__ = ["RESET_ATTEMPTS", "FormationVectorEnv", "make_vector_env"]

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uav_env import make_vector_env, urban_formation_v1
+from uav_env import make_vector_env, urban_formation_v1, urban_formation_v2
 from uav_env.vector import FormationVectorEnv
 
 #: the analytic sensing of boxes and cylinders, all missions on one scene at once
@@ -19,7 +19,11 @@ def _copies_rollout(
 ) -> dict[str, np.ndarray]:
     """B parallel envs reset with seed + k, reset without a seed when done, stepped with the
     (T, B, N, 3) actions: positions, rewards, ends, observations as the vector env lays them."""
-    envs = [urban_formation_v1.parallel_env(**kwargs) for _ in range(b)]
+    version = kwargs.get("version", 1)
+    module = urban_formation_v1 if version == 1 else urban_formation_v2
+    envs = [
+        module.parallel_env(**{k: v for k, v in kwargs.items() if k != "version"}) for _ in range(b)
+    ]
     n = envs[0].num_uavs
     first = [e.reset(seed=seed + k)[0] for k, e in enumerate(envs)]
     out: dict[str, list[Any]] = {k: [] for k in ("p", "obs", "reward", "term", "trunc", "done")}
@@ -79,8 +83,27 @@ def _vector_rollout(
         ({"scenario": "random_city", "num_uavs": 3, "max_cycles": 80}, 4, 120),
         ({"scenario": "paper_urban", "num_uavs": 4, "max_cycles": 90, "config": ANALYTIC}, 3, 200),
         ({"scenario": "random_city", "num_uavs": 3, "max_cycles": 80, "config": ANALYTIC}, 4, 120),
+        ({"scenario": "paper_urban", "num_uavs": 4, "max_cycles": 90, "version": 2}, 3, 200),
+        (
+            {
+                "scenario": "random_city",
+                "num_uavs": 3,
+                "max_cycles": 80,
+                "version": 2,
+                "config": {"task": {"collision": "end_team"}},
+            },
+            4,
+            120,
+        ),
     ],
-    ids=["paper_urban", "random_city", "paper_urban-analytic", "random_city-analytic"],
+    ids=[
+        "paper_urban",
+        "random_city",
+        "paper_urban-analytic",
+        "random_city-analytic",
+        "paper_urban-v2",
+        "random_city-v2-end_team",
+    ],
 )
 def test_b_missions_fly_the_episodes_of_b_parallel_envs(
     kwargs: dict[str, Any], b: int, steps: int

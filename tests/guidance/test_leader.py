@@ -11,7 +11,7 @@ import pytest
 
 from uav_env.config import DynamicsConfig, LeaderConfig
 from uav_env.control.formation import formation_offsets
-from uav_env.guidance.leader import GlobalPath, VirtualLeader, lookahead_step
+from uav_env.guidance.leader import GlobalPath, LeaderBatch, VirtualLeader, lookahead_step
 
 L_PATH = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0]])
 NO_OBS = (np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, dtype=bool))
@@ -368,40 +368,37 @@ def test_windows_projected_at_once_are_each_projected_alone() -> None:
 
 
 def test_leaders_stepped_at_once_move_as_each_stepped_alone() -> None:
-    """B leaders on two paths, with finished followers and sensed obstacles: step_leaders
-    gives each the state its own step gives, to the bit, over 40 steps."""
-    from uav_env.guidance.leader import step_leaders
-
+    """B leaders of one LeaderBatch on two paths, with finished followers and sensed
+    obstacles: stepped at once (or some of them), each gets the state its own step gives,
+    to the bit, over 40 steps."""
     rng = np.random.default_rng(8)
     paths = [GlobalPath(np.cumsum(rng.uniform(0.5, 3.0, (30, 3)), axis=0)) for _ in range(2)]
     cfg, dyn = LeaderConfig(), DynamicsConfig()
     b, n, k = 6, 4, 3
-
-    def fleet() -> list[VirtualLeader]:
-        out = []
-        for j in range(b):
-            path = paths[j % 2]
-            leader = VirtualLeader(path, path.points[-1], cfg, dyn)
-            leader.reset(path.points[0] + j * 0.1)
-            out.append(leader)
-        return out
-
-    together, alone = fleet(), fleet()
+    together = LeaderBatch(b, cfg, dyn)
+    alone = []
+    for j in range(b):
+        path = paths[j % 2]
+        together.reset(j, path, path.points[-1], path.points[0] + j * 0.1)
+        leader = VirtualLeader(path, path.points[-1], cfg, dyn)
+        leader.reset(path.points[0] + j * 0.1)
+        alone.append(leader)
     d = np.broadcast_to(formation_offsets(n, "v", 2.0), (b, n, 3))
-    for _ in range(40):
-        lead = np.stack([x.p for x in together])
+    for step in range(40):
+        lead = together.p.copy()
         fp = lead[:, None, :] + d + rng.normal(0.0, 1.0, (b, n, 3))
         flying = rng.random((b, n)) > 0.3
         flying[0] = False  # a leader with no follower: F_form = 0
         pts = lead[:, None, :] + rng.uniform(-3.0, 3.0, (b, k, 3))
         vel = rng.normal(0.0, 1.0, (b, k, 3))
         mask = rng.random((b, k)) > 0.4
-        step_leaders(together, fp, d, flying, pts, vel, mask, 0.05)
-        for j, leader in enumerate(alone):
+        rows = np.arange(b) if step % 3 else np.array([1, 2, 5])  # every leader, or some
+        together.step(rows, fp[rows], d[rows], flying[rows], pts[rows], vel[rows], mask[rows], 0.05)
+        for j in rows.tolist():
             f = flying[j]
-            leader.step(fp[j][f], d[j][f], pts[j], vel[j], mask[j], 0.05, check=False)
-        for x, y in zip(together, alone, strict=True):
-            np.testing.assert_array_equal(x.p, y.p)
-            np.testing.assert_array_equal(x.v, y.v)
-            np.testing.assert_array_equal(x.local_target, y.local_target)
-            assert x.arc_position == y.arc_position
+            alone[j].step(fp[j][f], d[j][f], pts[j], vel[j], mask[j], 0.05, check=False)
+        for j, y in enumerate(alone):
+            np.testing.assert_array_equal(together.p[j], y.p)
+            np.testing.assert_array_equal(together.v[j], y.v)
+            np.testing.assert_array_equal(together.target[j], y.local_target)
+            assert together.s[j] == y.arc_position

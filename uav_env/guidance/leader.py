@@ -18,7 +18,8 @@ followers lag, so the leader waits for them (the paper's "waiting stage").
 from __future__ import annotations
 
 import math
-from typing import Any, Protocol
+from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -418,8 +419,200 @@ def _lookahead_steps(kappa: FloatArray, cfg: LeaderConfig) -> FloatArray:
     return np.asarray(cfg.ds_min + (cfg.ds_max - cfg.ds_min) * (1.0 - sig))
 
 
+class LeaderBatch:
+    """The state of B virtual leaders as arrays, and the one step that advances them (module
+    doc): the core's leaders, one per mission (:class:`uav_env.core.MissionBatch`).
+
+    Leaders on one path (the same :class:`GlobalPath` object) are stepped as one array
+    computation; leaders on B different paths cost B of them.
+
+    Args:
+        num_leaders: B ≥ 1.
+        cfg: leader gains.
+        dyn: ``u_max`` and ``v_max`` (``γ`` and ``Δt`` are not used: γ1 and the step's ``dt``
+            are).
+        rho_min: obstacle distance clamp of the repulsion, m (default ``controller.rho_min``,
+            the one clamp of every APF).
+
+    Attributes:
+        p, v: (B, 3) positions, m, and velocities, m/s.
+        target: (B, 3) local targets ``s_local``, m.
+        nearest: (B, 3) the path points nearest to the leaders, m.
+        goal: (B, 3) mission goals, m.
+        s: (B,) arc lengths of ``nearest``, m (the progress measure).
+        index: (B,) the path vertex whose curvature sets the next Δs.
+        att, rep, form: (B, 3) the force terms of the last step; k_form: (B,) its gain.
+        paths: each leader's :class:`GlobalPath` (``None`` before its first :meth:`reset`).
+    """
+
+    def __init__(
+        self,
+        num_leaders: int,
+        cfg: LeaderConfig,
+        dyn: DynamicsConfig,
+        rho_min: float | None = None,
+    ) -> None:
+        if rho_min is None:
+            rho_min = ControllerConfig().rho_min
+        if not (math.isfinite(rho_min) and rho_min > 0.0):
+            raise ValueError(f"rho_min: must be a finite number > 0, got {rho_min!r}")
+        b = num_leaders
+        self.num_leaders = b
+        self.cfg = cfg
+        self.dyn = dyn
+        self.rho_min = float(rho_min)
+        self.p = np.zeros((b, 3))
+        self.v = np.zeros((b, 3))
+        self.target = np.zeros((b, 3))
+        self.nearest = np.zeros((b, 3))
+        self.goal = np.zeros((b, 3))
+        self.s = np.zeros(b)
+        self.index = np.zeros(b, dtype=np.int64)
+        self.att = np.zeros((b, 3))
+        self.rep = np.zeros((b, 3))
+        self.form = np.zeros((b, 3))
+        self.k_form = np.zeros(b)
+        #: (B,) whether a leader has been reset, and has stepped since
+        self.ready = np.zeros(b, dtype=bool)
+        self.stepped = np.zeros(b, dtype=bool)
+        self.paths: list[GlobalPath | None] = [None] * b
+        # Δs of every path vertex, looked up by the nearest vertex each step
+        self._ds: list[FloatArray] = [np.zeros(0)] * b
+
+    def reset(
+        self,
+        b: int,
+        path: GlobalPath,
+        goal: npt.ArrayLike,
+        p0: npt.ArrayLike,
+        v0: npt.ArrayLike | None = None,
+    ) -> None:
+        """Put leader ``b`` on ``path`` towards ``goal`` (3,) m, at ``p0`` (m) with velocity
+        ``v0`` (m/s, default 0)."""
+        goal_, p = _vec3(goal, "goal"), _vec3(p0, "p0")
+        v = np.zeros(3) if v0 is None else _vec3(v0, "v0")
+        if self.paths[b] is not path:
+            self.paths[b] = path
+            self._ds[b] = _lookahead_steps(path.curvature, self.cfg)
+        self.goal[b], self.p[b], self.v[b] = goal_, p, v
+        self.index[b], self.nearest[b], self.s[b] = path._nearest(p, None)
+        ds = float(self._ds[b][self.index[b]])  # lookahead_step(κ of the nearest vertex)
+        s = float(self.s[b])
+        self.target[b] = goal_ if path.length - s < ds else path._point_at(s + ds)
+        self.ready[b], self.stepped[b] = True, False
+
+    def goal_distances(
+        self, rows: Sequence[int] | npt.NDArray[np.int64] | slice = slice(None)
+    ) -> FloatArray:
+        """‖p_0 − goal‖ of the leaders ``rows``, m (the sum of squares in the order x, y, z,
+        as ``math.sqrt(diff.dot(diff))`` computes it for one leader)."""
+        diff = self.p[rows] - self.goal[rows]
+        return np.sqrt(
+            (diff[..., 0] * diff[..., 0] + diff[..., 1] * diff[..., 1])
+            + diff[..., 2] * diff[..., 2]
+        )
+
+    def k_forms(
+        self, rows: Sequence[int] | npt.NDArray[np.int64] | slice = slice(None)
+    ) -> FloatArray:
+        """The formation-centre gains ``k_form0 exp(−γ2/‖p_0 − goal‖)`` of the leaders
+        ``rows``, 0 within ``δ_goal``."""
+        d = self.goal_distances(rows)
+        far = (d > self.cfg.delta_goal) & (d != 0.0)
+        safe = np.where(far, d, 1.0)
+        return np.where(far, self.cfg.k_form0 * np.exp(-self.cfg.gamma2 / safe), 0.0)
+
+    def step(
+        self,
+        rows: npt.ArrayLike,
+        follower_p: FloatArray,
+        offsets: FloatArray,
+        flying: BoolArray,
+        obs_points: FloatArray,
+        obs_vel: FloatArray,
+        obs_mask: BoolArray,
+        dt: float,
+    ) -> None:
+        """Advance the leaders ``rows`` (R indices, each reset) by ``dt`` s at once, on
+        checked inputs: each as its :meth:`VirtualLeader.step` with ``check=False`` would, to
+        the bit (tests/guidance/test_leader.py).
+
+        Args:
+            rows: (R,) the leaders to step.
+            follower_p: (R, N, 3) follower positions, m.
+            offsets: (R, N, 3) their offsets d_i, m.
+            flying: (R, N) bool, the followers that count for F_form (none: F_form = 0).
+            obs_points: (R, K, 3) the obstacle points each leader senses, m (finite).
+            obs_vel: (R, K, 3) their velocities, m/s (finite).
+            obs_mask: (R, K) bool, the valid points.
+            dt: step, s, finite > 0.
+        """
+        r = np.asarray(rows, dtype=np.int64).reshape(-1)
+        groups: dict[int, list[int]] = {}
+        for j, b in enumerate(r.tolist()):
+            groups.setdefault(id(self.paths[b]), []).append(j)
+        if len(groups) == 1:
+            self._step_group(r, follower_p, offsets, flying, obs_points, obs_vel, obs_mask, dt)
+            return
+        for js in groups.values():
+            self._step_group(r[js], follower_p[js], offsets[js], flying[js], obs_points[js],
+                             obs_vel[js], obs_mask[js], dt)  # fmt: skip
+
+    def _step_group(
+        self,
+        r: npt.NDArray[np.int64],
+        follower_p: FloatArray,
+        offsets: FloatArray,
+        flying: BoolArray,
+        obs_points: FloatArray,
+        obs_vel: FloatArray,
+        obs_mask: BoolArray,
+        dt: float,
+    ) -> None:
+        """:meth:`step` of the leaders ``r`` (G,), which share one path."""
+        cfg = self.cfg
+        path = self.paths[int(r[0])]
+        assert path is not None, "LeaderBatch.step: a leader was not reset"
+        p, v, target, goal = self.p[r], self.v[r], self.target[r], self.goal[r]
+        f_rep, _ = apf_gradient_force(
+            p, obs_points, obs_vel, obs_mask, goal, k2o=cfg.k_rep, k3o=cfg.k3_rep,
+            n=cfg.n_rep, r_u=cfg.r_rep, rho_min=self.rho_min, check=False,
+        )  # fmt: skip
+        k_form = self.k_forms(r)
+        att = cfg.k_att * (target - p)
+        # the centre of the flying followers as np.mean(axis=0) computes it (sum, then
+        # divide); a finished follower adds +0.0, which changes no sum
+        if follower_p.shape[1] == 0:  # no follower: no F_form
+            form = np.zeros_like(p)
+        elif flying.all():
+            centre = np.add.reduce(follower_p - offsets, axis=1) / follower_p.shape[1]
+            form = k_form[:, None] * (centre - p)
+        else:
+            count = np.add.reduce(flying, axis=1)
+            rel = np.where(flying[..., None], follower_p - offsets, 0.0)
+            centre = np.add.reduce(rel, axis=1) / np.maximum(count, 1)[:, None]
+            form = np.where((count > 0)[:, None], k_form[:, None] * (centre - p), 0.0)
+        u = att + f_rep + form
+        p_new, v_new = step_double_integrator(
+            p, v, u, dt=dt, gamma=cfg.gamma1, u_max=self.dyn.u_max, v_max=self.dyn.v_max,
+            check=False,
+        )  # fmt: skip
+        w = cfg.search_window
+        s_old = self.s[r]
+        index, nearest, s_new = path.project_windows(p_new, s_old - w, s_old + w)
+        ds = self._ds[int(r[0])][index]
+        goal_next = path.length - s_new < ds
+        ahead = path.points_at(s_new + ds)
+        self.att[r], self.rep[r], self.form[r], self.k_form[r] = att, f_rep, form, k_form
+        self.p[r], self.v[r] = p_new, v_new
+        self.index[r], self.nearest[r], self.s[r] = index, nearest, s_new
+        self.target[r] = np.where(goal_next[:, None], goal, ahead)
+        self.stepped[r] = True
+
+
 class VirtualLeader:
-    """The damped virtual leader that the formation follows (docs/model.md §4.1).
+    """The damped virtual leader that the formation follows (docs/model.md §4.1): one row of
+    a :class:`LeaderBatch` (its own, or a mission's row of the core's).
 
     Args:
         path: the global path.
@@ -439,98 +632,88 @@ class VirtualLeader:
         dyn: DynamicsConfig,
         rho_min: float | None = None,
     ) -> None:
+        self._batch = LeaderBatch(1, cfg, dyn, rho_min)
+        self._row = 0
         self.path = path
         self.goal = _vec3(goal, "goal")
-        self.cfg = cfg
-        self.dyn = dyn
-        if rho_min is None:
-            rho_min = ControllerConfig().rho_min
-        if not (math.isfinite(rho_min) and rho_min > 0.0):
-            raise ValueError(f"rho_min: must be a finite number > 0, got {rho_min!r}")
-        self.rho_min = float(rho_min)
-        self._p = np.zeros(3)
-        self._v = np.zeros(3)
-        self._s = 0.0
-        self._index = 0
-        self._nearest = path.point_at(0.0)
-        self._target = path.point_at(0.0)
-        # (att, rep, form, k_form) of the last step: 3-vectors as tuples or arrays
-        self._forces: tuple[Any, FloatArray, Any, float] | None = None
-        self._ready = False
-        # Δs of every path vertex, looked up by the nearest vertex each step
-        self._ds = _lookahead_steps(path.curvature, cfg)
+
+    @classmethod
+    def row_of(
+        cls, batch: LeaderBatch, b: int, path: GlobalPath, goal: npt.ArrayLike
+    ) -> VirtualLeader:
+        """The leader of row ``b`` of ``batch`` (its state is the batch's), on ``path``."""
+        leader = cls.__new__(cls)
+        leader._batch, leader._row = batch, b
+        leader.path, leader.goal = path, _vec3(goal, "goal")
+        return leader
+
+    @property
+    def cfg(self) -> LeaderConfig:
+        """The leader gains."""
+        return self._batch.cfg
+
+    @property
+    def dyn(self) -> DynamicsConfig:
+        """``u_max`` and ``v_max``."""
+        return self._batch.dyn
+
+    @property
+    def rho_min(self) -> float:
+        """The repulsion's obstacle distance clamp, m."""
+        return self._batch.rho_min
 
     # ---------------------------------------------------------------------------- state
     def reset(self, p0: npt.ArrayLike, v0: npt.ArrayLike | None = None) -> None:
         """Place the leader at ``p0`` (m) with velocity ``v0`` (m/s, default 0)."""
-        self._p = _vec3(p0, "p0").copy()
-        self._v = np.zeros(3) if v0 is None else _vec3(v0, "v0").copy()
-        self._index, self._nearest, self._s = self.path._nearest(self._p, None)
-        self._target = self._select_target()
-        self._forces = None
-        self._ready = True
+        self._batch.reset(self._row, self.path, self.goal, p0, v0)
 
     @property
     def p(self) -> FloatArray:
         """(3,) position, m."""
-        return self._p.copy()
+        return self._batch.p[self._row].copy()
 
     @property
     def v(self) -> FloatArray:
         """(3,) velocity, m/s."""
-        return self._v.copy()
+        return self._batch.v[self._row].copy()
 
     @property
     def local_target(self) -> FloatArray:
         """(3,) current local target ``s_local``, m."""
-        return self._target.copy()
+        return self._batch.target[self._row].copy()
 
     @property
     def nearest_point(self) -> FloatArray:
         """(3,) path point nearest to the leader, m."""
-        return self._nearest.copy()
+        return self._batch.nearest[self._row].copy()
 
     @property
     def arc_position(self) -> float:
         """Arc length of :attr:`nearest_point` along the path, m (progress measure)."""
-        return self._s
+        return float(self._batch.s[self._row])
 
     @property
     def last_forces(self) -> dict[str, FloatArray]:
         """The (3,) terms ``att``, ``rep``, ``form`` and the gain ``k_form`` of the last step."""
-        if self._forces is None:
+        batch, b = self._batch, self._row
+        if not batch.stepped[b]:
             return {}
-        att, rep, form, k_form = self._forces
         return {
-            "att": np.array(att),
-            "rep": rep.copy(),
-            "form": np.array(form),
-            "k_form": np.array(k_form),
+            "att": batch.att[b].copy(),
+            "rep": batch.rep[b].copy(),
+            "form": batch.form[b].copy(),
+            "k_form": np.array(batch.k_form[b]),
         }
 
     def k_form(self) -> float:
         """Formation-centre gain ``k_form0 exp(−γ2/‖p_0 − goal‖)``, 0 within ``δ_goal``."""
-        d = self._goal_distance()
-        if d <= self.cfg.delta_goal or d == 0.0:
-            return 0.0
-        return self.cfg.k_form0 * math.exp(-self.cfg.gamma2 / d)
-
-    def _goal_distance(self) -> float:
-        """‖p_0 − goal‖, m, as np.linalg.norm computes it for a vector (sqrt of the dot)."""
-        diff = self._p - self.goal
-        return math.sqrt(float(diff.dot(diff)))
+        return float(self._batch.k_forms([self._row])[0])
 
     def reached_goal(self, tol: float) -> bool:
         """Whether the leader is within ``tol`` m of the goal."""
-        return self._goal_distance() <= tol
+        return bool(self._batch.goal_distances([self._row])[0] <= tol)
 
     # ---------------------------------------------------------------------------- step
-    def _select_target(self) -> FloatArray:
-        ds = float(self._ds[self._index])  # lookahead_step(κ of the nearest vertex)
-        if self.path.length - self._s < ds:
-            return self.goal.copy()
-        return self.path._point_at(self._s + ds)
-
     def step(
         self,
         follower_p: npt.ArrayLike,
@@ -559,15 +742,17 @@ class VirtualLeader:
             RuntimeError: :meth:`reset` was not called.
             ValueError: bad shapes or values (named).
         """
-        if not self._ready:
+        if not self._batch.ready[self._row]:
             raise RuntimeError("VirtualLeader.step: call reset() first")
         if check:
             follower_p, offsets, obs_points, obs_vel, obs_mask = self._checked(
                 follower_p, offsets, obs_points, obs_vel, obs_mask, dt
             )
-        self._advance(
-            np.asarray(follower_p), np.asarray(offsets), np.asarray(obs_points),
-            np.asarray(obs_vel), np.asarray(obs_mask), dt,
+        fp = np.asarray(follower_p)
+        self._batch.step(
+            [self._row], fp[None], np.asarray(offsets)[None], np.ones((1, len(fp)), dtype=bool),
+            np.asarray(obs_points)[None], np.asarray(obs_vel)[None], np.asarray(obs_mask)[None],
+            dt,
         )  # fmt: skip
 
     def _checked(
@@ -595,7 +780,7 @@ class VirtualLeader:
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"obs_points: expected shape (K, 3), got {pts.shape}")
         _, pts3, vel3, mask2, _ = check_obstacle_slots(
-            self._p[None, :],
+            self._batch.p[self._row][None, :],
             pts[None],
             np.asarray(obs_vel, dtype=np.float64)[None],
             np.asarray(obs_mask)[None],
@@ -611,22 +796,6 @@ class VirtualLeader:
         vel_ok = np.where(valid[:, None], vel3[0], 0.0)
         return fp, d, pts_ok, vel_ok, valid
 
-    def _advance(
-        self,
-        follower_p: FloatArray,
-        offsets: FloatArray,
-        obs_points: FloatArray,
-        obs_vel: FloatArray,
-        obs_mask: BoolArray,
-        dt: float,
-    ) -> None:
-        """The leader law of the module doc on inputs :meth:`step` has checked (the one
-        body, :func:`step_leaders`, on a batch of one)."""
-        step_leaders(
-            [self], follower_p[None], offsets[None], np.ones((1, len(follower_p)), dtype=bool),
-            obs_points[None], obs_vel[None], obs_mask[None], dt,
-        )  # fmt: skip
-
 
 def stack_rows(arrays: list[FloatArray]) -> FloatArray:
     """``np.stack(arrays)``, as a view of the one array when there is one (a batch of one
@@ -634,90 +803,4 @@ def stack_rows(arrays: list[FloatArray]) -> FloatArray:
     return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
 
 
-def step_leaders(
-    leaders: list[VirtualLeader],
-    follower_p: FloatArray,
-    offsets: FloatArray,
-    flying: BoolArray,
-    obs_points: FloatArray,
-    obs_vel: FloatArray,
-    obs_mask: BoolArray,
-    dt: float,
-) -> None:
-    """Advance B virtual leaders by ``dt`` s at once: each as its :meth:`VirtualLeader.step`
-    with ``check=False`` would, to the bit (tests/guidance/test_leader.py).
-
-    Leaders on one path (the same :class:`GlobalPath` object) are stepped as one array
-    computation; a batch of leaders on B different paths costs B of them.
-
-    Args:
-        leaders: the B leaders, each reset.
-        follower_p: (B, N, 3) follower positions, m.
-        offsets: (B, N, 3) their offsets d_i, m.
-        flying: (B, N) bool, the followers that count for F_form (none: F_form = 0).
-        obs_points: (B, K, 3) the obstacle points each leader senses, m (finite).
-        obs_vel: (B, K, 3) their velocities, m/s (finite).
-        obs_mask: (B, K) bool, the valid points.
-        dt: step, s, finite > 0.
-    """
-    groups: dict[int, list[int]] = {}
-    for b, leader in enumerate(leaders):
-        groups.setdefault(id(leader.path), []).append(b)
-    for rows in groups.values():
-        _step_group([leaders[b] for b in rows], follower_p[rows], offsets[rows],
-                    flying[rows], obs_points[rows], obs_vel[rows], obs_mask[rows], dt)  # fmt: skip
-
-
-def _step_group(
-    leaders: list[VirtualLeader],
-    follower_p: FloatArray,
-    offsets: FloatArray,
-    flying: BoolArray,
-    obs_points: FloatArray,
-    obs_vel: FloatArray,
-    obs_mask: BoolArray,
-    dt: float,
-) -> None:
-    """:func:`step_leaders` of G leaders sharing one path and one configuration."""
-    first = leaders[0]
-    cfg, path = first.cfg, first.path
-    p = stack_rows([leader._p for leader in leaders])  # (G, 3)
-    v = stack_rows([leader._v for leader in leaders])
-    target = stack_rows([leader._target for leader in leaders])
-    goal = stack_rows([leader.goal for leader in leaders])
-    f_rep, _ = apf_gradient_force(
-        p, obs_points, obs_vel, obs_mask, goal, k2o=cfg.k_rep, k3o=cfg.k3_rep, n=cfg.n_rep,
-        r_u=cfg.r_rep, rho_min=first.rho_min, check=False,
-    )  # fmt: skip
-    k_form = np.array([leader.k_form() for leader in leaders])
-    att = cfg.k_att * (target - p)
-    # the centre of the flying followers as np.mean(axis=0) computes it (sum, then divide);
-    # a finished follower adds +0.0, which changes no sum
-    if flying.all():
-        centre = np.add.reduce(follower_p - offsets, axis=1) / follower_p.shape[1]
-        form = k_form[:, None] * (centre - p) if follower_p.shape[1] else np.zeros_like(p)
-    else:
-        count = np.add.reduce(flying, axis=1)
-        rel = np.where(flying[..., None], follower_p - offsets, 0.0)
-        centre = np.add.reduce(rel, axis=1) / np.maximum(count, 1)[:, None]
-        form = np.where((count > 0)[:, None], k_form[:, None] * (centre - p), 0.0)
-    u = att + f_rep + form
-    dyn = first.dyn
-    p_new, v_new = step_double_integrator(
-        p, v, u, dt=dt, gamma=cfg.gamma1, u_max=dyn.u_max, v_max=dyn.v_max, check=False
-    )
-    w = cfg.search_window
-    s_old = np.array([leader._s for leader in leaders])
-    index, nearest, s_new = path.project_windows(p_new, s_old - w, s_old + w)
-    ds = first._ds[index]
-    goal_next = path.length - s_new < ds
-    ahead = path.points_at(s_new + ds)
-    new_target = np.where(goal_next[:, None], goal, ahead)
-    for g, leader in enumerate(leaders):
-        leader._forces = (att[g], f_rep[g], form[g], float(k_form[g]))
-        leader._p, leader._v = p_new[g], v_new[g]
-        leader._index, leader._nearest, leader._s = int(index[g]), nearest[g], float(s_new[g])
-        leader._target = new_target[g]
-
-
-__all__ = ["GlobalPath", "VirtualLeader", "lookahead_step", "stack_rows", "step_leaders"]
+__all__ = ["GlobalPath", "LeaderBatch", "VirtualLeader", "lookahead_step", "stack_rows"]

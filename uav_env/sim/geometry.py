@@ -127,10 +127,10 @@ def primitives_signed_distance(prims: Sequence[Primitive], points: npt.ArrayLike
     rows = primitive_rows(prims)
     if rows.shape[0] != q.shape[0]:
         raise ValueError(f"points: {q.shape[0]} rows for {rows.shape[0]} primitives")
-    return _signed_distance_rows(rows, q)
+    return signed_distance_rows(rows, q)
 
 
-def _signed_distance_rows(rows: FloatArray, q: FloatArray) -> FloatArray:
+def signed_distance_rows(rows: FloatArray, q: FloatArray) -> FloatArray:
     """(P,) signed distance from ``q[i]`` (P, 3) to ``rows[i]`` (P, 9), m."""
     d = q - rows[:, 1:4]
     box = rows[:, 0] == 0.0
@@ -224,7 +224,7 @@ def primitives_closest_points(
         [c * n_local[:, 0] - s * n_local[:, 1], s * n_local[:, 0] + c * n_local[:, 1],
          n_local[:, 2]], axis=1,
     )  # fmt: skip
-    return _signed_distance_rows(rows, q), point, normal
+    return signed_distance_rows(rows, q), point, normal
 
 
 def box_aabb(center: npt.ArrayLike, size: npt.ArrayLike, yaw: float = 0.0) -> FloatArray:

@@ -27,6 +27,7 @@ from uav_env.sim.geometry import (
     cylinder_primitive,
     primitive_rows,
     primitives_closest_points,
+    signed_distance_rows,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -144,6 +145,56 @@ class ShapeTable:
         """
         t_count, m = points.shape[0], points.shape[1]
         q = points.reshape(-1, 3)
+        qi, rows, ids, vel = self._pairs(q, m, times, radius)
+        dist = signed_distance_rows(rows, q[qi])
+        within = dist <= radius
+        qi, dist, rows, ids, vel = qi[within], dist[within], rows[within], ids[within], vel[within]
+        # the k nearest of each query point: sort by (point, distance, obstacle), rank in group
+        order = np.lexsort((ids, dist, qi))
+        qi, dist, rows, ids, vel = qi[order], dist[order], rows[order], ids[order], vel[order]
+        rank = np.arange(len(qi)) - np.searchsorted(qi, qi, side="left")
+        top = rank < k
+        qi, rank, rows = qi[top], rank[top], rows[top]
+        # closest points of the kept pairs only (the same distances, computed again)
+        _, point, normal = primitives_closest_points(rows, q[qi])
+        out_d = np.full((len(q), k), np.inf)
+        out_p = np.full((len(q), k, 3), np.nan)
+        out_n = np.full((len(q), k, 3), np.nan)
+        out_id = np.full((len(q), k), -1, dtype=np.int64)
+        out_v = np.zeros((len(q), k, 3))
+        out_d[qi, rank] = dist[top]
+        out_p[qi, rank] = point
+        out_n[qi, rank] = normal
+        out_id[qi, rank] = ids[top]
+        out_v[qi, rank] = vel[top]
+        return ObstacleHits(
+            out_d.reshape(t_count, m, k), out_p.reshape(t_count, m, k, 3),
+            out_n.reshape(t_count, m, k, 3), out_id.reshape(t_count, m, k),
+            out_v.reshape(t_count, m, k, 3),
+        )  # fmt: skip
+
+    def clearance(self, points: FloatArray, times: FloatArray, radius: float) -> FloatArray:
+        """(T, M) distance from each point to the nearest box or cylinder, m (negative
+        inside), capped at ``radius``: :meth:`nearby`'s first slot, without the points.
+
+        Args:
+            points: (T, M, 3) query points of T missions, m.
+            times: (T,) their clocks, s.
+            radius: how far to look, m.
+        """
+        t_count, m = points.shape[0], points.shape[1]
+        q = points.reshape(-1, 3)
+        qi, rows, _, _ = self._pairs(q, m, times, radius)
+        out = np.full(len(q), float(radius))
+        np.minimum.at(out, qi, signed_distance_rows(rows, q[qi]))
+        return out.reshape(t_count, m)
+
+    def _pairs(
+        self, q: FloatArray, m: int, times: FloatArray, radius: float
+    ) -> tuple[IntArray, FloatArray, IntArray, FloatArray]:
+        """The (query, shape) pairs whose boxes overlap, for the (T·M, 3) points ``q`` of T
+        missions of M points at ``times``: (P,) query indices, (P, 9) primitives at the
+        missions' times, (P,) obstacle indices, (P, 3) obstacle velocities."""
         r = min(radius, 1e9)
         lo, hi = q - r, q + r
         # static candidates: the query box overlaps the AABB, x first on the whole table
@@ -169,44 +220,7 @@ class ShapeTable:
             rows = np.concatenate([rows, drows])
             ids = np.concatenate([ids, self.dynamic_ids[dj]])
             vel = np.concatenate([vel, velocity[team[dq], dj]])
-        dist, point, normal = primitives_closest_points(rows, q[qi])
-        within = dist <= radius
-        qi, dist, point, normal, ids, vel = (
-            qi[within],
-            dist[within],
-            point[within],
-            normal[within],
-            ids[within],
-            vel[within],
-        )
-        # the k nearest of each query point: sort by (point, distance, obstacle), rank in group
-        order = np.lexsort((ids, dist, qi))
-        qi, dist, point, normal, ids, vel = (
-            qi[order],
-            dist[order],
-            point[order],
-            normal[order],
-            ids[order],
-            vel[order],
-        )
-        rank = np.arange(len(qi)) - np.searchsorted(qi, qi, side="left")
-        top = rank < k
-        qi, rank = qi[top], rank[top]
-        out_d = np.full((len(q), k), np.inf)
-        out_p = np.full((len(q), k, 3), np.nan)
-        out_n = np.full((len(q), k, 3), np.nan)
-        out_id = np.full((len(q), k), -1, dtype=np.int64)
-        out_v = np.zeros((len(q), k, 3))
-        out_d[qi, rank] = dist[top]
-        out_p[qi, rank] = point[top]
-        out_n[qi, rank] = normal[top]
-        out_id[qi, rank] = ids[top]
-        out_v[qi, rank] = vel[top]
-        return ObstacleHits(
-            out_d.reshape(t_count, m, k), out_p.reshape(t_count, m, k, 3),
-            out_n.reshape(t_count, m, k, 3), out_id.reshape(t_count, m, k),
-            out_v.reshape(t_count, m, k, 3),
-        )  # fmt: skip
+        return qi, rows, ids, vel
 
 
 def merge_hits(a: ObstacleHits, b: ObstacleHits, k: int) -> ObstacleHits:

@@ -627,6 +627,17 @@ class World:
             k,
         )  # fmt: skip
 
+    def clearance_at(self, points: FloatArray, times: FloatArray, radius: float) -> FloatArray:
+        """(T, M) distance of each of the (T, M, 3) points of T missions at their (T,)
+        ``times`` to the nearest obstacle surface, m, capped at ``radius``: the first slot of
+        :meth:`nearby_obstacles_at`, for inputs it has checked (boxes and cylinders
+        analytic, all missions at once; meshes by PyBullet)."""
+        d = self.shapes.clearance(points, times, radius)
+        if self._mesh_triangles:
+            meshes = self.nearby_obstacles(points.reshape(-1, 3), radius, 1, meshes_only=True)
+            d = np.minimum(d, meshes.distance.reshape(d.shape))
+        return d
+
     def closest_obstacles(self, points: npt.ArrayLike, radius: float) -> ObstacleHits:
         """The closest obstacle point to each query point within ``radius``.
 

@@ -46,21 +46,21 @@ TERMS: tuple[str, ...] = (
 
 
 def advance_arc(
-    s_prev: FloatArray, s_seen: FloatArray, s_cap: float, cfg: TaskConfig
+    s_prev: FloatArray, s_seen: FloatArray, s_cap: float | FloatArray, cfg: TaskConfig
 ) -> FloatArray:
     """Each UAV's path position after a step: the arc length it is seen at, capped at
     ``s_cap`` and followed at most ``cfg.progress_step`` per step.
 
     Args:
-        s_prev: (N,) path positions of the previous step, m.
+        s_prev: (N,) path positions of the previous step, m (or (B, N) of B teams).
         s_seen: (N,) arc length of the path point closest to ``p_i − d_i`` (where the
             leader would be were the UAV in its slot), m.
-        s_cap: the leader's arc length plus ``cfg.ahead_max``, m: progress ahead of the
-            formation counts for nothing.
+        s_cap: the leader's arc length plus ``cfg.ahead_max``, m (B teams: (B, 1)):
+            progress ahead of the formation counts for nothing.
         cfg: ``progress_step`` and the rest of the task.
 
     Returns:
-        (N,) new path positions, m; ``|s − s_prev| ≤ progress_step``.
+        (N,) (or (B, N)) new path positions, m; ``|s − s_prev| ≤ progress_step``.
     """
     step = cfg.progress_step
     return np.clip(np.minimum(s_seen, s_cap), s_prev - step, s_prev + step)
@@ -72,13 +72,17 @@ def task_terms(
     min_obs_dist: FloatArray,
     penalised: BoolArray,
     u: FloatArray,
-    success: bool,
-    steps_left: int,
+    success: bool | BoolArray,
+    steps_left: int | npt.NDArray[np.int64],
     cfg: TaskConfig,
     safety: SafetyConfig,
     u_max: float,
 ) -> dict[str, FloatArray]:
     """The reward terms of every UAV (see the module table).
+
+    Every array may carry a leading team axis B: ``success`` and ``steps_left`` are then
+    (B, 1), the others (B, N) and (B, N, 3); the terms are (B, N), each team's the same as
+    alone.
 
     Args:
         ds: (N,) progress of each UAV's path position this step, m (:func:`advance_arc`).
@@ -95,17 +99,20 @@ def task_terms(
     Returns:
         Mapping of :data:`TERMS` to (N,) float64 arrays.
     """
-    n = ds.shape[0]
+    shape = ds.shape
     ramp = ((safety.r_u - min_obs_dist) / (safety.r_u - safety.delta_safe)).clip(0.0, 1.0)
-    goal = cfg.w_goal + cfg.alive * steps_left if success else 0.0
+    if np.ndim(success) == 0:
+        goal: float | FloatArray = cfg.w_goal + cfg.alive * steps_left if success else 0.0
+    else:
+        goal = np.where(success, cfg.w_goal + cfg.alive * np.asarray(steps_left), 0.0)
     return {
         "progress": cfg.w_progress * ds,
-        "alive": np.full(n, cfg.alive),
+        "alive": np.full(shape, cfg.alive),
         "formation": -cfg.w_formation * np.minimum(e_p_norm / cfg.formation_scale, 1.0),
         "proximity": -cfg.w_proximity * ramp,
-        "control": -cfg.w_control * np.einsum("ij,ij->i", u, u) / u_max**2,
+        "control": -cfg.w_control * np.einsum("...j,...j->...", u, u) / u_max**2,
         "collision": -cfg.w_collision * penalised.astype(np.float64),
-        "goal": np.full(n, goal),
+        "goal": np.broadcast_to(goal, shape).astype(np.float64),
     }
 
 
