@@ -229,14 +229,17 @@ class GlobalPath:
         arcs = np.append(np.arange(lo, hi, spacing), hi)
         cand = np.stack([np.interp(arcs, self._s, col) for col in self._columns], axis=1)
         out = near.copy()
-        for i in np.flatnonzero(~free):
-            d = np.linalg.norm(cand - points[i], axis=1)
-            order = np.argsort(d, kind="stable")
-            ok = world.segments_free(
-                np.repeat(points[i][None], len(order), axis=0), cand[order], 0.0
-            )
-            if ok.any():
-                out[i] = cand[order[int(ok.argmax())]]
+        # every blocked point's candidates, nearest first, in one segment query
+        blocked = np.flatnonzero(~free)
+        q = points[blocked]
+        order = np.argsort(np.linalg.norm(cand[None] - q[:, None], axis=2), axis=1, kind="stable")
+        ends = cand[order]  # (F, C, 3)
+        c = len(cand)
+        ok = world.segments_free(np.repeat(q, c, axis=0), ends.reshape(-1, 3), 0.0)
+        ok = ok.reshape(len(blocked), c)
+        seen = ok.any(axis=1)
+        first = ok.argmax(axis=1)
+        out[blocked[seen]] = ends[seen, first[seen]]
         return out
 
     def _project(

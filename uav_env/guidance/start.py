@@ -136,22 +136,23 @@ def _grid_placement(
     grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
     free = world.closest_obstacles(grid, margin + 1e-9).distance >= margin
     cand = grid[free]
-    taken = [lead]
     out = np.empty_like(offsets)
+    # each candidate's distance to the nearest point taken so far (the lead, then the slots
+    # placed), kept up to date as points are taken: O(N·C), not O(N²·C)
+    gap = np.linalg.norm(cand - lead, axis=1)
     for i, d in enumerate(offsets):
         if i == 0 and not d.any():
             out[0] = lead
             continue
         if len(cand) == 0:
             return None
-        gap = np.min(np.linalg.norm(cand[:, None, :] - np.asarray(taken)[None], axis=2), axis=1)
         ok = gap >= GRID_SPACING - 1e-9
         if not ok.any():
             return None
         want = lead + d
         j = int(np.flatnonzero(ok)[np.argmin(np.linalg.norm(cand[ok] - want, axis=1))])
         out[i] = cand[j]
-        taken.append(cand[j])
+        gap = np.minimum(gap, np.linalg.norm(cand - cand[j], axis=1))
     return out
 
 
