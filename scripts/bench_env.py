@@ -12,15 +12,17 @@ cost per step no worse than linear in N up to 20.
 
 ``--vector`` times the batched vector env instead (``uav_env.make_vector_env``: env-steps/s =
 missions stepped per second, ``--batches`` B × ``--sizes`` N, default B = 1 32 256, N = 5 20)
-beside VMAS ``navigation`` on the CPU (one torch thread) at the same B and N and MPE2
+in both sensing modes (``env.sensing`` = ``bullet``, the default, and ``analytic``) beside
+VMAS ``navigation`` on the CPU (one torch thread) at the same B and N and MPE2
 ``simple_spread_v4`` (one env), with the memory each mission adds, and ends with the line
-``B=256 N=5 ours/VMAS: <ratio>``. VMAS and MPE2 are the ``bench`` extra
-(``pip install -e '.[bench]'``).
+``B=256 N=5 ours/VMAS: <ratio>`` (the faster mode's, named on the line before). VMAS and MPE2
+are the ``bench`` extra (``pip install -e '.[bench]'``).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import statistics
@@ -163,28 +165,36 @@ def _vector_table(
     total = args.steps
     print(f"env-steps/s (missions × steps per second), median of {args.repeats} runs of "
           f"≈{total} env-steps, random actions, one process, one thread")  # fmt: skip
-    head = (f"{'B':>4} {'N':>3} | {'ours':>8} | {'µs/env-step':>11} | {'MB/mission':>10}"
-            f" | {'VMAS nav':>9} | {'ours/VMAS':>9}")  # fmt: skip
+    modes = ("bullet", "analytic")
+    head = (f"{'B':>4} {'N':>3} | {'bullet':>8} | {'analytic':>8} | {'µs/env-step':>11}"
+            f" | {'MB/mission':>10} | {'VMAS nav':>9} | {'ours/VMAS':>9}")  # fmt: skip
     print(head)
     print("-" * len(head))
-    ratio_256_5 = None
+    ratio_256_5: tuple[float, str] | None = None
     for n in sizes:
         for b in batches:
             steps = max(10, total // b)
-            before = _rss_mb()
-            venv = make_vector_env(
-                num_envs=b, scenario=scene, num_uavs=n, path=path,
-                max_cycles=args.max_cycles, config=cfg,
-            )  # fmt: skip
-            venv.reset(seed=0)
-            per_mission = (_rss_mb() - before) / b
-            ours = _vector_rate(venv, steps, args.repeats, b, n)
-            venv.close()
+            rates, per_mission = {}, math.nan
+            for mode in modes:
+                mode_cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, sensing=mode))
+                before = _rss_mb()
+                venv = make_vector_env(
+                    num_envs=b, scenario=scene, num_uavs=n, path=path,
+                    max_cycles=args.max_cycles, config=mode_cfg,
+                )  # fmt: skip
+                venv.reset(seed=0)
+                if mode == modes[0]:
+                    per_mission = (_rss_mb() - before) / b
+                rates[mode] = _vector_rate(venv, steps, args.repeats, b, n)
+                venv.close()
+            best = max(modes, key=lambda m: rates[m])
+            ours = rates[best]
             vm = _vmas_rate(b, n, steps, args.repeats) if have_vmas else math.nan
             if b == 256 and n == 5:
-                ratio_256_5 = ours / vm
-            print(f"{b:>4} {n:>3} | {ours:>8.0f} | {1e6 / ours:>11.1f} | {per_mission:>10.2f}"
-                  f" | {vm:>9.0f} | {ours / vm:>9.2f}", flush=True)  # fmt: skip
+                ratio_256_5 = (ours / vm, best)
+            print(f"{b:>4} {n:>3} | {rates['bullet']:>8.0f} | {rates['analytic']:>8.0f}"
+                  f" | {1e6 / ours:>11.1f} | {per_mission:>10.2f} | {vm:>9.0f}"
+                  f" | {ours / vm:>9.2f}", flush=True)  # fmt: skip
     if have_mpe:
         print("\none env (the parallel env's step, PettingZoo API) beside MPE2 simple_spread_v4:")
         for n in sizes:
@@ -197,7 +207,9 @@ def _vector_table(
             print(f"  N={n}: ours {one:.0f} steps/s, MPE2 {mpe:.0f} steps/s, ours/MPE2 "
                   f"{one / mpe:.2f}")  # fmt: skip
     if ratio_256_5 is not None:
-        print(f"B=256 N=5 ours/VMAS: {ratio_256_5:.2f}")
+        print(f"(µs/env-step and ours/VMAS: the faster mode; at B=256 N=5 env.sensing "
+              f"{ratio_256_5[1]})")  # fmt: skip
+        print(f"B=256 N=5 ours/VMAS: {ratio_256_5[0]:.2f}")
     return 0
 
 

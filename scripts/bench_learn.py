@@ -12,8 +12,8 @@ clock starts. Target (issue #19): ≥ 10,000 UAV-steps/s on 2 cores.
 
 ``--batched B`` adds rows of PPO (the same ``TrainSettings`` hyperparameters, one process) on
 the batched vector env of B missions (``agents.batched.BatchedVecEnv`` over
-``uav_env.make_vector_env``), which flies ``urban_formation_v1``'s task: the same flight and
-observations, v1's reward.
+``uav_env.make_vector_env(version=2)``: ``urban_formation_v2``, the task the lanes train on),
+with ``env.sensing`` = ``--sensing``.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ def _one(kind: str, lanes: int, processes: int, samples: int, seed: int) -> dict
     }
 
 
-def _batched(b: int, samples: int, seed: int) -> float:
+def _batched(b: int, samples: int, seed: int, sensing: str) -> float:
     """Flying UAV-steps/s of one PPO learn() of ``samples`` on B batched missions."""
     import torch
 
@@ -75,7 +75,11 @@ def _batched(b: int, samples: int, seed: int) -> float:
 
     s = TrainSettings()
     torch.set_num_threads(1)
-    venv = BatchedVecEnv(make_vector_env(num_envs=b, scenario="paper_urban", num_uavs=5), seed)
+    env = make_vector_env(
+        num_envs=b, scenario="paper_urban", num_uavs=5, version=2,
+        config={"env": {"sensing": sensing}},
+    )  # fmt: skip
+    venv = BatchedVecEnv(env, seed)
     model = MaskedPPO(
         "MlpPolicy", venv, n_steps=s.n_steps, batch_size=s.batch_size, n_epochs=s.n_epochs,
         learning_rate=s.learning_rate, gamma=s.gamma, gae_lambda=s.gae_lambda,
@@ -99,6 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kinds", nargs="+", default=["ppo", "residual"], help="policy kinds")
     ap.add_argument(
         "--batched", type=int, nargs="*", default=[], help="B of PPO rows on the batched env"
+    )
+    ap.add_argument(
+        "--sensing", default="bullet", choices=("bullet", "analytic"), help="the batched env's"
     )
     args = ap.parse_args(argv)
     for flag, value in (("--samples", args.samples), ("--repeats", args.repeats),
@@ -131,8 +138,13 @@ def main(argv: list[str] | None = None) -> int:
             share = statistics.median(r["collect_share"] for r in runs)
             print(f"{kind:>8} | {processes:>7} | {rate:>11.0f} | {100 * share:>12.0f}", flush=True)
     for b in args.batched:
-        rate = statistics.median(_batched(b, args.samples, r) for r in range(args.repeats))
-        print(f"batched PPO, B={b} missions (v1 task, one process): {rate:.0f} UAV-steps/s")
+        rate = statistics.median(
+            _batched(b, args.samples, r, args.sensing) for r in range(args.repeats)
+        )
+        print(
+            f"batched PPO, B={b} missions (v2 task, sensing {args.sensing}, one process): "
+            f"{rate:.0f} UAV-steps/s"
+        )
     return 0
 
 

@@ -143,6 +143,8 @@ class MissionBatch:
         self.lead = LeaderBatch(b, config.leader, config.dynamics, config.controller.rho_min)
         self.leaders: list[VirtualLeader | None] = [None] * b
         self._keys: list[str | None] = [None] * b
+        # the missions grouped by world and by path (MissionBatch.groups), until a reset
+        self._groups: dict[str, list[list[int]]] = {}
         # one GlobalPath per planned path, shared by the missions flying it (their leaders
         # then step as one array computation); the last PATHS_SHARED paths are kept
         self._paths: OrderedDict[str, GlobalPath] = OrderedDict()
@@ -172,6 +174,7 @@ class MissionBatch:
                 batch's state is unchanged then.
         """
         source = self.sources[b]
+        self._groups.clear()
         if city is not None:
             assert isinstance(source, RandomCitySource)
             mission = source.pool_mission(city)
@@ -310,17 +313,27 @@ class MissionBatch:
         """(S, M) distances of ``points`` (S, M, 3) of the missions ``rows`` to the nearest
         obstacle, capped at ``radius``: one analytic query per world, at each one's clock."""
         out = np.empty(points.shape[:2])
-        for js in self._by_world(rows).values():
+        for js in self.groups(rows, "world"):
             times = self.time[[rows[j] for j in js]]
             out[js] = self.mission(rows[js[0]]).world.clearance_at(points[js], times, radius)
         return out
 
-    def _by_world(self, rows: list[int]) -> dict[int, list[int]]:
-        """The positions in ``rows`` of the missions, grouped by the world they fly."""
-        groups: dict[int, list[int]] = {}
+    def groups(self, rows: Sequence[int], by: str) -> list[list[int]]:
+        """The positions in ``rows`` (sorted mission indices) of the missions that fly one
+        collision world (``by="world"``) or one global path (``by="path"``), in order: what
+        one array computation can serve. Kept for the whole batch until the next reset."""
+        full = len(rows) == self.num_missions
+        cached = self._groups.get(by) if full else None
+        if cached is not None:
+            return cached
+        found: dict[int, list[int]] = {}
         for j, b in enumerate(rows):
-            groups.setdefault(id(self.mission(b).world), []).append(j)
-        return groups
+            key = self.mission(b).world if by == "world" else self.lead.paths[b]
+            found.setdefault(id(key), []).append(j)
+        out = list(found.values())
+        if full:
+            self._groups[by] = out
+        return out
 
     def _analytic_hits(
         self, rows: list[int], points: FloatArray, k: int
@@ -333,7 +346,7 @@ class MissionBatch:
         distance = np.empty((s, m, k))
         point = np.empty((s, m, k, 3))
         velocity = np.empty((s, m, k, 3))
-        for js in self._by_world(rows).values():
+        for js in self.groups(rows, "world"):
             world = self.mission(rows[js[0]]).world
             times = self.time[[rows[j] for j in js]]
             hits = world.nearby_obstacles_at(points[js], times, r_u, k)
@@ -399,6 +412,7 @@ class MissionBatch:
             stepped, self.p if every else self.p[stepped],
             self.offsets if every else self.offsets[stepped],
             alive if every else alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
+            groups=self.groups(stepped, "path"),
         )  # fmt: skip
         path_points = self._step_path_points(stepped, sensed.min_obstacle)
         progress = np.zeros(self.num_missions)
@@ -434,14 +448,11 @@ class MissionBatch:
         """
         n = self.num_uavs
         out = np.zeros((self.num_missions, n, 3))
-        groups: dict[int, list[int]] = {}
-        for j, b in enumerate(stepped):
-            groups.setdefault(id(self.leader(b).path), []).append(j)
         behind, ahead = self.config.env.path_window, self.config.leader.ds_max
         near = np.empty((len(stepped), n, 3))
         lo = np.empty(len(stepped))
         hi = np.empty(len(stepped))
-        for js in groups.values():
+        for js in self.groups(stepped, "path"):
             path = self.leader(stepped[js[0]]).path
             s0 = self.lead.s[[stepped[j] for j in js]]
             lo[js], hi[js] = s0 - behind, s0 + ahead
@@ -453,15 +464,14 @@ class MissionBatch:
         if self.config.env.sensing == "analytic":
             r_u = self.config.safety.r_u
             reach = clearances + self._analytic_clearance(stepped, near, r_u)
-        free = np.sqrt(np.add.reduce(d * d, axis=2)) < reach
-        for j, b in enumerate(stepped):
-            if free[j].all():  # every segment inside an obstacle-free ball
-                out[b] = near[j]
-            else:
-                out[b] = self.leader(b).path.reachable_from(
-                    q[j], near[j], (float(lo[j]), float(hi[j])), _MissionClock(self, b),
-                    clearance=reach[j],
-                )  # fmt: skip
+        free = (np.sqrt(np.add.reduce(d * d, axis=2)) < reach).all(axis=1)
+        out[np.asarray(stepped)[free]] = near[free]  # every segment in an obstacle-free ball
+        for j in np.flatnonzero(~free).tolist():
+            b = stepped[j]
+            out[b] = self.leader(b).path.reachable_from(
+                q[j], near[j], (float(lo[j]), float(hi[j])), _MissionClock(self, b),
+                clearance=reach[j],
+            )  # fmt: skip
         return out
 
     def retire(self, dies: BoolArray) -> None:

@@ -32,10 +32,7 @@ def slot_arcs(
     m); missions on one path at once."""
     idx = list(rows)
     out = np.empty((len(idx), core.num_uavs))
-    groups: dict[int, list[int]] = {}
-    for j, b in enumerate(idx):
-        groups.setdefault(id(core.leader(b).path), []).append(j)
-    for js in groups.values():
+    for js in core.groups(idx, "path"):
         missions = [idx[j] for j in js]
         path = core.leader(missions[0]).path
         q = core.p[missions] - core.offsets[missions]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import VecCheckNan
@@ -13,12 +15,20 @@ from uav_env import make_vector_env
 pytestmark = pytest.mark.clients
 
 
-def _rows(b: int = 2, n: int = 3, max_cycles: int = 30) -> BatchedVecEnv:
-    return BatchedVecEnv(make_vector_env(num_envs=b, num_uavs=n, max_cycles=max_cycles), seed=0)
+def _rows(b: int = 2, n: int = 3, max_cycles: int = 30, **kwargs: Any) -> BatchedVecEnv:
+    env = make_vector_env(num_envs=b, num_uavs=n, max_cycles=max_cycles, **kwargs)
+    return BatchedVecEnv(env, seed=0)
 
 
-def test_ppo_learns_on_the_batched_rows_past_episode_ends_under_sb3s_nan_check() -> None:
-    venv = VecCheckNan(_rows(), raise_exception=True)
+@pytest.mark.parametrize(
+    "kwargs",
+    [{}, {"version": 2, "config": {"env": {"sensing": "analytic"}}}],
+    ids=["v1", "v2-analytic"],
+)
+def test_ppo_learns_on_the_batched_rows_past_episode_ends_under_sb3s_nan_check(
+    kwargs: dict[str, Any],
+) -> None:
+    venv = VecCheckNan(_rows(**kwargs), raise_exception=True)
     model = MaskedPPO("MlpPolicy", venv, n_steps=32, batch_size=48, n_epochs=1, device="cpu")
     model.learn(total_timesteps=2 * 6 * 32)  # 64 steps of 2 missions: two episodes each
     assert model.num_timesteps >= 2 * 6 * 32

@@ -145,6 +145,19 @@ def test_a_bad_count_is_named(bad: Any) -> None:
         FormationVectorEnv(bad)
 
 
+@pytest.mark.parametrize("bad", [0, 3, "2", True])
+def test_a_bad_version_is_named(bad: Any) -> None:
+    with pytest.raises(ValueError, match="version: expected 1 or 2"):
+        FormationVectorEnv(2, version=bad)
+
+
+def test_the_version_names_the_env() -> None:
+    venv = make_vector_env(num_envs=1, num_uavs=2, version=2)
+    assert venv.metadata["name"] == "urban_formation_v2"
+    assert FormationVectorEnv.metadata["name"] == "urban_formation_v1"  # the class unchanged
+    venv.close()
+
+
 def test_step_before_reset_and_after_close() -> None:
     venv = make_vector_env(num_envs=1, num_uavs=2)
     with pytest.raises(RuntimeError, match="before reset"):

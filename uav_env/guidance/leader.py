@@ -278,7 +278,8 @@ class GlobalPath:
         t = terms[:, 0] + terms[:, 2]  # (M, S)
         t += terms[:, 1]
         t /= self._seg_len2[window]
-        t.clip(0.0, 1.0, out=t)
+        np.maximum(t, 0.0, out=t)  # clip to [0, 1], without np.clip's Python layer
+        np.minimum(t, 1.0, out=t)
         diff = t[:, None, :] * seg  # (M, 3, S): projection − q, in place
         diff += starts
         diff -= qc
@@ -353,7 +354,8 @@ class GlobalPath:
         t = terms[0] + terms[2]  # (G, N, W)
         t += terms[1]
         t /= np.take(self._seg_len2, cols)[:, None, :]
-        t.clip(0.0, 1.0, out=t)
+        np.maximum(t, 0.0, out=t)  # clip to [0, 1], without np.clip's Python layer
+        np.minimum(t, 1.0, out=t)
         diff = t[None] * seg
         diff += starts
         diff -= qc
@@ -535,6 +537,8 @@ class LeaderBatch:
         obs_vel: FloatArray,
         obs_mask: BoolArray,
         dt: float,
+        *,
+        groups: list[list[int]] | None = None,
     ) -> None:
         """Advance the leaders ``rows`` (R indices, each reset) by ``dt`` s at once, on
         checked inputs: each as its :meth:`VirtualLeader.step` with ``check=False`` would, to
@@ -549,15 +553,19 @@ class LeaderBatch:
             obs_vel: (R, K, 3) their velocities, m/s (finite).
             obs_mask: (R, K) bool, the valid points.
             dt: step, s, finite > 0.
+            groups: the positions in ``rows`` of the leaders on one path, if the caller
+                keeps them (:meth:`uav_env.core.MissionBatch.groups`).
         """
         r = np.asarray(rows, dtype=np.int64).reshape(-1)
-        groups: dict[int, list[int]] = {}
-        for j, b in enumerate(r.tolist()):
-            groups.setdefault(id(self.paths[b]), []).append(j)
+        if groups is None:
+            found: dict[int, list[int]] = {}
+            for j, b in enumerate(r.tolist()):
+                found.setdefault(id(self.paths[b]), []).append(j)
+            groups = list(found.values())
         if len(groups) == 1:
             self._step_group(r, follower_p, offsets, flying, obs_points, obs_vel, obs_mask, dt)
             return
-        for js in groups.values():
+        for js in groups:
             self._step_group(r[js], follower_p[js], offsets[js], flying[js], obs_points[js],
                              obs_vel[js], obs_mask[js], dt)  # fmt: skip
 
