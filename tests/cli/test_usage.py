@@ -63,6 +63,40 @@ def test_bench_env_usage_errors_name_the_flag(
     assert message in usage_error(bench_env.main, argv, capsys)
 
 
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--cities", "0"], "--cities: must be ≥ 1, got 0"),
+        (["--num-envs", "-2"], "--num-envs: must be ≥ 1, got -2"),
+        (["--n-max", "0"], "--n-max: must be ≥ 1, got 0"),
+        (["--set", "env.nope=1"], "nope"),
+    ],
+)
+def test_bench_memory_usage_errors_name_the_flag(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import bench_memory
+
+    assert message in usage_error(bench_memory.main, argv, capsys)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--steps", "-1"], "--steps and --batched must be ≥ 0"),
+        (["--batched", "-3"], "--steps and --batched must be ≥ 0"),
+        (["--repeats", "0"], "--repeats and --num-uavs must be ≥ 1"),
+        (["--sensing", "exact"], "invalid choice: 'exact'"),
+    ],
+)
+def test_bench_flight_usage_errors_name_the_flag(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from scripts import bench_flight
+
+    assert message in usage_error(bench_flight.main, argv, capsys)
+
+
 def test_bench_world_usage_errors(capsys: pytest.CaptureFixture[str]) -> None:
     from scripts import bench_world
 

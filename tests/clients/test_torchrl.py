@@ -82,3 +82,42 @@ def test_episode_summary_survives_the_automatic_reset() -> None:
     assert summary is not None
     assert summary["target_reached"] is False and summary["collisions"] == 0
     env.close()
+
+
+def test_the_batched_env_rolls_out_past_mission_ends_as_the_vector_env_flies() -> None:
+    """``FormationTorchEnv``: TorchRL's own spec check, then a rollout of B = 3 missions
+    through two episode ends each; replayed with its actions, the vector env gives the same
+    observations, rewards, masks and ends (the last observation at an end, the new first one
+    after TorchRL's reset)."""
+    import numpy as np
+    from torchrl.envs.utils import check_env_specs
+
+    from agents.torchrl_env import FormationTorchEnv
+    from uav_env import make_vector_env
+
+    kwargs = {"num_envs": 3, "num_uavs": 4, "max_cycles": MAX_CYCLES, "version": 2}
+    env = FormationTorchEnv(make_vector_env(**kwargs), seed=3)
+    check_env_specs(env)
+    env.set_seed(7)
+    td = env.rollout(STEPS, break_when_any_done=False)
+    env.close()
+    assert td.batch_size == (3, STEPS)
+    done = td["next", "done"][..., 0].numpy()
+    assert (done.sum(axis=1) == 2).all() and done[:, MAX_CYCLES - 1].all()
+    assert td["next", "truncated"][..., 0].numpy()[:, MAX_CYCLES - 1].all()
+    actions = td["uav", "action"].numpy()
+    venv = make_vector_env(**kwargs)
+    obs, _ = venv.reset(seed=7)
+    np.testing.assert_array_equal(td["uav", "observation"][:, 0].numpy(), obs)
+    for t in range(STEPS):
+        obs, rewards, _, _, infos = venv.step(actions[:, t])
+        nxt = td["next", "uav"]
+        last = np.where(infos["final"][..., None], infos["final_observation"], obs)
+        last[infos["mission_done"]] = infos["final_observation"][infos["mission_done"]]
+        np.testing.assert_array_equal(nxt["observation"][:, t].numpy(), last)
+        np.testing.assert_allclose(nxt["reward"][:, t, :, 0].numpy(), rewards, rtol=1e-6)
+        np.testing.assert_array_equal(nxt["mask"][:, t, :, 0].numpy(), infos["acted"])
+        np.testing.assert_array_equal(done[:, t], infos["mission_done"])
+        if t + 1 < STEPS:  # after a reset, the new episode's first observation
+            np.testing.assert_array_equal(td["uav", "observation"][:, t + 1].numpy(), obs)
+    venv.close()

@@ -123,6 +123,25 @@ def test_b_missions_fly_the_episodes_of_b_parallel_envs(
             np.testing.assert_allclose(ours[key], copies[key], rtol=0, atol=1e-9, err_msg=key)
 
 
+def test_missions_on_fresh_random_cities_fly_on_when_another_mission_resets() -> None:
+    """pool_size = 0: every reset builds a new city; one mission's reset must not close the
+    world another mission still flies."""
+    venv = make_vector_env(
+        num_envs=3, scenario="random_city", num_uavs=2, max_cycles=8,
+        config={"mission": {"pool_size": 0}},
+    )  # fmt: skip
+    venv.reset(seed=0)
+    worlds = {id(venv._core.mission(k).world) for k in range(3)}
+    assert len(worlds) == 3  # three cities at once
+    for _ in range(20):  # past two rounds of resets
+        venv.step(np.zeros((3, 2, 3)))
+    assert venv.episodes >= 6
+    venv.close()
+    venv.reset(seed=1)  # close() then reset() opens them again
+    venv.step(np.zeros((3, 2, 3)))
+    venv.close()
+
+
 def test_actions_are_checked_at_the_boundary_naming_mission_and_uav() -> None:
     venv = make_vector_env(num_envs=2, num_uavs=3, max_cycles=20)
     venv.reset(seed=0)

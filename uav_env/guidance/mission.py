@@ -36,6 +36,7 @@ import importlib
 import importlib.metadata
 import os
 import warnings
+import weakref
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -631,7 +632,9 @@ class RandomCitySource:
     generated and planned on first use and kept (scene, world, path); each reset draws one
     uniformly from the pool with the reset generator. A city whose planning fails is replaced
     by the next unused seed. With ``P = 0`` every reset generates a new city from a seed drawn
-    from the reset generator.
+    from the reset generator; its world lives as long as a mission flies it (several missions
+    of a batched env may fly different fresh cities at once) and disconnects when the last
+    reference to it goes, so memory stays flat over any number of cities.
 
     Args:
         config: the run's configuration: its ``mission`` group (pool size and seed, planner
@@ -645,7 +648,8 @@ class RandomCitySource:
         self._planner: str | Planner = planner if planner is not None else mcfg.planner
         self._pool: dict[int, Mission] = {}
         self._next_spare = mcfg.pool_seed + mcfg.pool_size
-        self._fresh: Mission | None = None
+        # the fresh cities' worlds still flown (close() and reopen() reach them)
+        self._fresh: weakref.WeakSet[World] = weakref.WeakSet()
 
     def _build(self, city_seed: int) -> Mission:
         scene = random_city_scene(city_seed)
@@ -694,14 +698,12 @@ class RandomCitySource:
         """A pooled city (uniform over the pool) or, with ``pool_size == 0``, a new one."""
         if self.config.mission.pool_size > 0:
             return self._pool_entry(int(rng.integers(self.config.mission.pool_size)))
-        if self._fresh is not None:
-            self._fresh.world.close()
-            self._fresh = None
         last_error: Exception | None = None
         for _ in range(2 * self.config.mission.plan_attempts + 1):
             try:
-                self._fresh = self._build(int(rng.integers(0, 2**31 - 1)))
-                return self._fresh
+                mission = self._build(int(rng.integers(0, 2**31 - 1)))
+                self._fresh.add(mission.world)
+                return mission
             except (RuntimeError, ValueError) as exc:
                 last_error = exc
         raise RuntimeError(f"random_city: no plannable city found ({last_error})")
@@ -710,15 +712,15 @@ class RandomCitySource:
         """Disconnect every pooled world (idempotent)."""
         for mission in self._pool.values():
             mission.world.close()
-        if self._fresh is not None:
-            self._fresh.world.close()
+        for world in list(self._fresh):
+            world.close()
 
     def reopen(self) -> None:
         """Allow every pooled world's queries again after :meth:`close`."""
         for mission in self._pool.values():
             mission.world.reopen()
-        if self._fresh is not None:
-            self._fresh.world.reopen()
+        for world in list(self._fresh):
+            world.reopen()
 
 
 __all__ = [
