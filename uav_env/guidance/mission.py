@@ -41,7 +41,7 @@ from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, BinaryIO, Protocol
+from typing import TYPE_CHECKING, Any, BinaryIO, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -707,6 +707,18 @@ class RandomCitySource:
             except (RuntimeError, ValueError) as exc:
                 last_error = exc
         raise RuntimeError(f"random_city: no plannable city found ({last_error})")
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the fresh worlds as a list (a copy of the env pickles them with its missions, so
+        # the copy's list names the copy's worlds)
+        state = self.__dict__.copy()
+        state["_fresh"] = list(self._fresh)
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        fresh: list[World] = state.pop("_fresh")
+        self.__dict__.update(state)
+        self._fresh = weakref.WeakSet(fresh)
 
     def close(self) -> None:
         """Disconnect every pooled world (idempotent)."""
