@@ -66,7 +66,8 @@ def _one(kind: str, lanes: int, processes: int, samples: int, seed: int) -> dict
 
 
 def _batched(b: int, samples: int, seed: int, sensing: str) -> float:
-    """Flying UAV-steps/s of one PPO learn() of ``samples`` on B batched missions."""
+    """Flying UAV-steps/s of one PPO learn() of ``samples`` row-steps on B batched missions
+    (the rows of finished UAVs, masked out of the buffer, are not counted)."""
     import torch
 
     from agents.batched import BatchedVecEnv
@@ -87,9 +88,23 @@ def _batched(b: int, samples: int, seed: int, sensing: str) -> float:
         policy_kwargs={"net_arch": list(s.net_arch), "log_std_init": s.log_std_init},
         seed=seed, device="cpu", verbose=0,
     )  # fmt: skip
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Flying(BaseCallback):
+        """Counts the flying samples (rows that acted), as the lanes' trainings do."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.samples = 0
+
+        def _on_step(self) -> bool:
+            self.samples += int(venv.acted_mask.sum())
+            return True
+
+    flying = Flying()
     t0 = time.perf_counter()
-    model.learn(total_timesteps=samples)
-    rate = model.num_timesteps / (time.perf_counter() - t0)
+    model.learn(total_timesteps=samples, callback=flying)
+    rate = flying.samples / (time.perf_counter() - t0)
     venv.close()
     return rate
 

@@ -387,18 +387,22 @@ class MissionBatch:
         cfg = self.config
         dyn = cfg.dynamics
         stepped = list(range(self.num_missions)) if rows is None else list(rows)
+        every = len(stepped) == self.num_missions
+        # the stepped missions' rows: a slice (views) when every mission steps
+        ix: slice | list[int] = slice(None) if every else stepped
         alive = self.alive
+        all_fly = bool(alive.all())
         p_new, v_new = integrate(self.p, self.v, u, dyn, check=False)
-        if len(stepped) == self.num_missions and alive.all():
+        if every and all_fly:
             self.p, self.v = p_new, v_new
         else:  # finished UAVs (and missions not stepped) stay where they are, at rest
             moves = np.zeros_like(alive)
-            moves[stepped] = alive[stepped]
+            moves[ix] = alive[ix]
             self.p = np.where(moves[..., None], p_new, self.p)
             self.v = np.where(moves[..., None], v_new, np.where(alive[..., None], self.v, 0.0))
         n = self.num_uavs
-        self.time[stepped] += dyn.dt  # as World.step: set_time(time + dt)
-        self.steps[stepped] += 1
+        self.time[ix] += dyn.dt  # as World.step: set_time(time + dt)
+        self.steps[ix] += 1
         # what the UAVs sense at their new positions, the leaders at their current ones
         sensed = self._sense(stepped)
         # then move the leaders, all at once, on what each sensed
@@ -407,33 +411,33 @@ class MissionBatch:
         lead_mask = sensed.mask[:, n]
         if not cfg.leader.repel_static:  # only moving obstacles repel the leader
             lead_mask &= lead_vel.any(axis=2)
-        every = len(stepped) == self.num_missions
         self.lead.step(
-            stepped, self.p if every else self.p[stepped],
-            self.offsets if every else self.offsets[stepped],
-            alive if every else alive[stepped], lead_points, lead_vel, lead_mask, dyn.dt,
-            groups=self.groups(stepped, "path"),
+            stepped, self.p[ix], self.offsets[ix], alive[ix], lead_points, lead_vel, lead_mask,
+            dyn.dt, groups=self.groups(stepped, "path"),
         )  # fmt: skip
         path_points = self._step_path_points(stepped, sensed.min_obstacle)
         progress = np.zeros(self.num_missions)
-        progress[stepped] = self.lead.s[stepped] - self.arc[stepped]
-        self.arc[stepped] = self.lead.s[stepped]
+        progress[ix] = self.lead.s[ix] - self.arc[ix]
+        self.arc[ix] = self.lead.s[ix]
         e_p, e_norm = self.errors()
         mcfg = cfg.metrics
         # the mean error of each mission's flying UAVs, as float(x.mean()) computes it
-        e_rows, flying = e_norm[stepped], alive[stepped]
-        count = np.add.reduce(flying, axis=1)
-        mean_err = np.add.reduce(e_rows, axis=1) / np.maximum(count, 1)
-        for j in np.flatnonzero(~flying.all(axis=1)).tolist():  # the finished UAVs left out
-            c = int(count[j])
-            mean_err[j] = float(np.add.reduce(e_rows[j][flying[j]])) / c if c else math.inf
-        reached = self.lead.goal_distances(stepped) <= cfg.planner.eps_goal
-        settled = np.where(reached & (mean_err < mcfg.settle_error), self.settled[stepped] + 1, 0)
-        self.settled[stepped] = settled
+        e_rows, flying = e_norm[ix], alive[ix]
+        if all_fly:
+            mean_err = np.add.reduce(e_rows, axis=1) / n
+        else:
+            count = np.add.reduce(flying, axis=1)
+            mean_err = np.add.reduce(e_rows, axis=1) / np.maximum(count, 1)
+            for j in np.flatnonzero(~flying.all(axis=1)).tolist():  # the finished left out
+                c = int(count[j])
+                mean_err[j] = float(np.add.reduce(e_rows[j][flying[j]])) / c if c else math.inf
+        reached = self.lead.goal_distances(ix) <= cfg.planner.eps_goal
+        settled = np.where(reached & (mean_err < mcfg.settle_error), self.settled[ix] + 1, 0)
+        self.settled[ix] = settled
         success = np.zeros(self.num_missions, dtype=bool)
         truncated = np.zeros(self.num_missions, dtype=bool)
-        success[stepped] = settled >= mcfg.settle_steps
-        truncated[stepped] = self.steps[stepped] >= self.max_cycles
+        success[ix] = settled >= mcfg.settle_steps
+        truncated[ix] = self.steps[ix] >= self.max_cycles
         return CoreStep(stepped, sensed, path_points, e_p, e_norm, progress, success, truncated)
 
     def _step_path_points(self, stepped: list[int], clearances: FloatArray) -> FloatArray:
