@@ -600,3 +600,20 @@ def test_the_world_validates_its_scene(tmp_path: Path) -> None:
         f"scene 'tiny': static[0].path: cannot use mesh '{obj}': {obj}:1: malformed record: "
         "vertex coordinates must be finite"
     )
+
+
+@pytest.mark.parametrize("margin", [0.0, 0.8])
+def test_segments_free_decides_each_segment_as_segment_free(margin: float) -> None:
+    """The batch query (certificates vectorised over every pair) and the single-edge query
+    (certificates pair by pair) give the same answer for every segment, movers included."""
+    scene = make_block_scene(2)
+    w = World(scene)
+    w.set_time(17.3)
+    rng = np.random.default_rng(4)
+    a = rng.uniform([0, 0, 0], [150, 60, 20], (600, 3))
+    b = a + rng.normal(0.0, 10.0, (600, 3))
+    batch = w.segments_free(a, b, margin)
+    single = np.array([w.segment_free(x, y, margin) for x, y in zip(a, b, strict=True)])
+    assert min(batch.sum(), (~batch).sum()) > 20  # the sample has both answers
+    np.testing.assert_array_equal(batch, single)
+    w.close()

@@ -110,6 +110,36 @@ def primitive_signed_distance(prim: Primitive, q: Sequence[float]) -> float:
     return math.sqrt(max(er, 0.0) ** 2 + max(ez, 0.0) ** 2) + min(max(er, ez), 0.0)
 
 
+def certificate_distances(rows: FloatArray, points: FloatArray) -> FloatArray:
+    """:func:`primitive_signed_distance` of every (``rows[i]``, ``points[i]``) pair at once,
+    with its very float operations (a cylinder's radial distance as ``sqrt(dx² + dy²)``, not
+    ``hypot``), so that the world's vectorised edge certificates decide as its scalar ones.
+
+    Args:
+        rows: (P, 9) primitives (:func:`primitive_rows`; rows of NaN give NaN).
+        points: (P, 3) query points, m.
+
+    Returns:
+        (P,) signed distance, m.
+    """
+    d = points - rows[:, 1:4]
+    dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+    c, s = rows[:, 7], rows[:, 8]
+    ex = np.abs(c * dx + s * dy) - rows[:, 4]
+    ey = np.abs(c * dy - s * dx) - rows[:, 5]
+    ez = np.abs(dz) - rows[:, 6]
+    zero = 0.0
+    box = np.sqrt(
+        np.maximum(ex, zero) ** 2 + np.maximum(ey, zero) ** 2 + np.maximum(ez, zero) ** 2
+    ) + np.minimum(np.maximum(np.maximum(ex, ey), ez), zero)
+    er = np.sqrt(dx * dx + dy * dy) - rows[:, 4]
+    ezc = np.abs(dz) - rows[:, 5]
+    cyl = np.sqrt(np.maximum(er, zero) ** 2 + np.maximum(ezc, zero) ** 2) + np.minimum(
+        np.maximum(er, ezc), zero
+    )
+    return np.asarray(np.where(rows[:, 0] == 0.0, box, cyl))
+
+
 def primitives_signed_distance(prims: Sequence[Primitive], points: npt.ArrayLike) -> FloatArray:
     """Signed distance from ``points[i]`` to ``prims[i]``, vectorised (negative inside).
 

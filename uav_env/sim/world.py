@@ -40,6 +40,7 @@ from uav_env.sim.geometry import (
     Primitive,
     box_aabb,
     box_primitive,
+    certificate_distances,
     cylinder_aabb,
     cylinder_primitive,
     primitive_signed_distance,
@@ -236,6 +237,8 @@ class World:
             None if isinstance(shape, Mesh) else _primitive(shape, shape.center)
             for shape in scene.static
         ] + [None] * len(scene.dynamic)
+        # the same as a (K, 9) table (NaN rows: meshes), built at the first segment query
+        self._sdf_rows: FloatArray | None = None
         self._update_dynamic_state()
 
     # ---------------------------------------------------------------- lifecycle / pickling
@@ -423,6 +426,18 @@ class World:
         for j, (x, y, z) in enumerate(self._dyn_center.tolist()):
             kind, rest = self._dyn_prim[j]
             self._sdf[s + j] = (kind, x, y, z, *rest)
+        if self._sdf_rows is not None:
+            self._sdf_rows[s:, 1:4] = self._dyn_center
+
+    def _certificate_rows(self) -> FloatArray:
+        """(K, 9) the analytic form of every obstacle now (NaN rows: meshes)."""
+        if self._sdf_rows is None:
+            rows = np.full((self.num_obstacles, 9), np.nan)
+            for i, prim in enumerate(self._sdf):
+                if prim is not None:
+                    rows[i] = (*prim, 0.0, 0.0, 0.0)[:9]
+            self._sdf_rows = rows
+        return self._sdf_rows
 
     def _place_dynamic_bodies(self) -> None:
         if self._client is None:
@@ -784,20 +799,57 @@ class World:
         qi, oi = self._candidates(np.minimum(a_, b_) - margin, np.maximum(a_, b_) + margin)
         if not qi:
             return free
+        pending = self._certified(a_, b_, np.asarray(qi), np.asarray(oi), margin, free)
+        if not pending:
+            return free
         cid = self._connect()
         current = -1
         ends = np.concatenate([a_, b_], axis=1).tolist()
         sweep = _Sweep(-1, [0.0, 0.0, 0.0], (0.0, 0.0, 0.0, 1.0), (0, 0, 0), (0, 0, 0), 0.0)
-        for i, o in zip(qi, oi, strict=True):
+        for i, o in pending:
             if not free[i]:
                 continue
             if i != current:
                 current = i
                 e = ends[i]
                 sweep = self._sweep(cid, (e[0], e[1], e[2]), (e[3], e[4], e[5]))
-            if self._sweep_hits(cid, o, sweep, margin):
+            if self._sweep_hits(cid, o, sweep, margin, certified=True):
                 free[i] = False
         return free
+
+    def _certified(
+        self,
+        a: FloatArray,
+        b: FloatArray,
+        qi: IntArray,
+        oi: IntArray,
+        margin: float,
+        free: npt.NDArray[np.bool_],
+    ) -> list[tuple[int, int]]:
+        """:meth:`_sweep_hits`'s analytic certificates on every (segment, box or cylinder)
+        pair at once: segments certified to hit are marked in ``free``; the pairs neither
+        certificate decides (and every mesh pair) are returned, in order, for PyBullet."""
+        rows = self._certificate_rows()[oi]
+        prim = ~np.isnan(rows[:, 0])
+        if not prim.any():
+            return list(zip(qi.tolist(), oi.tolist(), strict=True))
+        pa, pb, pr = a[qi[prim]], b[qi[prim]], rows[prim]
+        limit = margin - _CERTIFICATE_TOL
+        d = pb - pa
+        length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+        quantum = self.config.segment_length_quantum
+        half = 0.5 * (np.maximum(1.0, np.ceil(length / quantum - 1e-9)) * quantum)
+        centre = np.stack(
+            [0.5 * (pa[:, 0] + pb[:, 0]), 0.5 * (pa[:, 1] + pb[:, 1]), 0.5 * (pa[:, 2] + pb[:, 2])],
+            axis=1,
+        )
+        hit = (certificate_distances(pr, pb) < limit) | (certificate_distances(pr, pa) < limit)
+        clear = ~hit & (certificate_distances(pr, centre) >= half + margin + _CERTIFICATE_TOL)
+        free[qi[prim][hit]] = False
+        decided = np.zeros(len(qi), dtype=bool)
+        decided[np.flatnonzero(prim)[hit | clear]] = True
+        keep = ~decided & free[qi]
+        return list(zip(qi[keep].tolist(), oi[keep].tolist(), strict=True))
 
     def _sweep(
         self, cid: int, a: tuple[float, float, float], b: tuple[float, float, float]
@@ -810,7 +862,9 @@ class World:
         centre = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1]), 0.5 * (a[2] + b[2])]
         return _Sweep(shape, centre, _z_to_direction_quaternion(d), a, b, 0.5 * axis)
 
-    def _sweep_hits(self, cid: int, obstacle: int, sweep: _Sweep, margin: float) -> int:
+    def _sweep_hits(
+        self, cid: int, obstacle: int, sweep: _Sweep, margin: float, *, certified: bool = False
+    ) -> int:
         """Whether ``obstacle`` comes closer than ``margin`` to the capsule ``sweep``.
 
         Boxes and cylinders are first tried with two exact certificates on their analytic
@@ -819,13 +873,18 @@ class World:
         :data:`_CERTIFICATE_TOL` away from the boundary; the rest goes to PyBullet's closest
         points. For a mesh an end point inside it (winding number) is a hit first.
 
+        With ``certified`` the caller has tried a box's or cylinder's certificates already
+        (:meth:`_certified`), and PyBullet decides.
+
         Returns:
             0 if the obstacle keeps ``margin``; :data:`_HIT_AT_END` if the end point ``b`` is
             certified within ``margin`` of it (inside it, for a mesh); :data:`_HIT` for any
             other hit (``b`` may still be within the margin).
         """
         prim = self._sdf[obstacle]
-        if prim is not None:
+        if prim is not None and certified:
+            pass
+        elif prim is not None:
             limit = margin - _CERTIFICATE_TOL
             phi = primitive_signed_distance
             if phi(prim, sweep.b) < limit:
