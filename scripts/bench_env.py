@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import os
 import statistics
 import sys
 import time
@@ -32,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, run_script
+from uav_env.cli.checks import HelpFormatter, resident_mb, run_script
 from uav_env.cli.common import add_budget_arguments, add_config_arguments, resolve_config
 
 
@@ -103,13 +102,6 @@ def _global_path(
         world.close()
 
 
-def _rss_mb() -> float:
-    """This process's resident memory, MB (Linux /proc)."""
-    with open("/proc/self/statm") as f:
-        pages = int(f.read().split()[1])
-    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
-
-
 def _vector_rate(venv: Any, steps: int, repeats: int, b: int, n: int) -> float:
     """Median missions stepped per second over ``repeats`` runs of ``steps`` batched steps."""
     rng = np.random.default_rng(0)
@@ -177,14 +169,14 @@ def _vector_table(
             rates, per_mission = {}, math.nan
             for mode in modes:
                 mode_cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, sensing=mode))
-                before = _rss_mb()
+                before = resident_mb()
                 venv = make_vector_env(
                     num_envs=b, scenario=scene, num_uavs=n, path=path,
                     max_cycles=args.max_cycles, config=mode_cfg,
                 )  # fmt: skip
                 venv.reset(seed=0)
                 if mode == modes[0]:
-                    per_mission = (_rss_mb() - before) / b
+                    per_mission = (resident_mb() - before) / b
                 rates[mode] = _vector_rate(venv, steps, args.repeats, b, n)
                 venv.close()
             best = max(modes, key=lambda m: rates[m])

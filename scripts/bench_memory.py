@@ -19,20 +19,12 @@ measured).
 from __future__ import annotations
 
 import argparse
-import os
 import time
 
 import numpy as np
 
-from uav_env.cli.checks import HelpFormatter, run_script
+from uav_env.cli.checks import HelpFormatter, resident_mb, run_script
 from uav_env.cli.common import add_config_arguments, resolve_config
-
-
-def _rss_mb() -> float:
-    """This process's resident memory, MB (Linux /proc)."""
-    with open("/proc/self/statm") as f:
-        pages = int(f.read().split()[1])
-    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     venv.reset(seed=args.seed)
     cities = b
-    readings: list[tuple[int, float]] = [(cities, _rss_mb())]
+    readings: list[tuple[int, float]] = [(cities, resident_mb())]
     print(f"random_city, pool_size 0, {b} missions × {n} UAVs, {args.steps} steps a city, "
           f"DASRRT* n_max {args.n_max}")  # fmt: skip
     print(f"{'cities':>7} | {'RSS MB':>7} | {'wall s':>7}")
@@ -77,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
         _, _, _, _, infos = venv.step(zeros)
         cities += int(infos["mission_done"].sum())
         if cities >= next_reading:
-            readings.append((cities, _rss_mb()))
+            readings.append((cities, resident_mb()))
             print(f"{cities:>7} | {readings[-1][1]:>7.1f} | {time.perf_counter() - t0:>7.1f}",
                   flush=True)  # fmt: skip
             next_reading += args.every

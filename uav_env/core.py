@@ -37,6 +37,7 @@ from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
 from uav_env.sim.sensing import Sensing, lidar_directions, ray_lidar, sense_hits, team_of
+from uav_env.sim.world import World
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -313,10 +314,25 @@ class MissionBatch:
         """(S, M) distances of ``points`` (S, M, 3) of the missions ``rows`` to the nearest
         obstacle, capped at ``radius``: one analytic query per world, at each one's clock."""
         out = np.empty(points.shape[:2])
-        for js in self.groups(rows, "world"):
-            times = self.time[[rows[j] for j in js]]
-            out[js] = self.mission(rows[js[0]]).world.clearance_at(points[js], times, radius)
+        for js, world, times in self._worlds_of(rows):
+            out[js] = world.clearance_at(points[js], times, radius)
         return out
+
+    def _analytic_hits(
+        self, rows: list[int], points: FloatArray, k: int
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(S, M, k) distances, (S, M, k, 3) points and velocities of the ``k`` obstacles
+        within ``safety.r_u`` nearest to ``points`` (S, M, 3) of the missions ``rows``: one
+        analytic query per world, for every mission flying it, each at its own clock."""
+        r_u = self.config.safety.r_u
+        s, m = points.shape[:2]
+        distance = np.empty((s, m, k))
+        point = np.empty((s, m, k, 3))
+        velocity = np.empty((s, m, k, 3))
+        for js, world, times in self._worlds_of(rows):
+            hits = world.nearby_obstacles_at(points[js], times, r_u, k)
+            distance[js], point[js], velocity[js] = hits.distance, hits.point, hits.velocity
+        return distance, point, velocity
 
     def groups(self, rows: Sequence[int], by: str) -> list[list[int]]:
         """The positions in ``rows`` (sorted mission indices) of the missions that fly one
@@ -335,28 +351,19 @@ class MissionBatch:
             self._groups[by] = out
         return out
 
-    def _analytic_hits(
-        self, rows: list[int], points: FloatArray, k: int
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(S, M, k) distances, (S, M, k, 3) points and velocities of the ``k`` obstacles
-        within ``safety.r_u`` nearest to ``points`` (S, M, 3) of the missions ``rows``: one
-        analytic query per world, for every mission flying it, each at its own clock."""
-        r_u = self.config.safety.r_u
-        s, m = points.shape[:2]
-        distance = np.empty((s, m, k))
-        point = np.empty((s, m, k, 3))
-        velocity = np.empty((s, m, k, 3))
+    def _worlds_of(self, rows: list[int]) -> list[tuple[list[int], World, FloatArray]]:
+        """For each world the missions ``rows`` fly: their positions in ``rows``, the world
+        and their (G,) clocks."""
+        out = []
         for js in self.groups(rows, "world"):
-            world = self.mission(rows[js[0]]).world
-            times = self.time[[rows[j] for j in js]]
-            hits = world.nearby_obstacles_at(points[js], times, r_u, k)
-            distance[js], point[js], velocity[js] = hits.distance, hits.point, hits.velocity
-        return distance, point, velocity
+            missions = [rows[j] for j in js]
+            out.append((js, self.mission(missions[0]).world, self.time[missions]))
+        return out
 
     def path_points(self, b: int, clearance: FloatArray | None = None) -> FloatArray:
         """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
         of mission ``b`` flies: from ``env.path_window`` behind the leader's nearest point to
-        its local target, m (:meth:`~uav_env.guidance.leader.GlobalPath.nearest_reachable_points`).
+        its local target, m (:meth:`~uav_env.guidance.leader.GlobalPath.reachable_from`).
 
         Args:
             b: the mission.

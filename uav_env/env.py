@@ -727,7 +727,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     def path_points(self, clearance: FloatArray | None = None) -> FloatArray:
         """(N, 3) each UAV's nearest path point in line of sight on the stretch the formation
         is flying: from ``env.path_window`` behind the leader's nearest point to its local
-        target, m (:meth:`~uav_env.guidance.leader.GlobalPath.nearest_reachable_points`).
+        target, m (:meth:`~uav_env.guidance.leader.GlobalPath.reachable_from`).
 
         Args:
             clearance: optional (N,) sensed obstacle distances of the UAVs, m: segments

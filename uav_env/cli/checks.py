@@ -1,5 +1,6 @@
 """Input checks the commands share: optional extras, help text that shows each default once,
-and quiet native libraries (PyBullet's banner, OMPL's binding leak report)."""
+quiet native libraries (PyBullet's banner, OMPL's binding leak report), and the resident
+memory the benchmark scripts report."""
 
 from __future__ import annotations
 
@@ -12,6 +13,13 @@ from uav_env.sim.native import QUIET_ENV, import_pybullet, silence_stderr_at_exi
 
 #: how a source checkout installs an optional extra (the Makefile's own pip line)
 INSTALL = ".venv/bin/pip install -c constraints.txt -e '.[{extra}]'"
+
+
+def resident_mb() -> float:
+    """This process's resident memory, MB (Linux ``/proc/self/statm``)."""
+    with open("/proc/self/statm") as f:
+        pages = int(f.read().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
 def require_extras(planners: Iterable[str]) -> None:

@@ -170,38 +170,6 @@ class GlobalPath:
             raise ValueError(f"points: expected finite (M, 3) points, got shape {q.shape}")
         return self._project(q, s_range)[1]
 
-    def nearest_reachable_points(
-        self,
-        points: FloatArray,
-        s_range: tuple[float, float],
-        world: SegmentChecker,
-        *,
-        clearance: FloatArray | None = None,
-        spacing: float = 1.0,
-    ) -> FloatArray:
-        """Each point's nearest path point *in line of sight* within the arc window.
-
-        The nearest point (:meth:`nearest_points`) when the straight segment to it is free;
-        else the nearest free one of the window's points every ``spacing`` m of arc; else
-        (nothing in sight) the nearest point. This is the paper's "nearest reachable path
-        point" of the Mode 2 attraction (docs/model.md §4.4): through a wall, the nearest
-        point is not the one to steer to.
-
-        Args:
-            points: (M, 3) finite query points, m.
-            s_range: ``(s_lo, s_hi)`` arc-length window, m.
-            world: what answers ``segments_free(a, b, margin)`` (the collision world).
-            clearance: optional (M,) distance of each point to the nearest obstacle, m: a
-                segment shorter than it lies in an obstacle-free ball and needs no query.
-            spacing: arc-length step of the fallback candidates, m, > 0.
-
-        Returns:
-            (M, 3) path points, m.
-        """
-        near = self._project(points, s_range)[1]
-        return self.reachable_from(points, near, s_range, world, clearance=clearance,
-                                   spacing=spacing)  # fmt: skip
-
     def reachable_from(
         self,
         points: FloatArray,
@@ -212,8 +180,27 @@ class GlobalPath:
         clearance: FloatArray | None = None,
         spacing: float = 1.0,
     ) -> FloatArray:
-        """:meth:`nearest_reachable_points` given the (M, 3) nearest points ``near`` of the
-        window (:meth:`project_windows` computes them for many windows at once)."""
+        """Each point's nearest path point *in line of sight* within the arc window.
+
+        The nearest point ``near`` (of the window: :meth:`project_windows` computes them for
+        many windows at once) when the straight segment to it is free; else the nearest free
+        one of the window's points every ``spacing`` m of arc; else (nothing in sight) the
+        nearest point. This is the paper's "nearest reachable path point" of the Mode 2
+        attraction (docs/model.md §4.4): through a wall, the nearest point is not the one to
+        steer to.
+
+        Args:
+            points: (M, 3) finite query points, m.
+            near: (M, 3) their nearest path points in the window, m.
+            s_range: ``(s_lo, s_hi)`` arc-length window, m.
+            world: what answers ``segments_free(a, b, margin)`` (the collision world).
+            clearance: optional (M,) lengths below which a segment from a point is free
+                without a query (its obstacle-free ball), m.
+            spacing: arc-length step of the fallback candidates, m, > 0.
+
+        Returns:
+            (M, 3) path points, m.
+        """
         if clearance is None:
             free = world.segments_free(points, near, 0.0)
         else:
