@@ -94,6 +94,7 @@ class HierarchicalController:
         dual_mode: bool = True,
         adaptive: bool = True,
         improved_apf: bool = True,
+        passage: bool = False,
     ) -> None:
         if not agents:
             raise ValueError("agents: at least one agent is needed")
@@ -112,6 +113,7 @@ class HierarchicalController:
         self.dual_mode = dual_mode
         self.adaptive = adaptive
         self.improved_apf = improved_apf
+        self.passage = passage
         self._index = {a: i for i, a in enumerate(self.agents)}
         self._modes = np.full(len(self.agents), MODE_FORMATION, dtype=np.int64)
         self._history: dict[str, list[FloatArray]] = {k: [] for k in DIAGNOSTICS}
@@ -230,16 +232,34 @@ class HierarchicalController:
         r_s = self.config.safety.r_s
         f_bar = barrier_force_slots(rel_p, rel_v, seen, cfg, r_s, check=False)
         goal_rel = d["goal_dir"] * d["goal_dist"][:, None]
-        f_obs = obstacle_force(
-            np.zeros((m, 3)), d["velocity"], d["obstacle_rel_pos"], d["obstacle_vel"],
-            d["obstacle_mask"] > 0.5, goal_rel, cfg, r_u, check=False,
-        )  # fmt: skip
+        sensed = d["obstacle_mask"] > 0.5
+        if self.passage:  # the static obstacles' push never holds a UAV off its path point
+            moving = np.any(d["obstacle_vel"] != 0.0, axis=2)
+            f_obs = self._obstacles(d, sensed & moving, goal_rel) + along_path(
+                self._obstacles(d, sensed & ~moving, goal_rel), d["path_point_rel"]
+            )
+        else:
+            f_obs = self._obstacles(d, sensed, goal_rel)
         f_att = emergency_attraction(d["leader_rel_pos"], d["path_point_rel"], cfg, check=False)
         u = combine(modes, weights, f_form, f_att, f_bar, f_obs, check=False)
         if cfg.drag_ff > 0.0:  # the drag γ v_0 the UAV meets at the leader's velocity
             v0 = d["velocity"] + d["leader_rel_vel"]
             u = u + cfg.drag_ff * self.config.dynamics.gamma * v0
         return u, eta, weights, modes
+
+    def _obstacles(
+        self,
+        d: Mapping[str, npt.NDArray[np.floating[Any]]],
+        mask: npt.NDArray[np.bool_],
+        goal_rel: npt.NDArray[np.floating[Any]],
+    ) -> FloatArray:
+        """(M, 3) the improved-APF force of the sensed obstacles ``mask`` (M, K)."""
+        origin = np.zeros((len(mask), 3))
+        rel, vel, r_u = d["obstacle_rel_pos"], d["obstacle_vel"], self.scale.sensing_radius
+        force = obstacle_force(
+            origin, d["velocity"], rel, vel, mask, goal_rel, self.cfg, r_u, check=False
+        )
+        return np.asarray(force, dtype=np.float64)
 
     def _record(
         self, index: npt.NDArray[np.int64], eta: FloatArray | None, weights: ModeWeights | None
@@ -326,6 +346,36 @@ class BatchedController:
         u_max = ctrl.config.dynamics.u_max
         act[rows, slots] = (saturate_norm(u, u_max, check=False) / u_max).astype(np.float32)
         return act
+
+
+def along_path(force: FloatArray, toward: npt.NDArray[np.floating[Any]]) -> FloatArray:
+    """(M, 3) ``force`` without its component against ``toward`` (M, 3): ``F − min(0, F·t̂) t̂``
+    with ``t̂ = toward/‖toward‖`` (``force`` unchanged where ``toward`` is 0)."""
+    norm = np.sqrt(np.einsum("ij,ij->i", toward, toward))
+    t = toward / np.where(norm > 0.0, norm, 1.0)[:, None]
+    against = np.minimum(np.einsum("ij,ij->i", force, t), 0.0)
+    return np.asarray(force - against[:, None] * t)
+
+
+class PassageController(HierarchicalController):
+    """The hierarchical controller for passages narrower than the formation (docs/model.md
+    §4.6; ours): flown in an env whose formation reference folds into a column
+    (``passage.enabled``), the static obstacles' repulsion loses its component against the
+    direction to the UAV's path point (the path keeps ``planner.delta_safe`` from them; the
+    component across it, and every moving obstacle's push, stay)."""
+
+    name = "hierarchical_passage"
+    #: the env configuration this policy needs (the CLI and the harness apply it)
+    env_overrides: dict[str, dict[str, Any]] = {"passage": {"enabled": True}}  # noqa: RUF012
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.update(passage=True)
+        super().__init__(*args, **kwargs)
+        if not self.config.passage.enabled:
+            raise ValueError(
+                f"{self.name}: needs the env's passage.enabled = true (the column fold, "
+                "docs/model.md §4.6); fly it with --set passage.enabled=true"
+            )
 
 
 class TraditionalAPF(HierarchicalController):

@@ -22,7 +22,6 @@ times): each mission keeps its own clock and the world is set to it before it is
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -34,10 +33,20 @@ from uav_env.config import Config
 from uav_env.control.formation import formation_offsets, initial_positions
 from uav_env.guidance.leader import GlobalPath, LeaderBatch, VirtualLeader, stack_rows
 from uav_env.guidance.mission import Mission, MissionSource, RandomCitySource
+from uav_env.guidance.passage import (
+    column_offsets,
+    column_ranks,
+    column_reach,
+    fold_target,
+    folded_offsets,
+    misfit_arcs,
+    step_fold,
+)
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
 from uav_env.sim.sensing import Sensing, lidar_directions, ray_lidar, sense_hits, team_of
 from uav_env.sim.world import World
+from uav_env.task.outcome import arrived, flying_mean, slot_distances, trap_steps, trapped
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -70,9 +79,14 @@ class CoreStep(NamedTuple):
         e_p: (B, N, 3) formation position errors p − (p_0 + d), m, after the leader moved.
         e_norm: (B, N) their norms, m.
         progress: (B,) the leader's arc-length progress this step, m.
-        success: (B,) the mission succeeded this step (the leader within ``eps_goal`` of the
-            goal with the mean error below ``settle_error`` for ``settle_steps`` steps).
-        truncated: (B,) the mission reached its step limit.
+        arrived: (B,) the mission arrived this step: the leader and every flying UAV's
+            slot within ``eps_goal`` of the goal (:func:`uav_env.task.outcome.arrived`);
+            the mission ends.
+        trapped: (B,) the mission was found trapped this step
+            (:func:`uav_env.task.outcome.trapped`: neither the leader nor the UAVs made
+            ``metrics.trap_progress`` over ``metrics.trap_window``).
+        truncated: (B,) the mission ends without arriving: its step limit, or trapped when
+            ``env.end_trapped``.
     """
 
     rows: list[int]
@@ -81,7 +95,8 @@ class CoreStep(NamedTuple):
     e_p: FloatArray
     e_norm: FloatArray
     progress: FloatArray
-    success: BoolArray
+    arrived: BoolArray
+    trapped: BoolArray
     truncated: BoolArray
 
 
@@ -129,14 +144,27 @@ class MissionBatch:
         self.p = np.zeros((b, n, 3))
         self.v = np.zeros((b, n, 3))
         self.offsets = np.zeros((b, n, 3))
+        #: (B, N, 3) the nominal offsets and (B,) the column fold β of ``passage``
+        #: (docs/model.md §4.6; the offsets are the nominal ones while β = 0)
+        self.nominal = np.zeros((b, n, 3))
+        self.fold = np.zeros(b)
+        self._misfits: list[FloatArray] = [np.zeros(0)] * b
+        self._ranks: list[npt.NDArray[np.int64]] = [np.zeros(n, dtype=np.int64)] * b
+        self._reach = np.zeros(b)
+        # the misfit arcs of each (planned path, nominal offsets), the last PATHS_SHARED
+        self._fits: OrderedDict[tuple[str, bytes], FloatArray] = OrderedDict()
         #: (B, N) which UAVs still fly
         self.alive = np.zeros((b, n), dtype=bool)
-        #: (B,) per mission: steps flown, the mission clock (s), the settle counter, the
-        #: leader's arc position at the last step (m); (B, 3) each: the lost box lo, hi (m)
+        #: (B,) per mission: steps flown, the mission clock (s), the leader's arc position
+        #: at the last step (m); (B, 3) each: the lost box lo, hi (m)
         self.steps = np.zeros(b, dtype=np.int64)
         self.time = np.zeros(b)
-        self.settled = np.zeros(b, dtype=np.int64)
         self.arc = np.zeros(b)
+        #: K, the steps of the trap window; (B, K) the flying UAVs' mean slot distance (m)
+        #: and (B, K, 3) the leader's position (m) of the last K steps, step k at k mod K
+        self.trap_steps = trap_steps(config.metrics.trap_window, config.dynamics.dt)
+        self.trap_slots = np.zeros((b, self.trap_steps))
+        self.trap_leader = np.zeros((b, self.trap_steps, 3))
         self.lost_lo = np.zeros((b, 3))
         self.lost_hi = np.zeros((b, 3))
         self.missions: list[Mission | None] = [None] * b
@@ -192,6 +220,8 @@ class MissionBatch:
             p0 = p0 + rng.normal(0.0, cfg.env.init_noise, size=p0.shape)
         self.missions[b] = mission
         self.offsets[b] = offsets
+        self.nominal[b] = offsets
+        self.fold[b] = 0.0
         self.p[b] = p0
         self.v[b] = 0.0
         self.alive[b] = True
@@ -203,10 +233,52 @@ class MissionBatch:
         goal = np.asarray(scene.goal, dtype=np.float64)
         self.leaders[b] = leader = VirtualLeader.row_of(self.lead, b, path, goal)
         leader.reset(np.asarray(scene.formation.positions[0], dtype=np.float64))
+        if cfg.passage.enabled:
+            self._fit(b, mission, path, offsets)
         self.arc[b] = self.lead.s[b]
         self.steps[b] = 0
         self.time[b] = 0.0
-        self.settled[b] = 0
+        e_p = self.p[b] - (self.lead.p[b] + self.offsets[b])
+        slots = slot_distances(e_p, self.lead.p[b], self.lead.goal[b])
+        self.trap_slots[b, 0] = flying_mean(slots, self.alive[b])
+        self.trap_leader[b, 0] = self.lead.p[b]
+
+    def _fit(self, b: int, mission: Mission, path: GlobalPath, offsets: FloatArray) -> None:
+        """Mission ``b``'s misfit arcs, column ranks and reach (``passage``), its world at
+        t = 0."""
+        pcfg = self.config.passage
+        key = (mission.key, offsets.tobytes())
+        misfits = self._fits.get(key)
+        if misfits is None:
+            misfits = misfit_arcs(path, offsets, mission.world, self.config.safety.delta_safe, pcfg)
+            self._fits[key] = misfits
+            if len(self._fits) > PATHS_SHARED:
+                self._fits.popitem(last=False)
+        else:
+            self._fits.move_to_end(key)
+        self._misfits[b] = misfits
+        self._ranks[b] = column_ranks(offsets)
+        self._reach[b] = column_reach(offsets, pcfg.spacing)
+
+    def _refold(self, stepped: list[int]) -> None:
+        """Step the column fold β of the missions ``stepped`` and set their offsets
+        (docs/model.md §4.6), the leaders having moved."""
+        pcfg = self.config.passage
+        dt = self.config.dynamics.dt
+        lead = self.lead
+        for b in stepped:
+            s = float(lead.s[b])
+            target = fold_target(self._misfits[b], s, float(self._reach[b]), pcfg.ahead)
+            was = float(self.fold[b])
+            beta = step_fold(was, target, pcfg.rate, dt)
+            self.fold[b] = beta
+            if beta > 0.0:
+                path = lead.paths[b]
+                assert path is not None
+                column = column_offsets(path, s, lead.p[b], self._ranks[b], pcfg.spacing)
+                self.offsets[b] = folded_offsets(self.nominal[b], column, beta)
+            elif was > 0.0:
+                self.offsets[b] = self.nominal[b]
 
     def _path(self, mission: Mission) -> GlobalPath:
         """The shared :class:`GlobalPath` of the mission's planned path."""
@@ -422,30 +494,45 @@ class MissionBatch:
             stepped, self.p[ix], self.offsets[ix], alive[ix], lead_points, lead_vel, lead_mask,
             dyn.dt, groups=self.groups(stepped, "path"),
         )  # fmt: skip
+        if cfg.passage.enabled:
+            self._refold(stepped)
         path_points = self._step_path_points(stepped, sensed.min_obstacle)
         progress = np.zeros(self.num_missions)
         progress[ix] = self.lead.s[ix] - self.arc[ix]
         self.arc[ix] = self.lead.s[ix]
         e_p, e_norm = self.errors()
-        mcfg = cfg.metrics
-        # the mean error of each mission's flying UAVs, as float(x.mean()) computes it
-        e_rows, flying = e_norm[ix], alive[ix]
-        if all_fly:
-            mean_err = np.add.reduce(e_rows, axis=1) / n
-        else:
-            count = np.add.reduce(flying, axis=1)
-            mean_err = np.add.reduce(e_rows, axis=1) / np.maximum(count, 1)
-            for j in np.flatnonzero(~flying.all(axis=1)).tolist():  # the finished left out
-                c = int(count[j])
-                mean_err[j] = float(np.add.reduce(e_rows[j][flying[j]])) / c if c else math.inf
-        reached = self.lead.goal_distances(ix) <= cfg.planner.eps_goal
-        settled = np.where(reached & (mean_err < mcfg.settle_error), self.settled[ix] + 1, 0)
-        self.settled[ix] = settled
-        success = np.zeros(self.num_missions, dtype=bool)
+        arrived, trapped = self._outcome(ix, e_p[ix], alive[ix])
         truncated = np.zeros(self.num_missions, dtype=bool)
-        success[ix] = settled >= mcfg.settle_steps
         truncated[ix] = self.steps[ix] >= self.max_cycles
-        return CoreStep(stepped, sensed, path_points, e_p, e_norm, progress, success, truncated)
+        if cfg.env.end_trapped:
+            truncated |= trapped
+        return CoreStep(
+            stepped, sensed, path_points, e_p, e_norm, progress, arrived, trapped, truncated
+        )
+
+    def _outcome(
+        self, ix: slice | list[int], e_p: FloatArray, flying: BoolArray
+    ) -> tuple[BoolArray, BoolArray]:
+        """(B,) which of the missions ``ix`` arrived and which were found trapped at this
+        step (:mod:`uav_env.task.outcome`, on the stepped rows' (M, N, 3) errors ``e_p`` and
+        (M, N) ``flying`` flags); records the step in the trap window."""
+        lead_p = self.lead.p[ix]
+        slots = slot_distances(e_p, lead_p, self.lead.goal[ix])
+        here = arrived(self.lead.goal_distances(ix), slots, flying, self.config.planner.eps_goal)
+        mean_slot = flying_mean(slots, flying)
+        k = self.steps[ix]
+        rows = np.arange(self.num_missions)[ix]
+        col = k % self.trap_steps  # step k − K's entry, now step k's
+        then_slots, then_lead = self.trap_slots[rows, col], self.trap_leader[rows, col]
+        progress = self.config.metrics.trap_progress
+        stuck = (k >= self.trap_steps) & ~here
+        stuck &= trapped(then_slots, mean_slot, then_lead, lead_p, progress)
+        self.trap_slots[rows, col] = mean_slot
+        self.trap_leader[rows, col] = lead_p
+        out_arrived = np.zeros(self.num_missions, dtype=bool)
+        out_trapped = np.zeros(self.num_missions, dtype=bool)
+        out_arrived[ix], out_trapped[ix] = here, stuck
+        return out_arrived, out_trapped
 
     def _step_path_points(self, stepped: list[int], clearances: FloatArray) -> FloatArray:
         """(B, N, 3) :meth:`path_points` of the missions ``stepped`` (with their (S, N)
@@ -461,6 +548,7 @@ class MissionBatch:
         out = np.zeros((self.num_missions, n, 3))
         behind, ahead = self.config.env.path_window, self.config.leader.ds_max
         near = np.empty((len(stepped), n, 3))
+        arcs = np.empty((len(stepped), n))
         lo = np.empty(len(stepped))
         hi = np.empty(len(stepped))
         for js in self.groups(stepped, "path"):
@@ -468,14 +556,17 @@ class MissionBatch:
             s0 = self.lead.s[[stepped[j] for j in js]]
             lo[js], hi[js] = s0 - behind, s0 + ahead
             q = self.p[[stepped[j] for j in js]]  # (G, N, 3), one window per mission
-            near[js] = path.project_windows(q, lo[js], hi[js])[1]
+            _, near[js], arcs[js] = path.project_windows(q, lo[js], hi[js])
         q = self.p[stepped]
         d = near - q
         reach = clearances
         if self.config.env.sensing == "analytic":
             r_u = self.config.safety.r_u
             reach = clearances + self._analytic_clearance(stepped, near, r_u)
-        free = (np.sqrt(np.add.reduce(d * d, axis=2)) < reach).all(axis=1)
+        seen = np.sqrt(np.add.reduce(d * d, axis=2)) < reach  # (S, N)
+        if self.config.passage.enabled:
+            self._carrots(stepped, near, arcs, seen)
+        free = seen.all(axis=1)
         out[np.asarray(stepped)[free]] = near[free]  # every segment in an obstacle-free ball
         for j in np.flatnonzero(~free).tolist():
             b = stepped[j]
@@ -484,6 +575,23 @@ class MissionBatch:
                 clearance=reach[j],
             )  # fmt: skip
         return out
+
+    def _carrots(
+        self, stepped: list[int], near: FloatArray, arcs: FloatArray, seen: BoolArray
+    ) -> None:
+        """In a folded formation (β > 0), each UAV's path point moves along the path from
+        its nearest point (arc ``arcs``) toward its column slot, at most ``passage.spacing``
+        (docs/model.md §4.6), where the nearest point is in the UAV's obstacle-free ball
+        (``seen``); ``near`` is changed in place."""
+        spacing = self.config.passage.spacing
+        for j, b in enumerate(stepped):
+            if self.fold[b] <= 0.0:
+                continue
+            path = self.lead.paths[b]
+            assert path is not None
+            slot = float(self.lead.s[b]) - self._ranks[b] * spacing
+            carrot = np.minimum(arcs[j] + spacing, np.maximum(slot, arcs[j]))
+            near[j] = np.where(seen[j][:, None], path.points_at(carrot), near[j])
 
     def retire(self, dies: BoolArray) -> None:
         """End the episodes of the UAVs ``dies`` ((B, N) bool): they stop flying."""

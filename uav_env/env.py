@@ -216,14 +216,18 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     * Termination of one agent: it collides (obstacle clearance < δ_safe, or closer than r_s
       to another UAV) when ``env.terminate_on_collision`` (else it is penalised and flies
       on), or it leaves the map box by more than ``env.lost_margin``.
-    * Termination of all agents (success): the leader is within ``planner.eps_goal`` of the
-      goal and the mean formation error has stayed below ``metrics.settle_error`` for
-      ``metrics.settle_steps`` steps.
-    * Truncation: after ``max_cycles`` steps; ``infos[agent]["TimeLimit.truncated"]`` is True.
+    * Termination of all agents (arrived): the leader and every flying UAV's slot at the
+      goal are within ``planner.eps_goal`` of the goal (docs/model.md §6.1, the rule the
+      summary's ``success`` and ``target_reached`` use, so a successful episode ends at the
+      step it arrived).
+    * Truncation: after ``max_cycles`` steps, or at the step the mission is found trapped
+      (``env.end_trapped``: over ``metrics.trap_window`` neither the leader nor the UAVs'
+      mean distance to their goal slots made ``metrics.trap_progress``; ``infos[agent]
+      ["trapped"]`` is True then); ``infos[agent]["TimeLimit.truncated"]`` is True.
 
     Every step's ``infos[agent]`` has the same keys (RL clients such as TorchRL need fixed
     keys): ``formation_error`` (m), ``min_obstacle_distance`` (m, capped at r_u),
-    ``min_neighbour_distance`` (m, inf when alone), ``collision``, ``lost`` and
+    ``min_neighbour_distance`` (m, inf when alone), ``collision``, ``lost``, ``trapped`` and
     ``TimeLimit.truncated``. When an episode ends, :attr:`episode_summary` holds the
     :func:`uav_env.task.metrics.formation_summary` of :meth:`trajectory`, and keeps it through
     the next :meth:`reset` until the next episode ends (RL clients reset at once).
@@ -514,7 +518,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         sensed = core.sense(0)
         e_p, e_norm = (x[0] for x in core.errors())
         obs = self._observe(sensed, e_p, core.path_points(0, sensed.min_obstacle))
-        infos = self._infos(e_norm, sensed, truncated=False)
+        infos = self._infos(e_norm, sensed, truncated=False, trapped=False)
         self._recorder.clear(
             mission.scene.goal, lost_box=np.stack([core.lost_lo[0], core.lost_hi[0]])
         )
@@ -657,11 +661,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         e_p, e_norm = out.e_p[0], out.e_norm[0]
         obs = self._observe(sensed, e_p, out.path_points[0])
         progress = float(out.progress[0])
-        success, trunc = bool(out.success[0]), bool(out.truncated[0])
+        success, trunc = bool(out.arrived[0]), bool(out.truncated[0])
         reward, dies = self._task_step(e_norm, progress, sensed, u, success)
         dies = dies & alive
         term = dies | success
-        infos = self._infos(e_norm, sensed, truncated=trunc)
+        infos = self._infos(e_norm, sensed, truncated=trunc, trapped=bool(out.trapped[0]))
 
         # recorded as flying in the step they end in, so metrics see the collision itself
         self._recorder.record(
@@ -741,7 +745,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
         return self._core.path_points(0, clearance)
 
     def _infos(
-        self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool
+        self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool, trapped: bool
     ) -> list[dict[str, Any]]:
         """Per-UAV info dicts, the same keys every step."""
         return [
@@ -751,6 +755,7 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
                 "min_neighbour_distance": nb,
                 "collision": c,
                 "lost": lost,
+                "trapped": trapped,
                 "TimeLimit.truncated": truncated,
             }
             for e, d, nb, c, lost in zip(

@@ -161,9 +161,9 @@ class UAVFormationEnvV2(UAVFormationEnv):
         return reward[0], dies[0]
 
     def _infos(
-        self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool
+        self, e_norm: FloatArray, sensed: Sensing, *, truncated: bool, trapped: bool
     ) -> list[dict[str, Any]]:
-        infos = super()._infos(e_norm, sensed, truncated=truncated)
+        infos = super()._infos(e_norm, sensed, truncated=truncated, trapped=trapped)
         for info in infos:
             info["success"] = self._success
         return infos

@@ -19,10 +19,11 @@ mission, the same core, the same task functions (tests/env/test_vector.py, to 1e
   observation, reward 0, no end flag, ``infos["active"][b, i]`` False (a training loop masks
   such rows; :class:`agents.batched.BatchedVecEnv` does).
 * **Auto-reset per mission, in the same step.** When every UAV of a mission has ended
-  (collided or lost, success, or the step limit), the mission starts its next episode at
-  once: the observation returned is the new episode's first, the last one is in
+  (collided or lost, arrived, trapped or the step limit), the mission starts its next
+  episode at once: the observation returned is the new episode's first, the last one is in
   ``infos["final_observation"]`` (rows ``infos["final"]``), and ``infos["mission_done"][b]``
-  is True with ``infos["success"][b]`` telling whether it succeeded.
+  is True with ``infos["success"][b]`` telling whether it arrived (docs/model.md §6.1) and
+  ``infos["trapped"][b]`` whether it was found trapped.
 * **Missions share their scene.** All missions draw from one mission source (one PyBullet
   world per scene, each mission on its own clock), so memory grows with the scenes, not
   with B.
@@ -176,10 +177,10 @@ class FormationVectorEnv:
             float64, (B, N) bool, (B, N) bool, and infos of arrays: ``active`` (B, N) rows
             whose observation is a flying UAV's; ``acted`` (B, N) rows that flew this step;
             ``final`` (B, N) rows whose UAV's episode ended this step, with
-            ``final_observation`` (B, N, size) their last observations; ``mission_done``
-            and ``success`` (B,); ``positions`` (B, N, 3) the UAV positions this step reached
-            (before a mission's auto-reset), m; ``formation_error``, ``min_obstacle_distance``,
-            ``collision``, ``lost`` (B, N) of this step.
+            ``final_observation`` (B, N, size) their last observations; ``mission_done``,
+            ``success`` and ``trapped`` (B,); ``positions`` (B, N, 3) the UAV positions this
+            step reached (before a mission's auto-reset), m; ``formation_error``,
+            ``min_obstacle_distance``, ``collision``, ``lost`` (B, N) of this step.
 
         Raises:
             RuntimeError: before :meth:`reset` or after :meth:`close`.
@@ -202,18 +203,18 @@ class FormationVectorEnv:
             self.observation_scale,
         )  # fmt: skip
         if self.version == 1:
-            _, reward, dies = task_v1(self.config, out.e_norm, out.progress, sensed, u, out.success)
+            _, reward, dies = task_v1(self.config, out.e_norm, out.progress, sensed, u, out.arrived)
         else:
             self._s, _, reward, dies = task_v2(
-                self.config, core, out.rows, self._s, out.e_norm, sensed, u, out.success
+                self.config, core, out.rows, self._s, out.e_norm, sensed, u, out.arrived
             )
         dies &= acted
-        terminated = (dies | out.success[:, None]) & acted
+        terminated = (dies | out.arrived[:, None]) & acted
         truncated = acted & out.truncated[:, None] & ~terminated
         rewards = np.where(acted, reward, 0.0)
         core.retire(dies)
         ended = terminated | truncated
-        mission_done = out.success | out.truncated | ~core.alive.any(axis=1)
+        mission_done = out.arrived | out.truncated | ~core.alive.any(axis=1)
         obs[~acted] = 0.0
         final_obs = np.where(ended[..., None], obs, np.float32(0.0))
         obs[ended] = 0.0
@@ -229,7 +230,8 @@ class FormationVectorEnv:
             "final_observation": final_obs,
             "mission_done": mission_done,
             "positions": reached,
-            "success": out.success.copy(),
+            "success": out.arrived.copy(),
+            "trapped": out.trapped.copy(),
             "formation_error": np.where(acted, out.e_norm, 0.0),
             "min_obstacle_distance": sensed.min_obstacle,
             "collision": sensed.collided,

@@ -33,7 +33,7 @@ MAX_CYCLES = 20  # steps per episode
 STEPS = 50  # rollout length: two episode ends and an automatic reset in between
 INFO_KEYS = (
     "formation_error", "min_obstacle_distance", "min_neighbour_distance", "collision", "lost",
-    "TimeLimit.truncated",
+    "trapped", "TimeLimit.truncated",
 )  # fmt: skip
 
 

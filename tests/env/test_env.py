@@ -198,26 +198,44 @@ def test_truncation_at_max_cycles() -> None:
         env.close()
 
 
-def test_success_ends_episode_for_all() -> None:
-    # leader starts within the goal tolerance; zero actions keep the formation error small
+def test_success_ends_episode_for_all_at_the_step_it_arrives() -> None:
+    # the leader starts within the goal tolerance and the UAVs in their slots: the first
+    # step arrives (docs/model.md §6.1), and the summary's success is that step's
     path = np.array([[4.0, 10.0, 5.0], [6.0, 10.0, 5.0]])
     scene = dataclasses.replace(SMALL_SCENE, goal=(6.0, 10.0, 5.0))
-    env = UAVFormationEnv(
-        scene, 3, path=path, max_cycles=100, config={"metrics": {"settle_steps": 5}}
-    )
+    env = UAVFormationEnv(scene, 3, path=path, max_cycles=100)
     try:
         env.reset(seed=0)
-        for k in range(5):
-            _obs, rew, term, trunc, infos = env.step(zeros(env))
-            if k < 4:
-                assert not any(term.values())
+        _obs, rew, term, trunc, infos = env.step(zeros(env))
         assert all(term.values()) and not any(trunc.values())
         assert env.agents == []
         # the goal bonus (w_goal = 10) is in the last reward
         assert all(r > 5.0 for r in rew.values())
-        assert env.episode_summary is not None
-        assert env.episode_summary["target_reached"] is True
+        s = env.episode_summary
+        assert s is not None and s["success"] is True and s["target_reached"] is True
+        assert s["num_steps"] == 2 and s["flight_time"] == pytest.approx(env.config.dynamics.dt)
+        assert s["trapped"] is False and s["trapped_at"] is None
         assert infos["uav_1"]["TimeLimit.truncated"] is False
+        assert infos["uav_1"]["trapped"] is False
+    finally:
+        env.close()
+
+
+def test_a_uav_outside_the_goal_tolerance_of_its_slot_keeps_the_mission_flying() -> None:
+    path = np.array([[4.0, 10.0, 5.0], [6.0, 10.0, 5.0]])
+    scene = dataclasses.replace(SMALL_SCENE, goal=(6.0, 10.0, 5.0))
+    env = UAVFormationEnv(scene, 3, path=path, max_cycles=10)
+    try:
+        env.reset(seed=0)
+        slots = env.trajectory().p[0]
+        moved = slots.copy()
+        moved[2, 1] += 1.1 * env.config.planner.eps_goal  # uav_2 beyond ε_goal of its slot
+        env.reset(seed=0, options={"positions": moved})
+        for _ in range(10):
+            _obs, _rew, term, trunc, _infos = env.step(zeros(env))
+        assert not any(term.values()) and all(trunc.values())
+        s = env.episode_summary
+        assert s is not None and s["target_reached"] is False and s["success"] is False
     finally:
         env.close()
 

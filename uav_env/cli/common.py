@@ -174,6 +174,18 @@ def policy_list(
     return policies
 
 
+def policy_config(spec: str, config: Config) -> Config:
+    """The configuration ``spec``'s episodes fly with: ``config`` and the env settings the
+    policy needs (a scripted policy's ``env_overrides``: ``hierarchical_passage`` turns on
+    ``passage.enabled``, docs/model.md §4.6); learned policies add none."""
+    if learned_spec(spec) is not None:
+        return config
+    from baselines import POLICIES
+
+    needs = getattr(POLICIES[spec], "env_overrides", None)
+    return override(config, needs, where=f"--policy {spec}: ") if needs else config
+
+
 def policy_factory(spec: str, config: Config | None = None) -> PolicyFactory:
     """The ``env -> policy`` of a ``--policy`` value: a scripted policy of
     :data:`baselines.POLICIES`, or ``ppo:DIR`` / ``residual:DIR``

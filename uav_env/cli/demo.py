@@ -25,6 +25,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_config,
     resolve_mission_config,
 )
 from uav_env.cli.fly import check_scenario, fly_mission, metric_table
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # the check names fly's flag
         ap.error(str(exc).replace("--scenario", "--scene", 1))
     try:
-        cfg = resolve_mission_config(args)
+        cfg = policy_config(args.policy, resolve_mission_config(args))
         scene = get_scene(args.scene)
     except ValueError as exc:
         ap.error(str(exc))

@@ -29,6 +29,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_config,
     policy_factory,
     policy_list,
     resolve_mission_config,
@@ -72,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg = resolve_mission_config(args)
         names = policy_list(args.policy)
         factories = {name: policy_factory(name, cfg) for name in names}
+        configs = {name: policy_config(name, cfg) for name in names}
     except ValueError as exc:
         ap.error(str(exc))
     episodes = [
@@ -84,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def job() -> list[dict[str, str]]:
         return evaluate_policies(
-            factories, episodes, config=cfg, processes=args.processes,
+            factories, episodes, config=cfg, policy_configs=configs, processes=args.processes,
             out_dir=out, resume=args.resume, run_timeout=args.run_timeout, progress=bar,
         )  # fmt: skip
 

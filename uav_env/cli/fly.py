@@ -32,6 +32,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_config,
     policy_factory,
     resolve_mission_config,
 )
@@ -224,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         check_scenario(args.scenario)
-        cfg = resolve_mission_config(args)
+        cfg = policy_config(args.policy, resolve_mission_config(args))
         policy_factory(args.policy, cfg)  # a learned policy: the extra, its folder, its size
         if args.formation is not None:
             from uav_env.control.formation import formation_offsets

@@ -34,6 +34,7 @@ from uav_env.cli.common import (
     add_config_arguments,
     add_policy_argument,
     number,
+    policy_config,
     policy_factory,
     policy_list,
     resolve_mission_config,
@@ -83,12 +84,13 @@ def main(argv: list[str] | None = None) -> int:
             extra = [n for n in names if n not in formation.TABLE7_POLICIES]
             names = [*formation.TABLE7_POLICIES, *extra]
         factories = {name: policy_factory(name, cfg) for name in names}
+        configs = {name: policy_config(name, cfg) for name in names}
     except ValueError as exc:
         ap.error(str(exc).replace("scenario 'random_city:", "--cities '"))
     out = Path(args.out or f"runs/{args.suite}")
     common = {
-        "config": cfg, "processes": args.processes, "resume": args.resume,
-        "run_timeout": args.run_timeout,
+        "config": cfg, "policy_configs": configs, "processes": args.processes,
+        "resume": args.resume, "run_timeout": args.run_timeout,
     }  # fmt: skip
 
     def job() -> object:

@@ -48,6 +48,7 @@ from uav_env.config.groups import (
     WorldConfig,
 )
 from uav_env.config.learning import COLLISION_MODES, CurriculumConfig, TaskConfig
+from uav_env.config.passage import PassageConfig
 from uav_env.config.schema import (
     Validated,
     check_fields,
@@ -75,6 +76,7 @@ __all__ = [
     "MissionConfig",
     "OMPLConfig",
     "PRIMEParams",
+    "PassageConfig",
     "PlannerConfig",
     "PlannerOptions",
     "RenderConfig",

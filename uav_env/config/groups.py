@@ -12,6 +12,7 @@ import math
 from dataclasses import dataclass, field
 
 from uav_env.config.learning import CurriculumConfig, TaskConfig
+from uav_env.config.passage import PassageConfig
 from uav_env.config.schema import Validated, param
 
 
@@ -785,8 +786,9 @@ class RewardConfig(Validated):
 class EnvConfig(Validated):
     """Episode and observation settings of ``urban_formation_v1``.
 
-    The goal tolerance is ``planner.eps_goal`` (one ε_goal for the plan and the flight); the
-    settling rule that ends a successful episode is the ``metrics`` group's.
+    The goal tolerance is ``planner.eps_goal`` (one ε_goal for the plan and the flight, and
+    the rule that ends an arrived mission, docs/model.md §6.1); the trap rule is the
+    ``metrics`` group's.
     """
 
     max_cycles: int = param(
@@ -840,6 +842,11 @@ class EnvConfig(Validated):
         choices=("bullet", "analytic"),
     )
     terminate_on_collision: bool = param(True, doc="a colliding UAV leaves the episode")
+    end_trapped: bool = param(
+        True,
+        doc="a mission found trapped (metrics.trap_window without metrics.trap_progress, "
+        "docs/model.md §6.1) ends there, truncated, instead of flying on to max_cycles (ours)",
+    )
     init_noise: float = param(
         0.0, doc="std of Gaussian noise added to the initial positions", unit="m", lo=0.0
     )
@@ -854,12 +861,11 @@ class EnvConfig(Validated):
 
 @dataclass(frozen=True)
 class MetricsConfig(Validated):
-    """Thresholds of the formation metrics (paper Tables 7–8) and of the env's success rule."""
+    """Thresholds of the formation metrics (paper Tables 7–8) and of the env's trap rule."""
 
     settle_error: float = param(
         1.0,
-        doc="mean formation error counted as settled (recovery time, oscillation, and the "
-        "env's success: the leader at the goal and the formation settled)",
+        doc="mean formation error counted as settled (the recovery time)",
         unit="m",
         eq="Table 8",
         lo=0.0,
@@ -870,7 +876,9 @@ class MetricsConfig(Validated):
     )
     trap_window: float = param(
         20.0,
-        doc="window without progress toward the goal that counts as trapped",
+        doc="window without progress that counts as trapped: the leader moved less than "
+        "trap_progress and the UAVs' mean distance to their goal slots fell by less (the env "
+        "ends the mission there when env.end_trapped; docs/model.md §6.1)",
         unit="s",
         eq="Table 7",
         lo=0.0,
@@ -878,7 +886,8 @@ class MetricsConfig(Validated):
     )
     trap_progress: float = param(
         1.0,
-        doc="least progress toward the goal slots within trap_window",
+        doc="least progress within trap_window: of the leader's position, and of the UAVs' "
+        "mean distance to their goal slots",
         unit="m",
         eq="Table 7",
         lo=0.0,
@@ -949,6 +958,7 @@ class Config:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     planner_options: PlannerOptions = field(default_factory=PlannerOptions)
     leader: LeaderConfig = field(default_factory=LeaderConfig)
+    passage: PassageConfig = field(default_factory=PassageConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     mission: MissionConfig = field(default_factory=MissionConfig)
     reward: RewardConfig = field(default_factory=RewardConfig)

@@ -304,6 +304,7 @@ def evaluate_policies(
     episodes: Sequence[EpisodeSpec],
     *,
     config: Config | None = None,
+    policy_configs: Mapping[str, Config] | None = None,
     scenes: Mapping[str, Any] | None = None,
     processes: int = 2,
     out_dir: str | Path | None = None,
@@ -324,6 +325,9 @@ def evaluate_policies(
             in the order of the report's columns; the name is the rows' ``policy`` column.
         episodes: the episodes, distinct (label, scenario, seed, num_uavs).
         config: the run's configuration (default: the defaults).
+        policy_configs: policy name → the configuration its episodes fly with instead of
+            ``config`` (a policy that needs env settings, e.g. ``hierarchical_passage``'s
+            ``passage.enabled``; ``uav_env.cli.common.policy_config``).
         scenes: optional scenario name → :class:`~uav_env.scenario.scene.Scene` to fly
             instead of loading the name (e.g. a scene with scaled obstacle speeds).
         processes: worker processes (≤ 1: in this process).
@@ -351,9 +355,10 @@ def evaluate_policies(
     if not episodes:
         raise ValueError("episodes: give at least one episode")
     cfg = config if config is not None else Config()
+    cfgs = {name: (policy_configs or {}).get(name, cfg) for name in policies}
     scenes = dict(scenes or {})
     tasks = [
-        _EvalTask(name, factory, cfg, ep, scenes.get(ep.scenario))
+        _EvalTask(name, factory, cfgs[name], ep, scenes.get(ep.scenario))
         for ep in episodes
         for name, factory in policies.items()
     ]
@@ -368,6 +373,7 @@ def evaluate_policies(
                 for ep in episodes
             ],
             "config": to_dict(cfg),
+            "policy_configs": {n: to_dict(c) for n, c in cfgs.items() if c != cfg},
             **dict(definition or {}),
         }
         start_run(out, spec, resume=resume, outputs=OUTPUTS)

@@ -287,6 +287,7 @@ def table7(
     out_dir: str | Path,
     *,
     config: Config | None = None,
+    policy_configs: Mapping[str, Config] | None = None,
     processes: int = 2,
     resume: bool = False,
     run_timeout: float | None = None,
@@ -304,8 +305,9 @@ def table7(
     n0 = get_scene(scene_name).formation.num_uavs
     eps = [EpisodeSpec(scene_name, s, n0, label=scene_name, plan_seed=s) for s in seeds]
     rows = evaluate_policies(
-        policies, eps, config=config, processes=processes, out_dir=out, resume=resume,
-        run_timeout=run_timeout, progress=progress, definition={"suite": "table7"},
+        policies, eps, config=config, policy_configs=policy_configs, processes=processes,
+        out_dir=out, resume=resume, run_timeout=run_timeout, progress=progress,
+        definition={"suite": "table7"},
     )  # fmt: skip
     grouped = {name: [r for r in rows if r["policy"] == name] for name in policies}
     (out / "table7.md").write_text(table7_markdown(grouped), encoding="utf-8")
@@ -318,6 +320,7 @@ def table8(
     out_dir: str | Path,
     *,
     config: Config | None = None,
+    policy_configs: Mapping[str, Config] | None = None,
     processes: int = 2,
     resume: bool = False,
     run_timeout: float | None = None,
@@ -327,9 +330,9 @@ def table8(
     ``table8.md``."""
     eps, scenes = table8_episodes(seeds)
     rows = evaluate_policies(
-        policies, eps, config=config, scenes=scenes, processes=processes,
-        out_dir=out_dir, resume=resume, run_timeout=run_timeout, progress=progress,
-        definition={"suite": "table8", "shapes": GROUP_SHAPES},
+        policies, eps, config=config, policy_configs=policy_configs, scenes=scenes,
+        processes=processes, out_dir=out_dir, resume=resume, run_timeout=run_timeout,
+        progress=progress, definition={"suite": "table8", "shapes": GROUP_SHAPES},
     )  # fmt: skip
     (Path(out_dir) / "table8.md").write_text(table8_markdown(rows), encoding="utf-8")
     return rows
@@ -342,6 +345,7 @@ def generalisation(
     *,
     num_uavs: int = 5,
     config: Config | None = None,
+    policy_configs: Mapping[str, Config] | None = None,
     processes: int = 2,
     resume: bool = False,
     run_timeout: float | None = None,
@@ -351,12 +355,13 @@ def generalisation(
     ``generalisation.md``, and the top view of every failure in ``failures/``."""
     eps = [EpisodeSpec(f"random_city:{k}", k, num_uavs, label="random_city") for k in cities]
     rows = evaluate_policies(
-        policies, eps, config=config, processes=processes, out_dir=out_dir,
-        resume=resume, run_timeout=run_timeout, progress=progress,
+        policies, eps, config=config, policy_configs=policy_configs, processes=processes,
+        out_dir=out_dir, resume=resume, run_timeout=run_timeout, progress=progress,
         definition={"suite": "generalisation"},
     )  # fmt: skip
     out = Path(out_dir)
-    drawn = draw_failures(rows, policies, out / "failures", num_uavs=num_uavs, config=config)
+    cfgs = {name: (policy_configs or {}).get(name, config) for name in policies}
+    drawn = draw_failures(rows, policies, out / "failures", num_uavs=num_uavs, configs=cfgs)
     (out / "generalisation.md").write_text(generalisation_markdown(rows, drawn), encoding="utf-8")
     return rows
 
@@ -375,11 +380,12 @@ def draw_failures(
     folder: Path,
     *,
     num_uavs: int = 5,
-    config: Config | None = None,
+    configs: Mapping[str, Config | None] | None = None,
 ) -> dict[tuple[str, str, str], Path]:
-    """Fly every episode that did not succeed again with its policy (episodes are
-    deterministic) and draw its top view into ``folder`` (:func:`picture_name`);
-    (policy, scenario, seed) → picture. Runs that crashed their worker are not flown again.
+    """Fly every episode that did not succeed again with its policy and that policy's
+    configuration (``configs``, default the defaults; episodes are deterministic) and draw
+    its top view into ``folder`` (:func:`picture_name`); (policy, scenario, seed) → picture.
+    Runs that crashed their worker are not flown again.
 
     Raises:
         KeyError: a row's policy is not in ``policies``.
@@ -393,7 +399,7 @@ def draw_failures(
         if r.get("success") == "True" or r.get("failure"):
             continue
         factory = policies[r["policy"]]
-        env = UAVFormationEnv(r["scenario"], num_uavs, config=config)
+        env = UAVFormationEnv(r["scenario"], num_uavs, config=(configs or {}).get(r["policy"]))
         try:
             result = run_episode(env, factory(env), int(r["seed"]))
             name = picture_name(r["policy"], r["scenario"], r["seed"])

@@ -7,12 +7,16 @@ every statistic from the step they die.
 Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *slot* at the goal is
 ``goal + d_i``, its distance to it is ``‖e_i^p + p_0 − goal‖``):
 
-* ``target_reached`` — at some step the leader is within ``goal_tolerance`` of the goal and
-  *every* UAV is flying and within ``goal_tolerance`` of its slot (a UAV that crashed or was
-  lost never arrives); ``flight_time`` is the time of the first such step from ``t[0]`` (the
-  whole duration when never reached).
+* *arrived* — the rule that ends a mission in the env (:func:`uav_env.task.outcome.arrived`,
+  docs/model.md §6.1): the leader is within ``goal_tolerance`` of the goal and every flying
+  UAV within ``goal_tolerance`` of its slot, at a step after the start (row 0, the reset,
+  ends nothing). ``flight_time`` is the time of the first such step from ``t[0]`` (the
+  whole duration when it never arrived).
+* ``target_reached`` — it arrived, and at that step *every* UAV flies (a UAV that crashed or
+  was lost never arrives).
 * ``success`` — ``target_reached`` with no collision at all and no UAV lost (the mission as
-  the paper counts it: every UAV at its slot at the goal, none lost, none touched).
+  the paper counts it: every UAV at its slot at the goal, none lost, none touched). An env
+  episode whose summary says ``success`` ended at the step it arrived.
 * ``lost`` — the number of UAVs that left the map: a UAV is lost at a step where it flies
   outside the trajectory's ``lost_box`` (the scene's bounds enlarged by ``env.lost_margin``
   on every side, :func:`lost_box_of`), the test the env's sensing makes on the same positions
@@ -31,8 +35,12 @@ Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *sl
   step from which ``me`` stays below ``settle_threshold`` for ``settle_steps`` steps;
   switches never followed by such a run are counted in ``unrecovered`` and left out of the
   mean (NaN when there is none). All four are ``None`` without modes.
-* ``trapped`` — the goal was not reached and, over the final ``trap_window`` s, the mean
-  distance of the alive UAVs to their slots decreased by less than ``trap_progress`` m.
+* ``trapped`` — before arriving, at some step k ≥ K = ``round(trap_window / Δt)`` (Δt =
+  ``t[1] − t[0]``, the steps being uniform), the leader moved less than ``trap_progress`` m
+  since step k − K and the flying UAVs' mean distance to their slots fell by less
+  (:func:`uav_env.task.outcome.trapped`, the env's rule: it ends the episode there when
+  ``env.end_trapped``). ``trapped_time`` (s from ``t[0]``) and ``trapped_at`` (the leader's
+  position, m) say where: the first such step; ``None`` when not trapped.
 * ``max_oscillation`` — the largest amplitude of the *oscillation* of a UAV's formation error:
   ``max |‖e_i^p(t)‖ − m_i(t)|`` over time and flying UAVs, where ``m_i`` is the centred moving
   average of ``‖e_i^p‖`` over ``oscillation_window`` s. A slow excursion (a 2 m swerve around
@@ -53,6 +61,14 @@ import numpy as np
 import numpy.typing as npt
 
 from uav_env.config import Config
+from uav_env.task.outcome import (
+    arrived,
+    distances,
+    flying_mean,
+    slot_distances,
+    trap_steps,
+    trapped,
+)
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -384,7 +400,8 @@ def formation_summary(
         ``lost`` (``None`` without the trajectory's ``lost_box``), ``obstacle_collisions``,
         ``uav_collisions``, ``min_uav_distance``, ``min_obstacle_distance``,
         ``mean_formation_error``, ``recovery_time``, ``recovery_times``, ``unrecovered``,
-        ``mode_switches``, ``uav_mode_switches``, ``trapped``, ``max_oscillation``,
+        ``mode_switches``, ``uav_mode_switches``, ``trapped``, ``trapped_time``,
+        ``trapped_at``, ``max_oscillation``,
         ``order_parameter``, ``flight_time``, ``num_steps``.
 
     Raises:
@@ -417,14 +434,14 @@ def formation_summary(
 
     settled = _settled_runs(me, settle_threshold, settle_steps)
 
-    # target reached / flight time
-    slot = np.linalg.norm(traj.e_p + (traj.leader_p - traj.goal)[:, None, :], axis=2)
-    leader_ok = np.linalg.norm(traj.leader_p - traj.goal, axis=1) <= goal_tolerance
-    slots_ok = np.all(alive & (slot <= goal_tolerance), axis=1)
-    reached = leader_ok & slots_ok
-    reached_idx = np.flatnonzero(reached)
-    target_reached = bool(reached_idx.size)
-    t_end = t[reached_idx[0]] if target_reached else t[-1]
+    # arrived (the env's end), target reached, flight time: docs/model.md §6.1
+    goal = np.asarray(traj.goal, dtype=np.float64)
+    slot = slot_distances(traj.e_p, traj.leader_p, goal)  # (T, N)
+    here = arrived(distances(traj.leader_p, goal), slot, alive, goal_tolerance)
+    arrivals = np.flatnonzero(here[1:]) + 1  # a step: the start (row 0) ends nothing
+    arrival = int(arrivals[0]) if arrivals.size else None
+    target_reached = arrival is not None and bool(alive[arrival].all())
+    t_end = t[arrival] if arrival is not None else t[-1]
     flight_time = float(t_end - t[0])
 
     # collisions and distances
@@ -469,18 +486,16 @@ def formation_summary(
                 recovery_times.append(float(t[j] - t[k]))
         recovery_time = float(np.mean(recovery_times)) if recovery_times else math.nan
 
-    # trapped: no progress toward the slots over the final window
-    trapped = False
-    if not target_reached and t[-1] - t[0] >= trap_window:
-        with np.errstate(invalid="ignore"):
-            dgoal = np.where(
-                any_alive,
-                np.where(alive, slot, 0.0).sum(axis=1) / np.maximum(alive.sum(axis=1), 1),
-                np.nan,
-            )
-        k0 = int(np.searchsorted(t, t[-1] - trap_window, side="right") - 1)
-        if np.isfinite(dgoal[k0]) and np.isfinite(dgoal[-1]):
-            trapped = bool(dgoal[k0] - dgoal[-1] < trap_progress)
+    # trapped: the first step before arriving without progress over the window (§6.1)
+    trapped_step: int | None = None
+    if n_steps > 1:
+        window = trap_steps(trap_window, float(t[1] - t[0]))
+        if n_steps > window:
+            mean_slot, lead, w = flying_mean(slot, alive), traj.leader_p, window
+            stuck = trapped(mean_slot[:-w], mean_slot[w:], lead[:-w], lead[w:], trap_progress)
+            first = np.flatnonzero(stuck & ~here[w:])
+            if first.size and (arrival is None or int(first[0]) + w < arrival):
+                trapped_step = int(first[0]) + w
 
     max_osc = _max_oscillation(t, err, alive, oscillation_window)
 
@@ -505,7 +520,9 @@ def formation_summary(
         "unrecovered": unrecovered,
         "mode_switches": mode_switches,
         "uav_mode_switches": uav_mode_switches,
-        "trapped": trapped,
+        "trapped": trapped_step is not None,
+        "trapped_time": None if trapped_step is None else float(t[trapped_step] - t[0]),
+        "trapped_at": None if trapped_step is None else traj.leader_p[trapped_step].tolist(),
         "max_oscillation": max_osc,
         "order_parameter": order,
         "flight_time": flight_time,

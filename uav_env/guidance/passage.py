@@ -1,0 +1,145 @@
+"""Passages narrower than the formation: the reference folds into a column (docs/model.md §4.6).
+
+An extension beyond the paper (ours; ``passage.enabled``). The paper's formation keeps fixed
+offsets ``d_i`` from the virtual leader, so where the global path threads a gap narrower than
+the formation, the outer slots lie inside or behind buildings and the formation stalls (the
+leader waits for followers the obstacles hold back). With the extension the offsets become
+
+    d_i(t) = (1 − β) d_i + β (γ(s_0 − k_i s_c) − p_0),
+
+a blend of the nominal formation and a **column on the path**: UAV i of column rank ``k_i``
+(the nominal offsets ordered by ``‖d_i‖``, U1 first) at arc length ``k_i s_c`` behind the
+leader's nearest path point ``s_0`` (``γ`` the path, ``s_c`` = ``passage.spacing``). The
+global path keeps ``planner.delta_safe`` from every obstacle, so the column passes wherever
+the leader does.
+
+The fold β follows a target β* ∈ {0, 1} at ``passage.rate`` per second: β* = 1 while a
+*misfit* lies on the stretch of path from the column's tail (``(N − 1) s_c`` behind, or the
+formation's reach ``max ‖d_i‖`` if longer) to ``passage.ahead`` ahead of the leader. A misfit
+is a path point (every ``passage.sample`` m) where the nominal formation placed around it does
+not fit: a slot with less than ``safety.delta_safe + passage.margin`` clearance, or an
+obstacle within ``safety.delta_safe`` of the segment from the path point to the slot (a wing
+on the far side of a wall). The fit is tested once per mission, on the scene as the planner
+sees it (its obstacles at t = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from uav_env.config import PassageConfig
+from uav_env.guidance.leader import GlobalPath
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+
+class FitChecker(Protocol):
+    """What :func:`misfit_arcs` asks of the collision world (:class:`uav_env.sim.world.World`)."""
+
+    def clearance(self, points: npt.ArrayLike, radius: float = math.inf) -> FloatArray:
+        """(M,) signed clearance of each point, m, capped at ``radius``."""
+        ...
+
+    def segments_free(
+        self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float
+    ) -> npt.NDArray[np.bool_]:
+        """(M,) whether each segment keeps ``margin`` from the obstacles."""
+        ...
+
+
+def column_ranks(offsets: FloatArray) -> IntArray:
+    """(N,) each UAV's place in the column: 0 for the slot nearest the leader (U1's, ``d = 0``
+    in the generated formations), then by ``‖d_i‖``, ties by index."""
+    norms = np.sqrt(np.einsum("ij,ij->i", offsets, offsets))
+    ranks = np.empty(len(offsets), dtype=np.int64)
+    ranks[np.argsort(norms, kind="stable")] = np.arange(len(offsets))
+    return ranks
+
+
+def column_reach(offsets: FloatArray, spacing: float) -> float:
+    """How far behind the leader, along the path, the formation or its column reaches, m:
+    ``max((N − 1) s_c, max ‖d_i‖)``."""
+    reach = float(np.sqrt(np.einsum("ij,ij->i", offsets, offsets)).max(initial=0.0))
+    return max((len(offsets) - 1) * spacing, reach)
+
+
+def misfit_arcs(
+    path: GlobalPath,
+    offsets: FloatArray,
+    world: FitChecker,
+    delta_safe: float,
+    cfg: PassageConfig,
+) -> FloatArray:
+    """The sorted arc lengths (m) of the path points where the nominal formation does not fit
+    (module doc).
+
+    Args:
+        path: the global path.
+        offsets: (N, 3) the nominal offsets ``d_i``, m.
+        world: the collision world, at the time the fit is tested.
+        delta_safe: ``safety.delta_safe``, m.
+        cfg: ``passage.margin`` and ``passage.sample``.
+
+    Returns:
+        (M,) arc lengths, m, ascending (empty: the formation fits everywhere).
+    """
+    n_samples = max(2, math.ceil(path.length / cfg.sample) + 1)
+    s = np.linspace(0.0, path.length, n_samples)
+    q = path.points_at(s)  # (J, 3)
+    slots = q[:, None, :] + offsets[None, :, :]  # (J, N, 3)
+    flat_q = np.repeat(q, len(offsets), axis=0)
+    flat_slots = slots.reshape(-1, 3)
+    need = delta_safe + cfg.margin
+    tight = world.clearance(flat_slots, radius=need) < need
+    apart = np.linalg.norm(offsets, axis=1) > 0.0
+    crossed = np.zeros(len(flat_slots), dtype=bool)
+    wing = np.tile(apart, len(q)) & ~tight  # a segment only where the slot itself is clear
+    if wing.any():
+        crossed[wing] = ~world.segments_free(flat_q[wing], flat_slots[wing], delta_safe)
+    bad = (tight | crossed).reshape(len(q), len(offsets)).any(axis=1)
+    return np.asarray(s[bad])
+
+
+def fold_target(misfits: FloatArray, s: float, behind: float, ahead: float) -> float:
+    """β* at the leader's arc length ``s`` (m): 1.0 when a misfit lies in
+    ``[s − behind, s + ahead]``, else 0.0."""
+    if not len(misfits):
+        return 0.0
+    j = int(np.searchsorted(misfits, s - behind, side="left"))
+    return 1.0 if j < len(misfits) and misfits[j] <= s + ahead else 0.0
+
+
+def column_offsets(
+    path: GlobalPath, s: float, p0: FloatArray, ranks: IntArray, spacing: float
+) -> FloatArray:
+    """(N, 3) the column's offsets from the leader at ``p0`` (m): ``γ(s − k_i s_c) − p_0``."""
+    return path.points_at(s - ranks * spacing) - p0
+
+
+def folded_offsets(nominal: FloatArray, column: FloatArray, beta: float) -> FloatArray:
+    """(N, 3) ``(1 − β) d_i + β c_i``, m; exactly ``nominal`` at β = 0."""
+    if beta <= 0.0:
+        return nominal.copy()
+    return (1.0 - beta) * nominal + beta * column
+
+
+def step_fold(beta: float, target: float, rate: float, dt: float) -> float:
+    """β after one step of ``dt`` s toward ``target`` at ``rate`` per second."""
+    return float(min(1.0, max(0.0, beta + max(-rate * dt, min(rate * dt, target - beta)))))
+
+
+__all__ = [
+    "FitChecker",
+    "column_offsets",
+    "column_ranks",
+    "column_reach",
+    "fold_target",
+    "folded_offsets",
+    "misfit_arcs",
+    "step_fold",
+]
