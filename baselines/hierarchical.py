@@ -235,9 +235,11 @@ class HierarchicalController:
         sensed = d["obstacle_mask"] > 0.5
         if self.passage:  # the static obstacles' push never holds a UAV off its path point
             moving = np.any(d["obstacle_vel"] != 0.0, axis=2)
-            f_obs = self._obstacles(d, sensed & moving, goal_rel) + along_path(
-                self._obstacles(d, sensed & ~moving, goal_rel), d["path_point_rel"]
-            )
+            f_static = self._obstacles(d, sensed & ~moving, goal_rel)
+            guard = self.config.safety.delta_safe + self.config.passage.guard
+            clear = ranges[:, 0] > guard if ranges.shape[1] else np.ones(m, dtype=bool)
+            f_static[clear] = along_path(f_static[clear], d["path_point_rel"][clear])
+            f_obs = self._obstacles(d, sensed & moving, goal_rel) + f_static
         else:
             f_obs = self._obstacles(d, sensed, goal_rel)
         f_att = emergency_attraction(d["leader_rel_pos"], d["path_point_rel"], cfg, check=False)
@@ -362,7 +364,8 @@ class PassageController(HierarchicalController):
     §4.6; ours): flown in an env whose formation reference folds into a column
     (``passage.enabled``), the static obstacles' repulsion loses its component against the
     direction to the UAV's path point (the path keeps ``planner.delta_safe`` from them; the
-    component across it, and every moving obstacle's push, stay)."""
+    component across it, and every moving obstacle's push, stay), except within
+    ``safety.delta_safe + passage.guard`` of a sensed obstacle."""
 
     name = "hierarchical_passage"
     #: the env configuration this policy needs (the CLI and the harness apply it)

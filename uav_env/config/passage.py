@@ -48,6 +48,14 @@ class PassageConfig(Validated):
         lo=0.0,
         lo_open=True,
     )
+    guard: float = param(
+        0.1,
+        doc="hierarchical_passage: within safety.delta_safe + guard of a sensed obstacle the "
+        "static obstacles push the UAV in full again (so it never enters a gap narrower "
+        "than 2 δ_safe)",
+        unit="m",
+        lo=0.0,
+    )
     sample: float = param(
         0.5,
         doc="arc length between the path points where the fit is tested",
