@@ -21,14 +21,16 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
+from baselines import BatchedController, HierarchicalController
 from uav_env.cli.checks import run_script
 
 
-def _record(num_uavs: int, steps: int) -> tuple[object, list[dict[str, np.ndarray]]]:
-    from baselines import HierarchicalController
+def _record(num_uavs: int, steps: int) -> tuple[HierarchicalController, list[dict[str, Any]]]:
     from uav_env.env import UAVFormationEnv
 
     env = UAVFormationEnv("paper_urban", num_uavs, max_cycles=steps)
@@ -43,17 +45,15 @@ def _record(num_uavs: int, steps: int) -> tuple[object, list[dict[str, np.ndarra
     return ctrl, seen
 
 
-def _time(fn: object, calls: list[object], uavs: int) -> float:
+def _time(fn: Callable[[Any], object], calls: Sequence[Any], uavs: int) -> float:
     """µs per UAV per call of ``fn`` over ``calls``."""
     t0 = time.perf_counter()
     for c in calls:
-        fn(c)  # type: ignore[operator]
+        fn(c)
     return (time.perf_counter() - t0) / len(calls) / uavs * 1e6
 
 
 def main(argv: list[str] | None = None) -> int:
-    from baselines import BatchedController
-
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--steps", type=int, default=600)
@@ -68,16 +68,16 @@ def main(argv: list[str] | None = None) -> int:
         arrays = [np.stack([o[a] for a in sorted(o, key=lambda a: int(a[4:]))]) for o in seen]
         index = [np.asarray(sorted(int(a[4:]) for a in o), dtype=np.int64) for o in seen]
         full = [(x, i) for x, i in zip(arrays, index, strict=True) if len(i) == n]
-        law = ctrl.control  # type: ignore[attr-defined]
-        batched = BatchedController(ctrl, args.batched)  # type: ignore[arg-type]
+        law = ctrl.control
+        batched = BatchedController(ctrl, args.batched)
         active = np.ones((args.batched, n), dtype=bool)
         stacks = [np.broadcast_to(x, (args.batched, *x.shape)).copy() for x, _ in full[:100]]
         pol, raw, bat = [], [], []
         for _ in range(args.repeats):
-            ctrl.reset()  # type: ignore[attr-defined]
+            ctrl.reset()
             pol.append(_time(ctrl, seen, n))
-            raw.append(_time(lambda xi: law(*xi), full, n))
-            bat.append(_time(lambda o: batched(o, active), stacks, args.batched * n))
+            raw.append(_time(lambda xi, f=law: f(*xi), full, n))
+            bat.append(_time(lambda o, f=batched, m=active: f(o, m), stacks, args.batched * n))
         p, r, b = (statistics.median(v) for v in (pol, raw, bat))
         worst = max(worst, p)
         print(f"| {n} | {p:.1f} | {r:.1f} | {args.batched * n} | {b:.1f} |")

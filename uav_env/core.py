@@ -22,6 +22,7 @@ times): each mission keeps its own clock and the world is set to it before it is
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Sequence
 from typing import NamedTuple
@@ -41,6 +42,7 @@ from uav_env.guidance.passage import (
     folded_offsets,
     misfit_arcs,
     step_fold,
+    stop_arc,
 )
 from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
@@ -151,8 +153,10 @@ class MissionBatch:
         self._misfits: list[FloatArray] = [np.zeros(0)] * b
         self._ranks: list[npt.NDArray[np.int64]] = [np.zeros(n, dtype=np.int64)] * b
         self._reach = np.zeros(b)
-        # the misfit arcs of each (planned path, nominal offsets), the last PATHS_SHARED
-        self._fits: OrderedDict[tuple[str, bytes], FloatArray] = OrderedDict()
+        self._stop = np.full(b, math.inf)
+        # the misfit and stop arcs of each (planned path, nominal offsets), the last
+        # PATHS_SHARED
+        self._fits: OrderedDict[tuple[str, bytes], tuple[FloatArray, float]] = OrderedDict()
         #: (B, N) which UAVs still fly
         self.alive = np.zeros((b, n), dtype=bool)
         #: (B,) per mission: steps flown, the mission clock (s), the leader's arc position
@@ -244,19 +248,23 @@ class MissionBatch:
         self.trap_leader[b, 0] = self.lead.p[b]
 
     def _fit(self, b: int, mission: Mission, path: GlobalPath, offsets: FloatArray) -> None:
-        """Mission ``b``'s misfit arcs, column ranks and reach (``passage``), its world at
-        t = 0."""
+        """Mission ``b``'s misfit arcs, stop arc, column ranks and reach (``passage``), its
+        world at t = 0."""
         pcfg = self.config.passage
         key = (mission.key, offsets.tobytes())
-        misfits = self._fits.get(key)
-        if misfits is None:
-            misfits = misfit_arcs(path, offsets, mission.world, self.config.safety.delta_safe, pcfg)
-            self._fits[key] = misfits
+        fit = self._fits.get(key)
+        if fit is None:
+            world, delta = mission.world, self.config.safety.delta_safe
+            fit = (
+                misfit_arcs(path, offsets, world, delta, pcfg),
+                stop_arc(path, world, delta, pcfg),
+            )
+            self._fits[key] = fit
             if len(self._fits) > PATHS_SHARED:
                 self._fits.popitem(last=False)
         else:
             self._fits.move_to_end(key)
-        self._misfits[b] = misfits
+        self._misfits[b], self._stop[b] = fit
         self._ranks[b] = column_ranks(offsets)
         self._reach[b] = column_reach(offsets, pcfg.spacing)
 
@@ -589,8 +597,9 @@ class MissionBatch:
                 continue
             path = self.lead.paths[b]
             assert path is not None
-            slot = float(self.lead.s[b]) - self._ranks[b] * spacing
-            carrot = np.minimum(arcs[j] + spacing, np.maximum(slot, arcs[j]))
+            stop = float(self._stop[b])
+            slot = min(float(self.lead.s[b]), stop) - self._ranks[b] * spacing
+            carrot = np.minimum(np.minimum(arcs[j] + spacing, np.maximum(slot, arcs[j])), stop)
             near[j] = np.where(seen[j][:, None], path.points_at(carrot), near[j])
 
     def retire(self, dies: BoolArray) -> None:

@@ -263,7 +263,11 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
     * v1: observations gain ``goal_dir``, ``goal_dist``, the ``anchor`` slot (U1) and
       ``obstacle_ranges`` (what the paper's controller needs, for every policy); leaving the
       map is penalised like a collision; every step's infos have the same keys (the episode
-      summary moved to :attr:`episode_summary`).
+      summary moved to :attr:`episode_summary`). Later within v1 (observation and reward
+      unchanged): an episode ends at the step the mission arrives, by the rule the summary's
+      ``success`` uses (it used to wait for the mean error to settle), and a mission found
+      trapped is truncated there (``env.end_trapped``; the ``trapped`` info), docs/model.md
+      §6.1.
     * v0: initial version.
     """
 

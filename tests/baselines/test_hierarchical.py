@@ -101,7 +101,12 @@ def test_ablations_never_switch_and_weigh_every_term_one() -> None:
         assert d["mode"][0, 0] == 1 and d["k_u1"][0, 0] == d["k_u3"][0, 0] == 1.0
     assert _controller(1, TraditionalAPF).cfg.n == 0 and _controller(1, TraditionalAPF).cfg.k3o == 0
     assert _controller(1, NoDualMode).cfg == CFG.controller
-    assert set(POLICIES) == {"hierarchical", "traditional_apf", "no_dual_mode"}
+    assert set(POLICIES) == {
+        "hierarchical",
+        "traditional_apf",
+        "no_dual_mode",
+        "hierarchical_passage",
+    }
 
 
 def test_bad_observations_and_agents_are_errors_naming_them() -> None:

@@ -360,8 +360,10 @@ def generalisation(
         definition={"suite": "generalisation"},
     )  # fmt: skip
     out = Path(out_dir)
-    cfgs = {name: (policy_configs or {}).get(name, config) for name in policies}
-    drawn = draw_failures(rows, policies, out / "failures", num_uavs=num_uavs, configs=cfgs)
+    folder = out / "failures"
+    drawn = draw_failures(
+        rows, policies, folder, num_uavs=num_uavs, config=config, policy_configs=policy_configs
+    )
     (out / "generalisation.md").write_text(generalisation_markdown(rows, drawn), encoding="utf-8")
     return rows
 
@@ -380,12 +382,13 @@ def draw_failures(
     folder: Path,
     *,
     num_uavs: int = 5,
-    configs: Mapping[str, Config | None] | None = None,
+    config: Config | None = None,
+    policy_configs: Mapping[str, Config] | None = None,
 ) -> dict[tuple[str, str, str], Path]:
-    """Fly every episode that did not succeed again with its policy and that policy's
-    configuration (``configs``, default the defaults; episodes are deterministic) and draw
-    its top view into ``folder`` (:func:`picture_name`); (policy, scenario, seed) → picture.
-    Runs that crashed their worker are not flown again.
+    """Fly every episode that did not succeed again with its policy and its configuration
+    (``policy_configs``, else ``config``, as :func:`evaluate_policies` flew it; episodes are
+    deterministic) and draw its top view into ``folder`` (:func:`picture_name`); (policy,
+    scenario, seed) → picture. Runs that crashed their worker are not flown again.
 
     Raises:
         KeyError: a row's policy is not in ``policies``.
@@ -399,7 +402,8 @@ def draw_failures(
         if r.get("success") == "True" or r.get("failure"):
             continue
         factory = policies[r["policy"]]
-        env = UAVFormationEnv(r["scenario"], num_uavs, config=(configs or {}).get(r["policy"]))
+        cfg = (policy_configs or {}).get(r["policy"], config)
+        env = UAVFormationEnv(r["scenario"], num_uavs, config=cfg)
         try:
             result = run_episode(env, factory(env), int(r["seed"]))
             name = picture_name(r["policy"], r["scenario"], r["seed"])

@@ -21,6 +21,12 @@ not fit: a slot with less than ``safety.delta_safe + passage.margin`` clearance,
 obstacle within ``safety.delta_safe`` of the segment from the path point to the slot (a wing
 on the far side of a wall). The fit is tested once per mission, on the scene as the planner
 sees it (its obstacles at t = 0).
+
+A path given by hand may pass closer than ``safety.delta_safe`` to an obstacle (a gap no UAV
+fits; a planned path never does): the UAVs' path points then stop ``δ_safe +
+passage.margin`` before the first such point (:func:`stop_arc`), so the Mode 2 attraction
+does not pull them into the wall. The slots go on with the leader, whose ``F_form`` holds it
+back for the followers that cannot come, and the formation is found trapped there.
 """
 
 from __future__ import annotations
@@ -105,6 +111,18 @@ def misfit_arcs(
     return np.asarray(s[bad])
 
 
+def stop_arc(path: GlobalPath, world: FitChecker, delta_safe: float, cfg: PassageConfig) -> float:
+    """The arc length (m) past which no UAV can follow the path: ``δ_safe + passage.margin``
+    before its first point closer than ``δ_safe`` to an obstacle (a path the planner made
+    has none: ``inf``). Column slots and path points stop there (module doc)."""
+    n_samples = max(2, math.ceil(path.length / cfg.sample) + 1)
+    s = np.linspace(0.0, path.length, n_samples)
+    blocked = world.clearance(path.points_at(s), radius=delta_safe) < delta_safe
+    if not blocked.any():
+        return math.inf
+    return float(s[int(np.argmax(blocked))]) - (delta_safe + cfg.margin)
+
+
 def fold_target(misfits: FloatArray, s: float, behind: float, ahead: float) -> float:
     """β* at the leader's arc length ``s`` (m): 1.0 when a misfit lies in
     ``[s − behind, s + ahead]``, else 0.0."""
@@ -142,4 +160,5 @@ __all__ = [
     "folded_offsets",
     "misfit_arcs",
     "step_fold",
+    "stop_arc",
 ]
