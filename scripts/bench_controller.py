@@ -19,6 +19,7 @@ Each is reported in µs per UAV per step, the median over ``--repeats`` passes. 
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import time
 from collections.abc import Callable, Sequence
@@ -53,6 +54,14 @@ def _time(fn: Callable[[Any], object], calls: Sequence[Any], uavs: int) -> float
     return (time.perf_counter() - t0) / len(calls) / uavs * 1e6
 
 
+def _law(ctrl: HierarchicalController, call: tuple[Any, Any]) -> object:
+    return ctrl.control(*call)
+
+
+def _many(batched: BatchedController, active: Any, obs: Any) -> object:
+    return batched(obs, active)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
@@ -68,16 +77,17 @@ def main(argv: list[str] | None = None) -> int:
         arrays = [np.stack([o[a] for a in sorted(o, key=lambda a: int(a[4:]))]) for o in seen]
         index = [np.asarray(sorted(int(a[4:]) for a in o), dtype=np.int64) for o in seen]
         full = [(x, i) for x, i in zip(arrays, index, strict=True) if len(i) == n]
-        law = ctrl.control
         batched = BatchedController(ctrl, args.batched)
         active = np.ones((args.batched, n), dtype=bool)
+        law = functools.partial(_law, ctrl)
+        many = functools.partial(_many, batched, active)
         stacks = [np.broadcast_to(x, (args.batched, *x.shape)).copy() for x, _ in full[:100]]
         pol, raw, bat = [], [], []
         for _ in range(args.repeats):
             ctrl.reset()
             pol.append(_time(ctrl, seen, n))
-            raw.append(_time(lambda xi, f=law: f(*xi), full, n))
-            bat.append(_time(lambda o, f=batched, m=active: f(o, m), stacks, args.batched * n))
+            raw.append(_time(law, full, n))
+            bat.append(_time(many, stacks, args.batched * n))
         p, r, b = (statistics.median(v) for v in (pol, raw, bat))
         worst = max(worst, p)
         print(f"| {n} | {p:.1f} | {r:.1f} | {args.batched * n} | {b:.1f} |")
