@@ -242,7 +242,10 @@ class HierarchicalController:
             f_obs = self._obstacles(d, sensed & moving, goal_rel) + f_static
         else:
             f_obs = self._obstacles(d, sensed, goal_rel)
-        f_att = emergency_attraction(d["leader_rel_pos"], d["path_point_rel"], cfg, check=False)
+        # Mode 2 pulls toward the leader (the paper), or toward the UAV's own slot p_0 + d_i
+        # with the passage fold, whose slots (the column) may lie far behind the leader
+        toward = -e_p if self.passage else d["leader_rel_pos"]
+        f_att = emergency_attraction(toward, d["path_point_rel"], cfg, check=False)
         u = combine(modes, weights, f_form, f_att, f_bar, f_obs, check=False)
         if cfg.drag_ff > 0.0:  # the drag γ v_0 the UAV meets at the leader's velocity
             v0 = d["velocity"] + d["leader_rel_vel"]
@@ -362,7 +365,8 @@ def along_path(force: FloatArray, toward: npt.NDArray[np.floating[Any]]) -> Floa
 class PassageController(HierarchicalController):
     """The hierarchical controller for passages narrower than the formation (docs/model.md
     §4.6; ours): flown in an env whose formation reference folds into a column
-    (``passage.enabled``), the static obstacles' repulsion loses its component against the
+    (``passage.enabled``), the Mode 2 attraction pulls toward the UAV's own slot instead of
+    the leader, and the static obstacles' repulsion loses its component against the
     direction to the UAV's path point (the path keeps ``planner.delta_safe`` from them; the
     component across it, and every moving obstacle's push, stay), except within
     ``safety.delta_safe + passage.guard`` of a sensed obstacle."""

@@ -48,7 +48,14 @@ from uav_env.guidance.start import check_start, place_formation
 from uav_env.sim.dynamics import integrate
 from uav_env.sim.sensing import Sensing, lidar_directions, ray_lidar, sense_hits, team_of
 from uav_env.sim.world import World
-from uav_env.task.outcome import arrived, flying_mean, slot_distances, trap_steps, trapped
+from uav_env.task.outcome import (
+    NEVER_HELD,
+    arrived,
+    flying_mean,
+    slot_distances,
+    trap_steps,
+    trapped,
+)
 
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -89,6 +96,8 @@ class CoreStep(NamedTuple):
             ``metrics.trap_progress`` over ``metrics.trap_window``).
         truncated: (B,) the mission ends without arriving: its step limit, or trapped when
             ``env.end_trapped``.
+        held: (B,) the leader sensed a moving obstacle this step (it waits for it; such
+            steps do not count toward trapped).
     """
 
     rows: list[int]
@@ -100,6 +109,7 @@ class CoreStep(NamedTuple):
     arrived: BoolArray
     trapped: BoolArray
     truncated: BoolArray
+    held: BoolArray
 
 
 class MissionBatch:
@@ -169,6 +179,8 @@ class MissionBatch:
         self.trap_steps = trap_steps(config.metrics.trap_window, config.dynamics.dt)
         self.trap_slots = np.zeros((b, self.trap_steps))
         self.trap_leader = np.zeros((b, self.trap_steps, 3))
+        #: (B,) the step at which each leader last sensed a moving obstacle
+        self.held_at = np.full(b, -NEVER_HELD, dtype=np.int64)
         self.lost_lo = np.zeros((b, 3))
         self.lost_hi = np.zeros((b, 3))
         self.missions: list[Mission | None] = [None] * b
@@ -246,6 +258,7 @@ class MissionBatch:
         slots = slot_distances(e_p, self.lead.p[b], self.lead.goal[b])
         self.trap_slots[b, 0] = flying_mean(slots, self.alive[b])
         self.trap_leader[b, 0] = self.lead.p[b]
+        self.held_at[b] = -NEVER_HELD
 
     def _fit(self, b: int, mission: Mission, path: GlobalPath, offsets: FloatArray) -> None:
         """Mission ``b``'s misfit arcs, stop arc, column ranks and reach (``passage``), its
@@ -496,8 +509,12 @@ class MissionBatch:
         lead_points = sensed.points[:, n]
         lead_vel = sensed.velocity[:, n]
         lead_mask = sensed.mask[:, n]
+        moving = lead_vel.any(axis=2)  # (S, K)
+        held = np.zeros(self.num_missions, dtype=bool)
+        held[ix] = (lead_mask & moving).any(axis=1)
+        self.held_at[ix] = np.where(held[ix], self.steps[ix], self.held_at[ix])
         if not cfg.leader.repel_static:  # only moving obstacles repel the leader
-            lead_mask &= lead_vel.any(axis=2)
+            lead_mask &= moving
         self.lead.step(
             stepped, self.p[ix], self.offsets[ix], alive[ix], lead_points, lead_vel, lead_mask,
             dyn.dt, groups=self.groups(stepped, "path"),
@@ -515,8 +532,9 @@ class MissionBatch:
         if cfg.env.end_trapped:
             truncated |= trapped
         return CoreStep(
-            stepped, sensed, path_points, e_p, e_norm, progress, arrived, trapped, truncated
-        )
+            stepped, sensed, path_points, e_p, e_norm, progress, arrived, trapped, truncated,
+            held,
+        )  # fmt: skip
 
     def _outcome(
         self, ix: slice | list[int], e_p: FloatArray, flying: BoolArray
@@ -533,7 +551,7 @@ class MissionBatch:
         col = k % self.trap_steps  # step k − K's entry, now step k's
         then_slots, then_lead = self.trap_slots[rows, col], self.trap_leader[rows, col]
         progress = self.config.metrics.trap_progress
-        stuck = (k >= self.trap_steps) & ~here
+        stuck = (k >= self.trap_steps) & ~here & (k - self.held_at[ix] >= self.trap_steps)
         stuck &= trapped(then_slots, mean_slot, then_lead, lead_p, progress)
         self.trap_slots[rows, col] = mean_slot
         self.trap_leader[rows, col] = lead_p

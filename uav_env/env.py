@@ -673,8 +673,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
 
         # recorded as flying in the step they end in, so metrics see the collision itself
         self._recorder.record(
-            float(core.time[0]), self._p, self._v, e_p, core.leader(0).p, sensed.min_obstacle, alive
-        )
+            float(core.time[0]), self._p, self._v, e_p, core.leader(0).p, sensed.min_obstacle,
+            alive, bool(out.held[0]),
+        )  # fmt: skip
         core.retire(dies[None])
         if success or trunc or not self._alive.any():
             self._done = True

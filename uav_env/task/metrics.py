@@ -37,7 +37,8 @@ Definitions (``me(t)`` = mean over alive UAVs of ``‖e_i^p(t)‖``; a UAV's *sl
   mean (NaN when there is none). All four are ``None`` without modes.
 * ``trapped`` — before arriving, at some step k ≥ K = ``round(trap_window / Δt)`` (Δt =
   ``t[1] − t[0]``, the steps being uniform), the leader moved less than ``trap_progress`` m
-  since step k − K and the flying UAVs' mean distance to their slots fell by less
+  since step k − K and the flying UAVs' mean distance to their slots fell by less, and the
+  leader sensed no moving obstacle after step k − K (``leader_held``: it waits for them)
   (:func:`uav_env.task.outcome.trapped`, the env's rule: it ends the episode there when
   ``env.end_trapped``). ``trapped_time`` (s from ``t[0]``) and ``trapped_at`` (the leader's
   position, m) say where: the first such step; ``None`` when not trapped.
@@ -65,6 +66,7 @@ from uav_env.task.outcome import (
     arrived,
     distances,
     flying_mean,
+    since_held,
     slot_distances,
     trap_steps,
     trapped,
@@ -141,6 +143,9 @@ class Trajectory:
         lost_box: optional (2, 3) lower and upper corner of the box a flying UAV must stay
             inside (:func:`lost_box_of`: the map box enlarged by ``env.lost_margin``), m; what
             ``lost`` of :func:`formation_summary` is counted against (``None``: unknown).
+        leader_held: optional (T,) bool: the leader sensed a moving obstacle (the formation
+            waits for it; no step of such a wait counts toward ``trapped``; ``None``:
+            unknown, every step counts).
     """
 
     t: FloatArray
@@ -153,6 +158,7 @@ class Trajectory:
     alive: BoolArray
     goal: FloatArray
     lost_box: FloatArray | None = None
+    leader_held: BoolArray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=np.float64)
@@ -206,6 +212,14 @@ class Trajectory:
                     f"{box[1].tolist()}"
                 )
             conv["lost_box"] = box
+        if self.leader_held is not None:
+            held = np.asarray(self.leader_held)
+            if held.shape != (t.size,) or held.dtype != np.bool_:
+                raise ValueError(
+                    f"trajectory.leader_held: expected a ({t.size},) bool array, got "
+                    f"{held.shape} {held.dtype}"
+                )
+            conv["leader_held"] = held
         for name, value in conv.items():
             object.__setattr__(self, name, value)
 
@@ -493,6 +507,8 @@ def formation_summary(
         if n_steps > window:
             mean_slot, lead, w = flying_mean(slot, alive), traj.leader_p, window
             stuck = trapped(mean_slot[:-w], mean_slot[w:], lead[:-w], lead[w:], trap_progress)
+            if traj.leader_held is not None:  # no wait for a moving obstacle in the window
+                stuck &= since_held(traj.leader_held)[w:] >= w
             first = np.flatnonzero(stuck & ~here[w:])
             if first.size and (arrival is None or int(first[0]) + w < arrival):
                 trapped_step = int(first[0]) + w

@@ -13,8 +13,10 @@ error and ``g`` the goal, UAV i's distance to its slot at the goal is
 * **Arrived** at a step: the leader is within ``ε_goal`` of the goal and every flying UAV is
   within ``ε_goal`` of its slot (at least one flies).
 * **Trapped** at step k (K = ``trap_window / Δt`` steps): k ≥ K, not arrived, the leader
-  moved less than ``trap_progress`` from where it was at step k − K, and the mean slot
-  distance of the flying UAVs decreased by less than ``trap_progress`` since then.
+  moved less than ``trap_progress`` from where it was at step k − K, the mean slot
+  distance of the flying UAVs decreased by less than ``trap_progress`` since then, and the
+  leader sensed no moving obstacle after step k − K (waiting for one is not being trapped:
+  :func:`since_held`).
 
 Every function is elementwise over leading axes ((B,) missions or (T,) steps), and the sums
 over the N UAVs are the same NumPy reductions on rows of either, so the core's and the
@@ -79,6 +81,18 @@ def arrived(
     return np.asarray((leader_goal <= eps_goal) & every & alive.any(axis=-1))
 
 
+#: what :func:`since_held` gives a step before the leader ever waited
+NEVER_HELD = 1 << 40
+
+
+def since_held(held: BoolArray) -> npt.NDArray[np.int64]:
+    """(T,) steps since the last step at which ``held`` ((T,) bool: the leader sensed a
+    moving obstacle) was True, 0 at such a step; :data:`NEVER_HELD` before the first."""
+    k = np.arange(len(held), dtype=np.int64)
+    last = np.maximum.accumulate(np.where(held, k, -NEVER_HELD))
+    return np.asarray(np.minimum(k - last, NEVER_HELD))
+
+
 def trap_steps(window: float, dt: float) -> int:
     """K, the steps of the trap window: ``round(window / dt)``, at least 1."""
     if not (math.isfinite(window) and window > 0.0 and math.isfinite(dt) and dt > 0.0):
@@ -109,10 +123,12 @@ def trapped(
 
 
 __all__ = [
+    "NEVER_HELD",
     "arrived",
     "distances",
     "flying_mean",
     "norms",
+    "since_held",
     "slot_distances",
     "trap_steps",
     "trapped",

@@ -136,7 +136,7 @@ class VideoRecorder:
 
 _TRAJ_ARRAYS = ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive", "goal")
 #: the arrays a trajectory may lack (``None``): written and read back when present
-_OPTIONAL_ARRAYS = ("modes", "lost_box")
+_OPTIONAL_ARRAYS = ("modes", "lost_box", "leader_held")
 
 
 class TrajectoryRecorder:
@@ -163,7 +163,8 @@ class TrajectoryRecorder:
         """
         self._goal = np.asarray(goal, dtype=np.float64).copy()
         self._lost_box = None if lost_box is None else np.array(lost_box, dtype=np.float64)
-        self._rows = {k: [] for k in ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive")}
+        names = ("t", "p", "v", "e_p", "leader_p", "min_obs_dist", "alive", "held")
+        self._rows = {k: [] for k in names}
 
     def __len__(self) -> int:
         return len(self._rows["t"])
@@ -177,9 +178,11 @@ class TrajectoryRecorder:
         leader_p: npt.NDArray[np.float64],
         min_obs_dist: npt.NDArray[np.float64],
         alive: npt.NDArray[np.bool_],
+        held: bool = False,
     ) -> None:
         """Append one step: time, s; (N, 3) positions, m, velocities, m/s, formation errors,
-        m; (3,) leader position, m; (N,) obstacle distances, m; (N,) bool flying flags."""
+        m; (3,) leader position, m; (N,) obstacle distances, m; (N,) bool flying flags;
+        whether the leader sensed a moving obstacle (``Trajectory.leader_held``)."""
         rows = self._rows
         rows["t"].append(t)
         rows["p"].append(p)
@@ -188,6 +191,7 @@ class TrajectoryRecorder:
         rows["leader_p"].append(leader_p)
         rows["min_obs_dist"].append(min_obs_dist)
         rows["alive"].append(alive)
+        rows["held"].append(held)
 
     def trajectory(self, modes: npt.ArrayLike | None = None) -> Trajectory:
         """The episode so far (copies).
@@ -214,6 +218,7 @@ class TrajectoryRecorder:
             alive=np.stack(rows["alive"]),
             goal=self._goal.copy(),
             lost_box=None if self._lost_box is None else self._lost_box.copy(),
+            leader_held=np.asarray(rows["held"], dtype=bool),
         )
 
 
