@@ -74,6 +74,11 @@ def column_reach(offsets: FloatArray, spacing: float) -> float:
     return max((len(offsets) - 1) * spacing, reach)
 
 
+def sample_arcs(path: GlobalPath, step: float) -> FloatArray:
+    """(J,) arc lengths from 0 to the path's length at most ``step`` m apart, m."""
+    return np.linspace(0.0, path.length, max(2, math.ceil(path.length / step) + 1))
+
+
 def misfit_arcs(
     path: GlobalPath,
     offsets: FloatArray,
@@ -94,8 +99,7 @@ def misfit_arcs(
     Returns:
         (M,) arc lengths, m, ascending (empty: the formation fits everywhere).
     """
-    n_samples = max(2, math.ceil(path.length / cfg.sample) + 1)
-    s = np.linspace(0.0, path.length, n_samples)
+    s = sample_arcs(path, cfg.sample)
     q = path.points_at(s)  # (J, 3)
     slots = q[:, None, :] + offsets[None, :, :]  # (J, N, 3)
     flat_q = np.repeat(q, len(offsets), axis=0)
@@ -115,8 +119,7 @@ def stop_arc(path: GlobalPath, world: FitChecker, delta_safe: float, cfg: Passag
     """The arc length (m) past which no UAV can follow the path: ``δ_safe + passage.margin``
     before its first point closer than ``δ_safe`` to an obstacle (a path the planner made
     has none: ``inf``). Column slots and path points stop there (module doc)."""
-    n_samples = max(2, math.ceil(path.length / cfg.sample) + 1)
-    s = np.linspace(0.0, path.length, n_samples)
+    s = sample_arcs(path, cfg.sample)
     blocked = world.clearance(path.points_at(s), radius=delta_safe) < delta_safe
     if not blocked.any():
         return math.inf
@@ -159,6 +162,7 @@ __all__ = [
     "fold_target",
     "folded_offsets",
     "misfit_arcs",
+    "sample_arcs",
     "step_fold",
     "stop_arc",
 ]
