@@ -11,7 +11,16 @@ import pytest
 from tests.env.envkit import SMALL_PATH, SMALL_SCENE
 from uav_env.env import UAVFormationEnv
 from uav_env.scenario.scene import Box
-from uav_env.task.outcome import arrived, flying_mean, slot_distances, trap_steps, trapped
+from uav_env.task.metrics import Trajectory, formation_summary
+from uav_env.task.outcome import (
+    NEVER_HELD,
+    arrived,
+    flying_mean,
+    since_held,
+    slot_distances,
+    trap_steps,
+    trapped,
+)
 
 
 def test_arrived_needs_the_leader_and_every_flying_uav_within_the_tolerance() -> None:
@@ -100,3 +109,34 @@ def test_without_end_trapped_the_mission_flies_on_and_the_summary_finds_the_same
             env.close()
     assert ends[False][0] == 600 > ends[True][0]  # flew to the step limit
     assert ends[False][1:] == ends[True][1:]  # the same trapped step, found afterwards
+
+
+def test_since_held_counts_the_steps_since_the_leader_last_waited() -> None:
+    held = np.array([False, True, False, False, True, False])
+    got = since_held(held)
+    assert got[1:].tolist() == [0, 1, 2, 0, 1] and got[0] == NEVER_HELD
+
+
+def _stalled(steps: int, held: np.ndarray | None) -> Trajectory:
+    """A hovering 2-UAV formation 10 m from the goal: no step makes progress."""
+    t = np.arange(steps) * 0.5
+    p = np.zeros((steps, 2, 3))
+    return Trajectory(
+        t=t, p=p, v=np.zeros_like(p), e_p=np.zeros_like(p), leader_p=np.zeros((steps, 3)),
+        min_obs_dist=np.full((steps, 2), 5.0), modes=None, alive=np.ones((steps, 2), bool),
+        goal=np.array([10.0, 0.0, 0.0]), leader_held=held,
+    )  # fmt: skip
+
+
+def test_a_wait_for_a_moving_obstacle_does_not_count_toward_trapped() -> None:
+    kw = {"goal_tolerance": 3.0, "r_s": 0.3, "delta_safe": 0.8, "settle_threshold": 1.0,
+          "settle_steps": 2, "trap_window": 2.0, "trap_progress": 1.0}  # fmt: skip
+    # K = 4 steps of 0.5 s
+    assert formation_summary(_stalled(12, None), **kw)["trapped_time"] == 2.0
+    held = np.zeros(12, dtype=bool)
+    held[2] = True  # the leader waited at step 2: trapped from step 6 (2 + K) only
+    assert formation_summary(_stalled(12, held), **kw)["trapped_time"] == 3.0
+    held[::3] = True  # a wait every 3 steps: never K quiet steps
+    assert formation_summary(_stalled(12, held), **kw)["trapped"] is False
+    with pytest.raises(ValueError, match="leader_held"):
+        _stalled(12, np.zeros(11, dtype=bool))
