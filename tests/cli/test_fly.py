@@ -182,3 +182,11 @@ def test_formation_experiments_fly_every_policy_given(
     monkeypatch.setattr(suites, argv[0], fake)
     assert formation.main([*argv, "--out", str(tmp_path / "out")]) == 0
     assert seen["policies"] == flown
+
+
+def test_the_metric_table_says_when_and_where_a_mission_was_trapped() -> None:
+    trapped = {"trapped": True, "trapped_time": 57.25, "trapped_at": [23.19, 15.0, 5.0]}
+    assert "| trapped | yes: at 57.2 s, the leader at (23.2, 15.0, 5.0) m |" in fly.metric_table(
+        trapped
+    )
+    assert "| trapped | no |" in fly.metric_table({"trapped": False, "trapped_at": None})

@@ -96,10 +96,22 @@ def _fmt(value: Any, unit: str) -> str:
     return f"{value} {unit}".strip()
 
 
+def _trapped(summary: dict[str, Any]) -> str:
+    """``no``, or when and where the mission was found trapped (docs/model.md §6.1)."""
+    if not summary.get("trapped"):
+        return "no"
+    at = summary.get("trapped_at") or []
+    where = ", ".join(f"{x:.1f}" for x in at)
+    return f"yes: at {summary.get('trapped_time', math.nan):.1f} s, the leader at ({where}) m"
+
+
 def metric_table(summary: dict[str, Any]) -> str:
     """The episode's metrics as a markdown table (the paper's Table 8 columns)."""
     lines = ["| metric | value |", "|---|---|"]
-    lines += [f"| {head} | {_fmt(summary.get(k), unit)} |" for k, head, unit in TABLE]
+    lines += [
+        f"| {head} | {_trapped(summary) if k == 'trapped' else _fmt(summary.get(k), unit)} |"
+        for k, head, unit in TABLE
+    ]
     return "\n".join(lines)
 
 
