@@ -233,18 +233,21 @@ class HierarchicalController:
         f_bar = barrier_force_slots(rel_p, rel_v, seen, cfg, r_s, check=False)
         goal_rel = d["goal_dir"] * d["goal_dist"][:, None]
         sensed = d["obstacle_mask"] > 0.5
-        if self.passage:  # the static obstacles' push never holds a UAV off its path point
+        # the passage law where the formation is folded (docs/model.md §4.6)
+        folded = d["fold"][:, 0] > 0.0 if self.passage else np.zeros(m, dtype=bool)
+        if folded.any():  # the static obstacles' push never holds a UAV off its path point
             moving = np.any(d["obstacle_vel"] != 0.0, axis=2)
             f_static = self._obstacles(d, sensed & ~moving, goal_rel)
             guard = self.config.safety.delta_safe + self.config.passage.guard
             clear = ranges[:, 0] > guard if ranges.shape[1] else np.ones(m, dtype=bool)
-            f_static[clear] = along_path(f_static[clear], d["path_point_rel"][clear])
+            free = folded & clear
+            f_static[free] = along_path(f_static[free], d["path_point_rel"][free])
             f_obs = self._obstacles(d, sensed & moving, goal_rel) + f_static
         else:
             f_obs = self._obstacles(d, sensed, goal_rel)
         # Mode 2 pulls toward the leader (the paper), or toward the UAV's own slot p_0 + d_i
         # with the passage fold, whose slots (the column) may lie far behind the leader
-        toward = -e_p if self.passage else d["leader_rel_pos"]
+        toward = np.where(folded[:, None], -e_p, d["leader_rel_pos"])
         f_att = emergency_attraction(toward, d["path_point_rel"], cfg, check=False)
         u = combine(modes, weights, f_form, f_att, f_bar, f_obs, check=False)
         if cfg.drag_ff > 0.0:  # the drag γ v_0 the UAV meets at the leader's velocity
@@ -365,11 +368,12 @@ def along_path(force: FloatArray, toward: npt.NDArray[np.floating[Any]]) -> Floa
 class PassageController(HierarchicalController):
     """The hierarchical controller for passages narrower than the formation (docs/model.md
     §4.6; ours): flown in an env whose formation reference folds into a column
-    (``passage.enabled``), the Mode 2 attraction pulls toward the UAV's own slot instead of
-    the leader, and the static obstacles' repulsion loses its component against the
-    direction to the UAV's path point (the path keeps ``planner.delta_safe`` from them; the
-    component across it, and every moving obstacle's push, stay), except within
-    ``safety.delta_safe + passage.guard`` of a sensed obstacle."""
+    (``passage.enabled``, the fold β in the observation), for a UAV whose formation is folded
+    (β > 0) the Mode 2 attraction pulls toward its own slot instead of the leader, and the
+    static obstacles' repulsion loses its component against the direction to its path point
+    (the path keeps ``planner.delta_safe`` from them; the component across it, and every
+    moving obstacle's push, stay), except within ``safety.delta_safe + passage.guard`` of a
+    sensed obstacle. With β = 0 it is the paper's law."""
 
     name = "hierarchical_passage"
     #: the env configuration this policy needs (the CLI and the harness apply it)
@@ -378,7 +382,7 @@ class PassageController(HierarchicalController):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.update(passage=True)
         super().__init__(*args, **kwargs)
-        if not self.config.passage.enabled:
+        if not (self.config.passage.enabled and self.layout.fold):
             raise ValueError(
                 f"{self.name}: needs the env's passage.enabled = true (the column fold, "
                 "docs/model.md §4.6); fly it with --set passage.enabled=true"

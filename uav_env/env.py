@@ -75,8 +75,24 @@ def observe_missions(
         layout: the observation layout.
         scale: the observation normalisation.
     """
-    n, k = core.num_uavs, core.k_sensed
     idx = list(rows)
+    obs = _encode_missions(core, idx, sensed, e_p, path_points, layout, scale)
+    if layout.fold:  # the column fold β of each mission (docs/model.md §4.6)
+        obs[..., layout.slices["fold"]] = core.fold[idx][:, None, None]
+    return obs
+
+
+def _encode_missions(
+    core: MissionBatch,
+    idx: list[int],
+    sensed: Sensing,
+    e_p: FloatArray,
+    path_points: FloatArray,
+    layout: ObservationLayout,
+    scale: ObservationScale,
+) -> ObsArray:
+    """:func:`observe_missions` without the fold."""
+    n, k = core.num_uavs, core.k_sensed
     if len(idx) == 1:  # one team: its (N, ·) arrays
         b = idx[0]
         lead = core.lead

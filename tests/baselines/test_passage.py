@@ -5,6 +5,7 @@ UAV fits (trapped at its mouth, never a collision)."""
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -25,6 +26,7 @@ from uav_env.guidance.passage import (
     folded_offsets,
     misfit_arcs,
     step_fold,
+    stop_arc,
 )
 from uav_env.scenario.scene import Box, Formation, Scene
 from uav_env.sim.world import World
@@ -206,3 +208,37 @@ def test_the_harness_flies_each_policy_with_its_own_config(tmp_path: Any) -> Non
     )
     assert [r["policy"] for r in rows] == list(names)  # the passage one did not refuse
     assert (tmp_path / "run.yaml").read_text().count("passage") >= 1
+
+
+def test_a_squeeze_stops_the_path_points_and_a_grazed_corner_does_not() -> None:
+    cfg = PassageConfig()
+    path = GlobalPath(PATH)
+    with World(gap_scene(1.6)) as world:  # 2 δ_safe: the path's clearance is δ_safe exactly
+        stop = stop_arc(path, world, 0.8, cfg)
+    assert stop == pytest.approx(20.0 - 0.8 - cfg.margin, abs=cfg.sample)  # the wall: x = 25
+    with World(gap_scene(2.4)) as world:
+        assert stop_arc(path, world, 0.8, cfg) == math.inf
+    # one box whose face the path passes at δ_safe: beside one obstacle, no squeeze
+    corner = dataclasses.replace(
+        gap_scene(2.4), static=(Box(center=(27.5, 12.2, 5.0), size=(5.0, 4.0, 10.0)),)
+    )
+    with World(corner) as world:
+        assert world.clearance(path.points_at(np.array([22.5])))[0] == pytest.approx(0.8)
+        assert stop_arc(path, world, 0.8, cfg) == math.inf
+
+
+def test_the_fold_is_the_last_observation_entry_only_with_the_switch() -> None:
+    env = _passage_env(2.4)
+    plain = UAVFormationEnv(gap_scene(2.4), 5, path=PATH, max_cycles=5)
+    try:
+        assert env.layout.size == plain.layout.size + 1 and env.layout.fold
+        obs, _ = env.reset(seed=0)
+        env.core.fold[0] = 0.25  # what the next step's observation carries
+        obs, *_ = env.step({a: np.zeros(3, dtype=np.float32) for a in env.agents})
+        fold = float(env.core.fold[0])
+        assert fold > 0.0
+        for o in obs.values():
+            assert env.layout.decode(o)["fold"].tolist() == [np.float32(fold)]
+    finally:
+        env.close()
+        plain.close()

@@ -56,6 +56,13 @@ class PassageConfig(Validated):
         unit="m",
         lo=0.0,
     )
+    least: float = param(
+        0.05,
+        doc="least path clearance beyond safety.delta_safe a UAV needs to follow the path: "
+        "the UAVs' path points stop before the first path point with less",
+        unit="m",
+        lo=0.0,
+    )
     sample: float = param(
         0.5,
         doc="arc length between the path points where the fit is tested",

@@ -22,9 +22,11 @@ obstacle within ``safety.delta_safe`` of the segment from the path point to the 
 on the far side of a wall). The fit is tested once per mission, on the scene as the planner
 sees it (its obstacles at t = 0).
 
-A path given by hand may pass closer than ``safety.delta_safe`` to an obstacle (a gap no UAV
-fits; a planned path never does): the UAVs' path points then stop ``δ_safe +
-passage.margin`` before the first such point (:func:`stop_arc`), so the Mode 2 attraction
+A path may pass closer than ``safety.delta_safe + passage.least`` to an obstacle (a gap no
+UAV flies through without touching δ_safe: the planner keeps exactly ``planner.delta_safe``,
+so a gap of 2 δ_safe has a path with no margin at all, and a path given by hand may be worse):
+the UAVs' path points then stop ``δ_safe + passage.margin`` before the first such point
+(:func:`stop_arc`), so the Mode 2 attraction
 does not pull them into the wall. The slots go on with the leader, whose ``F_form`` holds it
 back for the followers that cannot come, and the formation is found trapped there.
 """
@@ -117,10 +119,33 @@ def misfit_arcs(
 
 def stop_arc(path: GlobalPath, world: FitChecker, delta_safe: float, cfg: PassageConfig) -> float:
     """The arc length (m) past which no UAV can follow the path: ``δ_safe + passage.margin``
-    before its first point closer than ``δ_safe`` to an obstacle (a path the planner made
-    has none: ``inf``). Column slots and path points stop there (module doc)."""
+    before its first *squeeze* (``inf``: none). The UAVs' path points stop there (module doc).
+
+    A squeeze is a path point ``q`` with clearance ``c(q) < δ_safe + passage.least`` that
+    stepping away from its nearest obstacle does not relieve: with ``n`` the direction of
+    the clearance's gradient (central differences of 2 cm), ``c(q + least · n) − c(q) <
+    least / 2`` (a wall on the other side; beside one obstacle alone the clearance grows
+    by ``least``). A path that only grazes a corner at δ_safe has none.
+    """
     s = sample_arcs(path, cfg.sample)
-    blocked = world.clearance(path.points_at(s), radius=delta_safe) < delta_safe
+    need = delta_safe + cfg.least
+    q = path.points_at(s)
+    c = world.clearance(q, radius=need + 1.0)
+    close = np.flatnonzero(c < need)
+    if not close.size:
+        return math.inf
+    h = 0.02
+    qc = q[close]
+    steps = np.concatenate([np.eye(3), -np.eye(3)]) * h  # (6, 3)
+    probes = (qc[:, None, :] + steps[None]).reshape(-1, 3)
+    cd = world.clearance(probes, radius=need + 1.0).reshape(len(close), 6)
+    grad = (cd[:, :3] - cd[:, 3:]) / (2 * h)  # (M, 3)
+    norm = np.linalg.norm(grad, axis=1)
+    away = grad / np.maximum(norm, 1e-9)[:, None]
+    gain = world.clearance(qc + cfg.least * away, radius=need + 1.0) - c[close]
+    squeeze = (norm < 1e-6) | (gain < 0.5 * cfg.least)
+    blocked = np.zeros(len(s), dtype=bool)
+    blocked[close[squeeze]] = True
     if not blocked.any():
         return math.inf
     return float(s[int(np.argmax(blocked))]) - (delta_safe + cfg.margin)

@@ -73,6 +73,7 @@ NAMES: tuple[str, ...] = (
     "obstacles",
     "obstacle_ranges",
     "lidar",
+    "fold",
 )
 #: index of the anchor UAV (U1, whom the others track in the paper's §5.2 topology)
 ANCHOR = 0
@@ -139,12 +140,15 @@ class ObservationLayout:
         k_obstacles: obstacle slots, ≥ 0.
         n_lidar: lidar rays, ≥ 0.
         k_ranges: obstacle-range slots, ≥ 0.
+        fold: one more entry, the column fold β ∈ [0, 1] of the formation reference
+            (``passage.enabled``, docs/model.md §4.6); without it the layout is v1's.
     """
 
     k_neighbours: int
     k_obstacles: int
     n_lidar: int = 0
     k_ranges: int = 0
+    fold: bool = False
     slices: dict[str, slice] = field(init=False, repr=False, compare=False)
     size: int = field(init=False, repr=False, compare=False)
     # float64 copies of low / high for clipping (built once: the properties return new arrays)
@@ -157,7 +161,7 @@ class ObservationLayout:
         e = cfg.env
         return cls(
             k_neighbours=e.k_neighbours, k_obstacles=e.k_obstacles, n_lidar=e.n_lidar,
-            k_ranges=e.k_ranges,
+            k_ranges=e.k_ranges, fold=cfg.passage.enabled,
         )  # fmt: skip
 
     def __post_init__(self) -> None:
@@ -172,6 +176,7 @@ class ObservationLayout:
         sizes["obstacles"] = self.k_obstacles * OBSTACLE_FEATURES
         sizes["obstacle_ranges"] = self.k_ranges
         sizes["lidar"] = self.n_lidar
+        sizes["fold"] = int(bool(self.fold))
         slices: dict[str, slice] = {}
         start = 0
         for name in NAMES:
@@ -186,7 +191,7 @@ class ObservationLayout:
     def low(self) -> Float32Array:
         """(size,) lower bounds of the Box: −1, except 0 for masks, distances and lidar."""
         low = -np.ones(self.size, dtype=np.float32)
-        for name in ("goal_dist", "obstacle_ranges", "lidar"):
+        for name in ("goal_dist", "obstacle_ranges", "lidar", "fold"):
             low[self.slices[name]] = 0.0
         low[self._mask_indices()] = 0.0
         return low
@@ -216,7 +221,8 @@ class ObservationLayout:
         Returns:
             The names of :data:`NAMES`: the fixed parts (..., 3), ``goal_dist`` (...),
             ``anchor`` (..., 10), ``neighbours`` (..., k_n, 10), ``obstacles``
-            (..., k_o, 7), ``obstacle_ranges`` (..., k_r), ``lidar`` (..., n_l); plus views
+            (..., k_o, 7), ``obstacle_ranges`` (..., k_r), ``lidar`` (..., n_l), ``fold``
+            (..., 0 or 1); plus views
             ``anchor_rel_pos``, ``anchor_rel_vel``, ``anchor_e_p`` (..., 3),
             ``anchor_mask`` (...), ``neighbour_rel_pos``, ``neighbour_rel_vel``,
             ``neighbour_e_p`` (..., k_n, 3), ``neighbour_mask`` (..., k_n),
@@ -242,6 +248,7 @@ class ObservationLayout:
         out["obstacles"] = ob
         out["obstacle_ranges"] = a[..., self.slices["obstacle_ranges"]]
         out["lidar"] = a[..., self.slices["lidar"]]
+        out["fold"] = a[..., self.slices["fold"]]
         out["anchor_rel_pos"] = anchor[..., 0:3]
         out["anchor_rel_vel"] = anchor[..., 3:6]
         out["anchor_e_p"] = anchor[..., 6:9]
