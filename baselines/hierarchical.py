@@ -149,7 +149,7 @@ class HierarchicalController:
         if not names:
             self._record(np.zeros(0, dtype=np.int64), None, None)
             return {}
-        obs = np.stack([np.asarray(observations[a], dtype=np.float64) for a in names])
+        obs = np.array([observations[a] for a in names], dtype=np.float64)
         if obs.shape[1:] != (self.layout.size,):
             raise ValueError(
                 f"observations: expected shape ({self.layout.size},) per agent (the layout of "
@@ -164,8 +164,8 @@ class HierarchicalController:
             agent = names[int(bad.argmax())]
             raise RuntimeError(f"{self.name}: non-finite action for agent {agent!r}")
         u_max = self.config.dynamics.u_max
-        act = saturate_norm(u, u_max, check=False) / u_max
-        return {a: act[k].astype(np.float32) for k, a in enumerate(names)}
+        act = (saturate_norm(u, u_max, check=False) / u_max).astype(np.float32)
+        return dict(zip(names, act, strict=True))
 
     def diagnostics(self) -> dict[str, FloatArray]:
         """What the controller decided at every call so far, each (T, N) over the env's

@@ -264,7 +264,12 @@ class ObservationLayout:
 
     def _unscale(self, scale: ObservationScale) -> FloatArray:
         """(size,) factors turning a normalised observation into SI units (masks, unit
-        vectors and lidar fractions keep factor 1)."""
+        vectors and lidar fractions keep factor 1); built once per (layout, scale), read-only
+        (a tenth of the controller's step: scripts/bench_controller.py)."""
+        return _unscale_factors(self, scale)
+
+    def _build_unscale(self, scale: ObservationScale) -> FloatArray:
+        """:meth:`_unscale`, computed."""
         f = np.ones(self.size)
         sl = self.slices
         f[0:21] = _fixed_scales(scale.position, scale.velocity)
@@ -275,7 +280,14 @@ class ObservationLayout:
         ob = np.repeat([scale.sensing_radius, scale.obstacle_speed, 1.0], [3, 3, 1])
         f[sl["obstacles"]] = np.tile(ob, self.k_obstacles)
         f[sl["obstacle_ranges"]] = scale.sensing_radius
+        f.flags.writeable = False
         return f
+
+
+@functools.lru_cache(maxsize=64)
+def _unscale_factors(layout: ObservationLayout, scale: ObservationScale) -> FloatArray:
+    """:meth:`ObservationLayout._unscale`, cached (both are frozen and hashable)."""
+    return layout._build_unscale(scale)
 
 
 def _rows(x: npt.ArrayLike, name: str, n: int) -> FloatArray:
