@@ -75,46 +75,34 @@ def observe_missions(
         layout: the observation layout.
         scale: the observation normalisation.
     """
-    idx = list(rows)
-    obs = _encode_missions(core, idx, sensed, e_p, path_points, layout, scale)
-    if layout.fold:  # the column fold β of each mission (docs/model.md §4.6)
-        obs[..., layout.slices["fold"]] = core.fold[idx][:, None, None]
-    return obs
-
-
-def _encode_missions(
-    core: MissionBatch,
-    idx: list[int],
-    sensed: Sensing,
-    e_p: FloatArray,
-    path_points: FloatArray,
-    layout: ObservationLayout,
-    scale: ObservationScale,
-) -> ObsArray:
-    """:func:`observe_missions` without the fold."""
     n, k = core.num_uavs, core.k_sensed
+    idx = list(rows)
     if len(idx) == 1:  # one team: its (N, ·) arrays
         b = idx[0]
         lead = core.lead
         p, v = core.p[b], core.v[b]
         lead_v = lead.v[b]
-        return encode_observations(
+        obs = encode_observations(
             layout, p, v, e_p[0], v - lead_v, lead.p[b], lead_v, lead.target[b],
             path_points[0], lead.goal[b], sensed.points[0, :n, :k], sensed.velocity[0, :n, :k],
             sensed.mask[0, :n, :k], core.alive[b],
             None if sensed.lidar is None else sensed.lidar[0], scale,
             off_diagonal=core.off_diagonal, check=False,
         )[None]  # fmt: skip
-    p, v, alive = core.p[idx], core.v[idx], core.alive[idx]
-    lead_p = core.lead.p[idx][:, None, :]
-    lead_v = core.lead.v[idx][:, None, :]
-    target = core.lead.target[idx][:, None, :]
-    goal = core.lead.goal[idx][:, None, :]
-    return encode_observations(
-        layout, p, v, e_p, v - lead_v, lead_p, lead_v, target, path_points, goal,
-        sensed.points[:, :n, :k], sensed.velocity[:, :n, :k], sensed.mask[:, :n, :k], alive,
-        sensed.lidar, scale, off_diagonal=core.off_diagonal, check=False,
-    )  # fmt: skip
+    else:
+        p, v, alive = core.p[idx], core.v[idx], core.alive[idx]
+        lead_p = core.lead.p[idx][:, None, :]
+        lead_v = core.lead.v[idx][:, None, :]
+        target = core.lead.target[idx][:, None, :]
+        goal = core.lead.goal[idx][:, None, :]
+        obs = encode_observations(
+            layout, p, v, e_p, v - lead_v, lead_p, lead_v, target, path_points, goal,
+            sensed.points[:, :n, :k], sensed.velocity[:, :n, :k], sensed.mask[:, :n, :k],
+            alive, sensed.lidar, scale, off_diagonal=core.off_diagonal, check=False,
+        )  # fmt: skip
+    if layout.fold:  # the column fold β of each mission (docs/model.md §4.6)
+        obs[..., layout.slices["fold"]] = core.fold[idx][:, None, None]
+    return obs
 
 
 def task_v1(
