@@ -21,6 +21,7 @@ from uav_env.task.outcome import (
     trap_steps,
     trapped,
 )
+from uav_env.vector import make_vector_env
 
 
 def test_arrived_needs_the_leader_and_every_flying_uav_within_the_tolerance() -> None:
@@ -140,3 +141,24 @@ def test_a_wait_for_a_moving_obstacle_does_not_count_toward_trapped() -> None:
     assert formation_summary(_stalled(12, held), **kw)["trapped"] is False
     with pytest.raises(ValueError, match="leader_held"):
         _stalled(12, np.zeros(11, dtype=bool))
+
+
+def test_the_vector_env_ends_a_trapped_mission_at_the_parallel_envs_step() -> None:
+    cfg = {"metrics": {"trap_window": 2.0}}
+    env = UAVFormationEnv(WALL_SCENE, 3, path=SMALL_PATH, max_cycles=2000, config=cfg)
+    try:
+        k, _ = _fly_hovering(env, 2000)
+    finally:
+        env.close()
+    venv = make_vector_env(2, WALL_SCENE, num_uavs=3, path=SMALL_PATH, max_cycles=2000,
+                           config=cfg)  # fmt: skip
+    try:
+        venv.reset(seed=0)
+        for step in range(1, k + 1):
+            _obs, _rew, term, trunc, infos = venv.step(np.zeros((2, 3, 3), dtype=np.float32))
+            if step < k:
+                assert not infos["mission_done"].any()
+        assert infos["mission_done"].all() and infos["trapped"].all()
+        assert trunc.all() and not term.any() and not infos["success"].any()
+    finally:
+        venv.close()
