@@ -65,7 +65,7 @@ def test_section8_default_is_the_config_default(cell: str, values: str) -> None:
 
 
 @pytest.mark.parametrize(
-    "group", ["leader", "controller", "metrics", "env", "world", "task", "curriculum"]
+    "group", ["leader", "controller", "metrics", "env", "world", "task", "curriculum", "passage"]
 )
 def test_every_field_of_the_controller_groups_is_documented(group: str) -> None:
     text = MODEL.read_text(encoding="utf-8")
