@@ -226,8 +226,9 @@ class UAVFormationEnv(ParallelEnv[str, ObsArray, ObsArray]):
       step it arrived).
     * Truncation: after ``max_cycles`` steps, or at the step the mission is found trapped
       (``env.end_trapped``: over ``metrics.trap_window`` neither the leader nor the UAVs'
-      mean distance to their goal slots made ``metrics.trap_progress``; ``infos[agent]
-      ["trapped"]`` is True then); ``infos[agent]["TimeLimit.truncated"]`` is True.
+      mean distance to their goal slots made ``metrics.trap_progress``, and the leader was
+      not waiting for a moving obstacle; ``infos[agent]["trapped"]`` is True then);
+      ``infos[agent]["TimeLimit.truncated"]`` is True.
 
     Every step's ``infos[agent]`` has the same keys (RL clients such as TorchRL need fixed
     keys): ``formation_error`` (m), ``min_obstacle_distance`` (m, capped at r_u),
