@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import numpy.typing as npt
@@ -83,6 +83,8 @@ class HierarchicalController:
     """
 
     name = "hierarchical"
+    #: the env configuration this policy needs (the CLI and the harness apply it)
+    env_overrides: ClassVar[dict[str, dict[str, Any]]] = {}
 
     def __init__(
         self,
@@ -376,8 +378,7 @@ class PassageController(HierarchicalController):
     sensed obstacle. With β = 0 it is the paper's law."""
 
     name = "hierarchical_passage"
-    #: the env configuration this policy needs (the CLI and the harness apply it)
-    env_overrides: dict[str, dict[str, Any]] = {"passage": {"enabled": True}}  # noqa: RUF012
+    env_overrides: ClassVar[dict[str, dict[str, Any]]] = {"passage": {"enabled": True}}
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.update(passage=True)

@@ -353,11 +353,11 @@ def test_single_uav_and_single_step() -> None:
 
 
 def test_component_norms_equal_linalg_norm() -> None:
-    from uav_env.task.metrics import _norm3
+    from uav_env.task.outcome import norm3
 
     rng = np.random.default_rng(0)
     d = rng.normal(size=(50, 30, 3)) * rng.choice([1e-3, 1.0, 1e3], size=(50, 30, 1))
     d[0, 0] = 0.0
     np.testing.assert_array_equal(
-        _norm3(d[..., 0], d[..., 1], d[..., 2]), np.linalg.norm(d, axis=-1)
+        norm3(d[..., 0], d[..., 1], d[..., 2]), np.linalg.norm(d, axis=-1)
     )

@@ -182,7 +182,7 @@ def policy_config(spec: str, config: Config) -> Config:
         return config
     from baselines import POLICIES
 
-    needs = getattr(POLICIES[spec], "env_overrides", None)
+    needs = POLICIES[spec].env_overrides
     return override(config, needs, where=f"--policy {spec}: ") if needs else config
 
 

@@ -40,23 +40,18 @@ import numpy as np
 import numpy.typing as npt
 
 from uav_env.config import PassageConfig
-from uav_env.guidance.leader import GlobalPath
+from uav_env.guidance.leader import GlobalPath, SegmentChecker
 
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
 
-class FitChecker(Protocol):
-    """What :func:`misfit_arcs` asks of the collision world (:class:`uav_env.sim.world.World`)."""
+class FitChecker(SegmentChecker, Protocol):
+    """What :func:`misfit_arcs` asks of the collision world (:class:`uav_env.sim.world.World`):
+    segment queries and point clearances."""
 
     def clearance(self, points: npt.ArrayLike, radius: float = math.inf) -> FloatArray:
         """(M,) signed clearance of each point, m, capped at ``radius``."""
-        ...
-
-    def segments_free(
-        self, a: npt.ArrayLike, b: npt.ArrayLike, margin: float
-    ) -> npt.NDArray[np.bool_]:
-        """(M,) whether each segment keeps ``margin`` from the obstacles."""
         ...
 
 

@@ -66,6 +66,7 @@ from uav_env.task.outcome import (
     arrived,
     distances,
     flying_mean,
+    norm3,
     since_held,
     slot_distances,
     trap_steps,
@@ -329,16 +330,6 @@ def step_metrics(
 # ------------------------------------------------------------------------------ episode
 
 
-def _norm3(x: FloatArray, y: FloatArray, z: FloatArray) -> FloatArray:
-    """Euclidean norms of vectors given by their component arrays, equal to
-    ``np.linalg.norm(stack([x, y, z], -1), axis=-1)`` (the same sum ``(x² + y²) + z²``).
-
-    Summing whole component planes avoids NumPy's slow reduction over a length-3 last axis
-    (one inner-loop call per vector), which dominated the episode summary for large N.
-    """
-    return np.asarray(np.sqrt((x * x + y * y) + z * z))
-
-
 def _onsets(flags: BoolArray) -> int:
     """Number of False → True transitions along axis 0 (a True first row counts)."""
     if flags.shape[0] == 0:
@@ -464,7 +455,7 @@ def formation_summary(
     # (T, N, N) matrix, half the work)
     iu, ju = np.triu_indices(n, k=1)
     x, y, z = (traj.p[..., c] for c in range(3))  # (T, N) each
-    dist = _norm3(x[:, iu] - x[:, ju], y[:, iu] - y[:, ju], z[:, iu] - z[:, ju])  # (T, P)
+    dist = norm3(x[:, iu] - x[:, ju], y[:, iu] - y[:, ju], z[:, iu] - z[:, ju])  # (T, P)
     pair_d = np.where(alive[:, iu] & alive[:, ju], dist, np.inf)  # (T, P)
     uav_coll = pair_d < r_s
     obstacle_collisions = _onsets(obs_coll)

@@ -34,11 +34,20 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 
 
-def norms(v: FloatArray) -> FloatArray:
-    """``‖v‖`` over the last axis of a (..., 3) array (the sum ``(x² + y²) + z²``, as
-    :meth:`uav_env.guidance.leader.LeaderBatch.goal_distances` computes it)."""
-    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+def norm3(x: FloatArray, y: FloatArray, z: FloatArray) -> FloatArray:
+    """Euclidean norms of vectors given by their component arrays: ``√((x² + y²) + z²)``,
+    equal to ``np.linalg.norm(stack([x, y, z], -1), axis=-1)`` and to
+    :meth:`uav_env.guidance.leader.LeaderBatch.goal_distances`.
+
+    Summing whole component planes avoids NumPy's slow reduction over a length-3 last axis
+    (one inner-loop call per vector), which dominated the episode summary for large N.
+    """
     return np.asarray(np.sqrt((x * x + y * y) + z * z))
+
+
+def norms(v: FloatArray) -> FloatArray:
+    """``‖v‖`` over the last axis of a (..., 3) array (:func:`norm3` of its components)."""
+    return norm3(v[..., 0], v[..., 1], v[..., 2])
 
 
 def distances(a: FloatArray, b: FloatArray) -> FloatArray:
@@ -127,6 +136,7 @@ __all__ = [
     "arrived",
     "distances",
     "flying_mean",
+    "norm3",
     "norms",
     "since_held",
     "slot_distances",
